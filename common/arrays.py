@@ -1,0 +1,193 @@
+"""Numeric array fields for messages.
+
+May touch: numpy, pydantic. No Zenoh, no files.
+
+On the wire an array is a msgpack map ``{"dtype": "<f4", "shape": [720], "data": <bin>}``
+with ``data`` the raw little-endian bytes (design contract, "Messages"). In Python the field
+holds a read-only :class:`numpy.ndarray`. Decoding checks everything before it trusts the
+bytes: the dtype string against a per-field whitelist (never ``np.dtype(user_string)``),
+the number of dimensions and fixed trailing sizes, an element budget, the byte count, and
+finiteness where the field asks for it.
+
+Use :func:`ndarray_field` in a message annotation::
+
+    ranges: ndarray_field(dtypes=("<f4", "<f8"), shape=(None,), allow_inf=True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import GetCoreSchemaHandler, GetJsonSchemaHandler
+from pydantic_core import PydanticCustomError, core_schema
+
+#: Every dtype string a shipsim array may carry, with its numpy dtype. A field narrows
+#: this set further. ``|u1`` and ``<u1`` both name one byte (numpy writes ``|u1``).
+WIRE_DTYPES: dict[str, np.dtype] = {
+    "<f4": np.dtype("<f4"),
+    "<f8": np.dtype("<f8"),
+    "|u1": np.dtype("u1"),
+    "<u1": np.dtype("u1"),
+    "<i4": np.dtype("<i4"),
+    "<u4": np.dtype("<u4"),
+}
+
+#: Default element budget of one array (a 3600-ray scan is 3600 elements).
+DEFAULT_MAX_ELEMENTS = 1_000_000
+
+
+@dataclass(frozen=True)
+class ArraySpec:
+    """What one array field accepts.
+
+    Parameters
+    ----------
+    dtypes : tuple of str
+        Allowed wire dtype strings (keys of :data:`WIRE_DTYPES`); the first is preferred.
+    shape : tuple of (int or None)
+        One entry per dimension; ``None`` is free, an int fixes that dimension's size.
+    max_elements : int
+        Largest number of elements accepted (guards against oversized payloads).
+    allow_inf : bool
+        Whether +/-inf may appear (e.g. LiDAR "no return"). NaN is never accepted for
+        floating-point arrays.
+    """
+
+    dtypes: tuple[str, ...]
+    shape: tuple[int | None, ...]
+    max_elements: int = DEFAULT_MAX_ELEMENTS
+    allow_inf: bool = False
+
+    def __post_init__(self) -> None:
+        unknown = [d for d in self.dtypes if d not in WIRE_DTYPES]
+        if unknown or not self.dtypes:
+            raise ValueError(f"unsupported dtypes {unknown or self.dtypes}")
+
+    # -- validation ----------------------------------------------------------------------
+    def _fail(self, reason: str) -> PydanticCustomError:
+        return PydanticCustomError("ndarray", "{reason}", {"reason": reason})
+
+    def _check_shape(self, shape: tuple[int, ...]) -> None:
+        if len(shape) != len(self.shape):
+            raise self._fail(f"expected {len(self.shape)} dimension(s), got {len(shape)}")
+        for i, (got, want) in enumerate(zip(shape, self.shape)):
+            if want is not None and got != want:
+                raise self._fail(f"dimension {i} must be {want}, got {got}")
+        if math.prod(shape) > self.max_elements:
+            raise self._fail(f"{math.prod(shape)} elements exceed the limit {self.max_elements}")
+
+    def _check_values(self, arr: np.ndarray) -> None:
+        if arr.dtype.kind == "f" and arr.size:
+            if self.allow_inf:
+                if np.isnan(arr).any():
+                    raise self._fail("NaN is not allowed")
+            elif not np.isfinite(arr).all():
+                raise self._fail("NaN or Inf is not allowed")
+
+    def from_wire(self, value: dict) -> np.ndarray:
+        """Build a read-only array from the wire map, or raise a validation error."""
+        if set(value) != {"dtype", "shape", "data"}:
+            raise self._fail("array map must have exactly the keys dtype, shape, data")
+        dtype_s, shape, data = value["dtype"], value["shape"], value["data"]
+        if not isinstance(dtype_s, str) or dtype_s not in self.dtypes:
+            raise self._fail(f"dtype must be one of {list(self.dtypes)}, got {dtype_s!r:.40}")
+        if not isinstance(shape, (list, tuple)) or not all(
+            type(n) is int and 0 <= n < 2**63 for n in shape
+        ):
+            raise self._fail("shape must be a list of non-negative integers")
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise self._fail("data must be msgpack bin (raw bytes)")
+        shape = tuple(shape)
+        self._check_shape(shape)
+        dtype = WIRE_DTYPES[dtype_s]
+        if len(data) != math.prod(shape) * dtype.itemsize:
+            raise self._fail(
+                f"data holds {len(data)} bytes, shape {list(shape)} of {dtype_s} needs "
+                f"{math.prod(shape) * dtype.itemsize}"
+            )
+        arr = np.frombuffer(bytes(data), dtype=dtype).reshape(shape)
+        self._check_values(arr)
+        return arr  # a view on immutable bytes: read-only
+
+    def from_python(self, value: np.ndarray) -> np.ndarray:
+        """Accept an ndarray built in Python: right dtype and shape; returns a read-only copy."""
+        wire = _wire_dtype(value.dtype)
+        if wire not in self.dtypes:
+            raise self._fail(f"dtype must be one of {list(self.dtypes)}, got {value.dtype.str}")
+        self._check_shape(value.shape)
+        self._check_values(value)
+        arr = np.array(value, dtype=WIRE_DTYPES[wire], copy=True, order="C")
+        arr.setflags(write=False)
+        return arr
+
+    def validate(self, value: Any) -> np.ndarray:
+        if isinstance(value, np.ndarray):
+            return self.from_python(value)
+        if isinstance(value, dict):
+            return self.from_wire(value)
+        raise self._fail(
+            f"expected an array map {{dtype, shape, data}}, got {type(value).__name__}"
+        )
+
+    # -- pydantic hooks ------------------------------------------------------------------
+    def __get_pydantic_core_schema__(
+        self, source: Any, handler: GetCoreSchemaHandler
+    ) -> core_schema.CoreSchema:
+        return core_schema.no_info_plain_validator_function(
+            self.validate,
+            serialization=core_schema.plain_serializer_function_ser_schema(to_wire),
+        )
+
+    def __get_pydantic_json_schema__(
+        self, schema: core_schema.CoreSchema, handler: GetJsonSchemaHandler
+    ) -> dict[str, Any]:
+        fixed = ", ".join("N" if n is None else str(n) for n in self.shape)
+        return {
+            "type": "object",
+            "description": (
+                f"numeric array, shape [{fixed}], at most {self.max_elements} elements; "
+                f"data is raw little-endian bytes (msgpack bin)"
+                + ("; +/-inf allowed, NaN never" if self.allow_inf else "; finite values")
+            ),
+            "properties": {
+                "dtype": {"enum": list(self.dtypes)},
+                "shape": {
+                    "type": "array",
+                    "items": {"type": "integer", "minimum": 0},
+                    "minItems": len(self.shape),
+                    "maxItems": len(self.shape),
+                },
+                "data": {"x-msgpack": "bin", "description": "raw little-endian bytes"},
+            },
+            "required": ["dtype", "shape", "data"],
+            "additionalProperties": False,
+        }
+
+
+def _wire_dtype(dtype: np.dtype) -> str:
+    """The wire string of a numpy dtype, little-endian, e.g. ``<f4`` or ``|u1``."""
+    if dtype.byteorder == ">":
+        dtype = dtype.newbyteorder("<")
+    return dtype.str
+
+
+def to_wire(arr: np.ndarray) -> dict[str, Any]:
+    """Encode an array as the wire map ``{dtype, shape, data}`` (little-endian bytes)."""
+    wire = _wire_dtype(arr.dtype)
+    if arr.dtype.byteorder == ">":
+        arr = arr.astype(WIRE_DTYPES[wire])
+    return {"dtype": wire, "shape": list(arr.shape), "data": arr.tobytes(order="C")}
+
+
+def ndarray_field(
+    dtypes: tuple[str, ...] = ("<f8",),
+    shape: tuple[int | None, ...] = (None,),
+    *,
+    max_elements: int = DEFAULT_MAX_ELEMENTS,
+    allow_inf: bool = False,
+) -> Any:
+    """An annotation for a numpy array message field (see :class:`ArraySpec`)."""
+    return Annotated[np.ndarray, ArraySpec(tuple(dtypes), tuple(shape), max_elements, allow_inf)]

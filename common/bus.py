@@ -1,0 +1,289 @@
+"""The shipsim bus: a Zenoh session with typed publishers and subscribers and a health endpoint.
+
+May touch: zenoh, the codec, the key module, logging. No physics, no algorithms.
+
+One :class:`Bus` per service process. It opens the session in the process that uses it
+(never across fork), declares the service's health queryable at once and its liveliness
+token when the service calls :meth:`Bus.announce` (after its subscribers exist, so whoever
+sees the token can rely on them). Typed subscribers decode and validate every payload; a
+payload that fails is counted, logged at a bounded rate and dropped, and the subscriber
+keeps serving. :meth:`Bus.close` undeclares everything and closes the session: call it (or
+use the bus as a context manager) so that the interpreter never hangs at exit.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import queue
+import threading
+import time
+from collections.abc import Callable
+from typing import Generic, TypeVar
+
+import zenoh
+
+from . import codec, keys
+from .messages import Health, Message
+from .ratelimit import RateLimitedLog
+from .zenoh_config import BusConfig
+
+M = TypeVar("M", bound=Message)
+
+_log_init = threading.Lock()
+_log_done = False
+
+
+def _init_zenoh_log() -> None:
+    global _log_done
+    with _log_init:
+        if not _log_done:
+            zenoh.init_log_from_env_or("error")
+            _log_done = True
+
+
+class Counters:
+    """Thread-safe message counters of one service (reported by its health queryable)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.received = 0
+        self.rejected = 0
+        self.published = 0
+        self.dropped = 0
+        self.last_error = ""
+
+    def add(self, name: str, n: int = 1) -> None:
+        with self._lock:
+            setattr(self, name, getattr(self, name) + n)
+
+    def error(self, message: str, counter: str | None = "rejected") -> None:
+        with self._lock:
+            if counter:
+                setattr(self, counter, getattr(self, counter) + 1)
+            self.last_error = message[:2000]
+
+    def snapshot(self) -> dict:
+        with self._lock:
+            return dict(received=self.received, rejected=self.rejected, published=self.published,
+                        dropped=self.dropped, last_error=self.last_error)
+
+
+class Publisher(Generic[M]):
+    """Publishes messages of one type on one key, with the message's encoding declared."""
+
+    def __init__(self, bus: Bus, key: str, message_type: type[M], *, block: bool, express: bool) -> None:
+        self.key = key
+        self.message_type = message_type
+        self._bus = bus
+        self._seq = 0
+        self._pub = bus.session.declare_publisher(
+            key,
+            encoding=zenoh.Encoding(codec.encoding_of(message_type)),
+            congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+            express=express,
+        )
+
+    def next_seq(self) -> int:
+        """The sequence number for the next message (0, 1, 2, ...)."""
+        seq, self._seq = self._seq, self._seq + 1
+        return seq
+
+    def put(self, message: M) -> None:
+        """Encode and publish ``message`` (it must be of this publisher's type)."""
+        if type(message) is not self.message_type:
+            raise TypeError(f"{self.key} publishes {self.message_type.__name__}, got {type(message).__name__}")
+        self._pub.put(codec.encode(message))
+        self._bus.counters.add("published")
+
+    def undeclare(self) -> None:
+        self._pub.undeclare()
+
+
+class MessageQueue(Generic[M]):
+    """Decoded messages of a subscription, consumed by the service's own thread."""
+
+    def __init__(self, maxsize: int) -> None:
+        self._q: queue.Queue = queue.Queue(maxsize)
+
+    def _offer(self, item) -> bool:
+        try:
+            self._q.put_nowait(item)
+            return True
+        except queue.Full:
+            return False
+
+    def get(self, timeout: float | None = None) -> tuple[str, M] | None:
+        """The next ``(key, message)``, or None after ``timeout`` seconds."""
+        try:
+            return self._q.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
+    def qsize(self) -> int:
+        return self._q.qsize()
+
+
+class Bus:
+    """A service's connection to the shipsim network.
+
+    Parameters
+    ----------
+    service : str
+        Service name (an id: ``[A-Za-z0-9_-]+``); keys its health and liveliness.
+    run : str
+        Run id: the namespace ``shipsim/<run>/``.
+    config : BusConfig, optional
+        How to join the network (default: a loopback peer with no endpoints).
+    log_interval : float
+        Minimum time between two logged rejections, s.
+    """
+
+    def __init__(self, service: str, run: str, config: BusConfig | None = None, *,
+                 log_interval: float = 5.0) -> None:
+        self.service = keys.check_id(service, "service name")
+        self.run = keys.check_id(run, "run id")
+        self.counters = Counters()
+        self.log = logging.getLogger(f"shipsim.{service}")
+        self._reject_log = RateLimitedLog(self.log, log_interval)
+        self._state = "starting"
+        #: Simulation time the service is at, s (the stamp of its health replies).
+        self.sim_time = 0.0
+        self._details: Callable[[], dict] = dict
+        self._started = time.monotonic()
+        self._declared: list = []
+        self._token = None
+        self._closed = False
+        _init_zenoh_log()
+        self.session = zenoh.open((config or BusConfig()).build())
+        self._health_key = keys.health(run, service)
+        self._declared.append(self.session.declare_queryable(self._health_key, self._on_health_query))
+
+    # -- state and health ----------------------------------------------------------------
+    def set_state(self, state: str) -> None:
+        """Set the state reported by health (``ok``, ``degraded``, ``failsafe``, ...)."""
+        self._state = state
+
+    def set_details(self, details: Callable[[], dict]) -> None:
+        """A function returning service-specific counters and flags for health."""
+        self._details = details
+
+    def health(self) -> Health:
+        """The current health message of this service."""
+        c = self.counters.snapshot()
+        details = {str(k)[:64]: v for k, v in list(self._details().items())[:64]}
+        return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
+                      uptime=time.monotonic() - self._started, details=details, **c)
+
+    def _on_health_query(self, query: zenoh.Query) -> None:
+        try:
+            query.reply(self._health_key, codec.encode(self.health()),
+                        encoding=zenoh.Encoding(codec.encoding_of(Health)))
+        except Exception as exc:  # a health reply must never take the service down
+            self.counters.error(f"health reply failed: {exc}", counter=None)
+
+    def announce(self) -> None:
+        """Declare the liveliness token ``svc/<name>/alive``: the service is ready."""
+        if self._token is None:
+            self._token = self.session.liveliness().declare_token(keys.alive(self.run, self.service))
+            if self._state == "starting":
+                self._state = "ok"
+
+    # -- publish / subscribe -------------------------------------------------------------
+    def publisher(self, key: str, message_type: type[M], *, block: bool = True,
+                  express: bool = True) -> Publisher[M]:
+        """A typed publisher. ``block=True`` (congestion control BLOCK) never drops."""
+        pub = Publisher(self, key, message_type, block=block, express=express)
+        self._declared.append(pub)
+        return pub
+
+    def _decoder(self, message_type: type[M] | None, check: Callable[[str, M], str | None] | None,
+                 deliver: Callable[[str, M], None]) -> Callable[[zenoh.Sample], None]:
+        def on_sample(sample: zenoh.Sample) -> None:
+            key = str(sample.key_expr)
+            try:
+                msg = codec.decode(sample.payload.to_bytes(), message_type)
+                reason = check(key, msg) if check else None
+                if reason:
+                    raise codec.DecodeError(reason, msg.SCHEMA)
+            except codec.DecodeError as err:
+                self.counters.error(f"{key}: {err.reason}")
+                self._reject_log(f"rejected payload on {key}: {err.reason}")
+                return
+            self.counters.add("received")
+            try:
+                deliver(key, msg)
+            except Exception as exc:  # a handler bug must not kill the Zenoh thread
+                self.counters.error(f"handler for {key} failed: {type(exc).__name__}: {exc}", counter=None)
+                self._reject_log(f"handler for {key} failed: {type(exc).__name__}: {exc}")
+        return on_sample
+
+    def subscribe(self, key: str, message_type: type[M] | None, handler: Callable[[str, M], None], *,
+                  check: Callable[[str, M], str | None] | None = None):
+        """Call ``handler(key, message)`` for every valid message on ``key``.
+
+        The handler runs on a Zenoh thread: it must be quick and must not call the Zenoh
+        API (hand work to a queue, or use :meth:`subscribe_queue`). ``check`` may return a
+        reason to reject an otherwise valid message (e.g. the wrong vessel id).
+        ``message_type`` None accepts any registered message; ``check(key, message)`` runs
+        after validation.
+        """
+        sub = self.session.declare_subscriber(key, self._decoder(message_type, check, handler))
+        self._declared.append(sub)
+        return sub
+
+    def subscribe_queue(self, key: str, message_type: type[M] | None, *, maxsize: int = 100_000,
+                        check: Callable[[str, M], str | None] | None = None) -> MessageQueue[M]:
+        """Valid messages on ``key`` as a :class:`MessageQueue` (drops counted when full)."""
+        q: MessageQueue[M] = MessageQueue(maxsize)
+
+        def deliver(k: str, msg: M) -> None:
+            if not q._offer((k, msg)):
+                self.counters.add("dropped")
+        self.subscribe(key, message_type, deliver, check=check)
+        return q
+
+    def watch_liveliness(self, key: str, handler: Callable[[str, bool], None]):
+        """Call ``handler(key, alive)`` as liveliness tokens under ``key`` appear and vanish
+        (history included: tokens already alive are reported at once)."""
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                handler(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+            except Exception as exc:
+                self.counters.error(f"liveliness handler failed: {exc}", counter=None)
+        sub = self.session.liveliness().declare_subscriber(key, on_sample, history=True)
+        self._declared.append(sub)
+        return sub
+
+    def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
+        """Query ``key`` and return the valid replies (invalid ones are counted as rejected)."""
+        out: list[M] = []
+        for reply in self.session.get(key, timeout=timeout):
+            if reply.ok is None:
+                continue
+            try:
+                out.append(codec.decode(reply.ok.payload.to_bytes(), message_type))
+            except codec.DecodeError as err:
+                self.counters.error(f"reply on {key}: {err.reason}")
+        return out
+
+    # -- lifetime ------------------------------------------------------------------------
+    def close(self) -> None:
+        """Undeclare everything and close the session (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        items = ([self._token] if self._token is not None else []) + self._declared[::-1]
+        for item in items:
+            try:
+                item.undeclare()
+            except Exception:
+                pass
+        self._declared.clear()
+        self.session.close()
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

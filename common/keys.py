@@ -1,0 +1,155 @@
+"""Every Zenoh key expression of shipsim, built from a run id and a vessel or service id.
+
+May touch: nothing but strings. This is the only place a key is spelled out; services call
+these functions and never format keys themselves (README "Key expressions" shows the table).
+
+All keys live under ``shipsim/<run>/`` so several runs share one Zenoh network. Ids match
+``[A-Za-z0-9_-]+`` (at most 64 characters): an id can never carry a Zenoh wildcard (``*``,
+``**``), a ``/``, a ``$`` or ``?``, so no id can widen a key to other runs or vessels.
+"""
+
+from __future__ import annotations
+
+import re
+
+ROOT = "shipsim"
+ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
+_ID_RE = re.compile(ID_PATTERN)
+
+
+class InvalidIdError(ValueError):
+    """An id that does not match ``[A-Za-z0-9_-]{1,64}``."""
+
+
+def check_id(value: str, what: str = "id") -> str:
+    """Return ``value`` if it is a valid run, vessel or service id, else raise.
+
+    Raises
+    ------
+    InvalidIdError
+        If ``value`` is not a str matching ``[A-Za-z0-9_-]{1,64}``.
+    """
+    if not isinstance(value, str) or not _ID_RE.match(value):
+        raise InvalidIdError(
+            f"{what} {value!r:.80} is invalid: use 1-64 characters from A-Z a-z 0-9 _ -"
+        )
+    return value
+
+
+def run_prefix(run: str) -> str:
+    """``shipsim/<run>``: the namespace of one run."""
+    return f"{ROOT}/{check_id(run, 'run id')}"
+
+
+def run_all(run: str) -> str:
+    """``shipsim/<run>/**``: every key of a run (recorder, viewer)."""
+    return f"{run_prefix(run)}/**"
+
+
+def _vessel(run: str, vid: str, topic: str) -> str:
+    return f"{run_prefix(run)}/vessel/{check_id(vid, 'vessel id')}/{topic}"
+
+
+def _vessel_any(run: str, topic: str) -> str:
+    return f"{run_prefix(run)}/vessel/*/{topic}"
+
+
+def state(run: str, vid: str) -> str:
+    """``shipsim/<run>/vessel/<vid>/state``: VesselState, dynamics -> all."""
+    return _vessel(run, vid, "state")
+
+
+def cmd(run: str, vid: str) -> str:
+    """``shipsim/<run>/vessel/<vid>/cmd``: ActuatorCommand, autonomy (or joystick, hardware) -> dynamics."""
+    return _vessel(run, vid, "cmd")
+
+
+def scan(run: str, vid: str) -> str:
+    """``shipsim/<run>/vessel/<vid>/scan``: LidarScan, lidar (or a real driver) -> autonomy."""
+    return _vessel(run, vid, "scan")
+
+
+def guidance(run: str, vid: str) -> str:
+    """``shipsim/<run>/vessel/<vid>/guidance``: Guidance, autonomy -> viewer, recorder."""
+    return _vessel(run, vid, "guidance")
+
+
+def clearance(run: str, vid: str) -> str:
+    """``shipsim/<run>/vessel/<vid>/clearance``: Clearance, world -> all."""
+    return _vessel(run, vid, "clearance")
+
+
+def contact(run: str, vid: str) -> str:
+    """``shipsim/<run>/vessel/<vid>/contact``: Contact events, world -> all."""
+    return _vessel(run, vid, "contact")
+
+
+def any_vessel(run: str, topic: str) -> str:
+    """``shipsim/<run>/vessel/*/<topic>``: one topic of every vessel (e.g. all states)."""
+    if topic not in VESSEL_TOPICS:
+        raise ValueError(f"unknown vessel topic {topic!r}; one of {VESSEL_TOPICS}")
+    return _vessel_any(run, topic)
+
+
+def geometry(run: str) -> str:
+    """``shipsim/<run>/world/geometry``: WorldGeometry, world queryable (and published once)."""
+    return f"{run_prefix(run)}/world/geometry"
+
+
+def mission(run: str, vid: str) -> str:
+    """``shipsim/<run>/mission/<vid>``: Mission of one vessel, world -> autonomy."""
+    return f"{run_prefix(run)}/mission/{check_id(vid, 'vessel id')}"
+
+
+def tick(run: str) -> str:
+    """``shipsim/<run>/clock/tick``: Tick, clock -> lockstep participants."""
+    return f"{run_prefix(run)}/clock/tick"
+
+
+def done(run: str, service: str) -> str:
+    """``shipsim/<run>/clock/done/<svc>``: StepDone, one participant -> clock."""
+    return f"{run_prefix(run)}/clock/done/{check_id(service, 'service name')}"
+
+
+def done_any(run: str) -> str:
+    """``shipsim/<run>/clock/done/*``: StepDone of every participant (the clock listens here)."""
+    return f"{run_prefix(run)}/clock/done/*"
+
+
+def health(run: str, service: str) -> str:
+    """``shipsim/<run>/svc/<name>/health``: Health queryable of one service."""
+    return f"{run_prefix(run)}/svc/{check_id(service, 'service name')}/health"
+
+
+def alive(run: str, service: str) -> str:
+    """``shipsim/<run>/svc/<name>/alive``: liveliness token of one service."""
+    return f"{run_prefix(run)}/svc/{check_id(service, 'service name')}/alive"
+
+
+def alive_any(run: str) -> str:
+    """``shipsim/<run>/svc/*/alive``: liveliness of every service of a run."""
+    return f"{run_prefix(run)}/svc/*/alive"
+
+
+def health_any(run: str) -> str:
+    """``shipsim/<run>/svc/*/health``: query the health of every service at once."""
+    return f"{run_prefix(run)}/svc/*/health"
+
+
+def service_of_alive_key(key: str) -> str | None:
+    """The service name in a liveliness key ``shipsim/<run>/svc/<name>/alive``, else None."""
+    parts = key.split("/")
+    if len(parts) == 5 and parts[0] == ROOT and parts[2] == "svc" and parts[4] == "alive":
+        return parts[3]
+    return None
+
+
+def service_of_done_key(key: str) -> str | None:
+    """The service name in ``shipsim/<run>/clock/done/<svc>``, else None."""
+    parts = key.split("/")
+    if len(parts) == 5 and parts[0] == ROOT and parts[2:4] == ["clock", "done"]:
+        return parts[4]
+    return None
+
+
+VESSEL_TOPICS = ("state", "cmd", "scan", "guidance", "clearance", "contact")

@@ -1,0 +1,104 @@
+"""The lockstep clock protocol (design contract, "Time").
+
+May touch: the bus (for :class:`Participant`); :class:`StepBarrier` is pure.
+
+The clock publishes ``Tick{step k, t_k, dt}`` on ``clock/tick``; every participant computes
+its part of step k and publishes ``StepDone{service, step k}`` on ``clock/done/<service>``;
+the clock sends k+1 only when every participant named on its command line is done with k.
+A participant that misses a step within the step timeout, or whose liveliness token
+vanishes, ends the run with an error naming it.
+
+Duplicates are harmless by construction: the clock re-sends tick k while it waits (so a
+tick sent before a subscriber was matched is not lost), and a participant that sees a tick
+it already finished only re-publishes its StepDone.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Iterable
+
+from . import keys
+from .bus import Bus
+from .messages import StepDone, Tick
+
+
+class StepBarrier:
+    """Who has finished the current step (pure bookkeeping, no I/O).
+
+    Parameters
+    ----------
+    participants : iterable of str
+        Names of every participant the clock waits for.
+    """
+
+    def __init__(self, participants: Iterable[str]) -> None:
+        self.participants = tuple(dict.fromkeys(participants))
+        if not self.participants:
+            raise ValueError("a lockstep run needs at least one participant")
+        self.step = -1
+        self._done: set[str] = set()
+
+    def begin(self, step: int) -> None:
+        """Start waiting for ``step``."""
+        self.step = step
+        self._done = set()
+
+    def mark_done(self, service: str, step: int) -> bool:
+        """Record a StepDone; True if it completed a participant's current step."""
+        if step != self.step or service not in self.participants or service in self._done:
+            return False
+        self._done.add(service)
+        return True
+
+    def missing(self) -> list[str]:
+        """Participants not yet done with the current step, in their given order."""
+        return [p for p in self.participants if p not in self._done]
+
+    @property
+    def complete(self) -> bool:
+        return len(self._done) == len(self.participants)
+
+
+class Participant:
+    """Runs a service's step function once per tick and reports done.
+
+    Parameters
+    ----------
+    bus : Bus
+        The service's bus; its service name is the participant name.
+    on_tick : callable
+        ``on_tick(tick)`` computes step ``tick.step`` (it may publish on the bus).
+    """
+
+    def __init__(self, bus: Bus, on_tick: Callable[[Tick], None]) -> None:
+        self.bus = bus
+        self.on_tick = on_tick
+        self.last_step = -1
+        self._ticks = bus.subscribe_queue(keys.tick(bus.run), Tick)
+        self._done = bus.publisher(keys.done(bus.run, bus.service), StepDone)
+
+    def _report(self, tick: Tick) -> None:
+        self._done.put(StepDone(stamp=tick.t, seq=self._done.next_seq(), service=self.bus.service,
+                                step=tick.step))
+
+    def serve_one(self, timeout: float) -> bool:
+        """Handle at most one tick; False if none arrived within ``timeout`` seconds."""
+        item = self._ticks.get(timeout)
+        if item is None:
+            return False
+        tick = item[1]
+        if tick.step <= self.last_step:  # a re-sent tick: say again that it is done
+            if tick.step == self.last_step:
+                self._report(tick)
+            return True
+        self.bus.sim_time = tick.t
+        self.on_tick(tick)
+        self.last_step = tick.step
+        self._report(tick)
+        return True
+
+    def serve(self, stop: threading.Event, poll: float = 0.2) -> None:
+        """Serve ticks until ``stop`` is set."""
+        while not stop.is_set():
+            self.serve_one(poll)

@@ -1,0 +1,390 @@
+"""The message contract: one pydantic v2 model per message.
+
+May touch: pydantic, numpy (through :mod:`.arrays`). No Zenoh, no files.
+
+Every payload is a msgpack map with ``schema`` (``shipsim.<Name>/<version>``, written and
+checked by :mod:`.codec`), ``stamp`` (simulation time, s), ``seq`` (per-publisher message
+counter) and the message's own fields. SI units throughout, angles in radians; the world
+frame is NED (x north, y east, z down; heading psi from north, clockwise) and the body frame
+x forward, y starboard, z down (design contract, "Frames and units").
+
+Models are strict: no string-to-number coercion, no extra fields, no NaN, no Inf unless a
+field says so. Use :data:`REGISTRY` to map a schema name to its model.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, ClassVar, Literal, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+
+from .arrays import ndarray_field
+from .keys import ID_PATTERN
+
+Id = Annotated[str, StringConstraints(pattern=ID_PATTERN)]
+ShortText = Annotated[str, StringConstraints(max_length=200)]
+UInt64 = Annotated[int, Field(ge=0, le=2**64 - 1)]
+Count = Annotated[int, Field(ge=0, le=2**63 - 1)]
+
+
+class _Strict(BaseModel):
+    """Shared configuration: strict types, extra fields rejected, finite floats, immutable."""
+
+    model_config = ConfigDict(
+        strict=True,
+        extra="forbid",
+        allow_inf_nan=False,
+        frozen=True,
+        arbitrary_types_allowed=True,
+        use_attribute_docstrings=True,
+    )
+
+    def __eq__(self, other: object) -> bool:  # arrays compare by value
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(_equal(getattr(self, f), getattr(other, f)) for f in type(self).model_fields)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def _equal(a: Any, b: Any) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (
+            isinstance(a, np.ndarray)
+            and isinstance(b, np.ndarray)
+            and a.dtype == b.dtype
+            and a.shape == b.shape
+            and bool(np.array_equal(a, b))
+        )
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+class Message(_Strict):
+    """Base of every message: the header fields."""
+
+    SCHEMA: ClassVar[str] = ""
+
+    stamp: float = Field(ge=0.0)
+    """Simulation time of the content, s (lockstep: the tick's t; realtime: since run start)."""
+    seq: UInt64 = 0
+    """Per-publisher message counter, starts at 0."""
+
+
+# --------------------------------------------------------------------------- clock
+
+
+class Tick(Message):
+    """Lockstep clock tick k: participants compute step k, then report StepDone."""
+
+    SCHEMA: ClassVar[str] = "shipsim.Tick/1"
+    step: Count
+    """Step index k, from 0."""
+    t: float = Field(ge=0.0)
+    """Simulation time t_k at the start of the step, s."""
+    dt: float = Field(gt=0.0, le=3600.0)
+    """Control period: the step covers [t_k, t_k + dt), s."""
+
+
+class StepDone(Message):
+    """A participant finished lockstep step ``step`` (published on its own done key)."""
+
+    SCHEMA: ClassVar[str] = "shipsim.StepDone/1"
+    service: Id
+    """Name of the participant that is done."""
+    step: Count
+    """Step index it finished."""
+
+
+# --------------------------------------------------------------------------- actuators
+
+
+class RudderShaft(_Strict):
+    """Rudder-and-propeller actuators of an MMG ship (ONRT, KVLCC2), twin units lumped.
+
+    Positive rudder angle turns the ship to starboard (psi increasing).
+    """
+
+    kind: Literal["rudder_shaft"] = "rudder_shaft"
+    rudder_angle: float = Field(ge=-np.pi, le=np.pi)
+    """Rudder angle, rad, positive turns to starboard."""
+    shaft_speed: float = Field(ge=-1e4, le=1e4)
+    """Propeller shaft speed, rad/s (n = shaft_speed / 2 pi rev/s; 538 rpm = 56.34 rad/s)."""
+
+
+class TwinShaft(_Strict):
+    """Two independently driven propellers, no rudder (Otter USV)."""
+
+    kind: Literal["twin_shaft"] = "twin_shaft"
+    shaft_speed_port: float = Field(ge=-1e4, le=1e4)
+    """Port propeller shaft speed, rad/s."""
+    shaft_speed_starboard: float = Field(ge=-1e4, le=1e4)
+    """Starboard propeller shaft speed, rad/s."""
+
+
+Actuators = Annotated[Union[RudderShaft, TwinShaft], Field(discriminator="kind")]
+
+
+class ActuatorCommand(Message):
+    """Command to one vessel's actuators (autonomy, joystick or hardware -> dynamics).
+
+    Values beyond the vessel's physical range are saturated by the dynamics (and counted).
+    """
+
+    SCHEMA: ClassVar[str] = "shipsim.ActuatorCommand/1"
+    vessel_id: Id
+    """Vessel the command is for."""
+    actuators: Actuators
+    """Commanded actuator values; the kind must match the vessel's actuators."""
+
+
+class VesselState(Message):
+    """Pose eta = (x, y, z, phi, theta, psi) in NED, velocity nu = (u, v, w, p, q, r) in the
+    body frame, and the actual actuator states. DOFs a model lacks are 0."""
+
+    SCHEMA: ClassVar[str] = "shipsim.VesselState/1"
+    vessel_id: Id
+    """Vessel this state belongs to."""
+    kind: Id
+    """Vessel model, e.g. ``onrt``, ``otter``, ``kvlcc2``."""
+    x: float
+    """North position, m."""
+    y: float
+    """East position, m."""
+    z: float = 0.0
+    """Down position (heave), m."""
+    phi: float = 0.0
+    """Roll angle, rad."""
+    theta: float = 0.0
+    """Pitch angle, rad."""
+    psi: float
+    """Heading from north, clockwise, rad, wrapped to (-pi, pi]."""
+    u: float = 0.0
+    """Surge velocity, m/s."""
+    v: float = 0.0
+    """Sway velocity (to starboard), m/s."""
+    w: float = 0.0
+    """Heave velocity (down), m/s."""
+    p: float = 0.0
+    """Roll rate, rad/s."""
+    q: float = 0.0
+    """Pitch rate, rad/s."""
+    r: float = 0.0
+    """Yaw rate, rad/s."""
+    actuators: Actuators
+    """Actual actuator states (after servo, lag and saturation)."""
+
+
+# --------------------------------------------------------------------------- sensing
+
+
+class LidarScan(Message):
+    """A 2-D LiDAR scan, LaserScan-like (paper eqs. (10)-(11)).
+
+    Ray k points at bearing ``angle_first + k * angle_increment`` in the body frame, from the
+    bow, positive to starboard; ``angle_first`` = fov/2 and ``angle_increment`` = -R. A ray
+    with no return is +inf; NaN is never valid.
+    """
+
+    SCHEMA: ClassVar[str] = "shipsim.LidarScan/1"
+    vessel_id: Id
+    """Vessel carrying the sensor."""
+    angle_first: float = Field(ge=-2 * np.pi, le=2 * np.pi)
+    """Bearing of ray 0 in the body frame, rad (fov/2)."""
+    angle_increment: float = Field(ge=-2 * np.pi, le=2 * np.pi)
+    """Bearing step between rays, rad (-R: rays sweep from starboard-positive down)."""
+    range_min: float = Field(ge=0.0)
+    """Shortest range the sensor reports, m."""
+    range_max: float = Field(gt=0.0)
+    """Longest range the sensor reports, m; farther or no return is +inf."""
+    ranges: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000, allow_inf=True)
+    """Range per ray, m; +inf where a ray has no return."""
+
+
+# --------------------------------------------------------------------------- world
+
+
+class Point2(_Strict):
+    """A point in the horizontal plane of the world frame."""
+
+    x: float
+    """North, m."""
+    y: float
+    """East, m."""
+
+
+class Mission(Message):
+    """Waypoints and final goal of one vessel (world -> autonomy)."""
+
+    SCHEMA: ClassVar[str] = "shipsim.Mission/1"
+    vessel_id: Id
+    """Vessel the mission is for."""
+    waypoints: ndarray_field(("<f8",), (None, 2), max_elements=20_000)
+    """Intermediate waypoints in order, rows (x north, y east), m; may be empty."""
+    goal: Point2
+    """Final goal, m."""
+    acceptance_radius: float = Field(gt=0.0)
+    """A waypoint counts as reached within this distance, m."""
+
+
+class PolygonObstacle(_Strict):
+    """A simple polygon obstacle (walls and coastlines arrive already thickened)."""
+
+    shape: Literal["polygon"] = "polygon"
+    id: Id
+    """Obstacle id, unique within the world."""
+    vertices: ndarray_field(("<f8",), (None, 2), max_elements=200_000)
+    """Exterior ring, rows (x north, y east), m, without repeating the first vertex."""
+
+
+class CircleObstacle(_Strict):
+    """A circular obstacle (kept exact for the LiDAR)."""
+
+    shape: Literal["circle"] = "circle"
+    id: Id
+    """Obstacle id, unique within the world."""
+    center: Point2
+    """Centre, m."""
+    radius: float = Field(gt=0.0)
+    """Radius, m."""
+
+
+Obstacle = Annotated[Union[PolygonObstacle, CircleObstacle], Field(discriminator="shape")]
+
+
+class WorldGeometry(Message):
+    """The static obstacles of the world and its bounds (world queryable, published once)."""
+
+    SCHEMA: ClassVar[str] = "shipsim.WorldGeometry/1"
+    obstacles: list[Obstacle] = Field(max_length=100_000)
+    """All obstacles."""
+    x_min: float
+    """Southern bound of the area, m."""
+    x_max: float
+    """Northern bound of the area, m."""
+    y_min: float
+    """Western bound of the area, m."""
+    y_max: float
+    """Eastern bound of the area, m."""
+
+
+class Clearance(Message):
+    """Ground-truth clearance of one vessel's hull footprint (world -> all)."""
+
+    SCHEMA: ClassVar[str] = "shipsim.Clearance/1"
+    vessel_id: Id
+    """Vessel judged."""
+    min_clearance: float = Field(ge=0.0, allow_inf_nan=True)
+    """Distance from the hull footprint to the nearest obstacle or vessel, m (0 in contact,
+    +inf when there is nothing)."""
+    nearest_id: Annotated[str, StringConstraints(max_length=64)] = ""
+    """Id of the nearest obstacle or vessel, empty when there is none."""
+    in_contact: bool = False
+    """True while the footprint touches or overlaps something."""
+    contacts: Count = 0
+    """Number of contact events of this vessel so far."""
+
+
+class Contact(Message):
+    """A contact event: the hull footprint began or ended touching something (world -> all)."""
+
+    SCHEMA: ClassVar[str] = "shipsim.Contact/1"
+    vessel_id: Id
+    """Vessel in contact."""
+    other_id: Id
+    """Obstacle or vessel touched."""
+    other_kind: Literal["obstacle", "vessel"]
+    """What was touched."""
+    event: Literal["begin", "end"]
+    """Whether contact begins or ends."""
+    point: Point2
+    """A point of the contact (on the footprint), m."""
+    depth: float = Field(ge=0.0)
+    """Penetration depth, m (0 when merely touching or at the end)."""
+
+
+# --------------------------------------------------------------------------- autonomy
+
+
+class Guidance(Message):
+    """What the planner decided in one step and why (autonomy -> viewer, recorder).
+
+    The arrays are per LiDAR bearing of the scan the decision used.
+    """
+
+    SCHEMA: ClassVar[str] = "shipsim.Guidance/1"
+    vessel_id: Id
+    """Vessel guided."""
+    planner: Id
+    """Planner name, e.g. ``paper``."""
+    mode: Literal["goal", "avoid", "hold", "stop", "complete"]
+    """goal: heading straight to the goal; avoid: steering by the cost function; hold:
+    stale scan, holding psi_d; stop: stopped (stale scan or no state); complete: mission done."""
+    psi: float
+    """Current heading, rad."""
+    psi_goal: float
+    """Bearing from the vessel to the active waypoint, world frame, rad."""
+    psi_d: float
+    """Desired heading chosen, rad."""
+    active_waypoint: Count
+    """Index of the active waypoint (the goal is index = number of waypoints)."""
+    distance_to_waypoint: float = Field(ge=0.0)
+    """Distance to the active waypoint, m."""
+    r_avoid: float = Field(gt=0.0)
+    """Avoidance radius in use, m."""
+    bearings: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000)
+    """Body-frame bearing of each ray, rad."""
+    zones: ndarray_field(("|u1",), (None,), max_elements=100_000)
+    """Zone per bearing: 0 safe, 1 obstacle, 2 extra danger (ez+ / ez-)."""
+    costs: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000, allow_inf=True)
+    """Total cost C_T per bearing; +inf where the bearing is not safe."""
+
+
+# --------------------------------------------------------------------------- services
+
+
+class Health(Message):
+    """A service's health (reply of its health queryable)."""
+
+    SCHEMA: ClassVar[str] = "shipsim.Health/1"
+    service: Id
+    """Service name."""
+    state: Literal["starting", "ok", "degraded", "failsafe", "stopping", "error"]
+    """Overall state."""
+    pid: Count
+    """Operating-system process id."""
+    uptime: float = Field(ge=0.0)
+    """Wall-clock time since the service started, s."""
+    received: Count
+    """Valid messages received."""
+    rejected: Count
+    """Payloads rejected (malformed, wrong schema, failed validation)."""
+    published: Count
+    """Messages published."""
+    dropped: Count = 0
+    """Valid messages dropped because a local queue was full."""
+    last_error: Annotated[str, StringConstraints(max_length=2000)] = ""
+    """The most recent rejection or error, empty if none."""
+    details: dict[Annotated[str, StringConstraints(max_length=64)], Union[bool, int, float, ShortText]] = Field(
+        default_factory=dict, max_length=64
+    )
+    """Service-specific counters and flags (e.g. ``failsafe``, ``saturated``)."""
+
+
+#: Every message, by schema name. The codec only decodes what is listed here.
+MESSAGES: tuple[type[Message], ...] = (
+    Tick,
+    StepDone,
+    VesselState,
+    ActuatorCommand,
+    LidarScan,
+    Mission,
+    WorldGeometry,
+    Guidance,
+    Clearance,
+    Contact,
+    Health,
+)
+REGISTRY: dict[str, type[Message]] = {m.SCHEMA: m for m in MESSAGES}

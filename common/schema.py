@@ -1,0 +1,46 @@
+"""JSON Schema of every message, for users of other languages.
+
+May touch: the message models; :func:`write_schemas` writes into the folder it is given.
+
+Each schema describes the msgpack map of one message as a JSON Schema (draft 2020-12):
+``schema`` is a constant (``shipsim.<Name>/<v>``); array fields are objects
+``{dtype, shape, data}`` whose ``data`` carries the keyword ``"x-msgpack": "bin"``
+(raw bytes have no JSON type: a validator in another language maps the keyword to its
+byte-array type, as ``tests/node`` does).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .messages import MESSAGES, Message
+
+DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+
+def json_schema(message_type: type[Message]) -> dict:
+    """The JSON Schema of one message's payload map."""
+    schema = message_type.model_json_schema(mode="validation")
+    schema["properties"] = {"schema": {"const": message_type.SCHEMA, "description": "schema name/version"},
+                            **schema["properties"]}
+    schema["required"] = ["schema", *schema.get("required", [])]
+    schema["title"] = message_type.SCHEMA
+    schema["$id"] = schema_filename(message_type)
+    return {"$schema": DIALECT, **schema}
+
+
+def schema_filename(message_type: type[Message]) -> str:
+    """File name of a message's schema, e.g. ``shipsim.LidarScan.v1.schema.json``."""
+    return f"{message_type.SCHEMA.replace('/', '.v')}.schema.json"
+
+
+def write_schemas(out: Path) -> list[Path]:
+    """Write one ``<schema>.schema.json`` per message into ``out``; returns the paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for m in MESSAGES:
+        path = out / schema_filename(m)
+        path.write_text(json.dumps(json_schema(m), indent=2, sort_keys=False) + "\n")
+        paths.append(path)
+    return paths

@@ -1,0 +1,158 @@
+"""Start a set of processes, watch them, stop them all cleanly.
+
+May touch: subprocess, signals, the run folder (logs/, services.json). Imports no service.
+
+Each process runs in its own session (process group) with stdout and stderr in
+``logs/<name>.log``; ``services.json`` (name -> pid, host) is rewritten at every start. The
+first process to end decides the outcome: the *main* process's exit status, or, if another
+process ends first, a failure naming it. :meth:`Launcher.stop` sends SIGTERM to every group,
+waits a grace period, then SIGKILLs what is left, so no process outlives the launcher.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass
+class ProcessSpec:
+    """One process to start.
+
+    Parameters
+    ----------
+    name : str
+        Name in logs and services.json.
+    argv : list of str
+        Command line; ``python -m ...`` entries should use :data:`sys.executable`.
+    env : dict, optional
+        Extra environment variables.
+    """
+
+    name: str
+    argv: list[str]
+    env: dict[str, str] = field(default_factory=dict)
+
+
+def python_module(module: str, *args: str) -> list[str]:
+    """``[sys.executable, "-m", module, *args]``: start a service by its entry point."""
+    return [sys.executable, "-m", module, *args]
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port on ``host`` that was free a moment ago."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def wait_for_port(host: str, port: int, timeout: float) -> bool:
+    """True once ``host:port`` accepts a TCP connection, False after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            with socket.create_connection((host, port), timeout=0.2):
+                return True
+        except OSError:
+            time.sleep(0.02)
+    return False
+
+
+class ProcessFailure(RuntimeError):
+    """A supervised process ended when it should not have."""
+
+
+class Launcher:
+    """Starts processes and stops them all.
+
+    Parameters
+    ----------
+    run_dir : Path
+        Run folder; logs go to ``run_dir/logs``.
+    grace : float
+        Time between SIGTERM and SIGKILL when stopping, s.
+    """
+
+    def __init__(self, run_dir: Path, grace: float = 5.0) -> None:
+        self.run_dir = Path(run_dir)
+        self.log_dir = self.run_dir / "logs"
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.grace = grace
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._logs: list = []
+
+    def start(self, spec: ProcessSpec) -> subprocess.Popen:
+        """Start one process (its own process group, output to its log)."""
+        if spec.name in self.procs:
+            raise ValueError(f"process {spec.name!r} already started")
+        log = open(self.log_dir / f"{spec.name}.log", "ab")
+        self._logs.append(log)
+        env = {**os.environ, **spec.env, "PYTHONUNBUFFERED": "1"}
+        proc = subprocess.Popen(spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                env=env, start_new_session=True)
+        self.procs[spec.name] = proc
+        self._write_services()
+        return proc
+
+    def _write_services(self) -> None:
+        host = socket.gethostname()
+        table = {name: {"pid": p.pid, "host": host} for name, p in self.procs.items()}
+        tmp = self.run_dir / "services.json.tmp"
+        tmp.write_text(json.dumps(table, indent=2) + "\n")
+        tmp.replace(self.run_dir / "services.json")
+
+    def wait(self, main: str, stop=None, poll: float = 0.05) -> int:
+        """Wait until ``main`` ends (its status) or another process ends first (raise).
+
+        ``stop`` (a threading.Event) ends the wait early; the status is then 130.
+        """
+        while True:
+            for name, proc in self.procs.items():
+                code = proc.poll()
+                if code is None:
+                    continue
+                if name == main:
+                    return code
+                raise ProcessFailure(f"{name} exited with status {code} (see logs/{name}.log)")
+            if stop is not None and stop.wait(poll):
+                return 130
+            if stop is None:
+                time.sleep(poll)
+
+    def stop(self) -> None:
+        """SIGTERM every process group, wait up to the grace period, SIGKILL the rest."""
+        for proc in reversed(list(self.procs.values())):
+            if proc.poll() is None:
+                _signal_group(proc, signal.SIGTERM)
+        deadline = time.monotonic() + self.grace
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        for proc in self.procs.values():
+            _signal_group(proc, signal.SIGKILL)  # also reaps grandchildren left in the group
+            proc.wait()
+        for log in self._logs:
+            log.close()
+        self._logs.clear()
+
+    def __enter__(self) -> Launcher:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass

@@ -1,0 +1,38 @@
+"""The Zenoh router of a shipsim network: a Python session in router mode (no zenohd here).
+
+May touch: the bus (for its health queryable and liveliness token).
+
+``python -m shipsim.deploy.router --listen tcp/127.0.0.1:7447`` routes until SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from shipsim.common.bus import Bus
+from shipsim.common.service import setup_logging, stop_event
+from shipsim.common.zenoh_config import DEFAULT_ROUTER_ENDPOINT, add_bus_arguments, bus_config_from_args
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m shipsim.deploy.router",
+                                description=f"Zenoh router for shipsim (default listen {DEFAULT_ROUTER_ENDPOINT}).")
+    p.add_argument("--run", default="shipsim", help="run id whose svc/router/health this router serves")
+    p.add_argument("--log-level", default="INFO")
+    add_bus_arguments(p, default_mode="router")
+    args = p.parse_args(argv)
+    log = setup_logging("router", args.log_level)
+    stop = stop_event()
+    config = bus_config_from_args(args)
+    bus = Bus("router", args.run, config)
+    try:
+        bus.announce()
+        log.info("routing on %s", ", ".join(config.listen or [DEFAULT_ROUTER_ENDPOINT]))
+        stop.wait()
+    finally:
+        bus.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

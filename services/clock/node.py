@@ -1,0 +1,195 @@
+"""The lockstep clock process: ticks k = 0, 1, ... once every participant is done.
+
+May touch: the bus, the lockstep protocol, argparse, a summary file named on the command line.
+
+Exit status: 0 when the requested steps are done (or on SIGINT/SIGTERM), 3 when a
+participant never comes up, misses a step within the step timeout, or dies; the error
+names it. 2 for bad usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+
+from shipsim.common import keys
+from shipsim.common.bus import Bus
+from shipsim.common.lockstep import StepBarrier
+from shipsim.common.messages import StepDone, Tick
+from shipsim.common.service import EXIT_INFRA, setup_logging, stop_event
+from shipsim.common.zenoh_config import add_bus_arguments, bus_config_from_args
+
+
+class LockstepFailure(RuntimeError):
+    """The run cannot go on: the message names the participant at fault."""
+
+
+def _done_matches_key(key: str, msg: StepDone) -> str | None:
+    if keys.service_of_done_key(key) != msg.service:
+        return f"StepDone of {msg.service!r} published on another service's key"
+    return None
+
+
+class Clock:
+    """Drives one lockstep run over a bus.
+
+    Parameters
+    ----------
+    bus : Bus
+        The clock's bus (service name ``clock``).
+    participants : list of str
+        Services that must report every step.
+    dt : float
+        Control period, s.
+    step_timeout : float
+        Longest wait for all StepDone of one step, s.
+    start_timeout : float
+        Longest wait for every participant's liveliness token, s.
+    resend : float
+        Re-send the current tick after this long without progress, s.
+    """
+
+    def __init__(self, bus: Bus, participants: list[str], dt: float, *, step_timeout: float = 5.0,
+                 start_timeout: float = 30.0, resend: float = 0.5) -> None:
+        self.bus = bus
+        self.barrier = StepBarrier(participants)
+        self.dt = dt
+        self.step_timeout = step_timeout
+        self.start_timeout = start_timeout
+        self.resend = resend
+        self.step = 0
+        self._lock = threading.Lock()
+        self._alive: set[str] = set()
+        self._lost: list[str] = []
+        bus.watch_liveliness(keys.alive_any(bus.run), self._on_alive)
+        self._done = bus.subscribe_queue(keys.done_any(bus.run), StepDone, check=_done_matches_key)
+        self._tick = bus.publisher(keys.tick(bus.run), Tick)
+        bus.set_details(lambda: {"step": self.step, "t": self.step * self.dt,
+                                 "waiting_for": ",".join(self.barrier.missing())[:200]})
+
+    def _on_alive(self, key: str, alive: bool) -> None:
+        name = keys.service_of_alive_key(key)
+        if name not in self.barrier.participants:
+            return
+        with self._lock:
+            if alive:
+                self._alive.add(name)
+            elif name in self._alive:
+                self._alive.discard(name)
+                self._lost.append(name)
+
+    def _check_lost(self) -> None:
+        with self._lock:
+            lost = list(self._lost)
+        if lost:
+            raise LockstepFailure(f"participant {', '.join(lost)} died (liveliness lost) at step {self.step}")
+
+    def wait_for_participants(self, stop: threading.Event) -> bool:
+        """Block until every participant is alive; False if stopped first."""
+        deadline = time.monotonic() + self.start_timeout
+        while True:
+            with self._lock:
+                missing = [p for p in self.barrier.participants if p not in self._alive]
+            if not missing:
+                return True
+            if stop.is_set():
+                return False
+            if time.monotonic() > deadline:
+                raise LockstepFailure(
+                    f"participant {', '.join(missing)} did not come up within {self.start_timeout:g} s")
+            time.sleep(0.01)
+
+    def run_step(self, stop: threading.Event) -> bool:
+        """Send tick ``self.step`` and wait until all are done; False if stopped."""
+        k = self.step
+        t = k * self.dt
+        tick = Tick(stamp=t, seq=self._tick.next_seq(), step=k, t=t, dt=self.dt)
+        self.barrier.begin(k)
+        self.bus.sim_time = t
+        self._tick.put(tick)
+        start = last_send = time.monotonic()
+        while not self.barrier.complete:
+            if stop.is_set():
+                return False
+            self._check_lost()
+            now = time.monotonic()
+            if now - start > self.step_timeout:
+                raise LockstepFailure(
+                    f"lockstep timeout at step {k} (t = {t:.3f} s): no StepDone from "
+                    f"{', '.join(self.barrier.missing())} within {self.step_timeout:g} s")
+            if now - last_send >= self.resend:
+                self._tick.put(tick)
+                last_send = now
+            item = self._done.get(timeout=max(0.0, min(self.resend - (now - last_send),
+                                                       self.step_timeout - (now - start))) + 1e-3)
+            if item is not None:
+                self.barrier.mark_done(item[1].service, item[1].step)
+        self.step = k + 1
+        return True
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.clock",
+        description="Lockstep clock: publishes Tick k+1 only when every participant reported StepDone k.",
+    )
+    p.add_argument("--run", required=True, help="run id (namespace shipsim/<run>/)")
+    p.add_argument("--participant", action="append", required=True, metavar="NAME",
+                   help="service that must report every step (repeatable)")
+    p.add_argument("--dt", type=float, default=0.1, help="control period, s (default %(default)s)")
+    p.add_argument("--steps", type=int, default=None, help="stop after this many steps (default: run until stopped)")
+    p.add_argument("--step-timeout", type=float, default=5.0,
+                   help="end the run (exit 3) if a step is not done within this, s (default %(default)s)")
+    p.add_argument("--start-timeout", type=float, default=30.0,
+                   help="longest wait for every participant to come up, s (default %(default)s)")
+    p.add_argument("--resend", type=float, default=0.5,
+                   help="re-send the current tick after this long without progress, s (default %(default)s)")
+    p.add_argument("--summary", type=Path, default=None, help="write a JSON summary of the run here")
+    p.add_argument("--log-level", default="INFO")
+    add_bus_arguments(p)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.dt <= 0 or (args.steps is not None and args.steps < 0):
+        print("clock: --dt must be > 0 and --steps >= 0", file=sys.stderr)
+        return 2
+    log = setup_logging("clock", args.log_level)
+    stop = stop_event()
+    summary = {"participants": args.participant, "dt": args.dt, "outcome": "stopped", "error": ""}
+    status = 0
+    bus = Bus("clock", args.run, bus_config_from_args(args))
+    try:
+        clock = Clock(bus, args.participant, args.dt, step_timeout=args.step_timeout,
+                      start_timeout=args.start_timeout, resend=args.resend)
+        bus.announce()
+        t0 = time.perf_counter()
+        try:
+            if clock.wait_for_participants(stop):
+                log.info("all %d participants alive; ticking", len(args.participant))
+                t0 = time.perf_counter()
+                while args.steps is None or clock.step < args.steps:
+                    if not clock.run_step(stop):
+                        break
+                else:
+                    summary["outcome"] = "completed"
+        except LockstepFailure as exc:
+            log.error("%s", exc)
+            bus.set_state("error")
+            summary.update(outcome="error", error=str(exc))
+            status = EXIT_INFRA
+        wall = time.perf_counter() - t0
+        sim = clock.step * args.dt
+        summary.update(steps=clock.step, sim_time_s=sim, wall_time_s=wall,
+                       real_time_factor=sim / wall if wall > 0 else None)
+        log.info("%s after %d steps, %.3f s simulated in %.3f s", summary["outcome"], clock.step, sim, wall)
+        if args.summary:
+            args.summary.write_text(json.dumps(summary, indent=2) + "\n")
+    finally:
+        bus.close()
+    return status

@@ -1,0 +1,184 @@
+"""The ``shipsim`` command: dispatches to the parts; holds no physics and no algorithm.
+
+Exit status: 0 success, 1 a run that failed its goal, 2 bad usage or bad input file,
+3 infrastructure failure (a process died, a lockstep timeout).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import secrets
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from shipsim import __version__
+
+EXIT_USAGE = 2
+EXIT_INFRA = 3
+
+
+def _run_id(prefix: str) -> str:
+    return f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}"
+
+
+# --------------------------------------------------------------------------- schema
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from shipsim.common.schema import write_schemas
+
+    for path in write_schemas(args.out):
+        print(path)
+    return 0
+
+
+# --------------------------------------------------------------------------- keys
+
+
+def key_table(run: str = "<run>", vid: str = "<vid>", svc: str = "<svc>") -> list[tuple[str, str]]:
+    """(key expression, what travels on it) for every key of :mod:`shipsim.common.keys`."""
+    from shipsim.common import keys
+
+    # keys.check_id rejects the placeholders; build with valid ids, then substitute.
+    rows = [
+        (keys.state("RUN", "VID"), "VesselState: dynamics -> all"),
+        (keys.cmd("RUN", "VID"), "ActuatorCommand: autonomy (or joystick, hardware) -> dynamics"),
+        (keys.scan("RUN", "VID"), "LidarScan: lidar (or a real driver) -> autonomy"),
+        (keys.guidance("RUN", "VID"), "Guidance: autonomy -> viewer, recorder"),
+        (keys.clearance("RUN", "VID"), "Clearance: world -> all"),
+        (keys.contact("RUN", "VID"), "Contact events: world -> all"),
+        (keys.geometry("RUN"), "WorldGeometry: world queryable (and published once)"),
+        (keys.mission("RUN", "VID"), "Mission: world -> autonomy"),
+        (keys.tick("RUN"), "Tick: clock -> lockstep participants"),
+        (keys.done("RUN", "SVC"), "StepDone: participant -> clock"),
+        (keys.health("RUN", "SVC"), "Health: queryable of every service"),
+        (keys.alive("RUN", "SVC"), "liveliness token of every service"),
+    ]
+    return [(k.replace("RUN", run).replace("VID", vid).replace("SVC", svc), what) for k, what in rows]
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    rows = key_table(args.run, args.vessel, args.service)
+    width = max(len(k) for k, _ in rows)
+    for k, what in rows:
+        print(f"{k:<{width}}  {what}")
+    return 0
+
+
+# --------------------------------------------------------------------------- lockstep-check
+
+
+def cmd_lockstep_check(args: argparse.Namespace) -> int:
+    from shipsim.common.keys import InvalidIdError, check_id
+    from shipsim.deploy.launcher import Launcher, ProcessFailure, ProcessSpec, free_port, python_module, wait_for_port
+
+    if args.participants < 1 or args.steps < 1 or args.dt <= 0:
+        print("shipsim lockstep-check: --participants and --steps must be >= 1, --dt > 0", file=sys.stderr)
+        return EXIT_USAGE
+    run = args.run or _run_id("check")
+    try:
+        check_id(run, "run id")
+    except InvalidIdError as exc:
+        print(f"shipsim lockstep-check: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    run_dir = (args.out or Path("runs")) / run
+    port = free_port()
+    router = f"tcp/127.0.0.1:{port}"
+    bus_args = ["--mode", "peer", "--connect", router]
+    names = [f"echo{i}" for i in range(args.participants)]
+    summary_path = run_dir / "clock-summary.json"
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    print(f"run {run}: router on {router}, clock + {len(names)} participants, {args.steps} steps "
+          f"of {args.dt:g} s; logs in {run_dir}/logs", file=sys.stderr)
+    with Launcher(run_dir) as launcher:
+        launcher.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", run,
+                                                           "--listen", router)))
+        if not wait_for_port("127.0.0.1", port, 10.0):
+            print("shipsim lockstep-check: the router did not start (see logs/router.log)", file=sys.stderr)
+            return EXIT_INFRA
+        for n in names:
+            launcher.start(ProcessSpec(n, python_module("shipsim.services.clock.echo", "--run", run,
+                                                        "--name", n, *bus_args)))
+        clock_argv = ["--run", run, "--dt", str(args.dt), "--steps", str(args.steps),
+                      "--step-timeout", str(args.step_timeout), "--summary", str(summary_path), *bus_args]
+        for n in names:
+            clock_argv += ["--participant", n]
+        launcher.start(ProcessSpec("clock", python_module("shipsim.services.clock", *clock_argv)))
+        try:
+            code = launcher.wait("clock", stop)
+        except ProcessFailure as exc:
+            print(f"shipsim lockstep-check: {exc}", file=sys.stderr)
+            return EXIT_INFRA
+    if code == 130:
+        print("shipsim lockstep-check: interrupted", file=sys.stderr)
+        return 130
+    if not summary_path.exists():
+        print(f"shipsim lockstep-check: the clock failed (status {code}, see {run_dir}/logs/clock.log)",
+              file=sys.stderr)
+        return EXIT_INFRA
+    summary = json.loads(summary_path.read_text())
+    summary.update(run=run, ticks_per_second=summary["steps"] / summary["wall_time_s"]
+                   if summary.get("wall_time_s") else None)
+    print(json.dumps(summary, indent=2))
+    if code != 0:
+        print(f"shipsim lockstep-check: {summary.get('error')}", file=sys.stderr)
+        return EXIT_INFRA
+    return 0
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="shipsim",
+        description="Distributed autonomous-ship navigation simulator on Eclipse Zenoh.",
+        epilog="Each service also runs alone: python -m shipsim.services.<name> --help",
+    )
+    p.add_argument("--version", action="version", version=f"shipsim {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    s = sub.add_parser("schema", help="write the JSON Schema of every message",
+                       description="Write one JSON Schema file per message (for users of other languages).")
+    s.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder to write into (created)")
+    s.set_defaults(func=cmd_schema)
+
+    s = sub.add_parser("keys", help="print the key expression table",
+                       description="Print every Zenoh key expression shipsim uses.")
+    s.add_argument("--run", default="<run>", help="run id to fill in")
+    s.add_argument("--vessel", default="<vid>", help="vessel id to fill in")
+    s.add_argument("--service", default="<svc>", help="service name to fill in")
+    s.set_defaults(func=cmd_keys)
+
+    s = sub.add_parser(
+        "lockstep-check",
+        help="run the lockstep clock with no-op participants as separate processes",
+        description=("Start a Zenoh router, the lockstep clock and N participants that do no work, each "
+                     "as its own process on loopback; run the given steps and print a JSON summary "
+                     "(steps, wall time, ticks per second, real-time factor at --dt). Measures what the "
+                     "clock protocol itself costs on this machine."),
+    )
+    s.add_argument("--participants", type=int, default=3, help="number of participants (default %(default)s)")
+    s.add_argument("--steps", type=int, default=1000, help="steps to run (default %(default)s)")
+    s.add_argument("--dt", type=float, default=0.1, help="control period, s (default %(default)s)")
+    s.add_argument("--step-timeout", type=float, default=5.0, help="lockstep step timeout, s (default %(default)s)")
+    s.add_argument("--run", default=None, help="run id (default: generated)")
+    s.add_argument("--out", type=Path, default=None, metavar="DIR", help="runs folder (default ./runs)")
+    s.set_defaults(func=cmd_lockstep_check)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
