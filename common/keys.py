@@ -14,7 +14,7 @@ import re
 
 ROOT = "shipsim"
 ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
-_ID_RE = re.compile(ID_PATTERN)
+_ID_RE = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
 class InvalidIdError(ValueError):
@@ -29,7 +29,7 @@ def check_id(value: str, what: str = "id") -> str:
     InvalidIdError
         If ``value`` is not a str matching ``[A-Za-z0-9_-]{1,64}``.
     """
-    if not isinstance(value, str) or not _ID_RE.match(value):
+    if not isinstance(value, str) or not _ID_RE.fullmatch(value):
         raise InvalidIdError(
             f"{what} {value!r:.80} is invalid: use 1-64 characters from A-Z a-z 0-9 _ -"
         )
