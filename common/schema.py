@@ -25,9 +25,30 @@ def json_schema(message_type: type[Message]) -> dict:
     schema["properties"] = {"schema": {"const": message_type.SCHEMA, "description": "schema name/version"},
                             **schema["properties"]}
     schema["required"] = ["schema", *schema.get("required", [])]
+    _tidy_discriminators(schema, schema.get("$defs", {}))
     schema["title"] = message_type.SCHEMA
     schema["$id"] = schema_filename(message_type)
     return {"$schema": DIALECT, **schema}
+
+
+def _tidy_discriminators(node, defs: dict) -> None:
+    """Turn pydantic's tagged unions into plain JSON Schema: drop the OpenAPI-only
+    ``discriminator`` keyword and make every variant require its tag instead (the codec
+    always writes it; pydantic cannot pick a variant without it), so ``oneOf`` decides."""
+    if isinstance(node, dict):
+        disc = node.pop("discriminator", None)
+        if isinstance(disc, dict) and "propertyName" in disc:
+            node.setdefault("type", "object")
+            for ref in disc.get("mapping", {}).values():
+                variant = defs[ref.rsplit("/", 1)[-1]]
+                required = variant.setdefault("required", [])
+                if disc["propertyName"] not in required:
+                    required.insert(0, disc["propertyName"])
+        for value in node.values():
+            _tidy_discriminators(value, defs)
+    elif isinstance(node, list):
+        for value in node:
+            _tidy_discriminators(value, defs)
 
 
 def schema_filename(message_type: type[Message]) -> str:

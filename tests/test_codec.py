@@ -113,7 +113,7 @@ def test_field_of_wrong_type_is_rejected(msg, data):
     body = _body(msg)
     field = data.draw(st.sampled_from(sorted(k for k in body if k != "schema")))
     original = body[field]
-    wrong = data.draw(st.one_of(st.text(max_size=5), st.binary(max_size=5), st.lists(st.integers(), max_size=2),
+    wrong = data.draw(st.one_of(st.text(max_size=5), st.binary(max_size=5), st.lists(st.integers(-(2**31), 2**31), max_size=2),
                                 st.none()).filter(lambda w: type(w) is not type(original)))
     body[field] = wrong
     with pytest.raises(codec.DecodeError):

@@ -13,7 +13,7 @@ const schemaDir = process.env.SHIPSIM_SCHEMAS;
 const payloadDir = process.env.SHIPSIM_PAYLOADS;
 
 function loadValidators() {
-  const ajv = new Ajv2020({ strict: true, allErrors: true, discriminator: true });
+  const ajv = new Ajv2020({ strict: true, allErrors: true });
   // Raw bytes have no JSON type: the schemas mark them with "x-msgpack": "bin".
   ajv.addKeyword({
     keyword: "x-msgpack",

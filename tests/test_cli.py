@@ -1,0 +1,51 @@
+"""The command line: helpful --help, unknown options and bad values rejected with exit 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+
+def shipsim(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "shipsim", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("cmd", [[], ["schema"], ["keys"], ["lockstep-check"]])
+def test_help_describes_each_command(cmd):
+    p = shipsim(*cmd, "--help")
+    assert p.returncode == 0 and "usage: shipsim" in p.stdout and len(p.stdout) > 200
+
+
+@pytest.mark.parametrize("module", ["shipsim.services.clock", "shipsim.services.clock.echo", "shipsim.deploy.router"])
+def test_every_entry_point_has_help_with_the_zenoh_options(module):
+    p = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0
+    for opt in ("--mode", "--connect", "--listen", "--zenoh-config"):
+        assert opt in p.stdout
+
+
+@pytest.mark.parametrize("args", [["--bogus"], ["schema"], ["schema", "--out", "x", "--bogus"], ["nope"],
+                                  ["lockstep-check", "--steps", "many"], ["lockstep-check", "--steps", "0"],
+                                  ["lockstep-check", "--run", "a/b"]])
+def test_bad_usage_exits_2_without_traceback(args):
+    p = shipsim(*args)
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr and p.stderr.strip()
+
+
+def test_keys_command_fills_in_ids():
+    p = shipsim("keys", "--run", "r7", "--vessel", "otter1")
+    assert p.returncode == 0 and "shipsim/r7/vessel/otter1/cmd" in p.stdout
+
+
+def test_version():
+    p = shipsim("--version")
+    assert p.returncode == 0 and p.stdout.startswith("shipsim ")
+
+
+def test_clock_rejects_bad_values():
+    p = subprocess.run([sys.executable, "-m", "shipsim.services.clock", "--run", "r", "--participant", "a",
+                        "--dt", "-1"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "--dt" in p.stderr

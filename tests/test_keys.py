@@ -1,0 +1,66 @@
+"""Key expressions: one module builds them all; ids can never widen a key."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from shipsim.cli import key_table
+from shipsim.common import keys
+
+README = Path(__file__).parents[1] / "README.md"
+
+
+def test_keys_of_the_design_contract():
+    assert keys.state("r1", "otter1") == "shipsim/r1/vessel/otter1/state"
+    assert keys.cmd("r1", "v") == "shipsim/r1/vessel/v/cmd"
+    assert keys.scan("r1", "v") == "shipsim/r1/vessel/v/scan"
+    assert keys.guidance("r1", "v") == "shipsim/r1/vessel/v/guidance"
+    assert keys.clearance("r1", "v") == "shipsim/r1/vessel/v/clearance"
+    assert keys.geometry("r1") == "shipsim/r1/world/geometry"
+    assert keys.mission("r1", "v") == "shipsim/r1/mission/v"
+    assert keys.tick("r1") == "shipsim/r1/clock/tick"
+    assert keys.done("r1", "lidar") == "shipsim/r1/clock/done/lidar"
+    assert keys.health("r1", "lidar") == "shipsim/r1/svc/lidar/health"
+    assert keys.any_vessel("r1", "state") == "shipsim/r1/vessel/*/state"
+    assert keys.run_all("r1") == "shipsim/r1/**"
+
+
+@pytest.mark.parametrize("bad", ["", "*", "**", "a/b", "a*", "$x", "a?b", "a b", "v1\n", "é", "x" * 65, None, 3])
+def test_ids_that_could_widen_a_key_are_rejected(bad):
+    with pytest.raises(keys.InvalidIdError):
+        keys.state("r1", bad)
+    with pytest.raises(keys.InvalidIdError):
+        keys.tick(bad)
+
+
+@given(st.text(max_size=70))
+def test_an_accepted_id_is_exactly_one_plain_chunk(text):
+    try:
+        key = keys.state("run", text)
+    except keys.InvalidIdError:
+        assert not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", text)
+        return
+    assert key.split("/")[3] == text and "*" not in key and key.count("/") == 4
+
+
+def test_parsing_service_names_back_from_keys():
+    assert keys.service_of_alive_key(keys.alive("r1", "lidar")) == "lidar"
+    assert keys.service_of_done_key(keys.done("r1", "autonomy")) == "autonomy"
+    assert keys.service_of_alive_key("shipsim/r1/vessel/v/state") is None
+    assert keys.service_of_done_key("other/r1/clock/done/x") is None
+
+
+def test_unknown_vessel_topic_is_refused():
+    with pytest.raises(ValueError):
+        keys.any_vessel("r1", "nope")
+
+
+def test_readme_key_table_matches_the_key_module():
+    text = README.read_text()
+    for key, _ in key_table():
+        assert f"`{key}`" in text, f"README key table lacks {key}"
