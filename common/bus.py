@@ -13,11 +13,13 @@ use the bus as a context manager) so that the interpreter never hangs at exit.
 
 from __future__ import annotations
 
+import atexit
 import logging
 import os
 import queue
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
@@ -32,6 +34,21 @@ M = TypeVar("M", bound=Message)
 
 _log_init = threading.Lock()
 _log_done = False
+#: Buses still open; closed at interpreter exit so a forgotten close() cannot hang it.
+_open_buses: weakref.WeakSet = weakref.WeakSet()
+
+
+def _close_open_buses() -> None:
+    for bus in list(_open_buses):
+        bus.close()
+
+
+# zenoh-python runs callbacks on non-daemon Python threads, and the interpreter joins those
+# *before* plain atexit hooks run: a session left open would hang the exit forever. The
+# threading module's own pre-join hook (used by concurrent.futures for the same reason)
+# runs early enough; fall back to atexit where it does not exist.
+_register_early_exit = getattr(threading, "_register_atexit", atexit.register)
+_register_early_exit(_close_open_buses)
 
 
 def _init_zenoh_log() -> None:
@@ -156,6 +173,7 @@ class Bus:
         self._closed = False
         _init_zenoh_log()
         self.session = zenoh.open((config or BusConfig()).build())
+        _open_buses.add(self)
         self._health_key = keys.health(run, service)
         self._declared.append(self.session.declare_queryable(self._health_key, self._on_health_query))
 
@@ -281,6 +299,7 @@ class Bus:
                 pass
         self._declared.clear()
         self.session.close()
+        _open_buses.discard(self)
 
     def __enter__(self) -> Bus:
         return self

@@ -164,3 +164,20 @@ finally:
     p.terminate()
     p.wait(timeout=10)
     assert p.returncode == 0 and time.monotonic() - t0 < 5.0
+
+
+def test_a_forgotten_close_does_not_hang_the_interpreter_at_exit(router, procs):
+    code = f"""
+from shipsim.common.bus import Bus
+from shipsim.common.messages import VesselState
+from shipsim.common.zenoh_config import BusConfig
+bus = Bus("forgetful", "r1", BusConfig(mode="peer", connect=["{router}"]))
+bus.subscribe("shipsim/r1/**", None, lambda k, m: None)
+bus.subscribe_queue("shipsim/r1/vessel/a/state", VesselState)
+bus.watch_liveliness("shipsim/r1/svc/*/alive", lambda k, alive: None)
+bus.announce()
+print("leaving", flush=True)
+"""
+    p = procs([sys.executable, "-c", code], text=True)
+    p.wait(timeout=20)  # zenoh's callback threads are non-daemon: without the exit hook this hangs
+    assert p.returncode == 0 and p.stdout.read().strip() == "leaving"
