@@ -125,6 +125,11 @@ class OtterParams(ParamsBase):
     """Ocean current speed V_c, m/s."""
     current_direction: float
     """Direction the current flows towards, beta_c, rad from north, clockwise."""
+    payload_weight_load: bool
+    """Add the payload's weight at r_p as the load g_0 (Fossen's simulator: True). Its mass
+    is in the displacement already, so this trims the boat (z ~ 0.04 m, theta ~ -0.026 rad
+    at 25 kg) and makes a boat at rest creep ahead at -sin(theta) m_p g / |X_u| (8 cm/s at
+    25 kg, 1.3 cm/s at 10 kg). False: the physically consistent model, which comes to rest."""
     dt: float = Field(gt=0)
     """Default integration step, s."""
 
@@ -153,8 +158,8 @@ def transform_h(r) -> np.ndarray:
 _MINV, _G = 0, 36
 _MA, _DLIN, _IG, _RG, _RP = 72, 78, 84, 93, 96
 (_MTOT, _MP, _GRAV, _KPOS, _KNEG, _L1, _L2, _NMIN, _NMAX, _TN, _NQ, _RHOCF, _DRAFT, _BPONT, _LEN,
- _CD, _NSTRIP, _VC, _BETAC) = range(99, 118)
-N_CONSTANTS = 118
+ _CD, _NSTRIP, _VC, _BETAC, _PLOAD) = range(99, 119)
+N_CONSTANTS = 119
 
 
 def constants(p: OtterParams) -> np.ndarray:
@@ -229,6 +234,7 @@ def constants(p: OtterParams) -> np.ndarray:
     c[[_RHOCF, _DRAFT, _BPONT, _LEN, _NSTRIP, _VC, _BETAC]] = [
         p.rho_crossflow, draft, p.pontoon_beam, p.length, p.crossflow_strips, p.current_speed,
         p.current_direction]
+    c[_PLOAD] = 1.0 if p.payload_weight_load else 0.0
     c[_CD] = float(np.interp(p.pontoon_beam / (2 * draft), HOERNER_B_2T, HOERNER_CD))
     return c
 
@@ -284,7 +290,7 @@ def kinetics(x, u, c, out):
     # Payload load g_0 in BODY: R^T [0, 0, m_p g] and its moment about the CO.
     cphi, sphi = math.cos(x[3]), math.sin(x[3])
     cth, sth = math.cos(x[4]), math.sin(x[4])
-    wp = c[_MP] * c[_GRAV]
+    wp = c[_MP] * c[_GRAV] * c[_PLOAD]
     f_p = np.array([-sth * wp, cth * sphi * wp, cth * cphi * wp])
     m_p = np.cross(c[_RP:_RP + 3], f_p)
 
