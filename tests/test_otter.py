@@ -148,4 +148,5 @@ def test_current_carries_a_stopped_vessel_along():
     v.step(10.0)
     s = v.state()
     assert (s["y"] - y60) / 10.0 == pytest.approx(0.5, rel=0.01)  # drifts east with the current
-    assert abs(s["x"]) < 0.05 and abs(s["psi"]) < 0.01
+    # the impulsive start yaws it a few degrees (Munk moment); then it simply drifts
+    assert abs(s["x"]) < 0.05 and abs(s["psi"]) < 0.15 and abs(s["r"]) < 1e-4
