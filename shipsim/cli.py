@@ -156,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--service", default="<svc>", help="service name to fill in")
     s.set_defaults(func=cmd_keys)
 
+    from shipsim.services.dynamics import maneuver_cli
+
+    s = sub.add_parser("maneuver", help="simulate one vessel model: schedule, turning circle, zigzag",
+                       description=maneuver_cli.build_parser().description)
+    maneuver_cli.add_arguments(s)
+    s.set_defaults(func=maneuver_cli.run)
+
     s = sub.add_parser(
         "lockstep-check",
         help="run the lockstep clock with no-op participants as separate processes",

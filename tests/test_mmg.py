@@ -174,3 +174,14 @@ def test_rudder_servo_rate_and_limit():
     assert math.degrees(v.state()["rudder_angle"]) == pytest.approx(17.5, abs=1e-9)  # 35 deg/s
     v.step(2.0)
     assert math.degrees(v.state()["rudder_angle"]) == pytest.approx(35.0, abs=1e-9)  # the limit
+
+
+def test_onrt_steady_turn_is_steady_with_no_heave_or_pitch():
+    v, _ = _onrt()
+    traj = maneuvers.turning_circle(v, 35.0, 200.0, 0.5)
+    assert np.all(traj["z"] == 0.0) and np.all(traj["theta"] == 0.0)
+    late = traj.data[-100:]
+    for name in ("u", "v", "r", "phi"):
+        col = late[:, traj.columns.index(name)]
+        assert np.ptp(col) < 1e-6 * max(1.0, abs(col).max()), name
+    assert abs(traj["p"][-1]) < 1e-8

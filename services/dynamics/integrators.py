@@ -28,13 +28,24 @@ METHODS = {"rk4": RK4, "euler": EULER}
 
 
 @njit
+def kinematics(model, x, out):
+    """eta_dot into ``out[0:6]``. The MMG models have no heave or pitch: z and theta stay
+    0, so the zyx kinematics reduce to phi_dot = p, psi_dot = r cos(phi),
+    x_dot = u cos(psi) - v cos(phi) sin(psi), y_dot = u sin(psi) + v cos(phi) cos(psi)."""
+    eta_dot(x[0:6], x[6:12], out)
+    if model == MMG:
+        out[2] = 0.0
+        out[4] = 0.0
+
+
+@njit
 def derivatives(model, x, u, c, out):
     """xdot = f(x, u) of ``model`` (OTTER or MMG) into ``out``."""
     if model == OTTER:
         otter.kinetics(x, u, c, out)
     else:
         mmg.kinetics(x, u, c, out)
-    eta_dot(x[0:6], x[6:12], out)
+    kinematics(model, x, out)
 
 
 @njit
@@ -90,7 +101,7 @@ def integrate(model, method, x0, u, c, dt, steps):
             derivatives(model, x, u, c, k1)
             for i in range(6, n):
                 x[i] += dt * k1[i]
-            eta_dot(x[0:6], x[6:12], k1)
+            kinematics(model, x, k1)
             for i in range(6):
                 x[i] += dt * k1[i]
     return x
