@@ -9,7 +9,7 @@ Where the configuration comes from, first match wins:
 3. shipsim's defaults: multicast scouting off, listen only on ``127.0.0.1`` (an ephemeral
    port for peers), connect to the explicit endpoints given (``--connect``).
 
-``--mode``, ``--listen`` and ``--connect`` override the same keys of 1 and 2 as well.
+``--zenoh-mode``, ``--listen`` and ``--connect`` override the same keys of 1 and 2 as well.
 Nothing listens on ``0.0.0.0`` unless the user writes it.
 """
 
@@ -64,7 +64,7 @@ class BusConfig:
 
     def to_args(self) -> list[str]:
         """Command-line arguments that rebuild this configuration in a child process."""
-        args = ["--mode", self.mode]
+        args = ["--zenoh-mode", self.mode]
         for ep in self.connect:
             args += ["--connect", ep]
         for ep in self.listen or []:
@@ -108,9 +108,10 @@ def _insert(conf: zenoh.Config, key: str, value) -> None:
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: str = "peer") -> None:
-    """Add ``--mode --connect --listen --zenoh-config`` to a service's argument parser."""
+    """Add ``--zenoh-mode --connect --listen --zenoh-config`` to a service's argument parser."""
     g = parser.add_argument_group("zenoh")
-    g.add_argument("--mode", choices=MODES, default=default_mode, help="zenoh session mode (default: %(default)s)")
+    g.add_argument("--zenoh-mode", choices=MODES, default=default_mode,
+                   help="zenoh session mode (default: %(default)s)")
     g.add_argument(
         "--connect",
         action="append",
@@ -136,5 +137,5 @@ def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: str = "p
 def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
     """The :class:`BusConfig` described by :func:`add_bus_arguments` options."""
     return BusConfig(
-        mode=args.mode, connect=list(args.connect), listen=args.listen, config_file=args.zenoh_config
+        mode=args.zenoh_mode, connect=list(args.connect), listen=args.listen, config_file=args.zenoh_config
     )

@@ -88,7 +88,7 @@ def cmd_lockstep_check(args: argparse.Namespace) -> int:
     run_dir = (args.out or Path("runs")) / run
     port = free_port()
     router = f"tcp/127.0.0.1:{port}"
-    bus_args = ["--mode", "peer", "--connect", router]
+    bus_args = ["--zenoh-mode", "peer", "--connect", router]
     names = [f"echo{i}" for i in range(args.participants)]
     summary_path = run_dir / "clock-summary.json"
     stop = threading.Event()

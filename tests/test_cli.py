@@ -18,11 +18,12 @@ def test_help_describes_each_command(cmd):
     assert p.returncode == 0 and "usage: shipsim" in p.stdout and len(p.stdout) > 200
 
 
-@pytest.mark.parametrize("module", ["shipsim.services.clock", "shipsim.services.clock.echo", "shipsim.deploy.router"])
+@pytest.mark.parametrize("module", ["shipsim.services.clock", "shipsim.services.clock.echo", "shipsim.deploy.router",
+                                    "shipsim.services.dynamics"])
 def test_every_entry_point_has_help_with_the_zenoh_options(module):
     p = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0
-    for opt in ("--mode", "--connect", "--listen", "--zenoh-config"):
+    for opt in ("--zenoh-mode", "--connect", "--listen", "--zenoh-config"):
         assert opt in p.stdout
 
 

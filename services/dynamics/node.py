@@ -1,0 +1,264 @@
+"""The dynamics service: integrates vessels, publishes their state, takes their commands.
+
+May touch: the bus (keys ``vessel/<vid>/state`` out, ``vessel/<vid>/cmd`` in, the lockstep
+clock), the vessel models, the parameter files named on the command line.
+
+Lockstep (``--mode lockstep``): on Tick k it publishes state_k of every vessel, waits for
+cmd_k of every vessel it is told to await (a command whose stamp is t_k), applies it over
+[t_k, t_k + dt) and reports StepDone k. Realtime (``--mode realtime``): the vessels are
+integrated against the wall clock, states go out at ``--rate``, commands apply when they
+arrive, and a vessel with no command for ``--cmd-timeout`` seconds is put in failsafe
+(propellers stopped, rudder amidships) until commands come again; health says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import queue
+import sys
+import threading
+import time
+
+from shipsim.common import keys
+from shipsim.common.bus import Bus
+from shipsim.common.lockstep import Participant
+from shipsim.common.messages import ActuatorCommand, RudderShaft, Tick, TwinShaft, VesselState
+from shipsim.common.service import EXIT_USAGE, setup_logging, stop_event
+from shipsim.common.zenoh_config import add_bus_arguments, bus_config_from_args
+
+from .kinematics import wrap_angle
+from .params import ParamsError, parse_overrides
+from .vessel import KINDS, CommandError, Vessel, load_params
+
+SERVICE = "dynamics"
+
+
+class VesselSpec:
+    """``ID:KIND[:x,y,psi_deg[,u]]`` from the command line."""
+
+    def __init__(self, text: str) -> None:
+        parts = text.split(":")
+        if len(parts) not in (2, 3):
+            raise ValueError(f"--vessel {text!r}: expected ID:KIND or ID:KIND:x,y,psi_deg[,u]")
+        self.vid = keys.check_id(parts[0], "vessel id")
+        self.kind = parts[1]
+        if self.kind not in KINDS:
+            raise ValueError(f"--vessel {text!r}: kind must be one of {', '.join(KINDS)}")
+        self.pose = (0.0, 0.0, 0.0, 0.0)
+        if len(parts) == 3:
+            try:
+                nums = [float(s) for s in parts[2].split(",")]
+            except ValueError:
+                raise ValueError(f"--vessel {text!r}: pose must be numbers x,y,psi_deg[,u]") from None
+            if len(nums) not in (3, 4) or not all(math.isfinite(n) for n in nums):
+                raise ValueError(f"--vessel {text!r}: pose is x,y,psi_deg[,u] (finite numbers)")
+            self.pose = (nums[0], nums[1], math.radians(nums[2]), nums[3] if len(nums) == 4 else 0.0)
+
+
+def actuators_message(vessel: Vessel):
+    s = vessel.state()
+    if vessel.fields == ("rudder_angle", "shaft_speed"):
+        return RudderShaft(rudder_angle=wrap_angle(s["rudder_angle"]), shaft_speed=s["shaft_speed"])
+    return TwinShaft(shaft_speed_port=s["shaft_speed_port"], shaft_speed_starboard=s["shaft_speed_starboard"])
+
+
+def state_message(vid: str, vessel: Vessel, t: float, seq: int) -> VesselState:
+    """The VesselState of a vessel at simulation time ``t`` (psi wrapped to (-pi, pi])."""
+    s = vessel.state()
+    return VesselState(stamp=t, seq=seq, vessel_id=vid, kind=vessel.kind,
+                       **{k: s[k] for k in ("x", "y", "z", "phi", "theta", "u", "v", "w", "p", "q", "r")},
+                       psi=wrap_angle(s["psi"]), actuators=actuators_message(vessel))
+
+
+class DynamicsNode:
+    """Wires :class:`Vessel` objects to the bus (see the module docstring)."""
+
+    def __init__(self, bus: Bus, vessels: dict[str, Vessel], *, await_cmd: set[str], cmd_timeout: float) -> None:
+        self.bus = bus
+        self.vessels = vessels
+        self.await_cmd = await_cmd
+        self.cmd_timeout = cmd_timeout
+        self.t = 0.0
+        self.commands: queue.Queue = queue.Queue()
+        self.last_cmd = {vid: -math.inf for vid in vessels}
+        self.failsafe = {vid: False for vid in vessels}
+        self.stale = 0
+        self.pubs = {vid: bus.publisher(keys.state(bus.run, vid), VesselState) for vid in vessels}
+        for vid, vessel in vessels.items():
+            want = "rudder_shaft" if vessel.fields == ("rudder_angle", "shaft_speed") else "twin_shaft"
+
+            def check(key, msg, vid=vid, want=want):
+                if msg.vessel_id != vid:
+                    return f"command for vessel {msg.vessel_id!r} on the key of {vid!r}"
+                if msg.actuators.kind != want:
+                    return f"{vid} takes {want} commands, got {msg.actuators.kind}"
+                return None
+
+            bus.subscribe(keys.cmd(bus.run, vid), ActuatorCommand, lambda k, m: self.commands.put(m), check=check)
+        bus.set_details(self.details)
+
+    def details(self) -> dict:
+        d: dict = {"t": self.t, "stale_commands": self.stale}
+        for vid, v in self.vessels.items():
+            d[f"{vid}.failsafe"] = self.failsafe[vid]
+            d[f"{vid}.saturated"] = v.saturated
+        return d
+
+    def publish(self) -> None:
+        for vid, vessel in self.vessels.items():
+            pub = self.pubs[vid]
+            pub.put(state_message(vid, vessel, self.t, pub.next_seq()))
+
+    def apply(self, cmd: ActuatorCommand, now: float) -> None:
+        vessel = self.vessels[cmd.vessel_id]
+        try:
+            vessel.command(cmd.actuators.model_dump(exclude={"kind"}))
+        except CommandError as exc:  # decode has checked it already: count, never crash
+            self.bus.counters.error(str(exc))
+            return
+        self.last_cmd[cmd.vessel_id] = now
+        if self.failsafe[cmd.vessel_id]:
+            self.failsafe[cmd.vessel_id] = False
+            self.bus.log.info("%s: commands again, failsafe released", cmd.vessel_id)
+        self._update_state()
+
+    def _update_state(self) -> None:
+        self.bus.set_state("failsafe" if any(self.failsafe.values()) else "ok")
+
+    # -- lockstep --------------------------------------------------------------------------
+    def on_tick(self, tick: Tick, stop: threading.Event) -> None:
+        self.t = tick.t
+        self.publish()
+        pending = set(self.await_cmd)
+        while pending and not stop.is_set():
+            try:
+                cmd = self.commands.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            if cmd.stamp < tick.t:
+                self.stale += 1  # an answer to an earlier step: never applied late
+                continue
+            self.apply(cmd, tick.t)
+            pending.discard(cmd.vessel_id)
+        while True:  # commands nobody awaited (a joystick, say) apply too
+            try:
+                self.apply(self.commands.get_nowait(), tick.t)
+            except queue.Empty:
+                break
+        for vessel in self.vessels.values():
+            vessel.step(tick.dt)
+
+    # -- realtime --------------------------------------------------------------------------
+    def run_realtime(self, stop: threading.Event, rate: float) -> None:
+        period = 1.0 / rate
+        tick = min(min(v.dt for v in self.vessels.values()), period)
+        t0 = time.monotonic()
+        steps = {vid: 0 for vid in self.vessels}
+        next_pub = t0
+        while not stop.is_set():
+            now = time.monotonic()
+            while True:
+                try:
+                    self.apply(self.commands.get_nowait(), now)
+                except queue.Empty:
+                    break
+            for vid, vessel in self.vessels.items():
+                if not self.failsafe[vid] and now - max(self.last_cmd[vid], t0) > self.cmd_timeout:
+                    self.failsafe[vid] = True
+                    vessel.stop_actuators()
+                    self.bus.log.warning("%s: no command for %.1f s: failsafe (propellers stopped, rudder "
+                                         "amidships)", vid, self.cmd_timeout)
+                    self._update_state()
+                target = int((now - t0) / vessel.dt)
+                if target > steps[vid]:
+                    vessel.step((target - steps[vid]) * vessel.dt)
+                    steps[vid] = target
+            self.t = now - t0
+            self.bus.sim_time = self.t
+            if now >= next_pub:
+                self.publish()
+                next_pub += period * max(1, math.floor((now - next_pub) / period) + 1)
+            stop.wait(max(0.0, min(next_pub, time.monotonic() + tick) - time.monotonic()))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m shipsim.services.dynamics",
+                                description="Vessel dynamics service: publishes vessel/<id>/state, takes vessel/<id>/cmd.")
+    p.add_argument("--run", required=True, help="run id")
+    p.add_argument("--vessel", action="append", required=True, metavar="ID:KIND[:x,y,psi_deg[,u]]",
+                   help="a vessel to simulate (repeatable): id, kind (onrt, otter, kvlcc2), optional start pose "
+                        "in m and degrees from north and surge speed in m/s")
+    p.add_argument("--params", action="append", default=[], metavar="ID=FILE",
+                   help="parameter file of one vessel (default: the built-in one of its kind)")
+    p.add_argument("--set", action="append", default=[], metavar="ID:KEY=VALUE",
+                   help="override one parameter of one vessel, repeatable")
+    p.add_argument("--integrator", choices=("rk4", "euler"), default="rk4")
+    p.add_argument("--dt", type=float, default=None, help="integration step, s (default: each model's)")
+    p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep",
+                   help="clock mode (default %(default)s)")
+    p.add_argument("--rate", type=float, default=10.0, help="realtime state rate, Hz (default %(default)s)")
+    p.add_argument("--cmd-timeout", type=float, default=1.0,
+                   help="realtime failsafe: no command for this long stops the vessel, s (default %(default)s)")
+    p.add_argument("--no-await", action="append", default=[], metavar="ID",
+                   help="lockstep: do not wait for commands of this vessel (nobody commands it)")
+    p.add_argument("--log-level", default="INFO")
+    add_bus_arguments(p)
+    return p
+
+
+def build_vessels(args) -> dict[str, Vessel]:
+    specs = [VesselSpec(text) for text in args.vessel]
+    ids = [s.vid for s in specs]
+    if len(set(ids)) != len(ids):
+        raise ValueError("vessel ids must be unique")
+    files = {}
+    for item in args.params:
+        vid, sep, path = item.partition("=")
+        if not sep or vid not in ids:
+            raise ValueError(f"--params {item!r}: expected ID=FILE for one of {', '.join(ids)}")
+        files[vid] = path
+    overrides: dict[str, list[str]] = {vid: [] for vid in ids}
+    for item in args.set:
+        vid, sep, kv = item.partition(":")
+        if not sep or vid not in ids:
+            raise ValueError(f"--set {item!r}: expected ID:KEY=VALUE for one of {', '.join(ids)}")
+        overrides[vid].append(kv)
+    vessels = {}
+    for s in specs:
+        ps = load_params(s.kind, files.get(s.vid), parse_overrides(overrides[s.vid]))
+        v = Vessel(s.kind, ps, method=args.integrator, dt=args.dt)
+        x, y, psi, u = s.pose
+        v.set_state(x=x, y=y, psi=psi, u=u)
+        vessels[s.vid] = v
+    return vessels
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        vessels = build_vessels(args)
+        unknown = set(args.no_await) - set(vessels)
+        if unknown:
+            raise ValueError(f"--no-await: unknown vessel {', '.join(sorted(unknown))}")
+        if not (args.rate > 0 and args.cmd_timeout > 0):
+            raise ValueError("--rate and --cmd-timeout must be > 0")
+    except (ValueError, ParamsError) as exc:
+        print(f"dynamics: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    log = setup_logging(SERVICE, args.log_level)
+    stop = stop_event()
+    bus = Bus(SERVICE, args.run, bus_config_from_args(args))
+    try:
+        node = DynamicsNode(bus, vessels, await_cmd=set(vessels) - set(args.no_await), cmd_timeout=args.cmd_timeout)
+        log.info("%s: %s", args.clock_mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)" for vid, v in vessels.items()))
+        if args.clock_mode == "lockstep":
+            part = Participant(bus, lambda tick: node.on_tick(tick, stop))
+            bus.announce()
+            part.serve(stop)
+        else:
+            bus.announce()
+            node.run_realtime(stop, args.rate)
+    finally:
+        bus.close()
+    return 0
