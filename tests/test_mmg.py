@@ -11,7 +11,7 @@ from shipsim.services.dynamics import maneuvers, mmg
 from shipsim.services.dynamics.vessel import Vessel, load_params
 
 shipmmg = pytest.importorskip("shipmmg", reason="the peer implementation is a test extra")
-from peer_shipmmg import run_peer  # noqa: E402
+from benchmarks.peer_shipmmg import run_peer  # noqa: E402
 
 # The two places where shipmmg's formulation departs from the MMG standard method
 # (Yasukawa & Yoshimura 2015), so that the same formulation can be compared:
