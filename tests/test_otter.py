@@ -150,3 +150,26 @@ def test_current_carries_a_stopped_vessel_along():
     assert (s["y"] - y60) / 10.0 == pytest.approx(0.5, rel=0.01)  # drifts east with the current
     # the impulsive start yaws it a few degrees (Munk moment); then it simply drifts
     assert abs(s["x"]) < 0.05 and abs(s["psi"]) < 0.15 and abs(s["r"]) < 1e-4
+
+
+def test_interpreted_and_compiled_kernels_are_one_implementation():
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = ("import json; from shipsim.services.dynamics.vessel import Vessel, load_params\n"
+            "out = {}\n"
+            "for kind, cmd in (('otter', {'shaft_speed_port': 90.0, 'shaft_speed_starboard': 40.0}),"
+            " ('onrt', {'rudder_angle': 0.3, 'shaft_speed': 56.34})):\n"
+            "    v = Vessel(kind, load_params(kind)); v.set_state(u=1.0); v.command(cmd); v.step(4.0)\n"
+            "    out[kind] = v.x.tolist()\n"
+            "print(json.dumps(out))")
+    runs = []
+    for env in ({}, {"SHIPSIM_NO_JIT": "1"}):
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                           env={**os.environ, **env})
+        assert p.returncode == 0, p.stderr
+        runs.append(json.loads(p.stdout))
+    for kind in ("otter", "onrt"):
+        np.testing.assert_allclose(runs[0][kind], runs[1][kind], rtol=1e-9, atol=1e-12)
