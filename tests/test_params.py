@@ -1,0 +1,71 @@
+"""Parameter sets: every parameter documented with its unit, files complete, bad input refused."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from shipsim.services.dynamics import params
+from shipsim.services.dynamics.vessel import KINDS, CommandError, Vessel, load_params
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_every_parameter_is_documented(kind):
+    cls = KINDS[kind][0]
+    for name, info in cls.model_fields.items():
+        assert info.description and len(info.description) > 8, f"{cls.__name__}.{name} undocumented"
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_builtin_files_name_their_source_and_set_every_parameter(kind):
+    ps = load_params(kind)
+    assert ps.source.get("reference")
+    doc = params.tomllib.loads(params.builtin_path(kind).read_text())
+    assert set(doc["parameters"]) == set(KINDS[kind][0].model_fields)  # no silent defaults
+    assert ps.assumed, "assumed values are marked"
+
+
+def test_unknown_tables_and_values_are_refused(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text(params.builtin_path("otter").read_text() + "\n[extras]\nx = 1\n")
+    with pytest.raises(params.ParamsError, match=r"unknown table \[extras\]"):
+        load_params("otter", f)
+    with pytest.raises(params.ParamsError, match="hull_mass"):
+        load_params("otter", overrides={"hull_mass": -1.0})
+    with pytest.raises(params.ParamsError, match="unknown parameter"):
+        load_params("otter", overrides={"hull_masss": 50})
+    with pytest.raises(params.ParamsError, match="unknown vessel kind"):
+        load_params("submarine")
+    f.write_text("not toml [")
+    with pytest.raises(params.ParamsError, match="not valid TOML"):
+        load_params("otter", f)
+
+
+def test_parse_overrides_types():
+    assert params.parse_overrides(["a=1", "b=2.5", "c=true", "d=exponential", "e=-3"]) == {
+        "a": 1, "b": 2.5, "c": True, "d": "exponential", "e": -3}
+    with pytest.raises(params.ParamsError):
+        params.parse_overrides(["novalue"])
+
+
+def test_commands_nan_rejected_out_of_range_saturated_and_counted():
+    v = Vessel("otter", load_params("otter"))
+    with pytest.raises(CommandError):
+        v.command({"shaft_speed_port": math.nan, "shaft_speed_starboard": 1.0})
+    with pytest.raises(CommandError):
+        v.command({"shaft_speed_port": math.inf, "shaft_speed_starboard": 1.0})
+    with pytest.raises(CommandError):
+        v.command({"rudder_angle": 0.1, "shaft_speed": 1.0})
+    assert v.rejected == 3 and v.u.tolist() == [0.0, 0.0]  # a rejected command changes nothing
+    assert v.command({"shaft_speed_port": 500.0, "shaft_speed_starboard": -500.0})
+    assert v.saturated == 1 and v.u[0] == pytest.approx(103.93, abs=0.01) and v.u[1] == pytest.approx(-101.74, abs=0.01)
+    assert not v.command({"shaft_speed_port": 50.0, "shaft_speed_starboard": 50.0})
+
+
+def test_step_must_be_a_multiple_of_dt():
+    v = Vessel("onrt", load_params("onrt"))
+    with pytest.raises(ValueError, match="multiple"):
+        v.step(0.03)
+    with pytest.raises(ValueError):
+        Vessel("onrt", load_params("onrt"), method="leapfrog")
