@@ -96,6 +96,11 @@ def geometry(run: str) -> str:
     return f"{run_prefix(run)}/world/geometry"
 
 
+def fleet(run: str) -> str:
+    """``shipsim/<run>/world/fleet``: Fleet (vessels, start states, sensors), world queryable."""
+    return f"{run_prefix(run)}/world/fleet"
+
+
 def mission(run: str, vid: str) -> str:
     """``shipsim/<run>/mission/<vid>``: Mission of one vessel, world -> autonomy."""
     return f"{run_prefix(run)}/mission/{check_id(vid, 'vessel id')}"

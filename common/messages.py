@@ -305,6 +305,69 @@ class Contact(Message):
     """Penetration depth, m (0 when merely touching or at the end)."""
 
 
+class LidarConfig(_Strict):
+    """A vessel's 2-D LiDAR (paper eqs. (10)-(11)): ray k at bearing fov/2 - k R."""
+
+    fov: float = Field(default=2 * np.pi, gt=0.0, le=2 * np.pi)
+    """Field of view, rad (2 pi: a full turn)."""
+    resolution: float = Field(default=np.pi / 180, gt=0.0, le=np.pi)
+    """Angle between rays R, rad."""
+    range_min: float = Field(default=0.2, ge=0.0)
+    """Shortest range, m; nearer returns read -inf (too close, as REP 117)."""
+    range_max: float = Field(default=40.0, gt=0.0, le=10_000.0)
+    """Longest range, m; farther or no return reads +inf."""
+    rate: float = Field(default=10.0, gt=0.0, le=1000.0)
+    """Scan rate in realtime, Hz (lockstep: one scan per tick)."""
+    mount_x: float = 0.0
+    """Sensor position forward of the body origin, m."""
+    mount_y: float = 0.0
+    """Sensor position to starboard of the body origin, m."""
+    noise_std: float = Field(default=0.0, ge=0.0)
+    """Standard deviation of Gaussian range noise, m (0: exact)."""
+    dropout: float = Field(default=0.0, ge=0.0, lt=1.0)
+    """Probability that a ray returns nothing (+inf)."""
+
+
+class VesselInfo(_Strict):
+    """One vessel of a scenario as the world announces it."""
+
+    vessel_id: Id
+    """Vessel id."""
+    kind: Id
+    """Vessel model: ``onrt``, ``otter``, ``kvlcc2``."""
+    length: float = Field(gt=0.0)
+    """Hull length for the footprint, m."""
+    beam: float = Field(gt=0.0)
+    """Hull beam for the footprint, m."""
+    x: float
+    """Start north, m."""
+    y: float
+    """Start east, m."""
+    psi: float
+    """Start heading, rad."""
+    u: float = 0.0
+    """Start surge speed, m/s."""
+    autonomous: bool = True
+    """Driven by the autonomy (else by whoever publishes its commands)."""
+    lidar: LidarConfig
+    """Its LiDAR."""
+    overrides: dict[Annotated[str, StringConstraints(max_length=64)], Union[bool, int, float, ShortText]] = Field(
+        default_factory=dict, max_length=256)
+    """Model parameter overrides by name (as ``shipsim maneuver --set``)."""
+
+
+class Fleet(Message):
+    """Every vessel of the run with its start state and sensor (world -> dynamics, lidar)."""
+
+    SCHEMA: ClassVar[str] = "shipsim.Fleet/1"
+    scenario: ShortText
+    """Scenario name."""
+    seed: UInt64
+    """Run seed (sensor noise and everything random derive from it)."""
+    vessels: list[VesselInfo] = Field(max_length=1000)
+    """The vessels."""
+
+
 # --------------------------------------------------------------------------- autonomy
 
 
@@ -382,6 +445,7 @@ MESSAGES: tuple[type[Message], ...] = (
     LidarScan,
     Mission,
     WorldGeometry,
+    Fleet,
     Guidance,
     Clearance,
     Contact,

@@ -30,9 +30,13 @@ def _run_id(prefix: str) -> str:
 
 def cmd_schema(args: argparse.Namespace) -> int:
     from shipsim.common.schema import write_schemas
+    from shipsim.services.world.scenario import json_schema
 
     for path in write_schemas(args.out):
         print(path)
+    path = args.out / "shipsim.ScenarioFile.schema.json"
+    path.write_text(json.dumps(json_schema(), indent=2) + "\n")
+    print(path)
     return 0
 
 
@@ -52,6 +56,7 @@ def key_table(run: str = "<run>", vid: str = "<vid>", svc: str = "<svc>") -> lis
         (keys.clearance("RUN", "VID"), "Clearance: world -> all"),
         (keys.contact("RUN", "VID"), "Contact events: world -> all"),
         (keys.geometry("RUN"), "WorldGeometry: world queryable (and published once)"),
+        (keys.fleet("RUN"), "Fleet (vessels, start states, sensors): world queryable (and published once)"),
         (keys.mission("RUN", "VID"), "Mission: world -> autonomy"),
         (keys.tick("RUN"), "Tick: clock -> lockstep participants"),
         (keys.done("RUN", "SVC"), "StepDone: participant -> clock"),
@@ -144,8 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"shipsim {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    s = sub.add_parser("schema", help="write the JSON Schema of every message",
-                       description="Write one JSON Schema file per message (for users of other languages).")
+    s = sub.add_parser("schema", help="write the JSON Schema of every message and of scenario files",
+                       description="Write one JSON Schema file per message (for users of other languages) "
+                                   "and one for the scenario file format.")
     s.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder to write into (created)")
     s.set_defaults(func=cmd_schema)
 
@@ -157,6 +163,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_keys)
 
     from shipsim.services.dynamics import maneuver_cli
+    from shipsim.services.world import scenario_cli
+
+    s = sub.add_parser("scenario", help="list, show, validate and generate scenarios",
+                       description="Scenario files: list | show NAME | validate FILE | random --seed N --out FILE.")
+    scenario_cli.add_arguments(s)
+    s.set_defaults(func=scenario_cli.run)
 
     s = sub.add_parser("maneuver", help="simulate one vessel model: schedule, turning circle, zigzag",
                        description=maneuver_cli.build_parser().description)

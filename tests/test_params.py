@@ -69,3 +69,11 @@ def test_step_must_be_a_multiple_of_dt():
         v.step(0.03)
     with pytest.raises(ValueError):
         Vessel("onrt", load_params("onrt"), method="leapfrog")
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_footprint_dimensions_match_the_models(kind):
+    from shipsim.common.vessels import DIMENSIONS
+
+    p = load_params(kind).values
+    assert DIMENSIONS[kind] == (p.length, p.beam)

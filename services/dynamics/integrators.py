@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import mmg, otter
-from .jit import njit
+from shipsim.common.jit import njit
 from .kinematics import eta_dot
 
 OTTER, MMG = 0, 1

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .jit import njit
+from shipsim.common.jit import njit
 
 
 @njit

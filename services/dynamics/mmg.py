@@ -35,7 +35,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from .jit import njit
+from shipsim.common.jit import njit
 from .params import ParamsBase
 
 N_STATES = 14

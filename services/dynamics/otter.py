@@ -27,7 +27,7 @@ import math
 import numpy as np
 from pydantic import Field
 
-from .jit import njit
+from shipsim.common.jit import njit
 from .params import ParamsBase
 
 N_STATES = 14

@@ -7,12 +7,14 @@ Python function runs compiled when numba is there and interpreted when it is not
 Compiled code is cached on disk so that a service starts in a fraction of a second after
 the first run. numba invalidates a cache entry only when the entry's own file changes, not
 when a kernel it calls (in another file) does; so the cache lives in a folder named after a
-hash of every file that holds a kernel (:data:`KERNEL_FILES`): change any kernel and everything recompiles.
+hash of every shipsim source file that compiles kernels (that uses ``@njit``): change any
+kernel and everything recompiles. Only the files are read, nothing is imported.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import os
 from pathlib import Path
 
@@ -27,13 +29,21 @@ except ImportError:  # pragma: no cover - exercised with SHIPSIM_NO_JIT
     JIT = False
 
 
-#: The files whose functions are compiled (one of them changed: recompile everything).
-KERNEL_FILES = ("jit.py", "kinematics.py", "otter.py", "mmg.py", "integrators.py")
+def kernel_files() -> list[Path]:
+    """This file and every source file of ``shipsim.services`` that compiles kernels."""
+    spec = importlib.util.find_spec("shipsim.services")  # locates, does not import it
+    roots = list(spec.submodule_search_locations) if spec and spec.submodule_search_locations else []
+    files = [Path(__file__).resolve()]
+    for root in roots:
+        for src in sorted(Path(root).rglob("*.py")):
+            if b"@njit" in src.read_bytes():
+                files.append(src.resolve())
+    return files
 
 
 def _cache_dir() -> str:
     digest = hashlib.sha256()
-    for src in sorted(Path(__file__).parent / name for name in KERNEL_FILES):
+    for src in kernel_files():
         digest.update(src.name.encode() + b"\0" + src.read_bytes())
     root = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "shipsim", "numba")

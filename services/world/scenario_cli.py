@@ -1,0 +1,72 @@
+"""``shipsim scenario``: list, show, validate and generate scenario files.
+
+May touch: the files named on the command line, stdout, stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+
+from . import generate, scenario
+
+EXIT_USAGE = 2
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="scenario_command", metavar="ACTION", required=True)
+    sub.add_parser("list", help="the built-in scenarios", description="List the built-in scenarios.")
+    s = sub.add_parser("show", help="print a scenario's TOML (copy it to start your own)",
+                       description="Print the TOML of a built-in scenario or a file.")
+    s.add_argument("name", metavar="NAME|FILE")
+    s = sub.add_parser("validate", help="check a scenario file", description="Validate a scenario file: "
+                       "prints a summary, or one line per problem (file, field, what was expected) and exits 2.")
+    s.add_argument("file", metavar="FILE")
+    s = sub.add_parser("random", help="write a random scenario", description="Write a random scenario: seeded "
+                       "(the same seed gives the same file), mixed shapes, free start and goal.")
+    s.add_argument("--seed", type=int, required=True, help="seed (>= 0)")
+    s.add_argument("--density", type=float, default=5.0, help="obstacles per hectare (default %(default)s)")
+    s.add_argument("--vessel", choices=("onrt", "otter", "kvlcc2"), default="onrt", help="vessel kind")
+    s.add_argument("--out", type=Path, required=True, metavar="FILE", help="where to write it")
+
+
+def summary(sc: scenario.Scenario) -> str:
+    kinds = Counter(type(o).__name__.replace("Spec", "").lower() for o in sc.spec.obstacles)
+    lines = [f"{sc.name}: {sc.spec.description}".rstrip(": "),
+             f"  obstacles: {len(sc.obstacles)} ({', '.join(f'{n} {k}' for k, n in sorted(kinds.items()))})",
+             f"  area: x {sc.bounds()[0]:g}..{sc.bounds()[1]:g} m, y {sc.bounds()[2]:g}..{sc.bounds()[3]:g} m; "
+             f"time limit {sc.spec.time_limit:g} s; control {sc.spec.control_hz:g} Hz; seed {sc.spec.seed}"]
+    for v in sc.spec.vessels:
+        lines.append(f"  vessel {v.id} ({v.kind}) from {v.start} heading {v.heading_deg:g} deg: "
+                     f"{len(v.mission.waypoints)} waypoints, goal {v.mission.goal}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        if args.scenario_command == "list":
+            for name in scenario.builtin_names():
+                sc = scenario.load(name)
+                print(f"{name:12s} {sc.spec.description}")
+        elif args.scenario_command == "show":
+            sc = scenario.load(args.name)
+            print(Path(sc.path).read_text(), end="")
+        elif args.scenario_command == "validate":
+            print("ok: " + summary(scenario.load(args.file)))
+        else:
+            if args.seed < 0:
+                raise scenario.ScenarioError(["--seed must be >= 0"])
+            try:
+                text = generate.random_scenario(args.seed, args.density, args.vessel)
+            except ValueError as exc:
+                raise scenario.ScenarioError([f"--density: {exc}"]) from None
+            scenario.parse(text, str(args.out))  # what we write must be valid
+            args.out.write_text(text)
+            print(f"wrote {args.out}: " + summary(scenario.parse(text, str(args.out))).splitlines()[1].strip())
+    except scenario.ScenarioError as exc:
+        for line in exc.problems:
+            print(line, file=sys.stderr)
+        return EXIT_USAGE
+    return 0
