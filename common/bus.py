@@ -189,7 +189,7 @@ class Bus:
     def health(self) -> Health:
         """The current health message of this service."""
         c = self.counters.snapshot()
-        details = {str(k)[:64]: v for k, v in list(self._details().items())[:64]}
+        details = {str(k)[:100]: v for k, v in list(self._details().items())[:4096]}
         return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
                       uptime=time.monotonic() - self._started, details=details, **c)
 

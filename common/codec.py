@@ -25,15 +25,35 @@ from .messages import REGISTRY, Message
 M = TypeVar("M", bound=Message)
 
 MIME = "application/msgpack"
-#: Largest payload decoded at all, bytes (a WorldGeometry of 100k vertices is ~3.2 MB).
-MAX_PAYLOAD = 64 * 1024 * 1024
+#: Largest payload decoded at all, bytes (a WorldGeometry of 100k vertices is ~1.7 MB).
+MAX_PAYLOAD = 16 * 1024 * 1024
+#: Most msgpack arrays and maps in one payload (a message has a few dozen): bounds the
+#: memory a hostile payload can make the decoder allocate (16 MB of nested empty lists
+#: would otherwise become 16 million Python lists).
+MAX_CONTAINERS = 100_000
 _LIMITS = dict(
     max_bin_len=MAX_PAYLOAD,
     max_str_len=1024 * 1024,
-    max_array_len=1_000_000,
+    max_array_len=200_000,
     max_map_len=100_000,
     max_ext_len=0,
 )
+
+
+class _TooMany(Exception):
+    pass
+
+
+def _counting_hooks():
+    count = [0]
+
+    def hook(obj):
+        count[0] += 1
+        if count[0] > MAX_CONTAINERS:
+            raise _TooMany
+        return obj
+
+    return hook
 
 
 class DecodeError(ValueError):
@@ -114,8 +134,12 @@ def _decode(payload, expected):
         raise DecodeError(f"payload must be bytes, got {type(payload).__name__}")
     if len(payload) > MAX_PAYLOAD:
         raise DecodeError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    hook = _counting_hooks()
     try:
-        body = msgpack.unpackb(payload, raw=False, strict_map_key=True, **_LIMITS)
+        body = msgpack.unpackb(payload, raw=False, strict_map_key=True, list_hook=hook, object_hook=hook,
+                               **_LIMITS)
+    except _TooMany:
+        raise DecodeError(f"payload holds more than {MAX_CONTAINERS} arrays and maps") from None
     except Exception as exc:
         raise DecodeError(f"not valid msgpack ({type(exc).__name__}: {exc})"[:300]) from None
     if not isinstance(body, dict):
@@ -131,13 +155,13 @@ def _decode(payload, expected):
                 raise DecodeError(
                     f"{name} version {version} is not supported (expected {want_version})", schema
                 )
-            raise DecodeError(f"expected {expected.SCHEMA}, got {schema:.80}", schema)
+            raise DecodeError(f"expected {expected.SCHEMA}, got {schema!r:.80}", schema)
         model = expected
     else:
         model = REGISTRY.get(schema)
         if model is None:
-            raise DecodeError(f"unknown schema {schema:.80}", schema)
+            raise DecodeError(f"unknown schema {schema!r:.80}", schema)
     try:
         return model.model_validate(body)
     except ValidationError as err:
-        raise DecodeError(f"{schema}: {_summarize(err)}", schema) from None
+        raise DecodeError(f"{schema}: {_summarize(err)}".replace("\n", " "), schema) from None

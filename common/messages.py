@@ -430,8 +430,8 @@ class Health(Message):
     """Valid messages dropped because a local queue was full."""
     last_error: Annotated[str, StringConstraints(max_length=2000)] = ""
     """The most recent rejection or error, empty if none."""
-    details: dict[Annotated[str, StringConstraints(max_length=64)], Union[bool, int, float, ShortText]] = Field(
-        default_factory=dict, max_length=64
+    details: dict[Annotated[str, StringConstraints(max_length=100)], Union[bool, int, float, ShortText]] = Field(
+        default_factory=dict, max_length=4096
     )
     """Service-specific counters and flags (e.g. ``failsafe``, ``saturated``)."""
 

@@ -31,6 +31,24 @@ def setup_logging(service: str, level: str = "INFO") -> logging.Logger:
     return logging.getLogger(f"shipsim.{service}")
 
 
+def open_bus(service: str, run: str, args):
+    """Open a service's :class:`~shipsim.common.bus.Bus` from its parsed command line (the
+    options of :func:`~shipsim.common.zenoh_config.add_bus_arguments`), or exit with status
+    2 and one line if the run id, service name or Zenoh configuration is unusable."""
+    from .bus import Bus
+    from .keys import InvalidIdError
+    from .zenoh_config import ConfigError, bus_config_from_args
+
+    try:
+        return Bus(service, run, bus_config_from_args(args))
+    except (InvalidIdError, ConfigError) as exc:
+        print(f"{service}: {exc}", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE) from None
+    except Exception as exc:  # zenoh refused the configuration (bad endpoint, unreadable TLS file...)
+        print(f"{service}: cannot open the Zenoh session: {exc}", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE) from None
+
+
 def stop_event() -> threading.Event:
     """An event set by SIGINT or SIGTERM (call from the main thread)."""
     stop = threading.Event()

@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import argparse
 
-from shipsim.common.bus import Bus
-from shipsim.common.service import setup_logging, stop_event
-from shipsim.common.zenoh_config import DEFAULT_ROUTER_ENDPOINT, add_bus_arguments, bus_config_from_args
+from shipsim.common.service import open_bus, setup_logging, stop_event
+from shipsim.common.zenoh_config import DEFAULT_ROUTER_ENDPOINT, add_bus_arguments
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,11 +22,10 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     log = setup_logging("router", args.log_level)
     stop = stop_event()
-    config = bus_config_from_args(args)
-    bus = Bus("router", args.run, config)
+    bus = open_bus("router", args.run, args)
     try:
         bus.announce()
-        log.info("routing on %s", ", ".join(config.listen or [DEFAULT_ROUTER_ENDPOINT]))
+        log.info("routing on %s", ", ".join(args.listen or [DEFAULT_ROUTER_ENDPOINT]))
         stop.wait()
     finally:
         bus.close()

@@ -32,42 +32,67 @@ def cmd_schema(args: argparse.Namespace) -> int:
     from shipsim.common.schema import write_schemas
     from shipsim.services.world.scenario import json_schema
 
-    for path in write_schemas(args.out):
-        print(path)
-    path = args.out / "shipsim.ScenarioFile.schema.json"
-    path.write_text(json.dumps(json_schema(), indent=2) + "\n")
-    print(path)
+    try:
+        paths = write_schemas(args.out)
+        path = args.out / "shipsim.ScenarioFile.schema.json"
+        path.write_text(json.dumps(json_schema(), indent=2) + "\n")
+    except OSError as exc:
+        print(f"shipsim schema: cannot write {exc.filename}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    for p in [*paths, path]:
+        print(p)
     return 0
 
 
 # --------------------------------------------------------------------------- keys
 
 
-def key_table(run: str = "<run>", vid: str = "<vid>", svc: str = "<svc>") -> list[tuple[str, str]]:
-    """(key expression, what travels on it) for every key of :mod:`shipsim.common.keys`."""
+def key_table(run: str | None = None, vid: str | None = None, svc: str | None = None) -> list[tuple[str, str]]:
+    """(key expression, what travels on it) for every key of :mod:`shipsim.common.keys`;
+    ids not given show as ``<run>``, ``<vid>``, ``<svc>``."""
     from shipsim.common import keys
 
-    # keys.check_id rejects the placeholders; build with valid ids, then substitute.
+    r, v, s = run or "R", vid or "V", svc or "S"  # placeholders are valid ids, replaced chunk-wise
     rows = [
-        (keys.state("RUN", "VID"), "VesselState: dynamics -> all"),
-        (keys.cmd("RUN", "VID"), "ActuatorCommand: autonomy (or joystick, hardware) -> dynamics"),
-        (keys.scan("RUN", "VID"), "LidarScan: lidar (or a real driver) -> autonomy"),
-        (keys.guidance("RUN", "VID"), "Guidance: autonomy -> viewer, recorder"),
-        (keys.clearance("RUN", "VID"), "Clearance: world -> all"),
-        (keys.contact("RUN", "VID"), "Contact events: world -> all"),
-        (keys.geometry("RUN"), "WorldGeometry: world queryable (and published once)"),
-        (keys.fleet("RUN"), "Fleet (vessels, start states, sensors): world queryable (and published once)"),
-        (keys.mission("RUN", "VID"), "Mission: world -> autonomy"),
-        (keys.tick("RUN"), "Tick: clock -> lockstep participants"),
-        (keys.done("RUN", "SVC"), "StepDone: participant -> clock"),
-        (keys.health("RUN", "SVC"), "Health: queryable of every service"),
-        (keys.alive("RUN", "SVC"), "liveliness token of every service"),
+        (keys.state(r, v), "VesselState: dynamics -> all"),
+        (keys.cmd(r, v), "ActuatorCommand: autonomy (or joystick, hardware) -> dynamics"),
+        (keys.scan(r, v), "LidarScan: lidar (or a real driver) -> autonomy"),
+        (keys.guidance(r, v), "Guidance: autonomy -> viewer, recorder"),
+        (keys.clearance(r, v), "Clearance: world -> all"),
+        (keys.contact(r, v), "Contact events: world -> all"),
+        (keys.geometry(r), "WorldGeometry: world queryable (and published once)"),
+        (keys.fleet(r), "Fleet (vessels, start states, sensors): world queryable (and published once)"),
+        (keys.mission(r, v), "Mission: world -> autonomy"),
+        (keys.tick(r), "Tick: clock -> lockstep participants"),
+        (keys.done(r, s), "StepDone: participant -> clock"),
+        (keys.health(r, s), "Health: queryable of every service"),
+        (keys.alive(r, s), "liveliness token of every service"),
     ]
-    return [(k.replace("RUN", run).replace("VID", vid).replace("SVC", svc), what) for k, what in rows]
+    out = []
+    for key, what in rows:
+        parts = key.split("/")  # shipsim/<run>/...: the run is chunk 1, vessel/service chunk 3
+        if run is None:
+            parts[1] = "<run>"
+        if len(parts) > 3 and parts[2] in ("vessel", "svc") or parts[2:4] == ["clock", "done"]:
+            idx = 3 if parts[2] in ("vessel", "svc") else 4
+            if parts[2] == "vessel" and vid is None:
+                parts[idx] = "<vid>"
+            elif parts[2] != "vessel" and svc is None:
+                parts[idx] = "<svc>"
+        if parts[2] == "mission" and vid is None:
+            parts[3] = "<vid>"
+        out.append(("/".join(parts), what))
+    return out
 
 
 def cmd_keys(args: argparse.Namespace) -> int:
-    rows = key_table(args.run, args.vessel, args.service)
+    from shipsim.common.keys import InvalidIdError
+
+    try:
+        rows = key_table(args.run, args.vessel, args.service)
+    except InvalidIdError as exc:
+        print(f"shipsim keys: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     width = max(len(k) for k, _ in rows)
     for k, what in rows:
         print(f"{k:<{width}}  {what}")
@@ -157,9 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("keys", help="print the key expression table",
                        description="Print every Zenoh key expression shipsim uses.")
-    s.add_argument("--run", default="<run>", help="run id to fill in")
-    s.add_argument("--vessel", default="<vid>", help="vessel id to fill in")
-    s.add_argument("--service", default="<svc>", help="service name to fill in")
+    s.add_argument("--run", default=None, help="run id to fill in")
+    s.add_argument("--vessel", default=None, help="vessel id to fill in")
+    s.add_argument("--service", default=None, help="service name to fill in")
     s.set_defaults(func=cmd_keys)
 
     from shipsim.services.dynamics import maneuver_cli

@@ -50,3 +50,30 @@ def test_clock_rejects_bad_values():
     p = subprocess.run([sys.executable, "-m", "shipsim.services.clock", "--run", "r", "--participant", "a",
                         "--dt", "-1"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "--dt" in p.stderr
+
+
+@pytest.mark.parametrize("argv", [
+    ["shipsim.services.dynamics", "--run", "r", "--vessel", "o1:otter", "--connect", "foo"],
+    ["shipsim.services.dynamics", "--run", "r/x", "--vessel", "o1:otter"],
+    ["shipsim.services.dynamics", "--run", "r", "--vessel", "o1:otter", "--zenoh-config", "/nonexistent.json5"],
+    ["shipsim.services.dynamics", "--run", "r", "--vessel", "o1:otter", "--mode", "realtime", "--rate", "inf"],
+    ["shipsim.services.dynamics", "--run", "r", "--vessel", "o1:otter", "--params", "o1=/"],
+    ["shipsim.services.clock", "--run", "r", "--participant", "a", "--connect", "foo"],
+    ["shipsim.services.clock", "--run", "r", "--participant", "a/b"],
+    ["shipsim.services.clock", "--run", "r", "--participant", "a", "--dt", "nan"],
+    ["shipsim.services.clock", "--run", "r", "--participant", "a", "--step-timeout", "-1"],
+    ["shipsim.services.clock.echo", "--run", "r*", "--name", "a"],
+    ["shipsim.deploy.router", "--listen", "nonsense"],
+])
+def test_services_refuse_bad_configuration_with_exit_2(argv):
+    p = subprocess.run([sys.executable, "-m", *argv], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr and p.stderr.strip()
+
+
+def test_unwritable_outputs_are_usage_errors(tmp_path):
+    p = shipsim("schema", "--out", "/proc/nonexistent/dir")
+    assert p.returncode == 2 and "cannot write" in p.stderr and "Traceback" not in p.stderr
+    p = shipsim("maneuver", "--vessel", "onrt", "--turning-circle", "10", "--duration", "5",
+                "--out", str(tmp_path / "missing" / "x.csv"))
+    assert p.returncode == 2 and "cannot write" in p.stderr and "Traceback" not in p.stderr

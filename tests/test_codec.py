@@ -212,3 +212,16 @@ def test_every_array_dtype_is_covered_by_some_message():
             used.update(d for meta in f.metadata if isinstance(meta, ArraySpec) for d in meta.dtypes)
     assert used <= set(WIRE_DTYPES)
     assert {"<f4", "<f8", "|u1"} <= used
+
+
+def test_a_flood_of_nested_containers_is_refused_without_building_them():
+    nested = b"\xdd" + (200_000).to_bytes(4, "big") + b"\x90" * 200_000  # 200k empty arrays in one
+    assert "more than" in _reject(nested)
+    deep = b"\x91" * 100_000 + b"\x90"  # deeply nested
+    _reject(deep)
+
+
+def test_reasons_stay_on_one_line_whatever_the_payload_says():
+    for schema in ("shipsim.X\n/1", "a\nb", "shipsim.LidarScan\n/1"):
+        reason = _reject(_pack({**_body(scan(n=4)), "schema": schema}))
+        assert "\n" not in reason

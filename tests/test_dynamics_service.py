@@ -52,11 +52,13 @@ def test_lockstep_applies_cmd_k_over_step_k_exactly_like_the_model(router, procs
         procs(_dynamics("dyn1", router, "--vessel", "o1:otter", "--vessel", "n1:onrt:0,0,0,1.146"))
         clock = procs(_clock("dyn1", router, steps, "dynamics"), text=True)
         deadline = time.monotonic() + 120
-        while sum(map(len, states.values())) < 2 * steps and time.monotonic() < deadline:
+        while sum(map(len, states.values())) < 2 * steps and time.monotonic() < deadline and clock.poll() is None:
             try:
                 msg = inbox.get(timeout=1.0)
             except queue.Empty:
                 continue
+            if states[msg.vessel_id] and states[msg.vessel_id][-1].stamp == msg.stamp:
+                continue  # state_k published again while waiting: answer once
             k = len(states[msg.vessel_id])
             states[msg.vessel_id].append(msg)
             values = _otter_cmd(k) if msg.vessel_id == "o1" else _onrt_cmd(k)
@@ -147,3 +149,16 @@ def test_bad_command_lines_exit_2(args, fragment):
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and fragment in p.stderr and "Traceback" not in p.stderr
 
+
+
+def test_a_cold_kernel_cache_does_not_cost_the_first_lockstep_step(router, procs, tmp_path):
+    """The first compile of the kernels takes seconds: the service does it before it
+    announces itself, so step 0 is as quick as any other."""
+    procs(_dynamics("dyn4", router, "--vessel", "o1:otter", "--no-await", "o1"),
+          env={"NUMBA_CACHE_DIR": str(tmp_path / "cold-cache")})
+    argv = _clock("dyn4", router, 20, "dynamics")
+    argv[argv.index("--step-timeout") + 1] = "2"
+    argv += ["--start-timeout", "90"]
+    clock = procs(argv, text=True)
+    clock.wait(timeout=120)
+    assert clock.returncode == 0, clock.stderr.read()

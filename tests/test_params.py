@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 
 from shipsim.services.dynamics import params
@@ -63,10 +65,19 @@ def test_commands_nan_rejected_out_of_range_saturated_and_counted():
     assert not v.command({"shaft_speed_port": 50.0, "shaft_speed_starboard": 50.0})
 
 
-def test_step_must_be_a_multiple_of_dt():
-    v = Vessel("onrt", load_params("onrt"))
-    with pytest.raises(ValueError, match="multiple"):
-        v.step(0.03)
+def test_a_period_that_is_not_a_multiple_of_dt_ends_with_a_short_step():
+    a = Vessel("onrt", load_params("onrt"))
+    b = Vessel("onrt", load_params("onrt"))
+    for v in (a, b):
+        v.set_state(u=1.0)
+        v.command({"rudder_angle": 0.3, "shaft_speed": 56.34})
+    a.step(0.03)  # 0.02 + 0.01
+    b.step(0.02)
+    b.dt = 0.01
+    b.step(0.01)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-12, atol=1e-15)
+    with pytest.raises(ValueError):
+        a.step(math.nan)
     with pytest.raises(ValueError):
         Vessel("onrt", load_params("onrt"), method="leapfrog")
 

@@ -91,7 +91,10 @@ def test_shipsim_schema_cli_writes_one_file_per_message(tmp_path):
                        text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     files = sorted(out.glob("*.schema.json"))
-    assert len(files) == len(MESSAGES)
+    assert len(files) == len(MESSAGES) + 1  # and the scenario file format
     for f in files:
         doc = json.loads(f.read_text())
+        if f.name == "shipsim.ScenarioFile.schema.json":
+            assert "obstacles" in doc["properties"] and "vessels" in doc["required"]
+            continue
         assert doc["title"] in REGISTRY and f.name == schema_filename(REGISTRY[doc["title"]])

@@ -14,11 +14,10 @@ import argparse
 import time
 from pathlib import Path
 
-from shipsim.common.bus import Bus
 from shipsim.common.lockstep import Participant
 from shipsim.common.messages import Tick
-from shipsim.common.service import setup_logging, stop_event
-from shipsim.common.zenoh_config import add_bus_arguments, bus_config_from_args
+from shipsim.common.service import open_bus, setup_logging, stop_event
+from shipsim.common.zenoh_config import add_bus_arguments
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     setup_logging(args.name, args.log_level)
     stop = stop_event()
     journal = args.journal.open("a", buffering=1) if args.journal else None
-    bus = Bus(args.name, args.run, bus_config_from_args(args))
+    bus = open_bus(args.name, args.run, args)
     try:
         def on_tick(tick: Tick) -> None:
             received = time.monotonic()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import threading
 import time
@@ -20,8 +21,8 @@ from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.lockstep import StepBarrier
 from shipsim.common.messages import StepDone, Tick
-from shipsim.common.service import EXIT_INFRA, setup_logging, stop_event
-from shipsim.common.zenoh_config import add_bus_arguments, bus_config_from_args
+from shipsim.common.service import EXIT_INFRA, open_bus, setup_logging, stop_event
+from shipsim.common.zenoh_config import add_bus_arguments
 
 
 class LockstepFailure(RuntimeError):
@@ -156,14 +157,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.dt <= 0 or (args.steps is not None and args.steps < 0):
-        print("clock: --dt must be > 0 and --steps >= 0", file=sys.stderr)
+    problems = []
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        problems.append("--dt must be a positive number of seconds")
+    if args.steps is not None and args.steps < 0:
+        problems.append("--steps must be >= 0")
+    for name, value in (("--step-timeout", args.step_timeout), ("--start-timeout", args.start_timeout),
+                        ("--resend", args.resend)):
+        if not (math.isfinite(value) and value > 0):
+            problems.append(f"{name} must be a positive number of seconds")
+    for name in args.participant:
+        try:
+            keys.check_id(name, "--participant")
+        except keys.InvalidIdError as exc:
+            problems.append(str(exc))
+    if problems:
+        for line in problems:
+            print(f"clock: {line}", file=sys.stderr)
         return 2
     log = setup_logging("clock", args.log_level)
     stop = stop_event()
     summary = {"participants": args.participant, "dt": args.dt, "outcome": "stopped", "error": ""}
     status = 0
-    bus = Bus("clock", args.run, bus_config_from_args(args))
+    bus = open_bus("clock", args.run, args)
     try:
         clock = Clock(bus, args.participant, args.dt, step_timeout=args.step_timeout,
                       start_timeout=args.start_timeout, resend=args.resend)

@@ -185,9 +185,12 @@ def _run(args: argparse.Namespace) -> int:
             result = maneuvers.zigzag_metrics(traj, executes, b, length, u0)
             title = f"{args.vessel}: zigzag {a:g}/{b:g}"
         result = {"vessel": args.vessel, "length_m": length, **result}
-    write_csv(args.out, traj, vessel.fields)
-    if args.plot:
-        plot(args.plot, traj, vessel.fields, title)
+    try:
+        write_csv(args.out, traj, vessel.fields)
+        if args.plot:
+            plot(args.plot, traj, vessel.fields, title)
+    except OSError as exc:
+        raise UsageError(f"cannot write {exc.filename}: {exc.strerror or exc}") from None
     print(json.dumps(result, indent=2))
     return 0
 

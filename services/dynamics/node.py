@@ -24,8 +24,8 @@ from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.lockstep import Participant
 from shipsim.common.messages import ActuatorCommand, RudderShaft, Tick, TwinShaft, VesselState
-from shipsim.common.service import EXIT_USAGE, setup_logging, stop_event
-from shipsim.common.zenoh_config import add_bus_arguments, bus_config_from_args
+from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
+from shipsim.common.zenoh_config import add_bus_arguments
 
 from .kinematics import wrap_angle
 from .params import ParamsError, parse_overrides
@@ -105,10 +105,21 @@ class DynamicsNode:
             d[f"{vid}.saturated"] = v.saturated
         return d
 
-    def publish(self) -> None:
+    def publish(self, stamps: dict[str, float] | None = None, seqs: dict[str, int] | None = None) -> dict[str, int]:
+        """Publish every vessel's state (at ``self.t``, or its own stamp); returns the seqs."""
+        used = {}
         for vid, vessel in self.vessels.items():
             pub = self.pubs[vid]
-            pub.put(state_message(vid, vessel, self.t, pub.next_seq()))
+            seq = seqs[vid] if seqs else pub.next_seq()
+            pub.put(state_message(vid, vessel, stamps[vid] if stamps else self.t, seq))
+            used[vid] = seq
+        return used
+
+    def warm_up(self) -> None:
+        """Compile the model kernels now (a first compile takes seconds), not in step 0."""
+        for vessel in self.vessels.values():
+            probe = Vessel(vessel.kind, vessel.parameters, method=vessel.method, dt=vessel.dt)
+            probe.step(probe.dt)
 
     def apply(self, cmd: ActuatorCommand, now: float) -> None:
         vessel = self.vessels[cmd.vessel_id]
@@ -127,27 +138,42 @@ class DynamicsNode:
         self.bus.set_state("failsafe" if any(self.failsafe.values()) else "ok")
 
     # -- lockstep --------------------------------------------------------------------------
-    def on_tick(self, tick: Tick, stop: threading.Event) -> None:
+    def on_tick(self, tick: Tick, stop: threading.Event, resend: float = 0.5) -> None:
+        """Lockstep step k: publish state_k, wait for cmd_k (stamped t_k) of every awaited
+        vessel, apply the commands, integrate over the tick. state_k is published again
+        while nothing arrives for ``resend`` seconds, so a lost sample cannot stall the run."""
         self.t = tick.t
-        self.publish()
+        seqs = self.publish()
         pending = set(self.await_cmd)
+        last = time.monotonic()
         while pending and not stop.is_set():
             try:
-                cmd = self.commands.get(timeout=0.2)
+                cmd = self.commands.get(timeout=0.05)
             except queue.Empty:
+                if time.monotonic() - last > resend:
+                    self.publish(seqs=seqs)
+                    last = time.monotonic()
                 continue
-            if cmd.stamp < tick.t:
-                self.stale += 1  # an answer to an earlier step: never applied late
+            if not self._take(cmd, tick.t):
                 continue
-            self.apply(cmd, tick.t)
-            pending.discard(cmd.vessel_id)
+            if cmd.vessel_id in pending and cmd.stamp == tick.t:
+                pending.discard(cmd.vessel_id)
+                last = time.monotonic()
         while True:  # commands nobody awaited (a joystick, say) apply too
             try:
-                self.apply(self.commands.get_nowait(), tick.t)
+                self._take(self.commands.get_nowait(), tick.t)
             except queue.Empty:
                 break
         for vessel in self.vessels.values():
             vessel.step(tick.dt)
+
+    def _take(self, cmd: ActuatorCommand, t: float) -> bool:
+        """Apply a lockstep command unless it answers an earlier or a later step."""
+        if cmd.stamp != t and cmd.vessel_id in self.await_cmd:
+            self.stale += 1  # cmd_{k-1} late, or a stamp from the future: never applied
+            return False
+        self.apply(cmd, t)
+        return True
 
     # -- realtime --------------------------------------------------------------------------
     def run_realtime(self, stop: threading.Event, rate: float) -> None:
@@ -177,7 +203,7 @@ class DynamicsNode:
             self.t = now - t0
             self.bus.sim_time = self.t
             if now >= next_pub:
-                self.publish()
+                self.publish(stamps={vid: steps[vid] * v.dt for vid, v in self.vessels.items()})
                 next_pub += period * max(1, math.floor((now - next_pub) / period) + 1)
             stop.wait(max(0.0, min(next_pub, time.monotonic() + tick) - time.monotonic()))
 
@@ -186,6 +212,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m shipsim.services.dynamics",
                                 description="Vessel dynamics service: publishes vessel/<id>/state, takes vessel/<id>/cmd.")
     p.add_argument("--run", required=True, help="run id")
+    p.add_argument("--name", default=SERVICE,
+                   help="service name: health, liveliness and lockstep done keys (default %(default)s; give each "
+                        "dynamics process of a run its own)")
     p.add_argument("--vessel", action="append", required=True, metavar="ID:KIND[:x,y,psi_deg[,u]]",
                    help="a vessel to simulate (repeatable): id, kind (onrt, otter, kvlcc2), optional start pose "
                         "in m and degrees from north and surge speed in m/s")
@@ -241,16 +270,21 @@ def main(argv: list[str] | None = None) -> int:
         unknown = set(args.no_await) - set(vessels)
         if unknown:
             raise ValueError(f"--no-await: unknown vessel {', '.join(sorted(unknown))}")
-        if not (args.rate > 0 and args.cmd_timeout > 0):
-            raise ValueError("--rate and --cmd-timeout must be > 0")
-    except (ValueError, ParamsError) as exc:
+        if not (0 < args.rate < math.inf and 0 < args.cmd_timeout < math.inf):
+            raise ValueError("--rate and --cmd-timeout must be finite and > 0")
+        if args.dt is not None and not (0 < args.dt < math.inf):
+            raise ValueError("--dt must be finite and > 0")
+        keys.check_id(args.run, "run id")
+        keys.check_id(args.name, "--name")
+    except (ValueError, ParamsError) as exc:  # InvalidIdError is a ValueError
         print(f"dynamics: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    log = setup_logging(SERVICE, args.log_level)
+    log = setup_logging(args.name, args.log_level)
     stop = stop_event()
-    bus = Bus(SERVICE, args.run, bus_config_from_args(args))
+    bus = open_bus(args.name, args.run, args)
     try:
         node = DynamicsNode(bus, vessels, await_cmd=set(vessels) - set(args.no_await), cmd_timeout=args.cmd_timeout)
+        node.warm_up()
         log.info("%s: %s", args.clock_mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)" for vid, v in vessels.items()))
         if args.clock_mode == "lockstep":
             part = Participant(bus, lambda tick: node.on_tick(tick, stop))

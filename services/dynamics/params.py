@@ -84,6 +84,8 @@ def load(kind: str, params_class: type[ParamsBase], path: Path | str | None = No
         raise ParamsError(f"{path}: no such parameter file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ParamsError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ParamsError(f"{path}: cannot read ({exc.strerror or exc})") from None
     unknown_tables = set(doc) - {"source", "parameters", "assumed"}
     problems = [f"{path}: unknown table [{t}] (expected source, parameters, assumed)" for t in sorted(unknown_tables)]
     if not isinstance(doc.get("source"), dict) or not doc["source"]:

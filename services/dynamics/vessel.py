@@ -130,9 +130,13 @@ class Vessel:
 
     # -- time ----------------------------------------------------------------------------
     def step(self, duration: float) -> None:
-        """Integrate over ``duration`` seconds (a whole number of steps ``dt``)."""
-        steps = round(duration / self.dt)
-        if steps < 0 or abs(steps * self.dt - duration) > 1e-9 * max(1.0, duration):
-            raise ValueError(f"duration {duration} s is not a multiple of the step {self.dt} s")
+        """Integrate over ``duration`` seconds: whole steps ``dt``, then one shorter step for
+        any remainder (so a control period need not be a multiple of the step)."""
+        if not (duration >= 0 and math.isfinite(duration)):
+            raise ValueError(f"duration {duration} s must be a finite number >= 0")
+        steps = int(math.floor(duration / self.dt + 1e-9))
+        rest = duration - steps * self.dt
         if steps:
             self.x = integrators.integrate(self._model, self._method, self.x, self.u, self._c, self.dt, steps)
+        if rest > 1e-9 * self.dt:
+            self.x = integrators.integrate(self._model, self._method, self.x, self.u, self._c, rest, 1)
