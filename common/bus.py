@@ -273,6 +273,21 @@ class Bus:
         self._declared.append(sub)
         return sub
 
+    def serve(self, key: str, message: Message) -> None:
+        """Answer queries on ``key`` with ``message`` (e.g. the world's geometry), and
+        publish it once for whoever already listens."""
+        payload = codec.encode(message)
+        encoding = zenoh.Encoding(codec.encoding_of(message))
+
+        def reply(query: zenoh.Query) -> None:
+            try:
+                query.reply(key, payload, encoding=encoding)
+            except Exception as exc:  # a query must never take the service down
+                self.counters.error(f"reply on {key} failed: {exc}", counter=None)
+
+        self._declared.append(self.session.declare_queryable(key, reply))
+        self.publisher(key, type(message)).put(message)
+
     def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
         """Query ``key`` and return the valid replies (invalid ones are counted as rejected)."""
         out: list[M] = []
@@ -284,6 +299,17 @@ class Bus:
             except codec.DecodeError as err:
                 self.counters.error(f"reply on {key}: {err.reason}")
         return out
+
+    def query_until(self, key: str, message_type: type[M], stop: threading.Event, timeout: float) -> M | None:
+        """Query ``key`` until a valid reply comes (a service that starts before the one
+        that serves it waits here); None if ``stop`` is set or ``timeout`` seconds pass."""
+        deadline = time.monotonic() + timeout
+        while not stop.is_set() and time.monotonic() < deadline:
+            replies = self.query(key, message_type, timeout=1.0)
+            if replies:
+                return replies[0]
+            stop.wait(0.2)
+        return None
 
     # -- lifetime ------------------------------------------------------------------------
     def close(self) -> None:

@@ -16,6 +16,7 @@ it already finished only re-publishes its StepDone.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Iterable
 
 from . import keys
@@ -102,3 +103,50 @@ class Participant:
         """Serve ticks until ``stop`` is set."""
         while not stop.is_set():
             self.serve_one(poll)
+
+
+class StampedInbox:
+    """The latest few messages of each vessel, by stamp, for a participant to wait on.
+
+    A lockstep participant needs "state_k of every vessel" (or scan_k): samples can arrive
+    before the tick that asks for them, so they are kept by stamp. :meth:`put` may be called
+    from a Zenoh callback (it only stores and notifies).
+
+    Parameters
+    ----------
+    keep : int
+        Stamps kept per vessel (older ones are dropped).
+    """
+
+    def __init__(self, keep: int = 4) -> None:
+        self.keep = keep
+        self._cond = threading.Condition()
+        self._by_vessel: dict[str, dict[float, object]] = {}
+
+    def put(self, vessel_id: str, stamp: float, message) -> None:
+        with self._cond:
+            slot = self._by_vessel.setdefault(vessel_id, {})
+            slot[stamp] = message
+            while len(slot) > self.keep:
+                del slot[min(slot)]
+            self._cond.notify_all()
+
+    def latest(self, vessel_id: str):
+        """The newest message of a vessel, or None."""
+        with self._cond:
+            slot = self._by_vessel.get(vessel_id)
+            return slot[max(slot)] if slot else None
+
+    def wait(self, vessel_ids, stamp: float, stop: threading.Event, poll: float = 0.1,
+             timeout: float | None = None) -> dict | None:
+        """Messages stamped ``stamp`` of every vessel in ``vessel_ids``; None if stopped or
+        ``timeout`` seconds pass first."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._cond:
+            while True:
+                got = {v: self._by_vessel.get(v, {}).get(stamp) for v in vessel_ids}
+                if all(m is not None for m in got.values()):
+                    return got
+                if stop.is_set() or (deadline is not None and time.monotonic() > deadline):
+                    return None
+                self._cond.wait(poll)

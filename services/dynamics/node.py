@@ -23,8 +23,8 @@ import time
 from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.lockstep import Participant
-from shipsim.common.messages import ActuatorCommand, RudderShaft, Tick, TwinShaft, VesselState
-from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
+from shipsim.common.messages import ActuatorCommand, Fleet, RudderShaft, Tick, TwinShaft, VesselState
+from shipsim.common.service import EXIT_INFRA, EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .kinematics import wrap_angle
@@ -215,7 +215,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default=SERVICE,
                    help="service name: health, liveliness and lockstep done keys (default %(default)s; give each "
                         "dynamics process of a run its own)")
-    p.add_argument("--vessel", action="append", required=True, metavar="ID:KIND[:x,y,psi_deg[,u]]",
+    p.add_argument("--from-world", action="store_true",
+                   help="take the vessels (kind, start state, parameter overrides) from the world's fleet")
+    p.add_argument("--world-timeout", type=float, default=60.0,
+                   help="with --from-world: longest wait for the fleet, s (default %(default)s)")
+    p.add_argument("--vessel", action="append", default=[], metavar="ID:KIND[:x,y,psi_deg[,u]]",
                    help="a vessel to simulate (repeatable): id, kind (onrt, otter, kvlcc2), optional start pose "
                         "in m and degrees from north and surge speed in m/s")
     p.add_argument("--params", action="append", default=[], metavar="ID=FILE",
@@ -234,6 +238,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     return p
+
+
+def vessels_from_fleet(fleet: Fleet, args) -> dict[str, Vessel]:
+    """The fleet's vessels, with their overrides and start states."""
+    vessels = {}
+    for info in fleet.vessels:
+        ps = load_params(info.kind, None, dict(info.overrides))
+        v = Vessel(info.kind, ps, method=args.integrator, dt=args.dt)
+        v.set_state(x=info.x, y=info.y, psi=info.psi, u=info.u)
+        vessels[info.vessel_id] = v
+    return vessels
 
 
 def build_vessels(args) -> dict[str, Vessel]:
@@ -266,9 +281,11 @@ def build_vessels(args) -> dict[str, Vessel]:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        vessels = build_vessels(args)
+        if args.from_world == bool(args.vessel):
+            raise ValueError("give either --vessel (one or more) or --from-world")
+        vessels = build_vessels(args) if args.vessel else {}
         unknown = set(args.no_await) - set(vessels)
-        if unknown:
+        if unknown and not args.from_world:
             raise ValueError(f"--no-await: unknown vessel {', '.join(sorted(unknown))}")
         if not (0 < args.rate < math.inf and 0 < args.cmd_timeout < math.inf):
             raise ValueError("--rate and --cmd-timeout must be finite and > 0")
@@ -283,6 +300,18 @@ def main(argv: list[str] | None = None) -> int:
     stop = stop_event()
     bus = open_bus(args.name, args.run, args)
     try:
+        if args.from_world:
+            fleet = bus.query_until(keys.fleet(args.run), Fleet, stop, args.world_timeout)
+            if fleet is None:
+                if not stop.is_set():
+                    log.error("no fleet on %s within %g s: is the world service running?", keys.fleet(args.run),
+                              args.world_timeout)
+                return 0 if stop.is_set() else EXIT_INFRA
+            try:
+                vessels = vessels_from_fleet(fleet, args)
+            except ParamsError as exc:
+                log.error("the fleet's parameters are unusable: %s", exc)
+                return EXIT_USAGE
         node = DynamicsNode(bus, vessels, await_cmd=set(vessels) - set(args.no_await), cmd_timeout=args.cmd_timeout)
         node.warm_up()
         log.info("%s: %s", args.clock_mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)" for vid, v in vessels.items()))
