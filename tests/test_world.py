@@ -1,0 +1,219 @@
+"""Scenarios (files, built-ins, random) and the ground-truth judge."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import pytest
+from shapely.geometry import LineString
+
+from shipsim.common.messages import CircleObstacle
+from shipsim.services.world import generate, paths, scenario
+from shipsim.services.world.judge import Judge
+
+
+def test_scenario1_is_the_papers_first_scenario_and_not_trivial():
+    sc = scenario.load("scenario1")
+    kinds = Counter(o.kind for o in sc.spec.obstacles)
+    assert len(sc.obstacles) >= 5 and len(kinds) >= 3
+    v = sc.spec.vessels[0]
+    assert v.mission.waypoints == []  # one goal
+    line = LineString([v.start, v.mission.goal])
+    assert sum(s.intersects(line) for s in sc.shapes()) >= 2
+    length, _ = paths.shortest_path(sc.shapes(quad_segs=4), v.start, v.mission.goal, margin=2.0)
+    assert length >= 1.05 * math.dist(v.start, v.mission.goal)
+
+
+def test_scenario2_is_wider_with_six_waypoints_and_many_mixed_obstacles():
+    s1, s2 = scenario.load("scenario1"), scenario.load("scenario2")
+    assert len(s2.obstacles) >= 15 and len({o.kind for o in s2.spec.obstacles}) >= 4
+    assert len(s2.spec.vessels[0].mission.waypoints) == 6
+    area = lambda b: (b[1] - b[0]) * (b[3] - b[2])  # noqa: E731
+    assert area(s2.bounds()) > 2 * area(s1.bounds())
+
+
+@pytest.mark.parametrize("name", ["scenario1", "scenario2"])
+def test_builtin_routes_are_passable_with_room_to_spare(name):
+    sc = scenario.load(name)
+    v = sc.spec.vessels[0]
+    points = [v.start, *v.mission.waypoints, v.mission.goal]
+    total, straight = paths.route_ratio(sc.shapes(quad_segs=2), points, margin=4.0)  # > ONRT's beam + 2 m
+    assert math.isfinite(total) and total < 1.5 * straight
+    for p in points[1:]:  # every waypoint in open water
+        assert min(s.distance(__import__("shapely").geometry.Point(p)) for s in sc.shapes()) > 5.0
+
+
+@pytest.mark.parametrize("name", ["scenario1", "scenario2"])
+@pytest.mark.parametrize("kind", ["onrt", "otter"])
+def test_builtins_load_for_both_vessels(name, kind):
+    sc = scenario.load(name).with_kind(kind)
+    fleet = sc.fleet()
+    assert fleet.vessels[0].kind == kind and fleet.vessels[0].lidar.range_max > 0
+    assert sc.geometry().obstacles and sc.missions()[0].vessel_id == fleet.vessels[0].vessel_id
+
+
+def test_every_obstacle_kind_becomes_geometry(tmp_path):
+    (tmp_path / "coast.geojson").write_text(
+        '{"type": "FeatureCollection", "features": ['
+        '{"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[50, -20], [55, 20]]}},'
+        '{"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [[[70, 0], [75, 0], [75, 5], [70, 0]]]}}]}')
+    text = """
+name = "all-kinds"
+[[obstacles]]
+kind = "circle"
+id = "c"
+center = [20, 10]
+radius = 2
+[[obstacles]]
+kind = "polygon"
+id = "p"
+vertices = [[30, -5], [34, -5], [32, -1]]
+[[obstacles]]
+kind = "rectangle"
+id = "r"
+center = [40, 0]
+length = 10
+width = 2
+heading_deg = 90
+[[obstacles]]
+kind = "wall"
+id = "w"
+points = [[0, -30], [10, -30]]
+thickness = 1
+[[obstacles]]
+kind = "geojson"
+id = "coast"
+file = "coast.geojson"
+thickness = 2
+[[vessels]]
+id = "v"
+kind = "otter"
+start = [0, 0]
+[vessels.mission]
+goal = [90, 0]
+"""
+    sc = scenario.parse(text, "x.toml", tmp_path)
+    g = sc.geometry()
+    ids = [o.id for o in g.obstacles]
+    assert ids == ["c", "p", "r", "w", "coast-0", "coast-1"]
+    assert isinstance(g.obstacles[0], CircleObstacle) and g.obstacles[0].radius == 2
+    rect = sc.shapes()[2]
+    b = rect.bounds  # heading 90: the length lies east-west
+    assert b[2] - b[0] == pytest.approx(2) and b[3] - b[1] == pytest.approx(10)
+    wall = sc.shapes()[3]
+    assert wall.area == pytest.approx(10 * 1) and sc.shapes()[4].area == pytest.approx(2 * math.hypot(5, 40))
+
+
+@pytest.mark.parametrize("text, fragments", [
+    ('name = "x"\n', ["vessels: required field is missing"]),
+    ('name = "x"\nspeed = 3\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [9, 9]\n',
+     ["speed: unknown field"]),
+    ('name = "x"\n[[obstacles]]\nkind = "blob"\nid = "b"\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n'
+     '[vessels.mission]\ngoal = [9, 9]\n', ["obstacles.0"]),
+    ('name = "x"\n[[obstacles]]\nkind = "circle"\nid = "c"\ncenter = [0, 0]\nradius = 3\n[[vessels]]\nid = "v"\n'
+     'kind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [0, 1]\n',
+     ["start: the hull", "goal: [0.0, 1.0] lies inside an obstacle"]),
+    ('name = "x"\n[[obstacles]]\nkind = "polygon"\nid = "bow"\nvertices = [[0, 0], [5, 5], [5, 0], [0, 5]]\n'
+     '[[vessels]]\nid = "v"\nkind = "otter"\nstart = [50, 0]\n[vessels.mission]\ngoal = [90, 0]\n',
+     ["not a simple polygon"]),
+    ('name = "x"\n[[obstacles]]\nkind = "geojson"\nid = "g"\nfile = "nope.json"\n[[vessels]]\nid = "v"\n'
+     'kind = "otter"\nstart = [50, 0]\n[vessels.mission]\ngoal = [90, 0]\n', ["does not exist"]),
+    ('name = "x"\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [9, 9]\n'
+     '[vessels.lidar]\nfov_deg = 100\nresolution_deg = 3\n', ["whole number"]),
+    ("name = [", ["not valid TOML"]),
+])
+def test_bad_files_give_one_clear_line_per_problem(text, fragments):
+    with pytest.raises(scenario.ScenarioError) as info:
+        scenario.parse(text, "bad.toml")
+    for fragment in fragments:
+        assert any(fragment in line for line in info.value.problems), (fragment, info.value.problems)
+    assert all(line.startswith("bad.toml") for line in info.value.problems)
+
+
+def test_random_scenarios_are_seeded_mixed_and_free_at_start_and_goal():
+    a, b = generate.random_scenario(11), generate.random_scenario(11)
+    assert a == b and a != generate.random_scenario(12)
+    for seed in range(5):
+        sc = scenario.parse(generate.random_scenario(seed, density=6.0), f"random-{seed}")
+        assert len({o.kind for o in sc.spec.obstacles}) >= 3 and len(sc.obstacles) >= 15
+        v = sc.spec.vessels[0]
+        from shapely.geometry import Point
+        for p in (v.start, v.mission.goal):
+            assert min(s.distance(Point(p)) for s in sc.shapes()) >= generate.FREE_RADIUS - 1e-6
+    with pytest.raises(ValueError):
+        generate.random_scenario(1, density=-1)
+
+
+def test_scenario_command_line(tmp_path):
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "shipsim", "scenario", *args], capture_output=True, text=True,
+                              timeout=60)
+    p = run("list")
+    assert p.returncode == 0 and "scenario1" in p.stdout and "scenario2" in p.stdout
+    p = run("show", "scenario1")
+    assert p.returncode == 0 and scenario.parse(p.stdout).name == "scenario1"
+    out = tmp_path / "r.toml"
+    p = run("random", "--seed", "4", "--out", str(out))
+    assert p.returncode == 0 and scenario.load(out).name == "random-4"
+    p = run("validate", str(out))
+    assert p.returncode == 0 and p.stdout.startswith("ok: random-4")
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n')
+    p = run("validate", str(bad))
+    assert p.returncode == 2 and str(bad) in p.stderr and "Traceback" not in p.stderr
+    p = run("show", "nonexistent")
+    assert p.returncode == 2 and "no such scenario" in p.stderr
+
+
+# --------------------------------------------------------------------------- judge
+
+
+def _judge(text_obstacles: str):
+    text = 'name = "j"\n' + text_obstacles + (
+        '[[vessels]]\nid = "a"\nkind = "onrt"\nstart = [-50, -50]\n[vessels.mission]\ngoal = [-60, -60]\n')
+    sc = scenario.parse(text)
+    return Judge(sc.geometry(), {"a": (3.147, 0.384), "b": (2.0, 1.08)})
+
+
+def test_clearance_is_exact_to_circles_and_polygons():
+    j = _judge('[[obstacles]]\nkind = "circle"\nid = "c"\ncenter = [20, 0]\nradius = 2.5\n'
+               '[[obstacles]]\nkind = "rectangle"\nid = "r"\ncenter = [0, 20]\nlength = 4\nwidth = 4\n')
+    a, _ = j.assess({"a": (10.0, 0.0, 0.0)})  # bow at x = 11.5735
+    assert a["a"].min_clearance == pytest.approx(20 - 2.5 - 11.5735, abs=1e-9) and a["a"].nearest_id == "c"
+    a, _ = j.assess({"a": (0.0, 10.0, 0.0)})  # beam side 0.192 from the centreline, box from y = 18
+    assert a["a"].min_clearance == pytest.approx(18 - 10.192, abs=1e-9) and a["a"].nearest_id == "r"
+
+
+def test_contact_begins_and_ends_once_and_counts():
+    j = _judge('[[obstacles]]\nkind = "circle"\nid = "c"\ncenter = [20, 0]\nradius = 2.5\n')
+    events = []
+    for x in (15.0, 15.9, 16.0, 16.5, 16.2, 15.0, 14.0):
+        a, ev = j.assess({"a": (x, 0.0, 0.0)})
+        events += [(e.event, e.other_id, round(e.depth, 4)) for e in ev]
+        assert a["a"].in_contact == (x + 1.5735 >= 17.5)
+    assert events == [("begin", "c", 0.0735), ("end", "c", 0.0)]
+    assert j.contact_counts["a"] == 1
+
+
+def test_vessels_judge_each_other():
+    j = _judge("")
+    a, ev = j.assess({"a": (0.0, 0.0, 0.0), "b": (0.0, 5.0, 0.0)})
+    assert a["a"].nearest_id == "b" and a["a"].min_clearance == pytest.approx(5 - 0.192 - 0.54, abs=1e-9)
+    a, ev = j.assess({"a": (0.0, 0.0, 0.0), "b": (0.0, 0.5, 0.0)})
+    assert a["a"].in_contact and a["b"].in_contact
+    assert {(e.vessel_id, e.other_id, e.other_kind, e.event) for e in ev} == {
+        ("a", "b", "vessel", "begin"), ("b", "a", "vessel", "begin")}
+
+
+def test_alone_in_open_water_is_infinitely_clear():
+    j = _judge("")
+    a, _ = j.assess({"a": (0.0, 0.0, 0.0)})
+    assert math.isinf(a["a"].min_clearance) and not a["a"].in_contact
+
+
+def test_builtin_scenario_file_paths_are_inside_the_package():
+    assert Path(scenario.BUILTIN).is_dir() and set(scenario.builtin_names()) >= {"scenario1", "scenario2"}
