@@ -23,6 +23,7 @@ import numpy as np
 from shipsim.common.jit import njit
 
 _EPS = 1e-12
+_NO_SEGMENTS = np.zeros((0, 4))
 
 
 class Grid:
@@ -101,11 +102,16 @@ class Grid:
              moving: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """Ranges of rays from (ox, oy) in world directions ``angles`` (rad), m; +inf where
         nothing is met within ``r_max``. ``moving``: extra segments (P, 4) tested by every ray."""
-        angles = np.ascontiguousarray(angles, dtype=np.float64)
+        angles = np.asarray(angles, dtype=np.float64)
+        return self.cast_dirs(ox, oy, np.cos(angles), np.sin(angles), r_max, moving, out)
+
+    def cast_dirs(self, ox: float, oy: float, dx: np.ndarray, dy: np.ndarray, r_max: float,
+                  moving: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+        """As :meth:`cast`, with the unit direction vectors (dx north, dy east) given."""
         if out is None:
-            out = np.empty(len(angles))
-        mov = np.zeros((0, 4)) if moving is None else np.ascontiguousarray(moving, dtype=np.float64).reshape(-1, 4)
-        cast_rays(float(ox), float(oy), angles, float(r_max), self.segments, self.circles, self.x0, self.y0,
+            out = np.empty(len(dx))
+        mov = _NO_SEGMENTS if moving is None else np.ascontiguousarray(moving, dtype=np.float64).reshape(-1, 4)
+        cast_rays(float(ox), float(oy), dx, dy, float(r_max), self.segments, self.circles, self.x0, self.y0,
                   self.cell, self.nx, self.ny, self.start, self.items, mov, out)
         return out
 
@@ -160,13 +166,13 @@ def _test_item(item, ox, oy, dx, dy, seg, circ):
 
 
 @njit
-def cast_rays(ox, oy, angles, r_max, seg, circ, x0, y0, h, nx, ny, start, items, moving, out):
-    """Write the range of every ray into ``out`` (see :meth:`Grid.cast`)."""
+def cast_rays(ox, oy, dxs, dys, r_max, seg, circ, x0, y0, h, nx, ny, start, items, moving, out):
+    """Write the range of every ray (unit direction dxs[k], dys[k]) into ``out``."""
     gx1 = x0 + nx * h
     gy1 = y0 + ny * h
-    for k in range(angles.shape[0]):
-        dx = math.cos(angles[k])
-        dy = math.sin(angles[k])
+    for k in range(dxs.shape[0]):
+        dx = dxs[k]
+        dy = dys[k]
         best = math.inf
         for p in range(moving.shape[0]):
             t = _hit_segment(ox, oy, dx, dy, moving[p])

@@ -55,17 +55,23 @@ class Lidar:
         if (cfg.noise_std > 0 or cfg.dropout > 0) and rng is None:
             raise ValueError("a noisy LiDAR needs a seeded generator")
         self._out = np.empty(len(self.bearings))
+        self._cos = np.cos(self.bearings)
+        self._sin = np.sin(self.bearings)
 
     def origin(self, x: float, y: float, psi: float) -> tuple[float, float]:
         """World position of the sensor on a hull at (x, y, psi), m."""
-        p = body_to_world(x, y, psi, np.array([[self.cfg.mount_x, self.cfg.mount_y]]))
-        return float(p[0, 0]), float(p[0, 1])
+        c, s = math.cos(psi), math.sin(psi)
+        mx, my = self.cfg.mount_x, self.cfg.mount_y
+        return x + mx * c - my * s, y + mx * s + my * c
 
     def scan(self, grid: Grid, x: float, y: float, psi: float, others: np.ndarray | None = None) -> np.ndarray:
         """Ranges of one scan from a hull at (x, y, psi), m, as float64: +inf no return,
         -inf nearer than range_min. ``others``: hull segments of the other vessels."""
         ox, oy = self.origin(x, y, psi)
-        r = grid.cast(ox, oy, psi + self.bearings, self.cfg.range_max, others, self._out).copy()
+        c, s = math.cos(psi), math.sin(psi)  # world direction of bearing b: psi + b
+        dx = c * self._cos - s * self._sin
+        dy = s * self._cos + c * self._sin
+        r = grid.cast_dirs(ox, oy, dx, dy, self.cfg.range_max, others, self._out).copy()
         if self.cfg.noise_std > 0:
             finite = np.isfinite(r)
             r[finite] += self.rng.normal(0.0, self.cfg.noise_std, int(finite.sum()))
