@@ -85,3 +85,68 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
     bow_at_hit = states[hit.stamp].x + 1.0
     assert bow_at_hit == pytest.approx(20.0 - math.sqrt(2.5**2 - 0.8**2), abs=0.35)
     assert min(c.min_clearance for c in clear) == 0.0 and any(c.in_contact for c in clear)
+
+
+TWO_VESSELS = """
+name = "facing"
+[[obstacles]]
+kind = "circle"
+id = "far"
+center = [100, 100]
+radius = 1
+[[vessels]]
+id = "a"
+kind = "otter"
+start = [0, 0]
+heading_deg = 0
+[vessels.mission]
+goal = [50, 0]
+[[vessels]]
+id = "b"
+kind = "onrt"
+start = [20, 0]
+heading_deg = 90
+[vessels.mission]
+goal = [50, 50]
+"""
+
+
+def _two_vessel_run(router, procs, tmp_path, run, mode):
+    f = tmp_path / "facing.toml"
+    f.write_text(TWO_VESSELS)
+    extra = ["--mode", mode]
+    procs(_svc("shipsim.services.world", run, router, "--scenario", str(f), *extra))
+    procs(_svc("shipsim.services.lidar", run, router, *extra))
+    procs(_svc("shipsim.services.dynamics", run, router, "--from-world", "--no-await", "a", "--no-await", "b",
+               *extra, *(["--cmd-timeout", "30"] if mode == "realtime" else [])))
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_two_vessels_see_and_judge_each_other(router, procs, tmp_path, mode):
+    run = f"wl2{mode[0]}"
+    _two_vessel_run(router, procs, tmp_path, run, mode)
+    if mode == "lockstep":
+        argv = _svc("shipsim.services.clock", run, router, "--steps", "20", "--start-timeout", "60")
+        for p in ("world", "lidar", "dynamics"):
+            argv += ["--participant", p]
+        clock = procs(argv, text=True)
+    with Bus("observer", run, BusConfig(connect=[router])) as obs:
+        scans, clears = [], []
+        obs.subscribe(keys.scan(run, "a"), LidarScan, lambda k, m: scans.append(m))
+        obs.subscribe(keys.clearance(run, "a"), Clearance, lambda k, m: clears.append(m))
+        deadline = time.monotonic() + 60
+        while (len(scans) < 15 or len(clears) < 15) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        if mode == "lockstep":
+            clock.wait(timeout=60)
+            assert clock.returncode == 0, clock.stderr.read()
+    assert len(scans) >= 15 and len(clears) >= 15
+    # a's bow ray meets b's hull side: b lies beam-on 20 m north, half-beam 0.192 m
+    ahead = scans[-1].ranges[len(scans[-1].ranges) // 2]
+    assert ahead == pytest.approx(20.0 - 0.192, abs=0.05)  # (in realtime both drift a little)
+    c = clears[-1]
+    assert c.nearest_id == "b" and c.min_clearance == pytest.approx(20.0 - 0.192 - 1.0, abs=0.05)
+    if mode == "realtime":
+        stamps = [s.stamp for s in scans]
+        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+        assert 6.0 < rate < 14.0  # the LiDAR's 10 Hz, paced by the wall clock
