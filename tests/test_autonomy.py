@@ -1,0 +1,195 @@
+"""The paper planner, PID, waypoints and allocation, offline on synthetic scans (issue 5)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from shipsim.services.autonomy import control, params, planners
+from shipsim.services.autonomy.pid import HeadingPID
+from shipsim.services.autonomy.pilot import Pilot
+from shipsim.services.autonomy.planners.base import DANGER, OBSTACLE, SAFE
+from shipsim.services.autonomy.planners.paper import PaperPlanner, wrap
+from shipsim.services.autonomy.waypoints import WaypointManager
+
+N = 360
+BEARINGS = math.pi - np.arange(N) * (2 * math.pi / N)  # paper eq. 11, 1 deg
+P = SimpleNamespace(r_avoid=10.0, half_beam=0.5, margin=0.5)
+
+
+def idx(deg: float) -> int:
+    return int(np.argmin(np.abs(wrap(BEARINGS - math.radians(deg)))))
+
+
+def open_water():
+    return np.full(N, np.inf)
+
+
+def test_zones_follow_eqs_12_13_with_inf_safe_and_minus_inf_obstacle():
+    r = open_water()
+    r[idx(0)] = 5.0
+    r[idx(90)] = 10.5
+    r[idx(-90)] = -np.inf
+    z = PaperPlanner(P).zones(r, BEARINGS)
+    assert z[idx(0)] == OBSTACLE and z[idx(-90)] == OBSTACLE
+    assert z[idx(90)] == SAFE  # 10.5 m > r_avoid
+    assert z[idx(135)] == SAFE
+
+
+def test_extra_danger_zones_widen_with_half_beam_plus_margin_at_that_range():
+    planner = PaperPlanner(P)
+    for rng in (2.0, 8.0):
+        r = open_water()
+        r[idx(0)] = rng
+        z = planner.zones(r, BEARINGS)
+        half = math.degrees(math.atan2(1.0, rng))  # (B/2 + margin) at r
+        danger = [d for d in range(-60, 61) if z[idx(d)] == DANGER]
+        assert max(danger) == pytest.approx(math.ceil(half), abs=1) and min(danger) == -max(danger)
+    # nearer obstacles widen more
+    r = open_water()
+    r[idx(0)] = 2.0
+    near = int(np.sum(planner.zones(r, BEARINGS) == DANGER))
+    r[idx(0)] = 8.0
+    assert near > int(np.sum(planner.zones(r, BEARINGS) == DANGER))
+
+
+def test_goal_priority_when_the_goal_bearing_is_safe():
+    plan = PaperPlanner(P).plan(open_water(), BEARINGS, psi=0.3, psi_goal=1.2)
+    assert plan.mode == "goal" and plan.psi_d == pytest.approx(1.2)
+
+
+def test_cost_argmin_picks_the_safe_bearing_nearest_the_goal():
+    r = open_water()
+    for d in range(-20, 31):  # an obstacle from -20 to +30 deg ahead, 6 m away
+        r[idx(d)] = 6.0
+    plan = PaperPlanner(P).plan(r, BEARINGS, psi=0.0, psi_goal=0.0)
+    assert plan.mode == "avoid"
+    edge = -20 - math.ceil(math.degrees(math.atan2(1.0, 6.0)))  # first safe ray past the danger zone
+    assert math.degrees(plan.psi_d) == pytest.approx(edge - 1, abs=1.01)
+    # costs: C_r = r_avoid on safe rays + C_psi (e <= 10: e, else 10 e)
+    k = idx(-40)
+    assert plan.costs[k] == pytest.approx(10.0 + 10 * 40.0, abs=1e-6)
+    k = idx(-5)
+    assert math.isinf(plan.costs[k])
+    assert math.isinf(plan.costs[idx(-23)])  # inside the extra danger zone
+    assert plan.costs[idx(-35)] > plan.costs[idx(-31)]  # pure heading-error ranking among safe rays
+
+
+def test_cost_function_is_c_r_plus_c_psi_exactly():
+    planner = PaperPlanner(P)
+    r = open_water()
+    r[idx(100)] = 12.0
+    z = planner.zones(r, BEARINGS)
+    c = planner.costs(r, BEARINGS, z, psi=0.0, psi_goal=math.radians(5))
+    assert c[idx(5)] == pytest.approx(10.0)  # e = 0
+    assert c[idx(12)] == pytest.approx(10.0 + 7.0)  # e = 7 <= 10
+    assert c[idx(20)] == pytest.approx(10.0 + 150.0)  # e = 15 > 10: 10 e
+    assert c[idx(100)] == pytest.approx(10.0 + 950.0)  # r = 12 > r_avoid: C_r = r_avoid
+
+
+def test_wrap_around_at_plus_minus_180():
+    r = open_water()
+    for d in range(-15, 16):  # blocked ahead
+        r[idx(d)] = 4.0
+    # heading north-west-ish, goal bearing just across the +-180 line from the heading
+    psi, goal = math.radians(175), math.radians(-178)
+    plan = PaperPlanner(P).plan(r, BEARINGS, psi, goal)
+    assert plan.mode == "avoid"
+    e = abs(math.degrees(wrap(plan.psi_d - goal)))
+    assert e < 30  # turned the short way around the blockage, across +-180, not 340 deg
+    clear = PaperPlanner(P).plan(open_water(), BEARINGS, psi, goal)
+    assert clear.mode == "goal" and clear.psi_d == pytest.approx(goal)
+
+
+def test_no_safe_bearing_takes_the_longest_range():
+    r = np.full(N, 3.0)
+    r[idx(120)] = 8.0
+    plan = PaperPlanner(P).plan(r, BEARINGS, 0.0, 0.0)
+    assert math.degrees(plan.psi_d) == pytest.approx(120, abs=1)
+
+
+def test_planner_registry_rejects_unknown_names():
+    assert "paper" in planners.PLANNERS
+    with pytest.raises(ValueError, match="unknown planner"):
+        planners.make("potential-field", P)
+
+
+def test_pid_wraps_the_error_and_winds_up_no_further_than_its_limit():
+    pid = HeadingPID(kp=1.0, ki=0.5, kd=0.0, limit=0.6, integral_limit=0.2)
+    assert pid.update(math.radians(350), 0.1) == pytest.approx(-math.radians(10) - 0.5 * math.radians(10) * 0.1)
+    pid.reset()
+    for _ in range(1000):
+        u = pid.update(2.0, 0.1)  # saturated for a long time
+    assert u == 0.6 and abs(pid.ki * pid.integral) <= 0.2 + 1e-12
+    # once the error flips, the output follows at once (no long windup tail)
+    assert pid.update(-0.3, 0.1) < 0
+
+
+def test_pid_derivative_acts_on_the_error_rate():
+    pid = HeadingPID(kp=0.0, ki=0.0, kd=2.0, limit=10, integral_limit=0)
+    pid.update(0.1, 0.1)
+    assert pid.update(0.2, 0.1) == pytest.approx(2.0)
+
+
+def test_waypoints_advance_within_the_acceptance_radius_then_complete():
+    wm = WaypointManager([[10, 0], [20, 0]], (30, 0), 2.0)
+    assert wm.update(0, 0) == (10, 0)
+    assert wm.update(8.5, 0.5) == (20, 0)
+    assert wm.update(29, 0) == (20, 0)  # in order: a skipped waypoint is still the target
+    assert wm.update(19.5, 0) == (30, 0)
+    assert wm.update(29, 0) is None and wm.complete
+    psi, d = WaypointManager([], (0, 10), 1.0).bearing(0, 0)
+    assert psi == pytest.approx(math.pi / 2) and d == 10  # east is +90 deg
+
+
+def test_otter_allocation_inverts_paper_eq_9():
+    p = params.load("otter")
+    cmd = control.differential_command(20.0, p, 70.0)
+    t = [(p.thrust_k_pos if n > 0 else p.thrust_k_neg) * n * abs(n)
+         for n in (cmd["shaft_speed_port"], cmd["shaft_speed_starboard"])]
+    assert t[0] + t[1] == pytest.approx(2 * p.thrust_k_pos * 70.0**2)
+    assert -(-p.propeller_y) * t[0] - p.propeller_y * t[1] == pytest.approx(20.0)  # tau_N = -l1 T1 - l2 T2
+    assert cmd["shaft_speed_port"] > cmd["shaft_speed_starboard"]  # starboard turn: more port thrust
+    huge = control.differential_command(1e6, p, 70.0)
+    assert huge["shaft_speed_port"] == p.shaft_speed_max and huge["shaft_speed_starboard"] == p.shaft_speed_min
+
+
+def test_rudder_command_is_limited():
+    p = params.load("onrt")
+    assert control.rudder_command(5.0, p, 56.34) == {"rudder_angle": p.output_limit, "shaft_speed": 56.34}
+
+
+def _pilot(kind="onrt"):
+    return Pilot(params.load(kind), np.zeros((0, 2)), (100.0, 0.0), 3.0, lidar_period=0.1)
+
+
+def test_stale_scan_holds_psi_d_at_steerage_then_stops():
+    pilot = _pilot()
+    d = pilot.step(0.0, 0, 0, 0, open_water(), BEARINGS, 0.0)
+    assert d.mode == "goal" and d.command["shaft_speed"] == 56.34
+    d = pilot.step(0.1, 0, 0, 0.2, None, None, 0.35)  # older than 3 periods
+    assert d.mode == "hold" and d.psi_d == pytest.approx(0.0) and d.command["shaft_speed"] == 30.0
+    assert d.command["rudder_angle"] < 0  # still steering back to the held heading
+    d = pilot.step(0.2, 0, 0, 0.2, None, None, 1.5)  # older than 10 periods
+    assert d.mode == "stop" and d.command == {"rudder_angle": 0.0, "shaft_speed": 0.0}
+
+
+def test_mission_complete_stops():
+    pilot = _pilot("otter")
+    d = pilot.step(0.0, 99.0, 0.5, 0.0, open_water(), BEARINGS, 0.0)
+    assert d.mode == "complete" and d.command == {"shaft_speed_port": 0.0, "shaft_speed_starboard": 0.0}
+
+
+@pytest.mark.parametrize("kind", ["onrt", "otter"])
+def test_parameter_files_are_complete_and_documented(kind):
+    p = params.load(kind)
+    assert p.planner == "paper" and p.r_avoid > 0
+    for name, info in params.AutonomyParams.model_fields.items():
+        assert info.description, name
+    with pytest.raises(params.ParamsError):
+        params.load(kind, overrides={"r_avoid": -1})
+    with pytest.raises(params.ParamsError):
+        params.load(kind, overrides={"bogus": 1})
