@@ -366,6 +366,10 @@ class Fleet(Message):
     """Run seed (sensor noise and everything random derive from it)."""
     vessels: list[VesselInfo] = Field(max_length=1000)
     """The vessels."""
+    control_dt: float = Field(default=0.1, gt=0.0, le=60.0)
+    """Control (lockstep tick) period of the scenario, s."""
+    time_limit: float = Field(default=600.0, gt=0.0)
+    """Simulated time after which a run ends as a timeout, s."""
 
 
 # --------------------------------------------------------------------------- autonomy

@@ -162,6 +162,45 @@ def cmd_lockstep_check(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- run
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from shipsim.common.keys import InvalidIdError, check_id
+    from shipsim.deploy.supervisor import RunOptions, run
+    from shipsim.services.world import scenario
+
+    try:
+        sc = scenario.load(args.scenario)  # a bad file is exit 2 here, before anything starts
+    except scenario.ScenarioError as exc:
+        for line in exc.problems:
+            print(line, file=sys.stderr)
+        return EXIT_USAGE
+    if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
+        print("shipsim run: --seed must be >= 0 and --max-time > 0", file=sys.stderr)
+        return EXIT_USAGE
+    run_id = args.run_id or _run_id(sc.name)
+    try:
+        check_id(run_id, "run id")
+    except InvalidIdError as exc:
+        print(f"shipsim run: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    auto = [v for v in sc.spec.vessels if v.autonomous]
+    waypoints = len(auto[0].mission.waypoints) + 1 if auto else 0
+    scenario_arg = args.scenario if Path(args.scenario).exists() else sc.path
+    opts = RunOptions(scenario=str(scenario_arg), vessel=args.vessel, mode=args.mode, seed=args.seed,
+                      out=args.out, max_time=args.max_time, run_id=run_id)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
+    try:
+        return run(opts, waypoints)
+    except KeyboardInterrupt:
+        print("shipsim run: interrupted; everything stopped", file=sys.stderr)
+        return 130
+    finally:
+        stop.set()
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -186,6 +225,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--vessel", default=None, help="vessel id to fill in")
     s.add_argument("--service", default=None, help="service name to fill in")
     s.set_defaults(func=cmd_keys)
+
+    s = sub.add_parser(
+        "run", help="run a scenario: the whole stack as processes, to mission complete, contact or time limit",
+        description="Run a scenario with the whole stack (router, world, dynamics, LiDAR, autonomy, clock), "
+                    "each its own process; show progress; write runs/<run-id>/summary.json, logs/ and "
+                    "services.json. Exit 0 completed without contact, 1 collision or timeout, 2 bad usage "
+                    "or scenario, 3 a service failed.")
+    s.add_argument("scenario", metavar="SCENARIO", help="scenario1, scenario2 or a scenario file")
+    s.add_argument("--vessel", choices=("onrt", "otter"), default=None,
+                   help="kind of every autonomous vessel (default: what the scenario says)")
+    s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="clock mode")
+    s.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
+    s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
+    s.add_argument("--max-time", type=float, default=None, metavar="S", help="end earlier than the scenario's "
+                   "time limit, simulated seconds")
+    s.add_argument("--run-id", default=None, help="run id (default: generated)")
+    s.set_defaults(func=cmd_run)
 
     from shipsim.services.dynamics import maneuver_cli
     from shipsim.services.world import scenario_cli

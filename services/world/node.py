@@ -99,6 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True, metavar="NAME|FILE", help="built-in scenario or scenario file")
     p.add_argument("--vessel-kind", choices=("onrt", "otter", "kvlcc2"), default=None,
                    help="make every autonomous vessel of this kind")
+    p.add_argument("--seed", type=int, default=None, help="run seed instead of the scenario's")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
     p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="clock mode (default %(default)s)")
@@ -113,6 +114,10 @@ def main(argv: list[str] | None = None) -> int:
         scenario = sc.load(args.scenario)
         if args.vessel_kind:
             scenario = scenario.with_kind(args.vessel_kind)
+        if args.seed is not None:
+            if args.seed < 0:
+                raise sc.ScenarioError(["--seed must be >= 0"])
+            scenario = scenario.with_seed(args.seed)
     except sc.ScenarioError as exc:
         for line in exc.problems:
             print(line, file=sys.stderr)

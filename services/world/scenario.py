@@ -284,7 +284,8 @@ class Scenario:
             vessels.append(VesselInfo(vessel_id=v.id, kind=v.kind, length=length, beam=beam, x=v.start[0],
                                       y=v.start[1], psi=math.radians(v.heading_deg), u=v.speed,
                                       autonomous=v.autonomous, lidar=v.lidar.config(), overrides=v.params))
-        return Fleet(stamp=0.0, scenario=self.spec.name, seed=self.spec.seed, vessels=vessels)
+        return Fleet(stamp=0.0, scenario=self.spec.name, seed=self.spec.seed, vessels=vessels,
+                     control_dt=1.0 / self.spec.control_hz, time_limit=self.spec.time_limit)
 
     def missions(self) -> list[Mission]:
         """One Mission message per vessel."""
@@ -293,6 +294,11 @@ class Scenario:
                         goal=Point2(x=v.mission.goal[0], y=v.mission.goal[1]),
                         acceptance_radius=v.mission.acceptance_radius)
                 for v in self.spec.vessels]
+
+    def with_seed(self, seed: int) -> Scenario:
+        """The same scenario with another run seed (``shipsim run --seed``)."""
+        spec = self.spec.model_copy(update={"seed": int(seed)})
+        return Scenario(spec, self.obstacles, self.path)
 
     def with_kind(self, kind: str) -> Scenario:
         """The same scenario with every autonomous vessel of ``kind`` (``shipsim run --vessel``)."""

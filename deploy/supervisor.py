@@ -1,0 +1,218 @@
+"""Run one scenario: start the stack as processes, watch it, stop it, write the summary.
+
+May touch: the launcher, the bus (as an observer), the run folder. Imports no service code:
+the services are started by their entry points and the run's facts (vessels, time limit,
+control period) come from the world's Fleet message.
+
+Order: a Zenoh router (a Python session in router mode), the world, then the dynamics, the
+LiDAR, the autonomy and, in lockstep, the clock. The run ends at mission complete (every
+autonomous vessel), at the first contact, at the time limit, or when a process dies.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from shipsim.common import keys
+from shipsim.common.bus import Bus
+from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, VesselState
+from shipsim.common.zenoh_config import BusConfig
+
+from .launcher import Launcher, ProcessSpec, free_port, python_module, wait_for_port
+
+EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = 0, 1, 2, 3
+
+
+@dataclass
+class RunOptions:
+    """What ``shipsim run`` was asked for."""
+
+    scenario: str
+    vessel: str | None = None
+    mode: str = "lockstep"
+    seed: int | None = None
+    out: Path = Path("runs")
+    max_time: float | None = None
+    run_id: str = ""
+    progress: bool = True
+
+
+@dataclass
+class _Track:
+    guidance: list = field(default_factory=list)
+    states: dict = field(default_factory=dict)
+    clearance: list = field(default_factory=list)
+    contacts: list = field(default_factory=list)
+
+
+class Observer:
+    """Collects what the supervisor needs from the bus (in Zenoh callbacks: store only)."""
+
+    def __init__(self, bus: Bus, vids: list[str]) -> None:
+        self.lock = threading.Lock()
+        self.tracks = {vid: _Track() for vid in vids}
+        run = bus.run
+        for vid in vids:
+            bus.subscribe(keys.guidance(run, vid), Guidance, self._store("guidance"))
+            bus.subscribe(keys.state(run, vid), VesselState, self._store_state)
+            bus.subscribe(keys.clearance(run, vid), Clearance, self._store("clearance"))
+            bus.subscribe(keys.contact(run, vid), Contact, self._store("contacts"))
+
+    def _store(self, attr):
+        def handler(key, msg):
+            with self.lock:
+                getattr(self.tracks[msg.vessel_id], attr).append(msg)
+        return handler
+
+    def _store_state(self, key, msg):
+        with self.lock:
+            self.tracks[msg.vessel_id].states[msg.stamp] = msg
+
+
+def _end_time(obs: Observer, auto: list[str], outcome: str) -> float:
+    """Simulation time at which the run ended: mission complete, first contact, or the last state."""
+    with obs.lock:
+        if outcome == "completed":
+            return max(next(g.stamp for g in obs.tracks[v].guidance if g.mode == "complete") for v in auto)
+        hits = [c.stamp for t in obs.tracks.values() for c in t.contacts if c.event == "begin"]
+        if outcome == "collision" and hits:
+            return min(hits)
+        return max((max(t.states) for t in obs.tracks.values() if t.states), default=0.0)
+
+
+def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], outcome: str, wall: float) -> dict:
+    sim = _end_time(obs, auto, outcome)
+    with obs.lock:
+        tracks = {vid: obs.tracks[vid] for vid in obs.tracks}
+        out: dict = {"scenario": fleet.scenario, "vessel": ",".join(sorted({v.kind for v in fleet.vessels
+                                                                            if v.vessel_id in auto})),
+                     "mode": opts.mode, "seed": fleet.seed, "outcome": outcome}
+        reached = contacts = 0
+        min_c, length, errors = math.inf, 0.0, []
+        for vid in auto:
+            t = tracks[vid]
+            guidance = [g for g in t.guidance if g.stamp <= sim]
+            if guidance:
+                reached += max(g.active_waypoint for g in guidance)
+                errors += [abs(math.degrees(math.remainder(g.psi_d - g.psi, 2 * math.pi))) for g in guidance
+                           if g.mode in ("goal", "avoid", "hold")]
+            pts = [t.states[k] for k in sorted(t.states) if k <= sim]
+            length += sum(math.dist((a.x, a.y), (b.x, b.y)) for a, b in zip(pts, pts[1:]))
+        for t in tracks.values():
+            contacts += sum(c.event == "begin" and c.stamp <= sim for c in t.contacts)
+            values = [c.min_clearance for c in t.clearance if c.stamp <= sim]
+            if values:
+                min_c = min(min_c, min(values))
+    out.update(waypoints_reached=reached, waypoints_total=None, contacts=contacts,
+               min_clearance_m=None if math.isinf(min_c) else round(min_c, 3), sim_time_s=round(sim, 3),
+               wall_time_s=round(wall, 3), real_time_factor=round(sim / wall, 2) if wall > 0 else None,
+               path_length_m=round(length, 2),
+               mean_abs_heading_error_deg=round(sum(errors) / len(errors), 3) if errors else None)
+    return out
+
+
+def run(opts: RunOptions, waypoints_total: int) -> int:
+    """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
+    run_dir = opts.out / opts.run_id
+    port = free_port()
+    router = f"tcp/127.0.0.1:{port}"
+    bus_args = ["--connect", router]
+    mode = ["--mode", opts.mode]
+    stop = threading.Event()
+    say = (lambda *a: print(*a, file=sys.stderr, flush=True)) if opts.progress else (lambda *a: None)
+    world_args = ["--run", opts.run_id, "--scenario", opts.scenario, *mode, *bus_args]
+    if opts.vessel:
+        world_args += ["--vessel-kind", opts.vessel]
+    if opts.seed is not None:
+        world_args += ["--seed", str(opts.seed)]
+    t_start = time.monotonic()
+    with Launcher(run_dir, grace=3.0) as lx:
+        lx.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", opts.run_id,
+                                                     "--listen", router)))
+        if not wait_for_port("127.0.0.1", port, 10.0):
+            say("shipsim run: the router did not start (see logs/router.log)")
+            return EXIT_INFRA
+        lx.start(ProcessSpec("world", python_module("shipsim.services.world", *world_args)))
+        with Bus("supervisor", opts.run_id, BusConfig(connect=[router])) as bus:
+            fleet = bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
+            if fleet is None:
+                code = lx.procs["world"].poll()
+                say(f"shipsim run: the world did not come up (status {code}; see {run_dir}/logs/world.log)")
+                return EXIT_USAGE if code == 2 else EXIT_INFRA
+            auto = [v.vessel_id for v in fleet.vessels if v.autonomous]
+            obs = Observer(bus, [v.vessel_id for v in fleet.vessels])
+            lx.start(ProcessSpec("dynamics", python_module("shipsim.services.dynamics", "--run", opts.run_id,
+                                                           "--from-world", *mode, *bus_args,
+                                                           *sum((["--no-await", v.vessel_id] for v in fleet.vessels
+                                                                 if not v.autonomous), []))))
+            lx.start(ProcessSpec("lidar", python_module("shipsim.services.lidar", "--run", opts.run_id, *mode,
+                                                        *bus_args)))
+            if auto:
+                lx.start(ProcessSpec("autonomy", python_module("shipsim.services.autonomy", "--run", opts.run_id,
+                                                               *sum((["--vessel", v] for v in auto), []), *mode,
+                                                               *bus_args)))
+            limit = min(fleet.time_limit, opts.max_time or math.inf)
+            if opts.mode == "lockstep":
+                steps = int(math.ceil(limit / fleet.control_dt))
+                participants = ["world", "dynamics", "lidar"] + (["autonomy"] if auto else [])
+                lx.start(ProcessSpec("clock", python_module(
+                    "shipsim.services.clock", "--run", opts.run_id, "--dt", repr(fleet.control_dt), "--steps",
+                    str(steps), "--start-timeout", "90", "--summary", str(run_dir / "clock.json"), *bus_args,
+                    *sum((["--participant", p] for p in participants), []))))
+            outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
+            while outcome is None:
+                time.sleep(0.05)
+                for name, proc in lx.procs.items():
+                    code = proc.poll()
+                    if code is not None and not (name == "clock" and code == 0):
+                        say(f"shipsim run: {name} exited with status {code} (see {run_dir}/logs/{name}.log)")
+                        tail = (run_dir / "logs" / f"{name}.log").read_text().strip().splitlines()[-1:]
+                        if tail:
+                            say(f"  {tail[0]}")
+                        outcome, status = "error", EXIT_INFRA
+                if outcome:
+                    break
+                with obs.lock:
+                    done = all(obs.tracks[v].guidance and obs.tracks[v].guidance[-1].mode == "complete"
+                               for v in auto) if auto else False
+                    hit = any(c.event == "begin" for t in obs.tracks.values() for c in t.contacts)
+                    sim = max((max(t.states) for t in obs.tracks.values() if t.states), default=0.0)
+                    latest = {v: obs.tracks[v].guidance[-1] for v in auto if obs.tracks[v].guidance}
+                    clear = {v: obs.tracks[v].clearance[-1].min_clearance for v in obs.tracks
+                             if obs.tracks[v].clearance}
+                if done:
+                    outcome, status = "completed", EXIT_OK
+                elif hit:
+                    outcome, status = "collision", EXIT_GOAL
+                elif sim >= limit - 1e-9 or (lx.procs.get("clock") and lx.procs["clock"].poll() == 0) or (
+                        opts.mode == "realtime" and time.monotonic() - wall0 > limit):
+                    outcome, status = "timeout", EXIT_GOAL
+                now = time.monotonic()
+                if now - last_print > 1.0:
+                    last_print = now
+                    parts = [f"t = {sim:7.1f} s"]
+                    for v, g in latest.items():
+                        parts.append(f"{v}: {g.mode:8s} wp {g.active_waypoint}/{waypoints_total}"
+                                     f" clearance {clear.get(v, math.inf):6.2f} m")
+                    say("  ".join(parts))
+            wall = time.monotonic() - wall0
+            lx.stop()  # the clock writes its own account of the ticks when it stops
+            clock_file = run_dir / "clock.json"
+            if clock_file.exists():  # lockstep: wall time from the first to the last tick
+                wall = json.loads(clock_file.read_text()).get("wall_time_s") or wall
+            summary = _summary(opts, fleet, obs, auto, outcome, wall)
+            summary["waypoints_total"] = waypoints_total * len(auto)
+            summary["run_id"] = opts.run_id
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    say(f"{outcome}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.1f} s "
+        f"({summary['real_time_factor']}x), min clearance {summary['min_clearance_m']} m, "
+        f"{summary['contacts']} contacts; {run_dir}/summary.json "
+        f"(total {time.monotonic() - t_start:.1f} s)")
+    print(json.dumps(summary, indent=2))
+    return status

@@ -1,0 +1,83 @@
+"""shipsim run: the main job, end to end, and its exit status."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.integration
+
+
+def shipsim_run(tmp_path, *args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "shipsim", "run", *args, "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_scenario1_completes_and_writes_the_summary(tmp_path):
+    p = shipsim_run(tmp_path, "scenario1", "--vessel", "otter", "--run-id", "r1")
+    assert p.returncode == 0, p.stderr
+    s = json.loads((tmp_path / "r1" / "summary.json").read_text())
+    for key in ("scenario", "vessel", "mode", "seed", "outcome", "waypoints_reached", "waypoints_total", "contacts",
+                "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
+                "mean_abs_heading_error_deg"):
+        assert key in s, key
+    assert (s["scenario"], s["vessel"], s["mode"], s["outcome"]) == ("scenario1", "otter", "lockstep", "completed")
+    assert s["contacts"] == 0 and s["waypoints_reached"] == s["waypoints_total"] == 1
+    assert s["real_time_factor"] > 3 and 0 < s["mean_abs_heading_error_deg"] < 45
+    table = json.loads((tmp_path / "r1" / "services.json").read_text())
+    assert {"router", "world", "dynamics", "lidar", "autonomy", "clock"} <= set(table)
+    assert len({r["pid"] for r in table.values()}) == len(table)
+    assert not [name for name, r in table.items() if _alive(r["pid"])], "no process left behind"
+    assert "t = " in p.stderr and "completed" in p.stderr
+
+
+def test_a_drifting_vessel_that_hits_a_wall_is_a_collision(tmp_path):
+    f = tmp_path / "crash.toml"
+    f.write_text("""
+name = "crash"
+time_limit = 60
+[[obstacles]]
+kind = "wall"
+id = "quay"
+points = [[3, -20], [3, 20]]
+thickness = 1
+[[vessels]]
+id = "drifter"
+kind = "otter"
+start = [0, 0]
+speed = 2.0
+autonomous = false
+[vessels.mission]
+goal = [30, 30]
+""")
+    p = shipsim_run(tmp_path, str(f), "--run-id", "c1")
+    assert p.returncode == 1, p.stderr
+    s = json.loads((tmp_path / "c1" / "summary.json").read_text())
+    assert s["outcome"] == "collision" and s["contacts"] == 1 and s["min_clearance_m"] == 0.0
+
+
+def test_time_limit_is_a_timeout(tmp_path):
+    p = shipsim_run(tmp_path, "scenario2", "--max-time", "5", "--run-id", "t1")
+    assert p.returncode == 1, p.stderr
+    s = json.loads((tmp_path / "t1" / "summary.json").read_text())
+    assert s["outcome"] == "timeout" and 4.5 <= s["sim_time_s"] <= 5.5
+
+
+def test_bad_scenario_file_is_exit_2_with_a_readable_message(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('name = "bad"\n[[vessels]]\nid = "v"\nkind = "sub"\n')
+    p = shipsim_run(tmp_path, str(f))
+    assert p.returncode == 2 and str(f) in p.stderr and "kind" in p.stderr and "Traceback" not in p.stderr
+    p = shipsim_run(tmp_path, "scenario9")
+    assert p.returncode == 2 and "no such scenario" in p.stderr
