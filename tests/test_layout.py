@@ -72,3 +72,13 @@ def test_every_package_folder_is_installed():
             continue
         name = ".".join([mapping[rel[0]], *rel[1:]])
         assert name in declared, f"{name} is not in pyproject's packages"
+
+
+def test_every_data_file_is_shipped():
+    import tomllib
+
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    for folder, pattern in (("services/dynamics", "data/*.toml"), ("services/world", "scenarios/*.toml"),
+                            ("services/autonomy", "data/*.toml"), ("deploy", "zenoh/*.json5")):
+        assert list((ROOT / folder).glob(pattern)), folder
+        assert pattern in data["shipsim." + folder.replace("/", ".")], folder
