@@ -250,6 +250,19 @@ class Bus:
         self._declared.append(sub)
         return sub
 
+    def subscribe_raw(self, key: str, handler: Callable[[str, bytes, str], None]):
+        """Call ``handler(key, payload, encoding)`` for every sample on ``key``, undecoded
+        (the recorder keeps messages as sent). Same rules as :meth:`subscribe`."""
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                handler(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+                self.counters.add("received")
+            except Exception as exc:
+                self.counters.error(f"raw handler for {key} failed: {type(exc).__name__}: {exc}", counter=None)
+        sub = self.session.declare_subscriber(key, on_sample)
+        self._declared.append(sub)
+        return sub
+
     def subscribe_queue(self, key: str, message_type: type[M] | None, *, maxsize: int = 100_000,
                         check: Callable[[str, M], str | None] | None = None) -> MessageQueue[M]:
         """Valid messages on ``key`` as a :class:`MessageQueue` (drops counted when full)."""

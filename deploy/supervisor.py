@@ -138,8 +138,19 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
         if not wait_for_port("127.0.0.1", port, 10.0):
             say("shipsim run: the router did not start (see logs/router.log)")
             return EXIT_INFRA
-        lx.start(ProcessSpec("world", python_module("shipsim.services.world", *world_args)))
         with Bus("supervisor", opts.run_id, BusConfig(connect=[router])) as bus:
+            alive: set[str] = set()
+            bus.watch_liveliness(keys.alive_any(opts.run_id),
+                                 lambda k, up: alive.add(keys.service_of_alive_key(k) or "") if up else None)
+            lx.start(ProcessSpec("recorder", python_module("shipsim.services.recorder", "--run", opts.run_id,
+                                                           "--out", str(run_dir / "recording.mcap"), *bus_args)))
+            deadline = time.monotonic() + 30.0
+            while "recorder" not in alive and time.monotonic() < deadline and lx.procs["recorder"].poll() is None:
+                time.sleep(0.02)  # everything is recorded from the first message on
+            if "recorder" not in alive:
+                say(f"shipsim run: the recorder did not start (see {run_dir}/logs/recorder.log)")
+                return EXIT_INFRA
+            lx.start(ProcessSpec("world", python_module("shipsim.services.world", *world_args)))
             fleet = bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
             if fleet is None:
                 code = lx.procs["world"].poll()

@@ -48,7 +48,7 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
         clock = procs(clock_argv, text=True)
         states, scans = {}, {}
         deadline = time.monotonic() + 150
-        while len(scans) < steps and time.monotonic() < deadline and clock.poll() is None:
+        while (len(scans) < steps or len(states) < steps) and time.monotonic() < deadline and clock.poll() is None:
             try:
                 m = inbox.get(timeout=0.5)
             except queue.Empty:

@@ -1,0 +1,78 @@
+"""The recording: every message as sent (MCAP), lockstep determinism, crash safety."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+
+import pytest
+
+from conftest import wait_until
+from shipsim.common import codec, keys
+from shipsim.common.bus import Bus
+from shipsim.common.messages import Health, TwinShaft, VesselState
+from shipsim.common.zenoh_config import BusConfig
+from shipsim.services.recorder.mcapfile import read
+
+pytestmark = pytest.mark.integration
+
+
+def _run(tmp_path, run_id, *extra):
+    p = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--vessel", "otter", "--max-time", "15",
+                        "--out", str(tmp_path), "--run-id", run_id, *extra], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 1, p.stderr  # a timeout by --max-time
+    by_topic = defaultdict(list)
+    for m in read(tmp_path / run_id / "recording.mcap"):
+        by_topic[m.topic.split("/", 2)[2]].append(m)
+    return by_topic
+
+
+def test_same_scenario_and_seed_give_the_same_recording_message_by_message(tmp_path):
+    a = _run(tmp_path, "det-a")
+    b = _run(tmp_path, "det-b")
+    assert set(a) == set(b) and {"vessel/own/state", "vessel/own/scan", "vessel/own/cmd", "vessel/own/guidance",
+                                 "vessel/own/clearance", "clock/tick", "world/geometry"} <= set(a)
+    for topic in a:
+        n = min(len(a[topic]), len(b[topic]))  # the supervisor stops both at about the same tick
+        assert n > 0 and abs(len(a[topic]) - len(b[topic])) <= 3, topic
+        assert [m.data for m in a[topic][:n]] == [m.data for m in b[topic][:n]], topic
+        assert [m.publish_time for m in a[topic][:n]] == [m.publish_time for m in b[topic][:n]], topic
+    states = [codec.decode(m.data) for m in a["vessel/own/state"]]
+    assert states[-1].x > 10 and [s.stamp for s in states] == sorted(s.stamp for s in states)
+    c = _run(tmp_path, "det-c", "--seed", "99")  # no noise in scenario1: the seed changes the Fleet only
+    assert codec.decode(c["world/fleet"][0].data).seed == 99
+
+
+def test_every_message_is_kept_as_sent_with_its_schema(tmp_path):
+    rec = _run(tmp_path, "rec")
+    for topic, msgs in rec.items():
+        for m in msgs[:5]:
+            msg = codec.decode(m.data)
+            assert m.schema == msg.SCHEMA and m.publish_time == round(msg.stamp * 1e9)
+    assert all(msgs[0].log_time <= msgs[-1].log_time for msgs in rec.values())
+
+
+def test_a_killed_recorder_leaves_a_readable_file(tmp_path, router, procs):
+    out = tmp_path / "r.mcap"
+    rec = procs([sys.executable, "-m", "shipsim.services.recorder", "--run", "rk", "--out", str(out),
+                 "--connect", router])
+    with Bus("talker", "rk", BusConfig(connect=[router])) as bus:
+        assert wait_until(lambda: bool(bus.query(keys.health("rk", "recorder"), Health, timeout=0.5)), 30.0)
+        pub = bus.publisher(keys.state("rk", "v"), VesselState)
+        sent = 0
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 3.0:
+            pub.put(VesselState(stamp=sent * 0.01, seq=sent, vessel_id="v", kind="otter", x=float(sent), y=0.0,
+                                psi=0.0, actuators=TwinShaft(shaft_speed_port=1.0, shaft_speed_starboard=1.0)))
+            sent += 1
+            time.sleep(0.01)
+        os.killpg(rec.pid, signal.SIGKILL)
+        rec.wait(timeout=10)
+    got = [codec.decode(m.data) for m in read(out)]
+    assert len(got) >= sent * (1.5 / 3.0)  # at most about the last second lost
+    assert [m.seq for m in got] == list(range(len(got)))  # in order, no gap
