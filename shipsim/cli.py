@@ -193,7 +193,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     try:
-        return run(opts, waypoints)
+        status = run(opts, waypoints)
+        run_dir = args.out / run_id
+        if (run_dir / "recording.mcap").exists():
+            try:
+                from shipsim.services.recorder.report import figures
+
+                paths = figures(run_dir)
+                print(f"report: {', '.join(str(p) for p in paths)}", file=sys.stderr)
+            except ImportError:
+                print("report skipped: needs matplotlib (pip install 'shipsim[report]')", file=sys.stderr)
+        return status
     except KeyboardInterrupt:
         print("shipsim run: interrupted; everything stopped", file=sys.stderr)
         return 130
@@ -242,6 +252,14 @@ def build_parser() -> argparse.ArgumentParser:
                    "time limit, simulated seconds")
     s.add_argument("--run-id", default=None, help="run id (default: generated)")
     s.set_defaults(func=cmd_run)
+
+    from shipsim.services.recorder import report
+
+    s = sub.add_parser("report", help="rebuild a run's report figures from its recording",
+                       description="Write runs/<id>/report/*.png (trajectory over the LiDAR map, minimum "
+                                   "distance, desired vs actual heading, actuators) from recording.mcap alone.")
+    report.add_arguments(s)
+    s.set_defaults(func=report.run)
 
     from shipsim.services.dynamics import maneuver_cli
     from shipsim.services.world import scenario_cli

@@ -40,6 +40,17 @@ def test_scenario1_completes_and_writes_the_summary(tmp_path):
     assert len({r["pid"] for r in table.values()}) == len(table)
     assert not [name for name, r in table.items() if _alive(r["pid"])], "no process left behind"
     assert "t = " in p.stderr and "completed" in p.stderr
+    for name in ("trajectory", "min_distance", "heading", "actuators"):
+        png = tmp_path / "r1" / "report" / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    # and from the recording alone
+    (tmp_path / "r1" / "report" / "heading.png").unlink()
+    again = subprocess.run([sys.executable, "-m", "shipsim", "report", str(tmp_path / "r1")], capture_output=True,
+                           text=True, timeout=120)
+    assert again.returncode == 0 and (tmp_path / "r1" / "report" / "heading.png").exists()
+    bad = subprocess.run([sys.executable, "-m", "shipsim", "report", str(tmp_path / "nope")], capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and "recording.mcap not found" in bad.stderr
 
 
 def test_a_drifting_vessel_that_hits_a_wall_is_a_collision(tmp_path):
