@@ -14,11 +14,13 @@ second; a file cut short still reads up to the cut (:func:`read`).
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import msgpack
 from mcap.stream_reader import StreamReader
 from mcap.records import Channel, Message as McapMessage, Schema
 from mcap.writer import CompressionType, Writer
@@ -28,6 +30,19 @@ from shipsim.common.messages import REGISTRY
 from shipsim.common.schema import json_schema
 
 ENCODING_PREFIX = codec.MIME + ";"
+
+
+def header_of(payload: bytes, default_ns: int) -> tuple[int, int]:
+    """(stamp in ns, seq mod 2^32) read from a payload's msgpack map without validating the
+    rest (the recorder keeps everything as sent, valid or not); defaults when absent."""
+    try:
+        body = msgpack.unpackb(payload, raw=False, strict_map_key=False, **codec._LIMITS)
+        stamp, seq = body.get("stamp"), body.get("seq", 0)
+        if isinstance(stamp, (int, float)) and not isinstance(stamp, bool) and math.isfinite(stamp) and stamp >= 0:
+            return int(round(stamp * 1e9)), int(seq) % 2**32 if isinstance(seq, int) else 0
+    except Exception:
+        pass
+    return default_ns, 0
 
 
 class Recording:
@@ -58,12 +73,7 @@ class Recording:
         if key not in self._channels:
             self._channels[key] = self._w.register_channel(key, "msgpack", self._schema_id(schema_name),
                                                            {"encoding": encoding})
-        stamp_ns, seq = receive_ns, 0
-        try:
-            msg = codec.decode(payload)
-            stamp_ns, seq = int(round(msg.stamp * 1e9)), int(msg.seq) % 2**32
-        except codec.DecodeError:
-            pass  # kept as sent all the same
+        stamp_ns, seq = header_of(payload, receive_ns)
         self._w.add_message(self._channels[key], log_time=receive_ns, data=payload, publish_time=stamp_ns,
                             sequence=seq)
         self.count += 1
