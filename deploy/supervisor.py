@@ -57,6 +57,7 @@ class Observer:
     def __init__(self, bus: Bus, vids: list[str]) -> None:
         self.lock = threading.Lock()
         self.tracks = {vid: _Track() for vid in vids}
+        self.first_state: float | None = None  # monotonic time of the first state seen
         run = bus.run
         for vid in vids:
             bus.subscribe(keys.guidance(run, vid), Guidance, self._store("guidance"))
@@ -72,6 +73,8 @@ class Observer:
 
     def _store_state(self, key, msg):
         with self.lock:
+            if self.first_state is None:
+                self.first_state = time.monotonic()
             self.tracks[msg.vessel_id].states[msg.stamp] = msg
 
 
@@ -201,8 +204,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     outcome, status = "completed", EXIT_OK
                 elif hit:
                     outcome, status = "collision", EXIT_GOAL
-                elif sim >= limit - 1e-9 or (lx.procs.get("clock") and lx.procs["clock"].poll() == 0) or (
-                        opts.mode == "realtime" and time.monotonic() - wall0 > limit):
+                elif sim >= limit - 1e-9 or (lx.procs.get("clock") and lx.procs["clock"].poll() == 0):
                     outcome, status = "timeout", EXIT_GOAL
                 now = time.monotonic()
                 if now - last_print > 1.0:
@@ -212,7 +214,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                         parts.append(f"{v}: {g.mode:8s} wp {g.active_waypoint}/{waypoints_total}"
                                      f" clearance {clear.get(v, math.inf):6.2f} m")
                     say("  ".join(parts))
-            wall = time.monotonic() - wall0
+            wall = time.monotonic() - (obs.first_state or wall0)
             lx.stop()  # the clock writes its own account of the ticks when it stops
             clock_file = run_dir / "clock.json"
             if clock_file.exists():  # lockstep: wall time from the first to the last tick

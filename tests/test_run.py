@@ -92,3 +92,34 @@ def test_bad_scenario_file_is_exit_2_with_a_readable_message(tmp_path):
     assert p.returncode == 2 and str(f) in p.stderr and "kind" in p.stderr and "Traceback" not in p.stderr
     p = shipsim_run(tmp_path, "scenario9")
     assert p.returncode == 2 and "no such scenario" in p.stderr
+
+
+def test_realtime_run_is_paced_by_the_wall_clock(tmp_path):
+    p = shipsim_run(tmp_path, "scenario1", "--mode", "realtime", "--max-time", "4", "--run-id", "rt")
+    assert p.returncode == 1, p.stderr  # a timeout by --max-time
+    s = json.loads((tmp_path / "rt" / "summary.json").read_text())
+    assert s["mode"] == "realtime" and s["outcome"] == "timeout" and s["contacts"] == 0
+    assert 3.5 <= s["sim_time_s"] <= 5.0 and 0.7 < s["real_time_factor"] < 1.3
+
+
+def test_sigint_stops_the_whole_stack_cleanly(tmp_path):
+    import os
+    import signal
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario2", "--out", str(tmp_path), "--run-id",
+                          "int"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    services = tmp_path / "int" / "services.json"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (services.exists() and "clock" in services.read_text()):
+        time.sleep(0.1)
+    time.sleep(2.0)
+    os.kill(p.pid, signal.SIGINT)
+    try:
+        _, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 130 and "interrupted" in err
+    table = json.loads(services.read_text())
+    assert not [n for n, r in table.items() if _alive(r["pid"])], "no orphan"
