@@ -41,6 +41,8 @@ class RunOptions:
     max_time: float | None = None
     run_id: str = ""
     progress: bool = True
+    without: tuple[str, ...] = ()
+    router_port: int | None = None
 
 
 @dataclass
@@ -123,7 +125,7 @@ def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], out
 def run(opts: RunOptions, waypoints_total: int) -> int:
     """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
     run_dir = opts.out / opts.run_id
-    port = free_port()
+    port = opts.router_port or free_port()
     router = f"tcp/127.0.0.1:{port}"
     bus_args = ["--connect", router]
     mode = ["--mode", opts.mode]
@@ -165,9 +167,10 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                                                            "--from-world", *mode, *bus_args,
                                                            *sum((["--no-await", v.vessel_id] for v in fleet.vessels
                                                                  if not v.autonomous), []))))
-            lx.start(ProcessSpec("lidar", python_module("shipsim.services.lidar", "--run", opts.run_id, *mode,
-                                                        *bus_args)))
-            if auto:
+            if "lidar" not in opts.without:
+                lx.start(ProcessSpec("lidar", python_module("shipsim.services.lidar", "--run", opts.run_id, *mode,
+                                                            *bus_args)))
+            if auto and "autonomy" not in opts.without:
                 lx.start(ProcessSpec("autonomy", python_module("shipsim.services.autonomy", "--run", opts.run_id,
                                                                *sum((["--vessel", v] for v in auto), []), *mode,
                                                                *bus_args)))

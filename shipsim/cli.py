@@ -176,6 +176,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         for line in exc.problems:
             print(line, file=sys.stderr)
         return EXIT_USAGE
+    if args.without and args.mode != "realtime":
+        print("shipsim run: --without needs --mode realtime (in lockstep every participant must answer)",
+              file=sys.stderr)
+        return EXIT_USAGE
     if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
         print("shipsim run: --seed must be >= 0 and --max-time > 0", file=sys.stderr)
         return EXIT_USAGE
@@ -189,7 +193,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     waypoints = len(auto[0].mission.waypoints) + 1 if auto else 0
     scenario_arg = args.scenario if Path(args.scenario).exists() else sc.path
     opts = RunOptions(scenario=str(scenario_arg), vessel=args.vessel, mode=args.mode, seed=args.seed,
-                      out=args.out, max_time=args.max_time, run_id=run_id)
+                      out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
+                      router_port=args.router_port)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     try:
@@ -251,6 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="end earlier than the scenario's "
                    "time limit, simulated seconds")
     s.add_argument("--run-id", default=None, help="run id (default: generated)")
+    s.add_argument("--without", action="append", default=[], choices=("lidar", "autonomy"),
+                   help="realtime: leave a service out, to be replaced by an outside publisher of its keys")
+    s.add_argument("--router-port", type=int, default=None,
+                   help="loopback port of the run's router (default: a free one), for outside clients")
     s.set_defaults(func=cmd_run)
 
     from shipsim.services.recorder import report

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.integration
@@ -123,3 +124,35 @@ def test_sigint_stops_the_whole_stack_cleanly(tmp_path):
     assert p.returncode == 130 and "interrupted" in err
     table = json.loads(services.read_text())
     assert not [n for n, r in table.items() if _alive(r["pid"])], "no orphan"
+
+
+def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):
+    """The example sensor imports nothing from shipsim: only zenoh, msgpack and the schemas."""
+    from pathlib import Path
+
+    from shipsim.deploy.launcher import free_port
+    from shipsim.services.recorder.mcapfile import read
+
+    example = Path(__file__).parents[1] / "examples" / "scan_publisher.py"
+    assert "shipsim" not in "".join(line for line in example.read_text().splitlines()
+                                    if line.startswith(("import", "from")))
+    port = free_port()
+    ext = subprocess.Popen([sys.executable, str(example), "--run", "ext", "--vessel", "own", "--connect",
+                            f"tcp/127.0.0.1:{port}", "--buoy", "20,0.8,2.5"], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        p = shipsim_run(tmp_path, "scenario1", "--mode", "realtime", "--without", "lidar", "--max-time", "6",
+                        "--router-port", str(port), "--run-id", "ext")
+    finally:
+        ext.terminate()
+        ext.wait(timeout=10)
+    assert p.returncode == 1, p.stderr
+    assert "lidar" not in json.loads((tmp_path / "ext" / "services.json").read_text())
+    from shipsim.common import codec
+
+    scans = [codec.decode(m.data) for m in read(tmp_path / "ext" / "recording.mcap") if m.topic.endswith("/scan")]
+    guidance = [codec.decode(m.data) for m in read(tmp_path / "ext" / "recording.mcap")
+                if m.topic.endswith("/guidance")]
+    assert len(scans) > 20 and all(s.ranges.dtype.str == "<f4" for s in scans)
+    assert any(np.isfinite(s.ranges).any() for s in scans)  # it sees its buoy
+    assert guidance and guidance[-1].mode in ("goal", "avoid")  # the autonomy steers by it: not stale
