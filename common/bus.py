@@ -86,6 +86,14 @@ class Counters:
                         dropped=self.dropped, last_error=self.last_error)
 
 
+def for_vessel(vessel_id: str) -> Callable[[str, Message], str | None]:
+    """A subscription ``check`` rejecting messages whose vessel id is not ``vessel_id``."""
+    def check(key: str, msg: Message) -> str | None:
+        got = getattr(msg, "vessel_id", vessel_id)
+        return None if got == vessel_id else f"message of vessel {got!r} on the key of {vessel_id!r}"
+    return check
+
+
 class Publisher(Generic[M]):
     """Publishes messages of one type on one key, with the message's encoding declared."""
 

@@ -150,3 +150,17 @@ class StampedInbox:
                 if stop.is_set() or (deadline is not None and time.monotonic() > deadline):
                     return None
                 self._cond.wait(poll)
+
+
+def serve_mode(bus: Bus, mode: str, on_tick: Callable[[Tick], None], realtime: Callable[[], None],
+               stop: threading.Event) -> None:
+    """A service's main loop: in ``lockstep`` answer every Tick with ``on_tick`` and report
+    done; in ``realtime`` run ``realtime()`` until it returns. Announces the service first
+    (after its subscriptions exist)."""
+    if mode == "lockstep":
+        part = Participant(bus, on_tick)
+        bus.announce()
+        part.serve(stop)
+    else:
+        bus.announce()
+        realtime()

@@ -17,7 +17,6 @@ import json
 import math
 import signal
 import threading
-import time
 
 import msgpack
 import numpy as np

@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 from shipsim.common import keys
-from shipsim.common.bus import Bus
-from shipsim.common.lockstep import Participant, StampedInbox
+from shipsim.common.bus import Bus, for_vessel
+from shipsim.common.lockstep import StampedInbox, serve_mode
 from shipsim.common.messages import (ActuatorCommand, Guidance, LidarScan, Mission, RudderShaft, Tick, TwinShaft,
                                      VesselState)
 from shipsim.common.service import EXIT_INFRA, EXIT_USAGE, open_bus, setup_logging, stop_event
@@ -55,9 +55,8 @@ class AutonomyNode:
         self.guid = {vid: bus.publisher(keys.guidance(bus.run, vid), Guidance) for vid in self.vids}
         for vid in self.vids:
             bus.subscribe(keys.state(bus.run, vid), VesselState, lambda k, m: self.states.put(m.vessel_id, m.stamp, m),
-                          check=lambda k, m, vid=vid: None if m.vessel_id == vid else "state of another vessel")
-            bus.subscribe(keys.scan(bus.run, vid), LidarScan, self._on_scan,
-                          check=lambda k, m, vid=vid: None if m.vessel_id == vid else "scan of another vessel")
+                          check=for_vessel(vid))
+            bus.subscribe(keys.scan(bus.run, vid), LidarScan, self._on_scan, check=for_vessel(vid))
         bus.set_details(lambda: {f"{vid}.mode": self.modes[vid] for vid in self.vids}
                         | {f"{vid}.waypoint": (self.pilots[vid].wm.index if vid in self.pilots else 0)
                            for vid in self.vids})
@@ -193,13 +192,8 @@ def main(argv: list[str] | None = None) -> int:
             missions[vid] = m
         node = AutonomyNode(bus, missions, args.lidar_rate, overrides, args.params, args.planner)
         log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)" for vid, m in missions.items()))
-        if args.clock_mode == "lockstep":
-            part = Participant(bus, lambda tick: node.on_tick(tick, stop))
-            bus.announce()
-            part.serve(stop)
-        else:
-            bus.announce()
-            node.run_realtime(stop, args.rate)
+        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop),
+                   lambda: node.run_realtime(stop, args.rate), stop)
     finally:
         bus.close()
     return 0

@@ -22,7 +22,7 @@ import time
 
 from shipsim.common import keys
 from shipsim.common.bus import Bus
-from shipsim.common.lockstep import Participant
+from shipsim.common.lockstep import serve_mode
 from shipsim.common.messages import ActuatorCommand, Fleet, RudderShaft, Tick, TwinShaft, VesselState
 from shipsim.common.service import EXIT_INFRA, EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
@@ -315,13 +315,8 @@ def main(argv: list[str] | None = None) -> int:
         node = DynamicsNode(bus, vessels, await_cmd=set(vessels) - set(args.no_await), cmd_timeout=args.cmd_timeout)
         node.warm_up()
         log.info("%s: %s", args.clock_mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)" for vid, v in vessels.items()))
-        if args.clock_mode == "lockstep":
-            part = Participant(bus, lambda tick: node.on_tick(tick, stop))
-            bus.announce()
-            part.serve(stop)
-        else:
-            bus.announce()
-            node.run_realtime(stop, args.rate)
+        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop),
+                   lambda: node.run_realtime(stop, args.rate), stop)
     finally:
         bus.close()
     return 0

@@ -20,9 +20,9 @@ import time
 import numpy as np
 
 from shipsim.common import keys
-from shipsim.common.bus import Bus
+from shipsim.common.bus import Bus, for_vessel
 from shipsim.common.geometry import primitives
-from shipsim.common.lockstep import Participant, StampedInbox
+from shipsim.common.lockstep import StampedInbox, serve_mode
 from shipsim.common.messages import Fleet, LidarScan, Tick, VesselState, WorldGeometry
 from shipsim.common.service import EXIT_INFRA, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
@@ -48,7 +48,7 @@ class LidarNode:
         self.pubs = {vid: bus.publisher(keys.scan(bus.run, vid), LidarScan) for vid in self.vessels}
         for vid in self.vessels:
             bus.subscribe(keys.state(bus.run, vid), VesselState, lambda k, m: self.inbox.put(m.vessel_id, m.stamp, m),
-                          check=lambda k, m, vid=vid: None if m.vessel_id == vid else f"state of {m.vessel_id} on {vid}'s key")
+                          check=for_vessel(vid))
         bus.set_details(lambda: {"scans": self.scans, "primitives": len(seg) + len(circ),
                                  "grid_cells": self.grid.nx * self.grid.ny})
 
@@ -119,13 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         node = LidarNode(bus, geometry, fleet)
         log.info("%d vessels, %d primitives in %d x %d cells of %.1f m", len(node.vessels),
                  len(node.grid.segments) + len(node.grid.circles), node.grid.nx, node.grid.ny, node.grid.cell)
-        if args.clock_mode == "lockstep":
-            part = Participant(bus, lambda tick: node.on_tick(tick, stop))
-            bus.announce()
-            part.serve(stop)
-        else:
-            bus.announce()
-            node.run_realtime(stop)
+        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop), lambda: node.run_realtime(stop), stop)
     finally:
         bus.close()
     return 0

@@ -16,8 +16,8 @@ import sys
 import threading
 
 from shipsim.common import keys
-from shipsim.common.bus import Bus
-from shipsim.common.lockstep import Participant, StampedInbox
+from shipsim.common.bus import Bus, for_vessel
+from shipsim.common.lockstep import StampedInbox, serve_mode
 from shipsim.common.messages import Clearance, Contact, Fleet, Mission, Point2, Tick, VesselState, WorldGeometry
 from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
@@ -49,8 +49,7 @@ class WorldNode:
         for vid, m in self.missions.items():
             bus.serve(keys.mission(run, vid), m)
         for vid in self.vids:
-            bus.subscribe(keys.state(run, vid), VesselState, self._on_state,
-                          check=lambda k, m, vid=vid: None if m.vessel_id == vid else f"state of {m.vessel_id} on {vid}'s key")
+            bus.subscribe(keys.state(run, vid), VesselState, self._on_state, check=for_vessel(vid))
         bus.set_details(lambda: {f"{vid}.min_clearance": self.min_clearance[vid] for vid in self.vids}
                         | {f"{vid}.contacts": self.judge.contact_counts.get(vid, 0) for vid in self.vids})
         self.realtime = False
@@ -128,14 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         node = WorldNode(bus, scenario)
         log.info("%s: %d obstacles, vessels %s", scenario.name, len(node.geometry.obstacles), ", ".join(node.vids))
-        if args.clock_mode == "lockstep":
-            part = Participant(bus, lambda tick: node.on_tick(tick, stop))
-            bus.announce()
-            part.serve(stop)
-        else:
-            node.realtime = True
-            bus.announce()
-            stop.wait()
+        node.realtime = args.clock_mode == "realtime"
+        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop), stop.wait, stop)
     finally:
         bus.close()
     return 0
