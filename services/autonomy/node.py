@@ -27,6 +27,8 @@ from shipsim.common.messages import (ActuatorCommand, Guidance, LidarScan, Missi
 from shipsim.common.service import EXIT_INFRA, EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
 
+from shipsim.common.paramfile import ParamsError, parse_overrides
+
 from . import params as ap
 from . import planners
 from .pilot import Decision, Pilot
@@ -145,25 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _overrides(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        if not sep:
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
-        try:
-            out[key.strip()] = float(raw)
-        except ValueError:
-            out[key.strip()] = raw.strip()
-    return out
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         for vid in args.vessel:
             keys.check_id(vid, "vessel id")
-        overrides = _overrides(args.set)
+        overrides = parse_overrides(args.set)
         if args.planner and args.planner not in planners.PLANNERS:
             raise ValueError(f"unknown planner {args.planner!r}; one of {', '.join(sorted(planners.PLANNERS))}")
         if not (0 < args.lidar_rate < float("inf") and 0 < args.rate < float("inf")):
@@ -171,10 +160,10 @@ def main(argv: list[str] | None = None) -> int:
         for kind in ("onrt", "otter"):  # a bad override or file is a usage error now, not mid-run
             try:
                 ap.load(kind, args.params, {**overrides, **({"planner": args.planner} if args.planner else {})})
-            except ap.ParamsError as exc:
+            except ParamsError as exc:
                 if args.params or overrides:
                     raise ValueError(str(exc)) from None
-    except ValueError as exc:
+    except (ValueError, ParamsError) as exc:
         print(f"autonomy: {exc}", file=sys.stderr)
         return EXIT_USAGE
     log = setup_logging(args.name, args.log_level)

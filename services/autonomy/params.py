@@ -1,27 +1,26 @@
-"""Autonomy parameters per vessel (the paper tuned them per vessel): TOML files in ``data/``.
+"""Autonomy parameters per vessel (the paper tuned them per vessel): TOML files in ``data/``
+(format: :mod:`shipsim.common.paramfile`).
 
-May touch: the parameter files, tomllib, pydantic.
+May touch: the parameter files.
 """
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field
+
+from shipsim.common.paramfile import ParamsBase, ParamsError
+from shipsim.common.paramfile import load as _load
+
+__all__ = ["AutonomyParams", "DATA", "ParamsError", "load"]
 
 DATA = Path(__file__).parent / "data"
 
 
-class ParamsError(ValueError):
-    """A parameter file or override that cannot be used."""
-
-
-class AutonomyParams(BaseModel):
+class AutonomyParams(ParamsBase):
     """Planner, heading controller and speed settings of one vessel kind."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, use_attribute_docstrings=True)
 
     planner: str = "paper"
     """Planner name (see ``shipsim.services.autonomy.planners``)."""
@@ -67,15 +66,4 @@ class AutonomyParams(BaseModel):
 def load(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> AutonomyParams:
     """Parameters of a vessel kind (``data/paper_<kind>.toml`` unless ``path``)."""
     path = Path(path) if path else DATA / f"paper_{kind}.toml"
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ParamsError(f"{path}: no autonomy parameters for {kind!r}") from None
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ParamsError(f"{path}: {exc}") from None
-    values = {**doc.get("parameters", {}), **(overrides or {})}
-    try:
-        return AutonomyParams.model_validate(values)
-    except ValidationError as err:
-        raise ParamsError("\n".join(f"{path}: {'.'.join(map(str, e['loc']))}: {e['msg']}"
-                                    for e in err.errors(include_url=False))) from None
+    return _load(kind, AutonomyParams, path, overrides).values
