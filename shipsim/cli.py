@@ -216,6 +216,45 @@ def cmd_run(args: argparse.Namespace) -> int:
         stop.set()
 
 
+# --------------------------------------------------------------------------- batch
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    from shipsim.deploy.batch import run_batch
+    from shipsim.services.world import generate, scenario
+
+    if (args.random is None) == (not args.files):
+        print("shipsim batch: give --random N (with --seed S) or scenario FILES", file=sys.stderr)
+        return EXIT_USAGE
+    if args.workers < 1 or (args.random is not None and args.random < 1) or args.seed < 0:
+        print("shipsim batch: --workers and --random must be >= 1, --seed >= 0", file=sys.stderr)
+        return EXIT_USAGE
+    batch_id = _run_id("batch")
+    out = args.out / batch_id
+    jobs = []
+    if args.random is not None:
+        (out / "scenarios").mkdir(parents=True, exist_ok=True)
+        for i in range(args.random):
+            path = out / "scenarios" / f"random-{args.seed + i}.toml"
+            path.write_text(generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
+            jobs.append((str(path), f"random-{args.seed + i}"))
+    else:
+        for i, f in enumerate(args.files):
+            try:
+                sc = scenario.load(f)
+            except scenario.ScenarioError as exc:
+                for line in exc.problems:
+                    print(line, file=sys.stderr)
+                return EXIT_USAGE
+            jobs.append((f, f"{sc.name}-{i}"))
+    print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
+    rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time,
+                          progress=lambda line: print(line, file=sys.stderr, flush=True))
+    print(json.dumps(agg, indent=2))
+    print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
+    return EXIT_INFRA if any(r.get("outcome") == "error" for r in rows) else 0
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -261,6 +300,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--router-port", type=int, default=None,
                    help="loopback port of the run's router (default: a free one), for outside clients")
     s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("batch", help="many lockstep runs in parallel, with a table of results",
+                       description="Run many scenarios (random ones, or files) in lockstep, in parallel "
+                                   "processes, each in its own run namespace; write batch.csv and batch.json "
+                                   "with every run and an aggregate (success rate, collisions, clearance "
+                                   "percentiles, time and path length).")
+    s.add_argument("files", nargs="*", metavar="FILE", help="scenario files or built-in names")
+    s.add_argument("--random", type=int, default=None, metavar="N", help="N random scenarios")
+    s.add_argument("--seed", type=int, default=0, help="seed of the first random scenario (default 0)")
+    s.add_argument("--vessel", choices=("onrt", "otter"), default=None, help="kind of every autonomous vessel")
+    s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
+    s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
+    s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
+    s.set_defaults(func=cmd_batch)
 
     from shipsim.services.recorder import report
 
