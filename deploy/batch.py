@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import signal
 import statistics
 import subprocess
 import sys
@@ -16,6 +17,9 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
+
+#: Longest wall time of one run before the batch gives up on it, s.
+RUN_TIMEOUT = 3600.0
 
 COLUMNS = ("run_id", "scenario", "vessel", "outcome", "exit_status", "waypoints_reached", "waypoints_total",
            "contacts", "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
@@ -28,14 +32,21 @@ def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: fl
         argv += ["--vessel", vessel]
     if max_time:
         argv += ["--max-time", str(max_time)]
-    p = subprocess.run(argv, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+    try:
+        _, stderr = proc.communicate(timeout=RUN_TIMEOUT)
+    except subprocess.TimeoutExpired:  # SIGINT: shipsim run then stops its whole stack itself
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+        stderr = f"run took longer than {RUN_TIMEOUT} s\n{stderr}"
+    status = proc.returncode
     summary_path = out / run_id / "summary.json"
-    row = {"run_id": run_id, "scenario": scenario, "exit_status": p.returncode}
+    row = {"run_id": run_id, "scenario": scenario, "exit_status": status}
     if summary_path.exists():
         row.update({k: v for k, v in json.loads(summary_path.read_text()).items() if k in COLUMNS})
     else:
         row["outcome"] = "error"
-        (out / f"{run_id}.stderr.txt").write_text(p.stderr)
+        (out / f"{run_id}.stderr.txt").write_text(stderr if isinstance(stderr, str) else str(stderr))
     return row
 
 

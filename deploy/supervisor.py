@@ -125,6 +125,7 @@ def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], out
 def run(opts: RunOptions, waypoints_total: int) -> int:
     """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
     run_dir = opts.out / opts.run_id
+    (run_dir / "clock.json").unlink(missing_ok=True)  # never read a previous run's
     port = opts.router_port or free_port()
     router = f"tcp/127.0.0.1:{port}"
     bus_args = ["--connect", router]
@@ -176,7 +177,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                                                                *bus_args)))
             limit = min(fleet.time_limit, opts.max_time or math.inf)
             if opts.mode == "lockstep":
-                steps = int(math.ceil(limit / fleet.control_dt))
+                steps = int(math.ceil(limit / fleet.control_dt - 1e-9)) + 1  # ticks 0..N: the state at the limit too
                 participants = ["world", "dynamics", "lidar"] + (["autonomy"] if auto else [])
                 lx.start(ProcessSpec("clock", python_module(
                     "shipsim.services.clock", "--run", opts.run_id, "--dt", repr(fleet.control_dt), "--steps",
@@ -214,16 +215,16 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     last_print = now
                     parts = [f"t = {sim:7.1f} s"]
                     for v, g in latest.items():
-                        parts.append(f"{v}: {g.mode:8s} wp {g.active_waypoint}/{waypoints_total}"
+                        parts.append(f"{v}: {g.mode:8s} wp {g.active_waypoint}"
                                      f" clearance {clear.get(v, math.inf):6.2f} m")
                     say("  ".join(parts))
             wall = time.monotonic() - (obs.first_state or wall0)
             lx.stop()  # the clock writes its own account of the ticks when it stops
             clock_file = run_dir / "clock.json"
-            if clock_file.exists():  # lockstep: wall time from the first to the last tick
+            if opts.mode == "lockstep" and clock_file.exists():  # wall time from the first to the last tick
                 wall = json.loads(clock_file.read_text()).get("wall_time_s") or wall
             summary = _summary(opts, fleet, obs, auto, outcome, wall)
-            summary["waypoints_total"] = waypoints_total * len(auto)
+            summary["waypoints_total"] = waypoints_total
             summary["run_id"] = opts.run_id
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     say(f"{outcome}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.1f} s "

@@ -190,7 +190,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"shipsim run: {exc}", file=sys.stderr)
         return EXIT_USAGE
     auto = [v for v in sc.spec.vessels if v.autonomous]
-    waypoints = len(auto[0].mission.waypoints) + 1 if auto else 0
+    waypoints = sum(len(v.mission.waypoints) + 1 for v in auto)  # every target of every autonomous vessel
     scenario_arg = args.scenario if Path(args.scenario).exists() else sc.path
     opts = RunOptions(scenario=str(scenario_arg), vessel=args.vessel, mode=args.mode, seed=args.seed,
                       out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),

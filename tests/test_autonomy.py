@@ -193,3 +193,9 @@ def test_parameter_files_are_complete_and_documented(kind):
         params.load(kind, overrides={"r_avoid": -1})
     with pytest.raises(params.ParamsError):
         params.load(kind, overrides={"bogus": 1})
+
+
+def test_goal_outside_a_partial_field_of_view_is_not_taken_as_safe():
+    b = math.radians(45) - np.arange(91) * math.radians(1)  # 90 deg ahead, 1 deg steps
+    plan = PaperPlanner(P).plan(np.full(91, np.inf), b, psi=0.0, psi_goal=math.radians(170))
+    assert plan.mode == "avoid" and math.degrees(plan.psi_d) == pytest.approx(45, abs=1)  # the nearest seen way

@@ -217,3 +217,11 @@ def test_alone_in_open_water_is_infinitely_clear():
 
 def test_builtin_scenario_file_paths_are_inside_the_package():
     assert Path(scenario.BUILTIN).is_dir() and set(scenario.builtin_names()) >= {"scenario1", "scenario2"}
+
+
+def test_an_autonomous_vessel_needs_autonomy_parameters():
+    text = ('name = "k"\n[[vessels]]\nid = "big"\nkind = "kvlcc2"\nstart = [0, 0]\n[vessels.mission]\n'
+            'goal = [100, 0]\n')
+    with pytest.raises(scenario.ScenarioError, match="autonomous = false"):
+        scenario.parse(text, "k.toml")
+    assert scenario.parse(text.replace('kind = "kvlcc2"', 'kind = "kvlcc2"\nautonomous = false'), "k.toml")

@@ -85,7 +85,8 @@ class LidarNode:
                 for vid in due:
                     next_due[vid] += max(1, int((now - next_due[vid]) * self.vessels[vid].lidar.rate) + 1) \
                         / self.vessels[vid].lidar.rate
-            stop.wait(max(0.0, min(next_due.values()) - time.monotonic()) if next_due else 0.1)
+            waiting = [next_due[vid] for vid in states]
+            stop.wait(max(0.005, min(waiting) - time.monotonic()) if waiting else 0.05)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -41,7 +41,11 @@ def main(argv: list[str] | None = None) -> int:
     log = setup_logging(args.name, args.log_level)
     stop = stop_event()
     inbox: queue.SimpleQueue = queue.SimpleQueue()
-    bus = open_bus(args.name, args.run, args)
+    try:
+        bus = open_bus(args.name, args.run, args)
+    except SystemExit:
+        rec.close()
+        raise
     try:
         bus.subscribe_raw(keys.run_all(args.run), lambda k, data, enc: inbox.put((k, data, enc, time.time_ns())))
         bus.set_details(lambda: {"recorded": rec.count})

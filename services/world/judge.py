@@ -122,7 +122,8 @@ class Judge:
                 continue
             d = hull.distance(oh)
             if d <= 0.0:
-                c = hull.intersection(oh).centroid
+                inter = hull.intersection(oh)
+                c = inter.centroid if not inter.is_empty else Point(shapely.shortest_line(hull, oh).coords[0])
                 consider(other, "vessel", 0.0, (c.x, c.y), _depth(hull, oh))
             else:
                 consider(other, "vessel", d, (0.0, 0.0), 0.0)

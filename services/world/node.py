@@ -12,6 +12,7 @@ that arrives is judged against the latest states of the others.
 from __future__ import annotations
 
 import argparse
+import queue
 import sys
 import threading
 
@@ -40,7 +41,7 @@ class WorldNode:
         self.judge = Judge(self.geometry, {v.vessel_id: (v.length, v.beam) for v in self.fleet.vessels})
         self.inbox = StampedInbox()
         self.min_clearance = {vid: float("inf") for vid in self.vids}
-        self._lock = threading.Lock()
+        self._arrived: queue.SimpleQueue = queue.SimpleQueue()
         self._clear = {vid: bus.publisher(keys.clearance(bus.run, vid), Clearance) for vid in self.vids}
         self._contact = {vid: bus.publisher(keys.contact(bus.run, vid), Contact) for vid in self.vids}
         run = bus.run
@@ -54,16 +55,20 @@ class WorldNode:
                         | {f"{vid}.contacts": self.judge.contact_counts.get(vid, 0) for vid in self.vids})
         self.realtime = False
 
-    def _on_state(self, key: str, msg: VesselState) -> None:
+    def _on_state(self, key: str, msg: VesselState) -> None:  # a Zenoh callback: store only
         self.inbox.put(msg.vessel_id, msg.stamp, msg)
         if self.realtime:
-            poses = {}
-            for vid in self.vids:
-                s = self.inbox.latest(vid)
-                if s is not None:
-                    poses[vid] = s
-            with self._lock:
-                self._judge(poses, msg.stamp, only=msg.vessel_id)
+            self._arrived.put(msg)
+
+    def run_realtime(self, stop: threading.Event) -> None:
+        """Judge every state as it arrives, against the latest states of the others."""
+        while not stop.is_set():
+            try:
+                msg = self._arrived.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            poses = {vid: s for vid in self.vids if (s := self.inbox.latest(vid)) is not None}
+            self._judge(poses, msg.stamp, only=msg.vessel_id)
 
     def _judge(self, states: dict[str, VesselState], t: float, only: str | None = None) -> None:
         assessments, events = self.judge.assess({vid: (s.x, s.y, s.psi) for vid, s in states.items()})
@@ -128,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         node = WorldNode(bus, scenario)
         log.info("%s: %d obstacles, vessels %s", scenario.name, len(node.geometry.obstacles), ", ".join(node.vids))
         node.realtime = args.clock_mode == "realtime"
-        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop), stop.wait, stop)
+        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop), lambda: node.run_realtime(stop), stop)
     finally:
         bus.close()
     return 0

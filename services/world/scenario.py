@@ -35,6 +35,8 @@ from shipsim.common.messages import (CircleObstacle, Fleet, LidarConfig, Mission
 from shipsim.common.vessels import DIMENSIONS
 
 BUILTIN = Path(__file__).parent / "scenarios"
+#: Kinds the autonomy service has parameter files for (services/autonomy/data/paper_<kind>.toml).
+AUTONOMOUS_KINDS = ("onrt", "otter")
 Id = Annotated[str, Field(pattern=ID_PATTERN)]
 XY = Annotated[list[float], Field(min_length=2, max_length=2)]
 
@@ -387,6 +389,9 @@ def _build(spec: ScenarioFile, base: Path) -> tuple[list[tuple[str, object]], li
     shapes = [Point(g[1], g[2]).buffer(g[3], quad_segs=32) if isinstance(g, tuple) else g for _, g in obstacles]
     blocked = unary_union(shapes) if shapes else None
     for i, v in enumerate(spec.vessels):
+        if v.autonomous and v.kind not in AUTONOMOUS_KINDS:
+            problems.append(f"vessels[{i}] ({v.id}).kind: the autonomy has parameters for "
+                            f"{', '.join(AUTONOMOUS_KINDS)} only; set autonomous = false for a {v.kind}")
         length, beam = DIMENSIONS[v.kind]
         hull = Polygon(geo.hull_footprint(v.start[0], v.start[1], math.radians(v.heading_deg), length, beam))
         if blocked is not None and hull.intersects(blocked):

@@ -78,8 +78,10 @@ class PaperPlanner:
         zones = self.zones(ranges, bearings)
         costs = self.costs(ranges, bearings, zones, psi, psi_goal)
         goal_rel = float(wrap(psi_goal - psi))
-        nearest = int(np.argmin(np.abs(wrap(bearings - goal_rel))))
-        if zones[nearest] == SAFE:
+        offsets = np.abs(wrap(bearings - goal_rel))
+        nearest = int(np.argmin(offsets))
+        step = abs(float(bearings[1] - bearings[0])) if len(bearings) > 1 else math.pi
+        if zones[nearest] == SAFE and offsets[nearest] <= step / 2 + 1e-9:  # the goal is seen, and clear
             return Plan(float(wrap(psi_goal)), "goal", zones, costs)
         if np.isfinite(costs).any():
             k = int(np.argmin(costs))
