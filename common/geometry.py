@@ -21,6 +21,12 @@ from .messages import CircleObstacle, PolygonObstacle, WorldGeometry
 BOW_FRACTION = 0.2
 
 
+def wrap_angle(a: float) -> float:
+    """An angle wrapped to (-pi, pi], rad."""
+    w = math.remainder(a, 2 * math.pi)
+    return math.pi if w == -math.pi else w
+
+
 def body_to_world(x: float, y: float, psi: float, points: np.ndarray) -> np.ndarray:
     """Body-frame points (rows bx, by) to world points (rows x, y), m."""
     c, s = math.cos(psi), math.sin(psi)

@@ -65,6 +65,15 @@ def wait_for_port(host: str, port: int, timeout: float) -> bool:
     return False
 
 
+def start_router(launcher: "Launcher", run: str, port: int | None = None, timeout: float = 10.0) -> str | None:
+    """Start the run's Zenoh router (a Python session in router mode) on a loopback port
+    (a free one unless given); its endpoint once it accepts connections, else None."""
+    port = port or free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    launcher.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", run, "--listen", endpoint)))
+    return endpoint if wait_for_port("127.0.0.1", port, timeout) else None
+
+
 class ProcessFailure(RuntimeError):
     """A supervised process ended when it should not have."""
 

@@ -21,10 +21,11 @@ from pathlib import Path
 
 from shipsim.common import keys
 from shipsim.common.bus import Bus
+from shipsim.common.geometry import wrap_angle
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, VesselState
 from shipsim.common.zenoh_config import BusConfig
 
-from .launcher import Launcher, ProcessSpec, free_port, python_module, wait_for_port
+from .launcher import Launcher, ProcessSpec, python_module, start_router
 
 EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = 0, 1, 2, 3
 
@@ -105,7 +106,7 @@ def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], out
             guidance = [g for g in t.guidance if g.stamp <= sim]
             if guidance:
                 reached += max(g.active_waypoint for g in guidance)
-                errors += [abs(math.degrees(math.remainder(g.psi_d - g.psi, 2 * math.pi))) for g in guidance
+                errors += [abs(math.degrees(wrap_angle(g.psi_d - g.psi))) for g in guidance
                            if g.mode in ("goal", "avoid", "hold")]
             pts = [t.states[k] for k in sorted(t.states) if k <= sim]
             length += sum(math.dist((a.x, a.y), (b.x, b.y)) for a, b in zip(pts, pts[1:]))
@@ -126,24 +127,22 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
     """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
     run_dir = opts.out / opts.run_id
     (run_dir / "clock.json").unlink(missing_ok=True)  # never read a previous run's
-    port = opts.router_port or free_port()
-    router = f"tcp/127.0.0.1:{port}"
-    bus_args = ["--connect", router]
     mode = ["--mode", opts.mode]
     stop = threading.Event()
     say = (lambda *a: print(*a, file=sys.stderr, flush=True)) if opts.progress else (lambda *a: None)
-    world_args = ["--run", opts.run_id, "--scenario", opts.scenario, *mode, *bus_args]
+    world_args = ["--run", opts.run_id, "--scenario", opts.scenario, *mode]
     if opts.vessel:
         world_args += ["--vessel-kind", opts.vessel]
     if opts.seed is not None:
         world_args += ["--seed", str(opts.seed)]
     t_start = time.monotonic()
     with Launcher(run_dir, grace=3.0) as lx:
-        lx.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", opts.run_id,
-                                                     "--listen", router)))
-        if not wait_for_port("127.0.0.1", port, 10.0):
+        router = start_router(lx, opts.run_id, opts.router_port)
+        if router is None:
             say("shipsim run: the router did not start (see logs/router.log)")
             return EXIT_INFRA
+        bus_args = ["--connect", router]
+        world_args += bus_args
         with Bus("supervisor", opts.run_id, BusConfig(connect=[router])) as bus:
             alive: set[str] = set()
             bus.watch_liveliness(keys.alive_any(opts.run_id),

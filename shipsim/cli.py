@@ -104,7 +104,7 @@ def cmd_keys(args: argparse.Namespace) -> int:
 
 def cmd_lockstep_check(args: argparse.Namespace) -> int:
     from shipsim.common.keys import InvalidIdError, check_id
-    from shipsim.deploy.launcher import Launcher, ProcessFailure, ProcessSpec, free_port, python_module, wait_for_port
+    from shipsim.deploy.launcher import Launcher, ProcessFailure, ProcessSpec, python_module, start_router
 
     if args.participants < 1 or args.steps < 1 or args.dt <= 0:
         print("shipsim lockstep-check: --participants and --steps must be >= 1, --dt > 0", file=sys.stderr)
@@ -116,22 +116,19 @@ def cmd_lockstep_check(args: argparse.Namespace) -> int:
         print(f"shipsim lockstep-check: {exc}", file=sys.stderr)
         return EXIT_USAGE
     run_dir = (args.out or Path("runs")) / run
-    port = free_port()
-    router = f"tcp/127.0.0.1:{port}"
-    bus_args = ["--zenoh-mode", "peer", "--connect", router]
     names = [f"echo{i}" for i in range(args.participants)]
     summary_path = run_dir / "clock-summary.json"
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    print(f"run {run}: router on {router}, clock + {len(names)} participants, {args.steps} steps "
-          f"of {args.dt:g} s; logs in {run_dir}/logs", file=sys.stderr)
     with Launcher(run_dir) as launcher:
-        launcher.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", run,
-                                                           "--listen", router)))
-        if not wait_for_port("127.0.0.1", port, 10.0):
+        router = start_router(launcher, run)
+        if router is None:
             print("shipsim lockstep-check: the router did not start (see logs/router.log)", file=sys.stderr)
             return EXIT_INFRA
+        print(f"run {run}: router on {router}, clock + {len(names)} participants, {args.steps} steps "
+              f"of {args.dt:g} s; logs in {run_dir}/logs", file=sys.stderr)
+        bus_args = ["--zenoh-mode", "peer", "--connect", router]
         for n in names:
             launcher.start(ProcessSpec(n, python_module("shipsim.services.clock.echo", "--run", run,
                                                         "--name", n, *bus_args)))

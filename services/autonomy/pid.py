@@ -1,19 +1,13 @@
 """Heading PID, paper eqs. (17)-(18): e = psi_d - psi, u = kp e + ki int(e) dt + kd de/dt.
 
-May touch: math. Pure. The error is wrapped to (-pi, pi] (turn the short way); the
+May touch: nothing (pure). The error is wrapped to (-pi, pi] (turn the short way); the
 integral stops growing while the output is saturated in the error's direction and is
 clamped to ``integral_limit`` (anti-windup).
 """
 
 from __future__ import annotations
 
-import math
-
-
-def wrap(a: float) -> float:
-    """Angle to (-pi, pi], rad."""
-    w = math.remainder(a, 2 * math.pi)
-    return math.pi if w == -math.pi else w
+from shipsim.common.geometry import wrap_angle as wrap
 
 
 class HeadingPID:

@@ -15,9 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shipsim.common.geometry import wrap_angle as wrap
+
 from . import control, planners
 from .params import AutonomyParams
-from .pid import HeadingPID, wrap
+from .pid import HeadingPID
 from .planners.base import SAFE
 from .waypoints import WaypointManager
 

@@ -46,9 +46,3 @@ def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
         [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
         [-sth, cth * sphi, cth * cphi],
     ])
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to (-pi, pi], rad."""
-    w = math.remainder(a, 2 * math.pi)
-    return math.pi if w == -math.pi else w

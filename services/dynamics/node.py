@@ -22,12 +22,12 @@ import time
 
 from shipsim.common import keys
 from shipsim.common.bus import Bus
+from shipsim.common.geometry import wrap_angle
 from shipsim.common.lockstep import serve_mode
 from shipsim.common.messages import ActuatorCommand, Fleet, RudderShaft, Tick, TwinShaft, VesselState
 from shipsim.common.service import EXIT_INFRA, EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
 
-from .kinematics import wrap_angle
 from .params import ParamsError, parse_overrides
 from .vessel import KINDS, CommandError, Vessel, load_params
 
