@@ -321,6 +321,14 @@ class Bus:
                 self.counters.error(f"reply on {key}: {err.reason}")
         return out
 
+    def query_raw(self, key: str, timeout: float = 2.0) -> list[tuple[str, bytes, str]]:
+        """Query ``key`` and return the replies undecoded as ``(key, payload, encoding)``."""
+        out = []
+        for reply in self.session.get(key, timeout=timeout):
+            if reply.ok is not None:
+                out.append((str(reply.ok.key_expr), reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
+        return out
+
     def query_until(self, key: str, message_type: type[M], stop: threading.Event, timeout: float) -> M | None:
         """Query ``key`` until a valid reply comes (a service that starts before the one
         that serves it waits here); None if ``stop`` is set or ``timeout`` seconds pass."""

@@ -106,6 +106,13 @@ def mission(run: str, vid: str) -> str:
     return f"{run_prefix(run)}/mission/{check_id(vid, 'vessel id')}"
 
 
+def served_any(run: str) -> tuple[str, ...]:
+    """The keys the world serves (queryable, published once at start): geometry, fleet and
+    every mission. A late subscriber (or one whose first sample raced the publisher's
+    discovery) gets them by querying these."""
+    return geometry(run), fleet(run), f"{run_prefix(run)}/mission/*"
+
+
 def tick(run: str) -> str:
     """``shipsim/<run>/clock/tick``: Tick, clock -> lockstep participants."""
     return f"{run_prefix(run)}/clock/tick"

@@ -37,6 +37,8 @@ def test_same_scenario_and_seed_give_the_same_recording_message_by_message(tmp_p
     b = _run(tmp_path, "det-b")
     assert set(a) == set(b) and {"vessel/own/state", "vessel/own/scan", "vessel/own/cmd", "vessel/own/guidance",
                                  "vessel/own/clearance", "clock/tick", "world/geometry"} <= set(a)
+    for served in ("world/geometry", "world/fleet", "mission/own"):
+        assert len(a[served]) == len(b[served]) == 1, served  # exactly once, never lost
     for topic in a:
         n = min(len(a[topic]), len(b[topic]))  # the supervisor stops both at about the same tick
         assert n > 0 and abs(len(a[topic]) - len(b[topic])) <= 3, topic
@@ -55,6 +57,28 @@ def test_every_message_is_kept_as_sent_with_its_schema(tmp_path):
             msg = codec.decode(m.data)
             assert m.schema == msg.SCHEMA and m.publish_time == round(msg.stamp * 1e9)
     assert all(msgs[0].log_time <= msgs[-1].log_time for msgs in rec.values())
+
+
+def test_served_messages_published_before_the_recorder_started_are_recorded_once(tmp_path, router, procs):
+    from shipsim.common.messages import WorldGeometry
+    out = tmp_path / "late.mcap"
+    geometry = WorldGeometry(stamp=0.0, seq=0, obstacles=[], x_min=0.0, x_max=10.0, y_min=0.0, y_max=10.0)
+    with Bus("world", "late", BusConfig(connect=[router])) as world:
+        world.serve(keys.geometry("late"), geometry)  # its one publication goes to nobody
+        world.announce()
+        rec = procs([sys.executable, "-m", "shipsim.services.recorder", "--run", "late", "--out", str(out),
+                     "--connect", router])
+        with Bus("probe", "late", BusConfig(connect=[router])) as probe:
+            def recorded() -> int:
+                h = probe.query(keys.health("late", "recorder"), Health, timeout=0.5)
+                return h[0].details.get("recorded", 0) if h else 0
+            assert wait_until(lambda: recorded() >= 1, 30.0)
+            world.publisher(keys.geometry("late"), WorldGeometry).put(geometry)  # the same again: deduplicated
+            time.sleep(0.5)
+            rec.send_signal(signal.SIGTERM)
+            rec.wait(timeout=10)
+    got = [m for m in read(out) if m.topic.endswith("world/geometry")]
+    assert len(got) == 1 and codec.decode(got[0].data) == geometry
 
 
 def test_a_killed_recorder_leaves_a_readable_file(tmp_path, router, procs):
