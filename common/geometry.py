@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from .messages import CircleObstacle, PolygonObstacle, WorldGeometry
+from .messages import CircleObstacle, LidarScan, PolygonObstacle, WorldGeometry
 
 #: Fraction of the length over which the bow tapers to a point in a hull footprint.
 BOW_FRACTION = 0.2
@@ -32,6 +32,20 @@ def body_to_world(x: float, y: float, psi: float, points: np.ndarray) -> np.ndar
     c, s = math.cos(psi), math.sin(psi)
     bx, by = points[:, 0], points[:, 1]
     return np.column_stack([x + bx * c - by * s, y + bx * s + by * c])
+
+
+def scan_hits_world(x: float, y: float, psi: float, scan: LidarScan,
+                    mount: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """The sensor origin (x, y) and the world points (rows x, y) of the returns of a scan
+    taken at pose (x, y, psi), m (paper eqs. (10)-(11): ray k at bearing
+    ``angle_first + k * angle_increment`` from the bow; rays with no return are left out).
+
+    ``mount`` is the sensor's body-frame position (forward, starboard), m."""
+    origin = body_to_world(x, y, psi, np.array([mount], dtype=float))[0]
+    r = np.asarray(scan.ranges, dtype=float)
+    ok = np.isfinite(r) & (r > 0)
+    a = psi + scan.angle_first + scan.angle_increment * np.flatnonzero(ok)
+    return origin, np.column_stack([origin[0] + r[ok] * np.cos(a), origin[1] + r[ok] * np.sin(a)])
 
 
 def hull_outline(length: float, beam: float) -> np.ndarray:

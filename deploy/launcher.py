@@ -135,23 +135,26 @@ class Launcher:
             if stop is None:
                 time.sleep(poll)
 
-    def stop(self) -> None:
-        """SIGTERM every process group, wait up to the grace period, SIGKILL the rest."""
-        for proc in reversed(list(self.procs.values())):
+    def stop(self, keep: tuple[str, ...] = (), grace: float | None = None) -> None:
+        """SIGTERM every process group (but those in ``keep``), wait up to the grace period
+        (``grace`` or the launcher's), SIGKILL the rest. With nothing kept the logs are closed."""
+        procs = [p for name, p in self.procs.items() if name not in keep]
+        for proc in reversed(procs):
             if proc.poll() is None:
                 _signal_group(proc, signal.SIGTERM)
-        deadline = time.monotonic() + self.grace
-        for proc in self.procs.values():
+        deadline = time.monotonic() + (self.grace if grace is None else grace)
+        for proc in procs:
             try:
                 proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 pass
-        for proc in self.procs.values():
+        for proc in procs:
             _signal_group(proc, signal.SIGKILL)  # also reaps grandchildren left in the group
             proc.wait()
-        for log in self._logs:
-            log.close()
-        self._logs.clear()
+        if not keep:
+            for log in self._logs:
+                log.close()
+            self._logs.clear()
 
     def __enter__(self) -> Launcher:
         return self

@@ -4,8 +4,10 @@ May touch: the launcher, the bus (as an observer), the run folder. Imports no se
 the services are started by their entry points and the run's facts (vessels, time limit,
 control period) come from the world's Fleet message.
 
-Order: a Zenoh router (a Python session in router mode), the world, then the dynamics, the
-LiDAR, the autonomy and, in lockstep, the clock. The run ends at mission complete (every
+Order: a Zenoh router (a Python session in router mode), the recorder and the viewer (both
+ready before anything is published), the world, then the dynamics, the LiDAR, the autonomy
+and, in lockstep, the clock. At the end the viewer is stopped last, with time to draw what
+it still holds. The run ends at mission complete (every
 autonomous vessel), at the first contact, at the time limit, or when a process dies.
 """
 
@@ -25,7 +27,7 @@ from shipsim.common.geometry import wrap_angle
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, VesselState
 from shipsim.common.zenoh_config import BusConfig
 
-from .launcher import Launcher, ProcessSpec, python_module, start_router
+from .launcher import Launcher, ProcessSpec, free_port, python_module, start_router
 
 EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = 0, 1, 2, 3
 
@@ -44,6 +46,17 @@ class RunOptions:
     progress: bool = True
     without: tuple[str, ...] = ()
     router_port: int | None = None
+    view: bool = False
+    """Open a native Rerun viewer window (the caller has checked that a display exists)."""
+    serve: bool = False
+    """Serve the live view on 127.0.0.1 and keep serving after the run until Ctrl-C."""
+    rrd: bool = True
+    """Write ``runs/<id>/<id>.rrd``."""
+
+    @property
+    def viewer(self) -> bool:
+        """Whether the viewer service runs at all."""
+        return self.view or self.serve or self.rrd
 
 
 @dataclass
@@ -123,6 +136,37 @@ def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], out
     return out
 
 
+def _start_viewer(lx: Launcher, opts: RunOptions, run_dir: Path, bus_args: list[str]) -> str | None:
+    """Start the viewer service; returns the web viewer's URL when serving."""
+    args = ["--run", opts.run_id, *bus_args]
+    if opts.rrd:
+        args += ["--rrd", str(run_dir / f"{opts.run_id}.rrd")]
+    if opts.view:
+        args.append("--spawn")
+    url = None
+    if opts.serve:
+        grpc, web = free_port(), free_port()
+        args += ["--serve", "--bind", "127.0.0.1", "--grpc-port", str(grpc), "--web-port", str(web)]
+        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+    lx.start(ProcessSpec("viewer", python_module("shipsim.services.viewer", *args)))
+    return url
+
+
+def _stop_viewer(lx: Launcher, opts: RunOptions, url: str | None, say) -> None:
+    """Stop the viewer once everything else has stopped (after Ctrl-C when serving)."""
+    if opts.serve and lx.procs["viewer"].poll() is None:
+        say(f"shipsim run: the view stays served at {url}; Ctrl-C to stop")
+        try:
+            while lx.procs["viewer"].poll() is None:
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+    lx.stop(keep=("router",), grace=45.0)  # it drains its queue (30 s at most) and finishes the .rrd
+    rrd = opts.out / opts.run_id / f"{opts.run_id}.rrd"
+    if opts.rrd and rrd.exists():
+        say(f"view: {rrd} (open it with `rerun {rrd}` or `shipsim replay {opts.out / opts.run_id}`)")
+
+
 def run(opts: RunOptions, waypoints_total: int) -> int:
     """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
     run_dir = opts.out / opts.run_id
@@ -155,6 +199,16 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             if "recorder" not in alive:
                 say(f"shipsim run: the recorder did not start (see {run_dir}/logs/recorder.log)")
                 return EXIT_INFRA
+            if opts.viewer:
+                url = _start_viewer(lx, opts, run_dir, bus_args)
+                deadline = time.monotonic() + 60.0
+                while "viewer" not in alive and time.monotonic() < deadline and lx.procs["viewer"].poll() is None:
+                    time.sleep(0.02)
+                if "viewer" not in alive:
+                    say(f"shipsim run: the viewer did not start (see {run_dir}/logs/viewer.log)")
+                    return EXIT_INFRA
+                if url:
+                    say(f"shipsim run: live view at {url}")
             lx.start(ProcessSpec("world", python_module("shipsim.services.world", *world_args)))
             fleet = bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
             if fleet is None:
@@ -218,13 +272,15 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                                      f" clearance {clear.get(v, math.inf):6.2f} m")
                     say("  ".join(parts))
             wall = time.monotonic() - (obs.first_state or wall0)
-            lx.stop()  # the clock writes its own account of the ticks when it stops
+            lx.stop(keep=("viewer", "router"))  # the clock writes its own account of the ticks when it stops
             clock_file = run_dir / "clock.json"
             if opts.mode == "lockstep" and clock_file.exists():  # wall time from the first to the last tick
                 wall = json.loads(clock_file.read_text()).get("wall_time_s") or wall
             summary = _summary(opts, fleet, obs, auto, outcome, wall)
             summary["waypoints_total"] = waypoints_total
             summary["run_id"] = opts.run_id
+            if opts.viewer:
+                _stop_viewer(lx, opts, url, say)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     say(f"{outcome}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.1f} s "
         f"({summary['real_time_factor']}x), min clearance {summary['min_clearance_m']} m, "

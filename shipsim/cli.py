@@ -180,6 +180,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
         print("shipsim run: --seed must be >= 0 and --max-time > 0", file=sys.stderr)
         return EXIT_USAGE
+    if args.view:
+        from shipsim.services.viewer.sinks import has_display
+
+        if not has_display():
+            print("shipsim run: no display here (DISPLAY/WAYLAND_DISPLAY unset): no viewer window; the .rrd is "
+                  "written as usual (--serve shows the live view in a browser)", file=sys.stderr)
+            args.view = False
     run_id = args.run_id or _run_id(sc.name)
     try:
         check_id(run_id, "run id")
@@ -191,7 +198,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario_arg = args.scenario if Path(args.scenario).exists() else sc.path
     opts = RunOptions(scenario=str(scenario_arg), vessel=args.vessel, mode=args.mode, seed=args.seed,
                       out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
-                      router_port=args.router_port)
+                      router_port=args.router_port, view=args.view, serve=args.serve, rrd=not args.no_rrd)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     try:
@@ -279,9 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser(
         "run", help="run a scenario: the whole stack as processes, to mission complete, contact or time limit",
-        description="Run a scenario with the whole stack (router, world, dynamics, LiDAR, autonomy, clock), "
-                    "each its own process; show progress; write runs/<run-id>/summary.json, logs/ and "
-                    "services.json. Exit 0 completed without contact, 1 collision or timeout, 2 bad usage "
+        description="Run a scenario with the whole stack (router, recorder, viewer, world, dynamics, LiDAR, "
+                    "autonomy, clock), each its own process; show progress; write runs/<run-id>/summary.json, "
+                    "recording.mcap, <run-id>.rrd, report/, logs/ and services.json. Exit 0 completed without contact, 1 collision or timeout, 2 bad usage "
                     "or scenario, 3 a service failed.")
     s.add_argument("scenario", metavar="SCENARIO", help="scenario1, scenario2 or a scenario file")
     s.add_argument("--vessel", choices=("onrt", "otter"), default=None,
@@ -296,7 +303,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="realtime: leave a service out, to be replaced by an outside publisher of its keys")
     s.add_argument("--router-port", type=int, default=None,
                    help="loopback port of the run's router (default: a free one), for outside clients")
-    s.set_defaults(func=cmd_run)
+    view = s.add_mutually_exclusive_group()
+    view.add_argument("--view", dest="view", action="store_true",
+                      help="open a Rerun viewer window (needs a display)")
+    view.add_argument("--no-view", dest="view", action="store_false", help="no viewer window (the default)")
+    s.add_argument("--serve", action="store_true",
+                   help="serve the live view (gRPC + web viewer) on 127.0.0.1 and print its URL; after the run "
+                        "it stays served until Ctrl-C")
+    s.add_argument("--no-rrd", action="store_true",
+                   help="do not write runs/<id>/<id>.rrd (without --view or --serve: no viewer service at all)")
+    s.set_defaults(func=cmd_run, view=False)
 
     s = sub.add_parser("batch", help="many lockstep runs in parallel, with a table of results",
                        description="Run many scenarios (random ones, or files) in lockstep, in parallel "
@@ -319,6 +335,16 @@ def build_parser() -> argparse.ArgumentParser:
                                    "distance, desired vs actual heading, actuators) from recording.mcap alone.")
     report.add_arguments(s)
     s.set_defaults(func=report.run)
+
+    from shipsim.services.viewer import replay
+
+    s = sub.add_parser("replay", help="draw a run again in the Rerun viewer, from its recording",
+                       description="Re-open runs/<id> in the Rerun viewer from recording.mcap alone: a window "
+                                   "(--view, needs a display), the web viewer on loopback (--serve), or an "
+                                   ".rrd (--rrd FILE). With none: a window where a display exists, else "
+                                   "RUN/replay.rrd.")
+    replay.add_arguments(s)
+    s.set_defaults(func=replay.main)
 
     from shipsim.services.dynamics import maneuver_cli
     from shipsim.services.world import scenario_cli

@@ -16,7 +16,7 @@ from shipsim.common import codec, keys
 from shipsim.common.bus import Bus
 from shipsim.common.messages import Health, TwinShaft, VesselState
 from shipsim.common.zenoh_config import BusConfig
-from shipsim.services.recorder.mcapfile import read
+from shipsim.common.mcapfile import read
 
 pytestmark = pytest.mark.integration
 

@@ -131,7 +131,7 @@ def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):
     from pathlib import Path
 
     from shipsim.deploy.launcher import free_port
-    from shipsim.services.recorder.mcapfile import read
+    from shipsim.common.mcapfile import read
 
     example = Path(__file__).parents[1] / "examples" / "scan_publisher.py"
     assert "shipsim" not in "".join(line for line in example.read_text().splitlines()

@@ -1,4 +1,4 @@
 """The recorder: every message of a run, as sent, into an MCAP file.
 
-:mod:`.mcapfile` (pure: writing and reading the file), :mod:`.node` (the service).
+:mod:`.node` (the service; the file format is :mod:`shipsim.common.mcapfile`), :mod:`.report`.
 """

@@ -26,7 +26,7 @@ from shipsim.common import keys
 from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
 
-from .mcapfile import Recording
+from shipsim.common.mcapfile import Recording
 
 SERVICE = "recorder"
 

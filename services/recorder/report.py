@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from shipsim.common import codec
+from shipsim.common.geometry import scan_hits_world
 from shipsim.common.messages import (CircleObstacle, Clearance, Guidance, LidarScan, Mission, VesselState,
                                      WorldGeometry)
 
-from .mcapfile import read
+from shipsim.common.mcapfile import read
 
 EXIT_USAGE = 2
 
@@ -60,11 +61,8 @@ def lidar_map(states: dict, scans: dict, every: int = 5) -> np.ndarray:
     for k, t in enumerate(sorted(scans)):
         if k % every or t not in states:
             continue
-        s, sc = states[t], scans[t]
-        r = np.asarray(sc.ranges, dtype=float)
-        ok = np.isfinite(r) & (r > 0)
-        a = s.psi + sc.angle_first + sc.angle_increment * np.arange(len(r))
-        pts.append(np.column_stack([s.x + r[ok] * np.cos(a[ok]), s.y + r[ok] * np.sin(a[ok])]))
+        s = states[t]
+        pts.append(scan_hits_world(s.x, s.y, s.psi, scans[t])[1])
     return np.vstack(pts) if pts else np.zeros((0, 2))
 
 

@@ -1,0 +1,143 @@
+"""Pure geometry for the views: world points to view axes, polar rays, extruded meshes.
+
+May touch: numpy, shapely, :mod:`shipsim.common.geometry`. No Rerun, no Zenoh, no files.
+
+Frames (the world is NED in the plane: x north, y east, psi clockwise from north):
+
+- **map** (Rerun 2-D view, whose y axis points down): ``u = east, v = -north``, so north is
+  up and east is right on screen;
+- **polar** (2-D, one per vessel, body frame): the bow is up and starboard right,
+  ``u = r sin(b), v = -r cos(b)`` for a ray at bearing b (from the bow, positive to
+  starboard) and range r;
+- **3-D** (right-handed, z up): ``X = east, Y = north, Z = up``. A vessel's local frame has
+  X forward, Y to port, Z up, and is turned by ``pi/2 - psi`` about Z.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+import shapely.geometry.polygon
+from shapely.geometry import Polygon
+
+from shipsim.common.geometry import hull_outline
+
+#: Vessel colours (RGB), in fleet order; the palette repeats past its end.
+PALETTE = ((230, 85, 60), (40, 120, 220), (50, 165, 90), (205, 150, 30), (150, 80, 200), (20, 170, 180))
+#: Colours of the planner's zones (paper §3.1): 0 safe, 1 obstacle, 2 extra danger (ez+/ez-).
+ZONE_COLORS = np.array([(70, 190, 90), (220, 50, 50), (245, 150, 30)], dtype=np.uint8)
+#: Height of extruded obstacles in the 3-D view, m.
+OBSTACLE_HEIGHT = 1.5
+#: Freeboard of the hull body in the 3-D view, as a fraction of the beam.
+FREEBOARD_FRACTION = 0.5
+
+
+def color_of(index: int) -> tuple[int, int, int]:
+    """The colour of the ``index``-th vessel of the fleet."""
+    return PALETTE[index % len(PALETTE)]
+
+
+def to_map(points_ne: np.ndarray) -> np.ndarray:
+    """World points (rows north, east) in map-view axes (rows u, v), m."""
+    p = np.asarray(points_ne, dtype=float).reshape(-1, 2)
+    return np.column_stack([p[:, 1], -p[:, 0]])
+
+
+def to_enu(points_ne: np.ndarray, z: float = 0.0) -> np.ndarray:
+    """World points (rows north, east) as 3-D points (rows east, north, up), m."""
+    p = np.asarray(points_ne, dtype=float).reshape(-1, 2)
+    return np.column_stack([p[:, 1], p[:, 0], np.full(len(p), z)])
+
+
+def heading_vector_map(psi: float, length: float) -> np.ndarray:
+    """A heading ``psi`` (rad) as a map-view vector of ``length`` m."""
+    return np.array([length * math.sin(psi), -length * math.cos(psi)])
+
+
+def polar_points(bearings: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+    """Body-frame polar points (bearing rad from the bow, positive to starboard; range m)
+    in polar-view axes (rows u, v)."""
+    b = np.asarray(bearings, dtype=float)
+    r = np.asarray(ranges, dtype=float)
+    return np.column_stack([r * np.sin(b), -r * np.cos(b)])
+
+
+def polar_rays(bearings: np.ndarray, ranges: np.ndarray, range_max: float) -> np.ndarray:
+    """Ray segments from the sensor to each return (no return: to ``range_max``), shape
+    (n, 2, 2) in polar-view axes."""
+    r = np.asarray(ranges, dtype=float)
+    r = np.where(np.isfinite(r), np.minimum(r, range_max), range_max)
+    ends = polar_points(bearings, r)
+    return np.stack([np.zeros_like(ends), ends], axis=1)
+
+
+def circle(center: np.ndarray, radius: float, n: int = 72) -> np.ndarray:
+    """A closed polyline (n + 1 points) of a circle, in the axes of ``center``."""
+    t = np.linspace(0.0, 2 * math.pi, n + 1)
+    return np.column_stack([center[0] + radius * np.cos(t), center[1] + radius * np.sin(t)])
+
+
+def closed(points: np.ndarray) -> np.ndarray:
+    """A polyline with its first point repeated at the end."""
+    return np.vstack([points, points[:1]])
+
+
+def prism(outline_xy: np.ndarray, z0: float, z1: float) -> tuple[np.ndarray, np.ndarray]:
+    """A closed solid from a simple polygon (rows X, Y, any orientation) extruded from
+    height ``z0`` to ``z1`` (z0 < z1): vertex positions (rows X, Y, Z) and triangle
+    indices, every face wound counter-clockwise seen from outside.
+
+    The top and bottom caps come from a constrained Delaunay triangulation, so concave
+    outlines (an L-shaped wall) are filled correctly."""
+    poly = shapely.geometry.polygon.orient(Polygon(outline_xy), sign=1.0)  # counter-clockwise
+    ring = np.asarray(poly.exterior.coords)[:-1]
+    n = len(ring)
+    verts = [np.column_stack([ring, np.full(n, z0)]), np.column_stack([ring, np.full(n, z1)])]
+    tris = []
+    for i in range(n):
+        j = (i + 1) % n
+        tris += [(i, j, n + j), (i, n + j, n + i)]
+    base = 2 * n
+    for tri in shapely.get_parts(shapely.constrained_delaunay_triangles(poly)):
+        xy = np.asarray(shapely.geometry.polygon.orient(tri, sign=1.0).exterior.coords)[:3]
+        verts += [np.column_stack([xy, np.full(3, z1)]), np.column_stack([xy[::-1], np.full(3, z0)])]
+        tris += [(base, base + 1, base + 2), (base + 3, base + 4, base + 5)]  # top faces up, bottom down
+        base += 6
+    return np.vstack(verts), np.asarray(tris, dtype=np.uint32)
+
+
+def obstacle_outline_enu(vertices_ne: np.ndarray) -> np.ndarray:
+    """An obstacle outline (rows north, east) in the 3-D view's plane (rows east, north)."""
+    v = np.asarray(vertices_ne, dtype=float)
+    return np.column_stack([v[:, 1], v[:, 0]])
+
+
+def hull_body(length: float, beam: float) -> tuple[np.ndarray, np.ndarray]:
+    """The hull as a 3-D body in the vessel's local frame (X forward, Y port, Z up): the
+    footprint of :func:`shipsim.common.geometry.hull_outline` extruded over a freeboard
+    of ``FREEBOARD_FRACTION * beam``."""
+    o = hull_outline(length, beam)
+    return prism(np.column_stack([o[:, 0], -o[:, 1]]), 0.0, FREEBOARD_FRACTION * beam)
+
+
+def yaw_quaternion(psi: float) -> tuple[float, float, float, float]:
+    """The rotation (x, y, z, w) of a vessel's local frame in the 3-D view for heading psi."""
+    half = (math.pi / 2 - psi) / 2
+    return 0.0, 0.0, math.sin(half), math.cos(half)
+
+
+def new_cells(points_ne: np.ndarray, seen: set, cell: float) -> np.ndarray:
+    """The points of ``points_ne`` that fall in grid cells (size ``cell`` m) not in ``seen``
+    (one point per new cell, at the cell centre); ``seen`` is updated. This keeps an
+    accumulated LiDAR map as large as the mapped area, not as the number of scans."""
+    if len(points_ne) == 0:
+        return np.zeros((0, 2))
+    ij = np.floor(np.asarray(points_ne) / cell).astype(np.int64)
+    out = []
+    for key in map(tuple, np.unique(ij, axis=0)):
+        if key not in seen:
+            seen.add(key)
+            out.append(key)
+    return (np.asarray(out, dtype=float) + 0.5) * cell if out else np.zeros((0, 2))

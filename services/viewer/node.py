@@ -1,0 +1,118 @@
+"""The viewer service: subscribes to a run's keys and draws them with Rerun.
+
+May touch: the bus (subscriptions and queries only: the viewer publishes nothing and is
+never a lockstep participant), the Rerun sinks of :mod:`.sinks`.
+
+Messages are queued by the Zenoh callbacks and logged by the main thread, so a slow viewer
+never holds a publisher up: the lockstep chain does not wait for it. On SIGINT/SIGTERM the
+queue is drained (for at most ``--drain`` seconds), the batched track and map are logged
+and the ``.rrd`` is finished. The world's served messages (geometry, fleet, missions) are
+queried whenever a service comes alive, so a viewer started late still draws the map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import queue
+import sys
+import threading
+import time
+from pathlib import Path
+
+from shipsim.common import keys
+from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
+from shipsim.common.zenoh_config import add_bus_arguments
+
+from .scene import Scene
+from .sinks import SinkError, open_sinks
+
+SERVICE = "viewer"
+#: Vessel topics the view draws (ticks, done and health are left out).
+TOPICS = ("state", "scan", "guidance", "clearance", "contact")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m shipsim.services.viewer",
+                                description="Draw a run live with Rerun: write an .rrd, open a viewer window, "
+                                            "or serve the web viewer on loopback.")
+    p.add_argument("--run", required=True, help="run id")
+    p.add_argument("--rrd", type=Path, metavar="FILE.rrd", help="write the view to this file")
+    p.add_argument("--spawn", action="store_true", help="open a native viewer window (needs a display)")
+    p.add_argument("--serve", action="store_true", help="serve gRPC and the web viewer (prints the URL)")
+    p.add_argument("--bind", default="127.0.0.1", help="address to serve on (default %(default)s: this machine only)")
+    p.add_argument("--grpc-port", type=int, default=0, help="gRPC port when serving (default: a free one)")
+    p.add_argument("--web-port", type=int, default=0, help="web viewer port when serving (default: a free one)")
+    p.add_argument("--drain", type=float, default=30.0, metavar="S",
+                   help="at stop, seconds allowed to log what is still queued (default %(default)s)")
+    p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
+    p.add_argument("--log-level", default="INFO")
+    add_bus_arguments(p)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if not (args.rrd or args.spawn or args.serve):
+        print("viewer: nothing to show the view on: give --rrd FILE, --spawn or --serve", file=sys.stderr)
+        return EXIT_USAGE
+    log = setup_logging(args.name, args.log_level)
+    stop = stop_event()
+    try:
+        keys.check_id(args.run, "run id")
+        sinks = open_sinks("shipsim", args.run, rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind,
+                           grpc_port=args.grpc_port, web_port=args.web_port)
+    except (SinkError, keys.InvalidIdError, OSError) as exc:
+        print(f"viewer: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if sinks.url:
+        print(f"viewer: serving the web viewer at {sinks.url}", file=sys.stderr, flush=True)
+        log.info("web viewer at %s", sinks.url)
+    scene = Scene(sinks.stream)
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
+    catch_up = threading.Event()
+    try:
+        bus = open_bus(args.name, args.run, args)
+    except SystemExit:
+        sinks.close()
+        raise
+    try:
+        put = lambda key, msg: inbox.put(msg)  # noqa: E731  (a Zenoh callback: store only)
+        for topic in TOPICS:
+            bus.subscribe(keys.any_vessel(args.run, topic), None, put)
+        for key in keys.served_any(args.run):
+            bus.subscribe(key, None, put)
+        bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())
+        bus.set_details(lambda: {"logged": scene.logged, "queued": inbox.qsize(), "vessels": len(scene.vessels)})
+        bus.announce()
+        while not stop.is_set():
+            if catch_up.is_set():
+                catch_up.clear()
+                for key in keys.served_any(args.run):
+                    for msg in bus.query(key, None, timeout=1.0):
+                        inbox.put(msg)
+            try:
+                msg = inbox.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            scene.handle(msg)
+    finally:
+        bus.close()
+        t_stop = time.monotonic()
+        log.info("stopping: %d messages drawn, %d queued", scene.logged, inbox.qsize())
+        deadline = t_stop + args.drain
+        left = 0
+        while True:
+            try:
+                msg = inbox.get_nowait()
+            except queue.Empty:
+                break
+            if time.monotonic() < deadline:
+                scene.handle(msg)
+            else:
+                left += 1
+        if left:
+            log.warning("%d queued messages not drawn: the drain limit (%.0f s) passed", left, args.drain)
+        scene.finish()
+        sinks.close()
+        log.info("%d messages drawn; stopped in %.1f s", scene.logged, time.monotonic() - t_stop)
+    return 0

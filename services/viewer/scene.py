@@ -1,0 +1,297 @@
+"""The paper's monitoring GUI (§4.2, Fig. 8) as Rerun entities: messages in, log calls out.
+
+May touch: a Rerun recording stream it is given, the message models, :mod:`.draw`.
+No Zenoh, no files: the live service (:mod:`.node`) and ``shipsim replay`` (:mod:`.replay`)
+feed it the same messages, from the bus or from a recording.
+
+Entity tree (``<vid>`` per vessel, one colour each), timeline ``sim`` (simulation time):
+
+- ``map/...`` (north up, east right): ``obstacles``, ``<vid>/route`` and ``<vid>/goal``,
+  ``<vid>/lidar_map/<k>`` (the LiDAR map: hits accumulated in the world frame, logged in
+  batches of new grid cells), ``<vid>/scan`` (current rays) and ``<vid>/range`` (range
+  circle), ``<vid>/track/<k>`` (the past track, in batches), ``<vid>/hull``, ``<vid>/heading``,
+  ``<vid>/contacts``;
+- ``polar/<vid>/...`` (body frame, bow up): ``rays`` coloured by zone (safe / obstacle /
+  extra danger), ``r_avoid``, ``goal``, ``heading``, ``psi_d``;
+- ``world3d/...``: ``obstacles`` extruded, ``<vid>`` (transform) with ``<vid>/hull`` (3-D body);
+- ``ts/min_distance/<vid>/{ground_truth,lidar}`` (m), ``ts/heading/<vid>/{psi,psi_d}`` (deg),
+  ``ts/actuators/<vid>/...`` (rudder deg, shaft speeds rpm), ``ts/speed/<vid>`` (m/s);
+- ``events/<vid>``: planner mode changes and contacts as text.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from shipsim.common.geometry import hull_footprint, hull_outline, scan_hits_world
+from shipsim.common.messages import (CircleObstacle, Clearance, Contact, Fleet, Guidance, LidarScan, Message,
+                                     Mission, RudderShaft, VesselState, WorldGeometry)
+
+from . import draw
+
+#: Seconds of simulation time per batch of track points and LiDAR map cells.
+BATCH_SECONDS = 1.0
+#: Grid cell of the accumulated LiDAR map, m.
+MAP_CELL = 0.25
+RAD_S_TO_RPM = 60.0 / (2 * math.pi)
+
+
+@dataclass
+class _Vessel:
+    index: int
+    color: tuple[int, int, int]
+    length: float
+    beam: float
+    mount: tuple[float, float]
+    state: VesselState | None = None
+    scan: LidarScan | None = None
+    mode: str = ""
+    track: list = field(default_factory=list)
+    track_batch: int = 0
+    track_t0: float = 0.0
+    cells: set = field(default_factory=set)
+    cells_new: list = field(default_factory=list)
+    map_batch: int = 0
+    map_t0: float = 0.0
+    contacts: list = field(default_factory=list)
+
+
+def blueprint(vessel_ids: list[str]) -> rrb.Blueprint:
+    """The default layout: map and 3-D chase view on the left; polar view (a tab per
+    vessel) and the time series on the right."""
+    first = vessel_ids[0] if vessel_ids else ""
+    chase = rrb.Spatial3DView(origin="world3d", name="Chase view",
+                              eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital,
+                                                             tracking_entity=f"world3d/{first}" if first else None))
+    polar = [rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid}") for vid in vessel_ids]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(rrb.Spatial2DView(origin="map", name="Map (north up)"), chase, row_shares=[3, 2]),
+            rrb.Vertical(rrb.Tabs(*polar) if len(polar) > 1 else (polar[0] if polar else rrb.TextLogView(
+                origin="events", name="Events")),
+                         rrb.TimeSeriesView(origin="ts/min_distance", name="Min distance (m)"),
+                         rrb.TimeSeriesView(origin="ts/heading", name="Heading psi_d vs psi (deg)"),
+                         rrb.TimeSeriesView(origin="ts/actuators", name="Actuators"),
+                         rrb.TimeSeriesView(origin="ts/speed", name="Speed over ground (m/s)"),
+                         row_shares=[3, 1, 1, 1, 1]),
+            column_shares=[3, 2]),
+        collapse_panels=True)
+
+
+class Scene:
+    """Turns shipsim messages into Rerun log calls on ``stream``.
+
+    Parameters
+    ----------
+    stream : rerun.RecordingStream
+        Where to log; its sinks (file, viewer, server) are the caller's business.
+    """
+
+    def __init__(self, stream: rr.RecordingStream):
+        self.rec = stream
+        self.vessels: dict[str, _Vessel] = {}
+        self.logged = 0
+        self._handlers = {WorldGeometry: self._geometry, Fleet: self._fleet, Mission: self._mission,
+                          VesselState: self._state, LidarScan: self._scan, Guidance: self._guidance,
+                          Clearance: self._clearance, Contact: self._contact}
+
+    # -- entry point -------------------------------------------------------------------
+    def handle(self, msg: Message) -> bool:
+        """Log one message; False for a message type the view does not show (ticks, health)."""
+        handler = self._handlers.get(type(msg))
+        if handler is None:
+            return False
+        vid = getattr(msg, "vessel_id", None)
+        if vid is not None and vid not in self.vessels and not isinstance(msg, Fleet):
+            return False  # no Fleet yet (or not a vessel of it): nothing to draw it with
+        if not isinstance(msg, (WorldGeometry, Fleet, Mission)):
+            self.rec.set_time("sim", duration=msg.stamp)
+        handler(msg)
+        self.logged += 1
+        return True
+
+    def finish(self) -> None:
+        """Log what is still batched (the last track and LiDAR map cells)."""
+        for vid, v in self.vessels.items():
+            self._flush_track(vid, v)
+            self._flush_map(vid, v)
+
+    # -- static ------------------------------------------------------------------------
+    def _geometry(self, g: WorldGeometry) -> None:
+        strips, verts, tris = [], [], []
+        base = 0
+        for ob in g.obstacles:
+            if isinstance(ob, CircleObstacle):
+                outline = draw.circle(np.array([ob.center.x, ob.center.y]), ob.radius, 48)[:-1]
+            else:
+                outline = np.asarray(ob.vertices, dtype=float)
+            strips.append(draw.to_map(draw.closed(outline)))
+            v, t = draw.prism(draw.obstacle_outline_enu(outline), 0.0, draw.OBSTACLE_HEIGHT)
+            verts.append(v)
+            tris.append(t + base)
+            base += len(v)
+        self.rec.log("map/obstacles", rr.LineStrips2D(strips, colors=(90, 90, 90), radii=0.08), static=True)
+        corners = np.array([[g.x_min, g.y_min], [g.x_max, g.y_min], [g.x_max, g.y_max], [g.x_min, g.y_max]])
+        self.rec.log("map/bounds", rr.LineStrips2D([draw.to_map(draw.closed(corners))], colors=(200, 200, 200),
+                                                   radii=0.05), static=True)
+        if verts:
+            self.rec.log("world3d/obstacles", rr.Mesh3D(vertex_positions=np.vstack(verts),
+                                                        triangle_indices=np.vstack(tris),
+                                                        albedo_factor=(130, 130, 130, 255)), static=True)
+
+    def _fleet(self, f: Fleet) -> None:
+        for i, info in enumerate(f.vessels):
+            if info.vessel_id in self.vessels:
+                continue
+            v = _Vessel(index=i, color=draw.color_of(i), length=info.length, beam=info.beam,
+                        mount=(info.lidar.mount_x, info.lidar.mount_y))
+            self.vessels[info.vessel_id] = v
+            vid = info.vessel_id
+            verts, tris = draw.hull_body(info.length, info.beam)
+            self.rec.log(f"world3d/{vid}/hull", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris,
+                                                         albedo_factor=(*v.color, 255)), static=True)
+            for path, name in ((f"ts/min_distance/{vid}/ground_truth", f"{vid} ground truth"),
+                               (f"ts/min_distance/{vid}/lidar", f"{vid} LiDAR"),
+                               (f"ts/heading/{vid}/psi", f"{vid} psi"), (f"ts/heading/{vid}/psi_d", f"{vid} psi_d"),
+                               (f"ts/speed/{vid}", f"{vid} SOG")):
+                dim = path.endswith(("lidar", "psi_d"))
+                color = tuple(int(c * 0.6) for c in v.color) if dim else v.color
+                self.rec.log(path, rr.SeriesLines(colors=color, names=name), static=True)
+        self.rec.send_blueprint(blueprint(list(self.vessels)))
+
+    def _mission(self, m: Mission) -> None:
+        v = self.vessels[m.vessel_id]
+        pts = np.asarray(m.waypoints, dtype=float).reshape(-1, 2)
+        route = np.vstack([pts, [[m.goal.x, m.goal.y]]])
+        base = f"map/{m.vessel_id}"
+        self.rec.log(f"{base}/route", rr.LineStrips2D([draw.to_map(route)], colors=(*v.color, 110), radii=0.04),
+                     static=True)
+        self.rec.log(f"{base}/waypoints", rr.Points2D(draw.to_map(pts), colors=v.color, radii=0.35,
+                                                      labels=[f"WP{i + 1}" for i in range(len(pts))]), static=True)
+        self.rec.log(f"{base}/goal", rr.Points2D(draw.to_map([[m.goal.x, m.goal.y]]), colors=v.color, radii=0.7,
+                                                 labels=["goal"]), static=True)
+        self.rec.log(f"{base}/acceptance", rr.LineStrips2D(
+            [draw.to_map(draw.circle(p, m.acceptance_radius, 36)) for p in route], colors=(*v.color, 90),
+            radii=0.02), static=True)
+
+    # -- per step ----------------------------------------------------------------------
+    def _state(self, s: VesselState) -> None:
+        vid, v = s.vessel_id, self.vessels[s.vessel_id]
+        v.state = s
+        base = f"map/{vid}"
+        self.rec.log(f"{base}/hull", rr.LineStrips2D(
+            [draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))], colors=v.color,
+            radii=0.05))
+        origin = draw.to_map([[s.x, s.y]])
+        self.rec.log(f"{base}/heading", rr.Arrows2D(origins=origin, vectors=[draw.heading_vector_map(s.psi, v.length)],
+                                                    colors=v.color, radii=0.04))
+        if not v.track:
+            v.track_t0 = s.stamp
+        v.track.append((s.x, s.y))
+        if s.stamp - v.track_t0 >= BATCH_SECONDS:
+            self._flush_track(vid, v)
+        self.rec.log(f"world3d/{vid}", rr.Transform3D(translation=(s.y, s.x, 0.0),
+                                                      quaternion=draw.yaw_quaternion(s.psi)))
+        self.rec.log(f"ts/speed/{vid}", rr.Scalars(math.hypot(s.u, s.v)))
+        a = s.actuators
+        if isinstance(a, RudderShaft):
+            self.rec.log(f"ts/actuators/{vid}/rudder_deg", rr.Scalars(math.degrees(a.rudder_angle)))
+            self.rec.log(f"ts/actuators/{vid}/shaft_rpm", rr.Scalars(a.shaft_speed * RAD_S_TO_RPM))
+        else:
+            self.rec.log(f"ts/actuators/{vid}/port_rpm", rr.Scalars(a.shaft_speed_port * RAD_S_TO_RPM))
+            self.rec.log(f"ts/actuators/{vid}/starboard_rpm", rr.Scalars(a.shaft_speed_starboard * RAD_S_TO_RPM))
+
+    def _scan(self, sc: LidarScan) -> None:
+        vid, v = sc.vessel_id, self.vessels[sc.vessel_id]
+        v.scan = sc
+        s = v.state
+        r = np.asarray(sc.ranges, dtype=float)
+        finite = r[np.isfinite(r)]
+        if finite.size:
+            self.rec.log(f"ts/min_distance/{vid}/lidar", rr.Scalars(float(finite.min())))
+        if s is None:
+            return
+        origin, hits = scan_hits_world(s.x, s.y, s.psi, sc, v.mount)
+        o_map = draw.to_map(origin[None, :])
+        h_map = draw.to_map(hits)
+        base = f"map/{vid}"
+        self.rec.log(f"{base}/scan", rr.LineStrips2D(np.stack([np.repeat(o_map, len(h_map), axis=0), h_map], axis=1),
+                                                     colors=(*v.color, 60), radii=0.01))
+        self.rec.log(f"{base}/range", rr.LineStrips2D([draw.circle(o_map[0], sc.range_max)], colors=(*v.color, 80),
+                                                      radii=0.02))
+        if not v.cells_new and not v.cells:
+            v.map_t0 = sc.stamp
+        fresh = draw.new_cells(hits, v.cells, MAP_CELL)
+        if len(fresh):
+            v.cells_new.append(fresh)
+        if sc.stamp - v.map_t0 >= BATCH_SECONDS:
+            self._flush_map(vid, v)
+            v.map_t0 = sc.stamp
+
+    def _guidance(self, g: Guidance) -> None:
+        vid, v = g.vessel_id, self.vessels[g.vessel_id]
+        self.rec.log(f"ts/heading/{vid}/psi", rr.Scalars(math.degrees(g.psi)))
+        self.rec.log(f"ts/heading/{vid}/psi_d", rr.Scalars(math.degrees(g.psi_d)))
+        if g.mode != v.mode:
+            self.rec.log(f"events/{vid}", rr.TextLog(f"{vid}: mode {v.mode or '-'} -> {g.mode}", level="INFO"))
+            v.mode = g.mode
+        base = f"polar/{vid}"
+        bearings = np.asarray(g.bearings, dtype=float)
+        sc = v.scan
+        if sc is not None and len(sc.ranges) == len(bearings):
+            zones = np.clip(np.asarray(g.zones, dtype=np.int64), 0, 2)
+            self.rec.log(f"{base}/rays", rr.LineStrips2D(draw.polar_rays(bearings, sc.ranges, sc.range_max),
+                                                         colors=draw.ZONE_COLORS[zones], radii=0.02))
+            self.rec.log(f"{base}/range", rr.LineStrips2D([draw.circle(np.zeros(2), sc.range_max)],
+                                                          colors=(160, 160, 160), radii=0.02))
+        self.rec.log(f"{base}/r_avoid", rr.LineStrips2D([draw.circle(np.zeros(2), g.r_avoid)], colors=(220, 50, 50),
+                                                        radii=0.04))
+        reach = g.r_avoid * 1.2
+        self.rec.log(f"{base}/hull", rr.LineStrips2D([draw.polar_points(*_polar_of_outline(v.length, v.beam))],
+                                                     colors=v.color, radii=0.03))
+        for name, angle, color in (("heading", 0.0, v.color), ("goal", g.psi_goal - g.psi, (40, 40, 40)),
+                                   ("psi_d", g.psi_d - g.psi, (30, 90, 230))):
+            self.rec.log(f"{base}/{name}", rr.Arrows2D(origins=[[0.0, 0.0]], vectors=draw.polar_points([angle], [reach]),
+                                                      colors=color, radii=0.06, labels=[name]))
+
+    def _clearance(self, c: Clearance) -> None:
+        if math.isfinite(c.min_clearance):
+            self.rec.log(f"ts/min_distance/{c.vessel_id}/ground_truth", rr.Scalars(c.min_clearance))
+
+    def _contact(self, c: Contact) -> None:
+        v = self.vessels[c.vessel_id]
+        text = f"{c.vessel_id}: contact {c.event} with {c.other_kind} {c.other_id}, depth {c.depth:.2f} m"
+        self.rec.log(f"events/{c.vessel_id}", rr.TextLog(text, level="WARN" if c.event == "begin" else "INFO"))
+        if c.event == "begin":
+            v.contacts.append((c.point.x, c.point.y))
+            self.rec.log(f"map/{c.vessel_id}/contacts", rr.Points2D(draw.to_map(np.array(v.contacts)),
+                                                                    colors=(255, 0, 0), radii=0.4))
+
+    # -- batches -----------------------------------------------------------------------
+    def _flush_track(self, vid: str, v: _Vessel) -> None:
+        if len(v.track) < 2:
+            return
+        self.rec.log(f"map/{vid}/track/{v.track_batch}", rr.LineStrips2D([draw.to_map(np.array(v.track))],
+                                                                         colors=v.color, radii=0.05))
+        v.track_batch += 1
+        v.track = v.track[-1:]  # the next batch starts where this one ended
+        v.track_t0 = v.state.stamp if v.state is not None else v.track_t0
+
+    def _flush_map(self, vid: str, v: _Vessel) -> None:
+        if not v.cells_new:
+            return
+        self.rec.log(f"map/{vid}/lidar_map/{v.map_batch}", rr.Points2D(draw.to_map(np.vstack(v.cells_new)),
+                                                                       colors=(*v.color, 200), radii=0.1))
+        v.map_batch += 1
+        v.cells_new = []
+
+
+def _polar_of_outline(length: float, beam: float) -> tuple[np.ndarray, np.ndarray]:
+    """The hull footprint as (bearings, ranges) about the hull centre, closed."""
+    o = draw.closed(hull_outline(length, beam))
+    return np.arctan2(o[:, 1], o[:, 0]), np.hypot(o[:, 0], o[:, 1])

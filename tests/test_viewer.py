@@ -1,0 +1,219 @@
+"""The Rerun view: its geometry, its entities read back from the .rrd, its sinks."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from collections import Counter
+
+import numpy as np
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from shipsim.common.geometry import hull_outline
+from shipsim.common.messages import (Clearance, Fleet, Guidance, LidarConfig, LidarScan, Mission, Point2,
+                                     PolygonObstacle, TwinShaft, VesselInfo, VesselState, WorldGeometry)
+from shipsim.services.viewer import draw
+from shipsim.services.viewer.scene import Scene
+
+
+# --------------------------------------------------------------------------- pure geometry
+
+
+def _volume(verts: np.ndarray, tris: np.ndarray) -> float:
+    """Signed volume of a closed triangle mesh (divergence theorem)."""
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def test_map_axes_put_north_up_and_east_right():
+    north, east = draw.to_map([[10.0, 0.0]])[0], draw.to_map([[0.0, 10.0]])[0]
+    assert north[1] < 0 and north[0] == 0  # 2-D views have y down: north is up on screen
+    assert east[0] > 0 and east[1] == 0
+    v = draw.heading_vector_map(math.pi / 2, 2.0)  # heading east
+    assert np.allclose(v, [2.0, 0.0])
+
+
+def test_polar_view_has_the_bow_up_and_starboard_right():
+    p = draw.polar_points([0.0, math.pi / 2, -math.pi / 2], [5.0, 5.0, 5.0])
+    assert np.allclose(p, [[0, -5], [5, 0], [-5, 0]], atol=1e-12)
+    rays = draw.polar_rays([0.0, 0.1], [np.inf, 50.0], range_max=40.0)  # no return and far: drawn to range_max
+    assert np.allclose(np.linalg.norm(rays[:, 1] - rays[:, 0], axis=1), 40.0)
+
+
+def test_extruded_concave_wall_is_a_closed_solid_of_the_right_volume():
+    ell = np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 3], [0, 3]], dtype=float)  # an L, area 6
+    verts, tris = draw.prism(ell, 0.0, 1.5)
+    assert abs(_volume(verts, tris) - 6.0 * 1.5) < 1e-9  # positive: faces wound outward
+    length, beam = 3.147, 0.384
+    verts, tris = draw.hull_body(length, beam)
+    o = hull_outline(length, beam)
+    area = 0.5 * abs(np.dot(o[:, 0], np.roll(o[:, 1], -1)) - np.dot(o[:, 1], np.roll(o[:, 0], -1)))
+    assert abs(_volume(verts, tris) - area * draw.FREEBOARD_FRACTION * beam) < 1e-9
+
+
+@pytest.mark.parametrize("psi", [0.0, 0.7, math.pi / 2, -2.5])
+def test_the_hull_bow_points_along_the_heading_in_3d(psi):
+    x, y, z, w = draw.yaw_quaternion(psi)
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w)], [2 * (x * y + z * w), 1 - 2 * (x * x + z * z)]])
+    bow_enu = rot @ np.array([1.0, 0.0])  # local X forward
+    assert np.allclose(bow_enu, [math.sin(psi), math.cos(psi)])  # (east, north) of heading psi
+
+
+def test_lidar_map_cells_are_added_once():
+    seen: set = set()
+    first = draw.new_cells(np.array([[0.1, 0.1], [0.2, 0.15], [1.0, 1.0]]), seen, 0.25)
+    again = draw.new_cells(np.array([[0.05, 0.2], [1.1, 1.1]]), seen, 0.25)
+    assert len(first) == 2 and len(again) == 0 and len(seen) == 2
+
+
+# --------------------------------------------------------------------------- the scene, read back
+
+
+def _messages(n: int = 30):
+    wall = PolygonObstacle(id="wall", vertices=np.array([[20.0, -5.0], [21.0, -5.0], [21.0, 5.0], [20.0, 5.0]]))
+    yield WorldGeometry(stamp=0.0, obstacles=[wall], x_min=-10, x_max=40, y_min=-20, y_max=20)
+    yield Fleet(stamp=0.0, scenario="t", seed=0, vessels=[
+        VesselInfo(vessel_id=vid, kind="otter", length=2.0, beam=1.08, x=0.0, y=dy, psi=0.0, lidar=LidarConfig())
+        for vid, dy in (("a", 0.0), ("b", 5.0))])
+    for vid in ("a", "b"):
+        yield Mission(stamp=0.0, vessel_id=vid, waypoints=np.array([[10.0, 0.0]]), goal=Point2(x=30.0, y=0.0),
+                      acceptance_radius=2.0)
+    bearings = np.pi - np.arange(360) * (np.pi / 180)
+    for k in range(n):
+        t = k * 0.1
+        for vid, dy in (("a", 0.0), ("b", 5.0)):
+            yield VesselState(stamp=t, seq=k, vessel_id=vid, kind="otter", x=t, y=dy, psi=0.0, u=1.0,
+                              actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=50.0))
+            ranges = np.full(360, np.inf)
+            ranges[170:190] = 20.0 - t
+            yield LidarScan(stamp=t, seq=k, vessel_id=vid, angle_first=np.pi, angle_increment=-np.pi / 180,
+                            range_min=0.2, range_max=40.0, ranges=ranges)
+            yield Guidance(stamp=t, seq=k, vessel_id=vid, planner="paper", mode="goal" if k < n // 2 else "avoid",
+                           psi=0.0, psi_goal=0.0, psi_d=0.1, active_waypoint=0, distance_to_waypoint=10.0 - t,
+                           r_avoid=11.0, bearings=bearings, zones=np.zeros(360, np.uint8),
+                           costs=np.zeros(360))
+            yield Clearance(stamp=t, seq=k, vessel_id=vid, min_clearance=19.0 - t)
+
+
+def _entities(path) -> Counter:
+    rows: Counter = Counter()
+    for chunk in RrdReader(path).stream():
+        if not chunk.is_static:
+            rows[str(chunk.entity_path)] += chunk.num_rows
+        else:
+            rows.setdefault(str(chunk.entity_path), 0)
+    return rows
+
+
+def test_scene_draws_every_view_for_every_vessel(tmp_path):
+    rrd = tmp_path / "s.rrd"
+    stream = rr.RecordingStream("shipsim", recording_id="scene-test")
+    stream.save(str(rrd))
+    scene = Scene(stream)
+    for msg in _messages(30):
+        scene.handle(msg)
+    scene.finish()
+    stream.flush()
+    stream.disconnect()
+    rows = _entities(rrd)
+    for vid in ("a", "b"):
+        for path in ("map/{v}/hull", "map/{v}/heading", "map/{v}/scan", "polar/{v}/rays", "polar/{v}/r_avoid",
+                     "polar/{v}/psi_d", "world3d/{v}", "ts/speed/{v}", "ts/heading/{v}/psi_d",
+                     "ts/min_distance/{v}/ground_truth", "ts/min_distance/{v}/lidar"):
+            assert rows[f"/{path.format(v=vid)}"] == 30, path.format(v=vid)  # one row per step
+        for path in ("map/{v}/route", "map/{v}/goal", "world3d/{v}/hull"):
+            assert f"/{path.format(v=vid)}" in rows, path
+        assert any(p.startswith(f"/map/{vid}/track/") for p in rows)
+        assert any(p.startswith(f"/map/{vid}/lidar_map/") for p in rows)
+        assert rows[f"/events/{vid}"] == 2  # goal, then avoid
+    assert "/map/obstacles" in rows and "/world3d/obstacles" in rows
+    assert RrdReader(rrd).blueprints(), "the default layout travels with the file"
+
+
+def test_messages_of_an_unknown_vessel_are_not_drawn():
+    stream = rr.RecordingStream("shipsim", recording_id="unknown")
+    stream.memory_recording()
+    scene = Scene(stream)
+    st = VesselState(stamp=0.0, vessel_id="ghost", kind="otter", x=0.0, y=0.0, psi=0.0,
+                     actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+    assert not scene.handle(st) and scene.logged == 0
+
+
+# --------------------------------------------------------------------------- sinks and processes
+
+
+def test_viewer_without_a_sink_or_display_is_refused_at_once(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    t0 = time.monotonic()
+    p = subprocess.run([sys.executable, "-m", "shipsim.services.viewer", "--run", "r", "--spawn"], env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "no display" in p.stderr and time.monotonic() - t0 < 20
+    p = subprocess.run([sys.executable, "-m", "shipsim.services.viewer", "--run", "r"], capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 2 and "--rrd" in p.stderr
+
+
+def _other_address() -> str | None:
+    """A non-loopback address of this machine, if it has one."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("10.255.255.255", 1))  # no packet is sent: this only picks a route
+            addr = s.getsockname()[0]
+        except OSError:
+            return None
+    return None if addr.startswith("127.") else addr
+
+
+@pytest.mark.integration
+def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    p = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--vessel", "otter", "--max-time", "12",
+                        "--out", str(tmp_path), "--run-id", "vw", "--view"], env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 1, p.stderr  # a timeout by --max-time
+    assert "no display" in p.stderr  # --view without a display: said, and the run goes on
+    rows = _entities(tmp_path / "vw" / "vw.rrd")
+    steps = round(12 / 0.1) + 1
+    for path in ("/map/own/hull", "/world3d/own", "/ts/speed/own", "/ts/min_distance/own/ground_truth",
+                 "/ts/heading/own/psi_d", "/polar/own/rays"):
+        assert steps - 3 <= rows[path] <= steps, (path, rows[path])  # one row per control step
+    assert "/map/obstacles" in rows and "/map/own/route" in rows and "/world3d/own/hull" in rows
+
+    again = tmp_path / "again.rrd"
+    p = subprocess.run([sys.executable, "-m", "shipsim", "replay", str(tmp_path / "vw"), "--rrd", str(again)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    replayed = _entities(again)
+    assert {k for k, v in rows.items() if v} <= set(replayed)
+    assert replayed["/map/own/hull"] == rows["/map/own/hull"]
+
+    proc = subprocess.Popen([sys.executable, "-m", "shipsim", "replay", str(tmp_path / "vw"), "--serve"],
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        url = None
+        deadline = time.monotonic() + 60
+        while url is None and time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            m = re.search(r"serving at (http://127\.0\.0\.1:(\d+)/\S*)", line)
+            if m:
+                url, port = m.group(1), int(m.group(2))
+        assert url, "no URL printed"
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
+            assert r.status == 200
+        other = _other_address()
+        if other:
+            with pytest.raises(OSError):
+                socket.create_connection((other, port), timeout=2).close()
+    finally:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=30)
+    assert proc.returncode == 0
