@@ -45,8 +45,8 @@ def test_map_axes_put_north_up_and_east_right():
 def test_polar_view_has_the_bow_up_and_starboard_right():
     p = draw.polar_points([0.0, math.pi / 2, -math.pi / 2], [5.0, 5.0, 5.0])
     assert np.allclose(p, [[0, -5], [5, 0], [-5, 0]], atol=1e-12)
-    rays = draw.polar_rays([0.0, 0.1], [np.inf, 50.0], range_max=40.0)  # no return and far: drawn to range_max
-    assert np.allclose(np.linalg.norm(rays[:, 1] - rays[:, 0], axis=1), 40.0)
+    fan = draw.fan(np.array([1.0, 2.0]), np.array([[3.0, 4.0], [5.0, 6.0]]))  # rays as one zig-zag strip
+    assert np.array_equal(fan, [[1, 2], [3, 4], [1, 2], [5, 6]])
 
 
 def test_extruded_concave_wall_is_a_closed_solid_of_the_right_volume():
@@ -126,17 +126,36 @@ def test_scene_draws_every_view_for_every_vessel(tmp_path):
     stream.disconnect()
     rows = _entities(rrd)
     for vid in ("a", "b"):
-        for path in ("map/{v}/hull", "map/{v}/heading", "map/{v}/scan", "polar/{v}/rays", "polar/{v}/r_avoid",
-                     "polar/{v}/psi_d", "world3d/{v}", "ts/speed/{v}", "ts/heading/{v}/psi_d",
+        for path in ("map/{v}/hull", "map/{v}/heading", "map/{v}/scan", "polar/{v}/rays", "polar/{v}/arrows",
+                     "world3d/{v}", "ts/speed/{v}", "ts/heading/{v}/psi_d",
                      "ts/min_distance/{v}/ground_truth", "ts/min_distance/{v}/lidar"):
             assert rows[f"/{path.format(v=vid)}"] == 30, path.format(v=vid)  # one row per step
-        for path in ("map/{v}/route", "map/{v}/goal", "world3d/{v}/hull"):
+        for path in ("map/{v}/route", "map/{v}/goal", "world3d/{v}/hull", "polar/{v}/circles"):
             assert f"/{path.format(v=vid)}" in rows, path
         assert any(p.startswith(f"/map/{vid}/track/") for p in rows)
         assert any(p.startswith(f"/map/{vid}/lidar_map/") for p in rows)
         assert rows[f"/events/{vid}"] == 2  # goal, then avoid
     assert "/map/obstacles" in rows and "/world3d/obstacles" in rows
     assert RrdReader(rrd).blueprints(), "the default layout travels with the file"
+
+
+def test_a_scan_that_arrives_before_its_state_is_drawn_at_the_pose_it_was_taken_from(monkeypatch):
+    from shipsim.services.viewer import scene as scene_module
+
+    poses = []
+    real = scene_module.scan_hits_world
+    monkeypatch.setattr(scene_module, "scan_hits_world", lambda x, y, psi, sc, mount: (poses.append((x, sc.stamp)),
+                                                                                        real(x, y, psi, sc, mount))[1])
+    stream = rr.RecordingStream("shipsim", recording_id="order")
+    stream.memory_recording()
+    scene = Scene(stream)
+    msgs = list(_messages(3))
+    head = [m for m in msgs if isinstance(m, (WorldGeometry, Fleet, Mission))]
+    states = [m for m in msgs if isinstance(m, VesselState) and m.vessel_id == "a"]
+    scans = [m for m in msgs if isinstance(m, LidarScan) and m.vessel_id == "a"]
+    for m in head + [states[0], scans[0], scans[1], states[1], states[2], scans[2]]:  # scan 1 before state 1
+        scene.handle(m)
+    assert poses == [(states[k].x, scans[k].stamp) for k in range(3)]
 
 
 def test_messages_of_an_unknown_vessel_are_not_drawn():
@@ -193,8 +212,10 @@ def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     replayed = _entities(again)
-    assert {k for k, v in rows.items() if v} <= set(replayed)
-    assert replayed["/map/own/hull"] == rows["/map/own/hull"]
+    fixed = lambda r: {k for k in r if not re.search(r"/(track|lidar_map)/\d+$", k)}  # noqa: E731
+    assert fixed(rows) == fixed(replayed)  # the same entities (batches may cut at another step at the end)
+    for path in ("/map/own/hull", "/map/own/scan", "/polar/own/rays"):
+        assert abs(replayed[path] - rows[path]) <= 3, path
 
     proc = subprocess.Popen([sys.executable, "-m", "shipsim", "replay", str(tmp_path / "vw"), "--serve"],
                             stderr=subprocess.PIPE, text=True, start_new_session=True)

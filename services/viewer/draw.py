@@ -64,13 +64,14 @@ def polar_points(bearings: np.ndarray, ranges: np.ndarray) -> np.ndarray:
     return np.column_stack([r * np.sin(b), -r * np.cos(b)])
 
 
-def polar_rays(bearings: np.ndarray, ranges: np.ndarray, range_max: float) -> np.ndarray:
-    """Ray segments from the sensor to each return (no return: to ``range_max``), shape
-    (n, 2, 2) in polar-view axes."""
-    r = np.asarray(ranges, dtype=float)
-    r = np.where(np.isfinite(r), np.minimum(r, range_max), range_max)
-    ends = polar_points(bearings, r)
-    return np.stack([np.zeros_like(ends), ends], axis=1)
+def fan(origin: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Rays from ``origin`` to each of ``ends`` as one zig-zag polyline (origin, end 1,
+    origin, end 2, ...): one strip instead of one per ray, in the axes of the inputs."""
+    ends = np.asarray(ends, dtype=float).reshape(-1, 2)
+    out = np.empty((2 * len(ends), 2))
+    out[0::2] = origin
+    out[1::2] = ends
+    return out
 
 
 def circle(center: np.ndarray, radius: float, n: int = 72) -> np.ndarray:

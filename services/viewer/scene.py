@@ -8,15 +8,19 @@ Entity tree (``<vid>`` per vessel, one colour each), timeline ``sim`` (simulatio
 
 - ``map/...`` (north up, east right): ``obstacles``, ``<vid>/route`` and ``<vid>/goal``,
   ``<vid>/lidar_map/<k>`` (the LiDAR map: hits accumulated in the world frame, logged in
-  batches of new grid cells), ``<vid>/scan`` (current rays) and ``<vid>/range`` (range
-  circle), ``<vid>/track/<k>`` (the past track, in batches), ``<vid>/hull``, ``<vid>/heading``,
+  batches of new grid cells), ``<vid>/scan`` (current rays and the range circle),
+  ``<vid>/track/<k>`` (the past track, in batches), ``<vid>/hull``, ``<vid>/heading``,
   ``<vid>/contacts``;
 - ``polar/<vid>/...`` (body frame, bow up): ``rays`` coloured by zone (safe / obstacle /
-  extra danger), ``r_avoid``, ``goal``, ``heading``, ``psi_d``;
+  extra danger), ``circles`` (range, r_avoid, hull), ``arrows`` (heading, goal, psi_d);
 - ``world3d/...``: ``obstacles`` extruded, ``<vid>`` (transform) with ``<vid>/hull`` (3-D body);
 - ``ts/min_distance/<vid>/{ground_truth,lidar}`` (m), ``ts/heading/<vid>/{psi,psi_d}`` (deg),
   ``ts/actuators/<vid>/...`` (rudder deg, shaft speeds rpm), ``ts/speed/<vid>`` (m/s);
 - ``events/<vid>``: planner mode changes and contacts as text.
+
+Cost: each log call costs ~0.1 ms of Python, so rays are drawn as one zig-zag strip per
+colour, things that rarely change are logged when they change, and the time series are
+sent in columns once per :data:`BATCH_SECONDS` of simulation time.
 """
 
 from __future__ import annotations
@@ -49,7 +53,9 @@ class _Vessel:
     beam: float
     mount: tuple[float, float]
     state: VesselState | None = None
+    recent: dict = field(default_factory=dict)
     scan: LidarScan | None = None
+    pending: LidarScan | None = None
     mode: str = ""
     track: list = field(default_factory=list)
     track_batch: int = 0
@@ -59,6 +65,7 @@ class _Vessel:
     map_batch: int = 0
     map_t0: float = 0.0
     contacts: list = field(default_factory=list)
+    polar_static: tuple = ()
 
 
 def blueprint(vessel_ids: list[str]) -> rrb.Blueprint:
@@ -96,6 +103,9 @@ class Scene:
         self.rec = stream
         self.vessels: dict[str, _Vessel] = {}
         self.logged = 0
+        self._series: dict[str, tuple[list, list]] = {}
+        self._series_t0: float | None = None
+        self._now = 0.0
         self._handlers = {WorldGeometry: self._geometry, Fleet: self._fleet, Mission: self._mission,
                           VesselState: self._state, LidarScan: self._scan, Guidance: self._guidance,
                           Clearance: self._clearance, Contact: self._contact}
@@ -111,12 +121,19 @@ class Scene:
             return False  # no Fleet yet (or not a vessel of it): nothing to draw it with
         if not isinstance(msg, (WorldGeometry, Fleet, Mission)):
             self.rec.set_time("sim", duration=msg.stamp)
+            self._now = msg.stamp
+            if self._series_t0 is None:
+                self._series_t0 = msg.stamp
+            elif msg.stamp - self._series_t0 >= BATCH_SECONDS:
+                self._flush_series()
+                self._series_t0 = msg.stamp
         handler(msg)
         self.logged += 1
         return True
 
     def finish(self) -> None:
-        """Log what is still batched (the last track and LiDAR map cells)."""
+        """Log what is still batched (time series, the last track and LiDAR map cells)."""
+        self._flush_series()
         for vid, v in self.vessels.items():
             self._flush_track(vid, v)
             self._flush_map(vid, v)
@@ -183,6 +200,9 @@ class Scene:
     def _state(self, s: VesselState) -> None:
         vid, v = s.vessel_id, self.vessels[s.vessel_id]
         v.state = s
+        v.recent[s.stamp] = s
+        if len(v.recent) > 64:
+            del v.recent[min(v.recent)]
         base = f"map/{vid}"
         self.rec.log(f"{base}/hull", rr.LineStrips2D(
             [draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))], colors=v.color,
@@ -197,33 +217,42 @@ class Scene:
             self._flush_track(vid, v)
         self.rec.log(f"world3d/{vid}", rr.Transform3D(translation=(s.y, s.x, 0.0),
                                                       quaternion=draw.yaw_quaternion(s.psi)))
-        self.rec.log(f"ts/speed/{vid}", rr.Scalars(math.hypot(s.u, s.v)))
+        self._scalar(f"ts/speed/{vid}", math.hypot(s.u, s.v))
         a = s.actuators
         if isinstance(a, RudderShaft):
-            self.rec.log(f"ts/actuators/{vid}/rudder_deg", rr.Scalars(math.degrees(a.rudder_angle)))
-            self.rec.log(f"ts/actuators/{vid}/shaft_rpm", rr.Scalars(a.shaft_speed * RAD_S_TO_RPM))
+            self._scalar(f"ts/actuators/{vid}/rudder_deg", math.degrees(a.rudder_angle))
+            self._scalar(f"ts/actuators/{vid}/shaft_rpm", a.shaft_speed * RAD_S_TO_RPM)
         else:
-            self.rec.log(f"ts/actuators/{vid}/port_rpm", rr.Scalars(a.shaft_speed_port * RAD_S_TO_RPM))
-            self.rec.log(f"ts/actuators/{vid}/starboard_rpm", rr.Scalars(a.shaft_speed_starboard * RAD_S_TO_RPM))
+            self._scalar(f"ts/actuators/{vid}/port_rpm", a.shaft_speed_port * RAD_S_TO_RPM)
+            self._scalar(f"ts/actuators/{vid}/starboard_rpm", a.shaft_speed_starboard * RAD_S_TO_RPM)
+        if v.pending is not None and s.stamp >= v.pending.stamp:
+            pending, v.pending = v.pending, None
+            self._draw_scan(vid, v, pending)
+            self.rec.set_time("sim", duration=s.stamp)
 
     def _scan(self, sc: LidarScan) -> None:
         vid, v = sc.vessel_id, self.vessels[sc.vessel_id]
         v.scan = sc
-        s = v.state
         r = np.asarray(sc.ranges, dtype=float)
         finite = r[np.isfinite(r)]
         if finite.size:
-            self.rec.log(f"ts/min_distance/{vid}/lidar", rr.Scalars(float(finite.min())))
-        if s is None:
+            self._scalar(f"ts/min_distance/{vid}/lidar", float(finite.min()))
+        if v.state is None or v.state.stamp < sc.stamp:
+            v.pending = sc  # its state is still on the way (another key, another thread): draw it then
             return
+        self._draw_scan(vid, v, sc)
+
+    def _draw_scan(self, vid: str, v: _Vessel, sc: LidarScan) -> None:
+        """Draw a scan at the pose it was taken from: the newest state not after it."""
+        before = [t for t in v.recent if t <= sc.stamp]
+        s = v.recent[max(before)] if before else v.state
+        self.rec.set_time("sim", duration=sc.stamp)
         origin, hits = scan_hits_world(s.x, s.y, s.psi, sc, v.mount)
         o_map = draw.to_map(origin[None, :])
         h_map = draw.to_map(hits)
         base = f"map/{vid}"
-        self.rec.log(f"{base}/scan", rr.LineStrips2D(np.stack([np.repeat(o_map, len(h_map), axis=0), h_map], axis=1),
-                                                     colors=(*v.color, 60), radii=0.01))
-        self.rec.log(f"{base}/range", rr.LineStrips2D([draw.circle(o_map[0], sc.range_max)], colors=(*v.color, 80),
-                                                      radii=0.02))
+        self.rec.log(f"{base}/scan", rr.LineStrips2D([draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
+                                                     colors=[(*v.color, 60), (*v.color, 80)], radii=[0.01, 0.02]))
         if not v.cells_new and not v.cells:
             v.map_t0 = sc.stamp
         fresh = draw.new_cells(hits, v.cells, MAP_CELL)
@@ -235,8 +264,8 @@ class Scene:
 
     def _guidance(self, g: Guidance) -> None:
         vid, v = g.vessel_id, self.vessels[g.vessel_id]
-        self.rec.log(f"ts/heading/{vid}/psi", rr.Scalars(math.degrees(g.psi)))
-        self.rec.log(f"ts/heading/{vid}/psi_d", rr.Scalars(math.degrees(g.psi_d)))
+        self._scalar(f"ts/heading/{vid}/psi", math.degrees(g.psi))
+        self._scalar(f"ts/heading/{vid}/psi_d", math.degrees(g.psi_d))
         if g.mode != v.mode:
             self.rec.log(f"events/{vid}", rr.TextLog(f"{vid}: mode {v.mode or '-'} -> {g.mode}", level="INFO"))
             v.mode = g.mode
@@ -244,24 +273,27 @@ class Scene:
         bearings = np.asarray(g.bearings, dtype=float)
         sc = v.scan
         if sc is not None and len(sc.ranges) == len(bearings):
-            zones = np.clip(np.asarray(g.zones, dtype=np.int64), 0, 2)
-            self.rec.log(f"{base}/rays", rr.LineStrips2D(draw.polar_rays(bearings, sc.ranges, sc.range_max),
-                                                         colors=draw.ZONE_COLORS[zones], radii=0.02))
-            self.rec.log(f"{base}/range", rr.LineStrips2D([draw.circle(np.zeros(2), sc.range_max)],
-                                                          colors=(160, 160, 160), radii=0.02))
-        self.rec.log(f"{base}/r_avoid", rr.LineStrips2D([draw.circle(np.zeros(2), g.r_avoid)], colors=(220, 50, 50),
-                                                        radii=0.04))
+            zones = np.asarray(g.zones, dtype=np.int64)
+            r = np.asarray(sc.ranges, dtype=float)
+            ends = draw.polar_points(bearings, np.where(np.isfinite(r), np.minimum(r, sc.range_max), sc.range_max))
+            fans = [draw.fan(np.zeros(2), ends[zones == z]) for z in range(3)]  # one strip per zone
+            self.rec.log(f"{base}/rays", rr.LineStrips2D(fans, colors=draw.ZONE_COLORS, radii=0.02))
+            static = (sc.range_max, g.r_avoid)
+            if static != v.polar_static:  # circles and hull change only with the sensor or r_avoid
+                v.polar_static = static
+                self.rec.log(f"{base}/circles", rr.LineStrips2D(
+                    [draw.circle(np.zeros(2), sc.range_max), draw.circle(np.zeros(2), g.r_avoid),
+                     draw.polar_points(*_polar_of_outline(v.length, v.beam))],
+                    colors=[(160, 160, 160), (220, 50, 50), v.color], radii=[0.02, 0.04, 0.03],
+                    labels=["range", "r_avoid", ""]))
         reach = g.r_avoid * 1.2
-        self.rec.log(f"{base}/hull", rr.LineStrips2D([draw.polar_points(*_polar_of_outline(v.length, v.beam))],
-                                                     colors=v.color, radii=0.03))
-        for name, angle, color in (("heading", 0.0, v.color), ("goal", g.psi_goal - g.psi, (40, 40, 40)),
-                                   ("psi_d", g.psi_d - g.psi, (30, 90, 230))):
-            self.rec.log(f"{base}/{name}", rr.Arrows2D(origins=[[0.0, 0.0]], vectors=draw.polar_points([angle], [reach]),
-                                                      colors=color, radii=0.06, labels=[name]))
+        self.rec.log(f"{base}/arrows", rr.Arrows2D(
+            origins=np.zeros((3, 2)), vectors=draw.polar_points([0.0, g.psi_goal - g.psi, g.psi_d - g.psi], [reach] * 3),
+            colors=[v.color, (40, 40, 40), (30, 90, 230)], radii=0.06, labels=["heading", "goal", "psi_d"]))
 
     def _clearance(self, c: Clearance) -> None:
         if math.isfinite(c.min_clearance):
-            self.rec.log(f"ts/min_distance/{c.vessel_id}/ground_truth", rr.Scalars(c.min_clearance))
+            self._scalar(f"ts/min_distance/{c.vessel_id}/ground_truth", c.min_clearance)
 
     def _contact(self, c: Contact) -> None:
         v = self.vessels[c.vessel_id]
@@ -273,6 +305,20 @@ class Scene:
                                                                     colors=(255, 0, 0), radii=0.4))
 
     # -- batches -----------------------------------------------------------------------
+    def _scalar(self, path: str, value: float) -> None:
+        times, values = self._series.setdefault(path, ([], []))
+        times.append(self._now)
+        values.append(value)
+
+    def _flush_series(self) -> None:
+        """Send the batched time series, one column chunk per entity (a log call per value
+        would cost most of the view's time)."""
+        for path, (times, values) in self._series.items():
+            if times:
+                self.rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=times)],
+                                      columns=rr.Scalars.columns(scalars=values))
+        self._series = {}
+
     def _flush_track(self, vid: str, v: _Vessel) -> None:
         if len(v.track) < 2:
             return
