@@ -312,7 +312,7 @@ class Bus:
     def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
         """Query ``key`` and return the valid replies (invalid ones are counted as rejected)."""
         out: list[M] = []
-        for reply in self.session.get(key, timeout=timeout):
+        for reply in self.session.get(key, target=zenoh.QueryTarget.ALL, timeout=timeout):
             if reply.ok is None:
                 continue
             try:
@@ -324,7 +324,7 @@ class Bus:
     def query_raw(self, key: str, timeout: float = 2.0) -> list[tuple[str, bytes, str]]:
         """Query ``key`` and return the replies undecoded as ``(key, payload, encoding)``."""
         out = []
-        for reply in self.session.get(key, timeout=timeout):
+        for reply in self.session.get(key, target=zenoh.QueryTarget.ALL, timeout=timeout):
             if reply.ok is not None:
                 out.append((str(reply.ok.key_expr), reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
         return out

@@ -43,6 +43,20 @@ class ParameterSet(BaseModel):
     path: str
 
 
+def validation_problems(err: ValidationError, path: str, prefix: str = "") -> list[str]:
+    """One readable line per problem of a pydantic error: ``path: field.path: what``."""
+    lines = []
+    for e in err.errors(include_url=False, include_input=False):
+        loc = prefix + (".".join(str(p) for p in e["loc"]) or "(file)")
+        msg = e["msg"]
+        if e["type"] == "missing":
+            msg = "required field is missing"
+        elif e["type"] == "extra_forbidden":
+            msg = "unknown field (check the spelling)"
+        lines.append(f"{path}: {loc}: {msg}")
+    return lines
+
+
 def parse_overrides(items: list[str]) -> dict[str, Any]:
     """Turn ``["payload_kg=25", "wake_model=exponential"]`` into a dict (numbers parsed)."""
     out: dict[str, Any] = {}
@@ -94,9 +108,7 @@ def load(kind: str, params_class: type[ParamsBase], path: Path | str,
     try:
         params = params_class.model_validate(values)
     except ValidationError as err:
-        for e in err.errors(include_url=False, include_input=False):
-            loc = ".".join(str(p) for p in e["loc"])
-            problems.append(f"{path}: parameters.{loc}: {e['msg']}")
+        problems += validation_problems(err, str(path), "parameters.")
         params = None
     if problems:
         raise ParamsError("\n".join(problems))

@@ -3,7 +3,9 @@
 May touch: subprocess, signals, the run folder (logs/, services.json). Imports no service.
 
 Each process runs in its own session (process group) with stdout and stderr in
-``logs/<name>.log``; ``services.json`` (name -> pid, host) is rewritten at every start. The
+``logs/<name>.log`` (appended across restarts); ``services.json`` (name -> pid, host) is
+rewritten at every start and restart; a :class:`Keeper` restarts crashed processes by a
+:class:`RestartPolicy` (realtime stacks). The
 first process to end decides the outcome: the *main* process's exit status, or, if another
 process ends first, a failure naming it. :meth:`Launcher.stop` sends SIGTERM to every group,
 waits a grace period, then SIGKILLs what is left, so no process outlives the launcher.
@@ -78,6 +80,35 @@ class ProcessFailure(RuntimeError):
     """A supervised process ended when it should not have."""
 
 
+@dataclass
+class RestartPolicy:
+    """When a crashed process is started again (realtime stacks only).
+
+    Parameters
+    ----------
+    first_delay : float
+        Delay before the first restart, s (the issue asks for less than 0.5 s).
+    factor : float
+        Each further restart waits ``factor`` times longer (exponential backoff).
+    max_delay : float
+        Longest delay between restarts, s.
+    limit : int
+        Restarts allowed per process; one more crash and it has failed for good.
+    stable_after : float
+        A process that ran this long, s, is healthy again: its backoff starts over.
+    """
+
+    first_delay: float = 0.2
+    factor: float = 2.0
+    max_delay: float = 10.0
+    limit: int = 5
+    stable_after: float = 60.0
+
+    def delay(self, restarts: int) -> float:
+        """Delay before restart number ``restarts + 1``, s."""
+        return min(self.max_delay, self.first_delay * self.factor ** restarts)
+
+
 class Launcher:
     """Starts processes and stops them all.
 
@@ -95,18 +126,33 @@ class Launcher:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.grace = grace
         self.procs: dict[str, subprocess.Popen] = {}
+        self.specs: dict[str, ProcessSpec] = {}
+        self.started_at: dict[str, float] = {}
         self._logs: list = []
 
     def start(self, spec: ProcessSpec) -> subprocess.Popen:
         """Start one process (its own process group, output to its log)."""
         if spec.name in self.procs:
             raise ValueError(f"process {spec.name!r} already started")
+        return self._spawn(spec)
+
+    def restart(self, name: str) -> subprocess.Popen:
+        """Start a process that has ended again, from its spec (services.json is rewritten)."""
+        old = self.procs[name]
+        if old.poll() is None:
+            raise ValueError(f"process {name!r} is still running")
+        _signal_group(old, signal.SIGKILL)  # what it left in its group goes with it
+        return self._spawn(self.specs[name])
+
+    def _spawn(self, spec: ProcessSpec) -> subprocess.Popen:
         log = open(self.log_dir / f"{spec.name}.log", "ab")
         self._logs.append(log)
         env = {**os.environ, **spec.env, "PYTHONUNBUFFERED": "1"}
         proc = subprocess.Popen(spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 env=env, start_new_session=True)
         self.procs[spec.name] = proc
+        self.specs[spec.name] = spec
+        self.started_at[spec.name] = time.monotonic()
         self._write_services()
         return proc
 
@@ -161,6 +207,52 @@ class Launcher:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+class Keeper:
+    """Restarts the processes of a launcher that crash, by a :class:`RestartPolicy`.
+
+    Call :meth:`poll` often (every 50 ms or so); it returns the processes that have failed
+    for good (their restart limit spent). ``on_event(text)`` hears every crash and restart.
+    """
+
+    def __init__(self, launcher: Launcher, policy: RestartPolicy, names: list[str],
+                 on_event=lambda text: None) -> None:
+        self.lx = launcher
+        self.policy = policy
+        self.names = list(names)
+        self.on_event = on_event
+        self.restarts: dict[str, int] = {n: 0 for n in names}
+        self._due: dict[str, float] = {}
+        self.failed: set[str] = set()
+
+    def poll(self, now: float | None = None) -> set[str]:
+        now = time.monotonic() if now is None else now
+        for name in self.names:
+            if name in self.failed:
+                continue
+            proc = self.lx.procs[name]
+            if name in self._due:
+                if now >= self._due[name]:
+                    del self._due[name]
+                    self.restarts[name] += 1
+                    self.lx.restart(name)
+                    self.on_event(f"{name} restarted (restart {self.restarts[name]} of {self.policy.limit}, "
+                                  f"pid {self.lx.procs[name].pid})")
+                continue
+            code = proc.poll()
+            if code is None:
+                if now - self.lx.started_at[name] > self.policy.stable_after:
+                    self.restarts[name] = 0
+                continue
+            if self.restarts[name] >= self.policy.limit:
+                self.failed.add(name)
+                self.on_event(f"{name} exited with status {code}: restart limit ({self.policy.limit}) reached")
+                continue
+            delay = self.policy.delay(self.restarts[name])
+            self._due[name] = now + delay
+            self.on_event(f"{name} exited with status {code}; restarting in {delay:.2f} s")
+        return self.failed
 
 
 def _signal_group(proc: subprocess.Popen, sig: int) -> None:

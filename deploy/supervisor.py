@@ -8,7 +8,9 @@ Order: a Zenoh router (a Python session in router mode), the recorder and the vi
 ready before anything is published), the world, then the dynamics, the LiDAR, the autonomy
 and, in lockstep, the clock. At the end the viewer is stopped last, with time to draw what
 it still holds. The run ends at mission complete (every
-autonomous vessel), at the first contact, at the time limit, or when a process dies.
+autonomous vessel), at the first contact, at the time limit, or when a process dies (in
+lockstep at once, with exit 3; in realtime a crashed service is restarted by a
+:class:`~.launcher.RestartPolicy` and the run fails only when its restart limit is spent).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from shipsim.common.geometry import wrap_angle
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, VesselState
 from shipsim.common.zenoh_config import BusConfig
 
-from .launcher import Launcher, ProcessSpec, free_port, python_module, start_router
+from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port, python_module, start_router
 
 EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = 0, 1, 2, 3
 
@@ -52,6 +54,8 @@ class RunOptions:
     """Serve the live view on 127.0.0.1 and keep serving after the run until Ctrl-C."""
     rrd: bool = True
     """Write ``runs/<id>/<id>.rrd``."""
+    restart: RestartPolicy = field(default_factory=RestartPolicy)
+    """Realtime: how crashed services are restarted."""
 
     @property
     def viewer(self) -> bool:
@@ -237,9 +241,19 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     str(steps), "--start-timeout", "90", "--summary", str(run_dir / "clock.json"), *bus_args,
                     *sum((["--participant", p] for p in participants), []))))
             outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
+            keeper = None
+            if opts.mode == "realtime":  # a crashed service comes back; in lockstep a crash ends the run
+                keeper = Keeper(lx, opts.restart, [n for n in lx.procs if n != "router"],
+                                on_event=lambda text: say(f"shipsim run: {text}"))
             while outcome is None:
                 time.sleep(0.05)
+                if keeper is not None:
+                    for name in sorted(keeper.poll()):
+                        say(f"shipsim run: {name} failed for good (see {run_dir}/logs/{name}.log)")
+                        outcome, status = "error", EXIT_INFRA
                 for name, proc in lx.procs.items():
+                    if keeper is not None and name in keeper.names:
+                        continue
                     code = proc.poll()
                     if code is not None and not (name == "clock" and code == 0):
                         say(f"shipsim run: {name} exited with status {code} (see {run_dir}/logs/{name}.log)")

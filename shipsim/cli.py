@@ -220,6 +220,57 @@ def cmd_run(args: argparse.Namespace) -> int:
         stop.set()
 
 
+# --------------------------------------------------------------------------- up, status
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from shipsim.deploy import launchfile
+    from shipsim.deploy.up import up
+
+    try:
+        launch = launchfile.load(args.launch)
+    except launchfile.LaunchError as exc:
+        for line in exc.problems:
+            print(line, file=sys.stderr)
+        return EXIT_USAGE
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return up(launch, stop=stop)
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from shipsim.common.keys import InvalidIdError, check_id
+    from shipsim.deploy import launchfile, status
+    from shipsim.deploy.up import _router_endpoint
+
+    run, connect = args.run, args.connect
+    if args.launch:
+        try:
+            launch = launchfile.load(args.launch)
+        except launchfile.LaunchError as exc:
+            for line in exc.problems:
+                print(line, file=sys.stderr)
+            return EXIT_USAGE
+        run = run or launch.run
+        connect = connect or _router_endpoint(launch.router.listen)[0]
+    try:
+        if run:
+            check_id(run, "run id")
+    except InvalidIdError as exc:
+        print(f"shipsim status: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    rows = status.collect(connect or "tcp/127.0.0.1:7447", run, timeout=args.timeout)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    elif rows:
+        print(status.table(rows))
+    else:
+        print(f"shipsim status: nothing answered through {connect or 'tcp/127.0.0.1:7447'}"
+              + (f" for run {run!r}" if run else ""), file=sys.stderr)
+    return 0 if rows else 1
+
+
 # --------------------------------------------------------------------------- batch
 
 
@@ -313,6 +364,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-rrd", action="store_true",
                    help="do not write runs/<id>/<id>.rrd (without --view or --serve: no viewer service at all)")
     s.set_defaults(func=cmd_run, view=False)
+
+    s = sub.add_parser("up", help="run a stack from a launch file until Ctrl-C (hardware in the loop)",
+                       description="Start the router and every local service of a launch file (TOML; see "
+                                   "deploy/launch/), await the ones on other hosts, restart crashed services "
+                                   "with backoff, and run until Ctrl-C. Exit 0 when stopped, 2 bad launch file, "
+                                   "3 a service failed for good.")
+    s.add_argument("launch", type=Path, metavar="LAUNCH", help="launch file, e.g. deploy/launch/scenario1.toml")
+    s.set_defaults(func=cmd_up)
+
+    s = sub.add_parser("status", help="list the services alive on a shipsim network",
+                       description="Query every service's health through a router and print a table (run, "
+                                   "service, state, pid, uptime, counters). Exit 0 if any answered, 1 if none.")
+    s.add_argument("launch", type=Path, nargs="?", metavar="LAUNCH",
+                   help="launch file: its router endpoint and run id are used")
+    s.add_argument("--connect", default=None, metavar="ENDPOINT",
+                   help="router to ask (default tcp/127.0.0.1:7447, or the launch file's)")
+    s.add_argument("--run", default=None, help="only this run (default: every run)")
+    s.add_argument("--timeout", type=float, default=2.0, metavar="S", help="how long to wait for answers")
+    s.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    s.set_defaults(func=cmd_status)
 
     s = sub.add_parser("batch", help="many lockstep runs in parallel, with a table of results",
                        description="Run many scenarios (random ones, or files) in lockstep, in parallel "

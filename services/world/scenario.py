@@ -30,6 +30,7 @@ from shapely.ops import unary_union
 
 from shipsim.common import geometry as geo
 from shipsim.common.keys import ID_PATTERN
+from shipsim.common.paramfile import validation_problems
 from shipsim.common.messages import (CircleObstacle, Fleet, LidarConfig, Mission, Point2, VesselInfo,
                                      WorldGeometry)
 from shipsim.common.vessels import DIMENSIONS
@@ -404,16 +405,8 @@ def _build(spec: ScenarioFile, base: Path) -> tuple[list[tuple[str, object]], li
 
 
 def _format(err: ValidationError, path: str) -> list[str]:
-    lines = []
-    for e in err.errors(include_url=False):
-        loc = ".".join(str(p) for p in e["loc"]) or "(file)"
-        msg = e["msg"]
-        if e["type"] == "missing":
-            msg = "required field is missing"
-        elif e["type"] == "extra_forbidden":
-            msg = "unknown field (check the spelling; see shipsim schema for the format)"
-        lines.append(f"{path}: {loc}: {msg}")
-    return lines
+    return [line.replace("(check the spelling)", "(check the spelling; see shipsim schema for the format)")
+            for line in validation_problems(err, path)]
 
 
 def parse(text: str, path: str = "<scenario>", base: Path | None = None) -> Scenario:

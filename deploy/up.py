@@ -1,0 +1,100 @@
+"""``shipsim up LAUNCH``: run a stack from a launch file with no scenario end, until Ctrl-C
+(hardware in the loop: some services may run on other hosts, or be real hardware).
+
+May touch: the launcher, the bus (as an observer of liveliness), the run folder
+(``logs/``, ``services.json``). Imports no service code.
+
+Order: the router, then every local entry in file order; readiness is each service's
+liveliness token. Entries on other hosts are not started: their liveliness is awaited and
+reported. A local service that crashes is restarted by the file's [restart] policy (first
+restart within 0.5 s, then exponential backoff, then a limit); one that spends its limit
+stops the stack with exit 3. SIGINT/SIGTERM stop everything with no orphan.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from pathlib import Path
+
+from shipsim.common import keys
+from shipsim.common.bus import Bus
+from shipsim.common.zenoh_config import BusConfig
+
+from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, python_module, wait_for_port
+from .launchfile import LaunchFile, argv_of
+
+EXIT_OK, EXIT_INFRA = 0, 3
+
+
+def _router_endpoint(listen: str) -> tuple[str, str, int]:
+    """(endpoint to connect to from here, host, port) for a router listen endpoint."""
+    proto, _, rest = listen.partition("/")
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    here = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
+    return f"{proto}/{here}:{port}", here, int(port)
+
+
+def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text, file=sys.stderr, flush=True),
+       ready_timeout: float = 60.0) -> int:
+    """Run the stack until ``stop`` is set; the exit status (0 stopped, 3 a service failed)."""
+    run_dir = Path(launch.out) / launch.run
+    r = launch.restart
+    policy = RestartPolicy(first_delay=r.first_delay_s, factor=r.backoff, max_delay=r.max_delay_s, limit=r.limit)
+    connect, host, port = _router_endpoint(launch.router.listen)
+    with Launcher(run_dir, grace=5.0) as lx:
+        lx.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", launch.run, "--listen",
+                                                     launch.router.listen)))
+        if not wait_for_port(host, port, 15.0):
+            say(f"shipsim up: the router did not start on {launch.router.listen} (see {run_dir}/logs/router.log)")
+            return EXIT_INFRA
+        with Bus("up", launch.run, BusConfig(connect=[connect])) as bus:
+            alive: set[str] = set()
+            lock = threading.Lock()
+
+            def on_alive(key: str, up_: bool) -> None:
+                name = keys.service_of_alive_key(key) or ""
+                with lock:
+                    (alive.add if up_ else alive.discard)(name)
+            bus.watch_liveliness(keys.alive_any(launch.run), on_alive)
+            local = [s for s in launch.services if s.local]
+            for spec in local:
+                lx.start(ProcessSpec(spec.label, argv_of(spec, launch, connect, sys.executable),
+                                     env={"SHIPSIM_RUN": launch.run, "SHIPSIM_CONNECT": connect}))
+            deadline = time.monotonic() + ready_timeout
+            while time.monotonic() < deadline and not stop.is_set():
+                with lock:
+                    missing = [s.label for s in local if s.label not in alive]
+                dead = [s.label for s in local if lx.procs[s.label].poll() is not None]
+                if not missing or dead:
+                    break
+                time.sleep(0.05)
+            if dead or missing:
+                for name in dead or missing:
+                    say(f"shipsim up: {name} did not come up (see {run_dir}/logs/{name}.log)")
+                return EXIT_INFRA
+            bus.announce()
+            say(f"shipsim up: run {launch.run!r}, router {launch.router.listen}, "
+                f"{len(local)} local services alive; services.json in {run_dir}; Ctrl-C stops")
+            for spec in launch.services:
+                if not spec.local:
+                    say(f"  waiting for {spec.label} on {spec.host} (not started here)")
+            keeper = Keeper(lx, policy, ["router"] + [s.label for s in local if s.restart],
+                            on_event=lambda text: say(f"shipsim up: {text}"))
+            seen = set(alive)
+            while not stop.wait(0.05):
+                failed = keeper.poll()
+                if failed:
+                    say(f"shipsim up: {', '.join(sorted(failed))} failed for good; stopping the stack")
+                    return EXIT_INFRA
+                with lock:
+                    now = set(alive)
+                for name in sorted(now - seen):
+                    say(f"shipsim up: {name} is alive")
+                for name in sorted(seen - now):
+                    say(f"shipsim up: {name} is gone")
+                seen = now
+    say("shipsim up: stopped")
+    return EXIT_OK

@@ -1,0 +1,172 @@
+"""Launch files, `shipsim up` / `shipsim status`, restarts on crash with backoff."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import wait_until
+from shipsim.deploy import launchfile
+from shipsim.deploy.launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_crashing_process_is_restarted_fast_then_with_backoff_then_given_up(tmp_path):
+    policy = RestartPolicy(first_delay=0.1, factor=2.0, max_delay=10.0, limit=3)
+    events, pids, times = [], [], []
+    with Launcher(tmp_path) as lx:
+        lx.start(ProcessSpec("crasher", [sys.executable, "-c", "import sys; sys.exit(1)"]))
+        keeper = Keeper(lx, policy, ["crasher"], on_event=events.append)
+        t0 = time.monotonic()
+        while not keeper.failed and time.monotonic() - t0 < 20:
+            keeper.poll()
+            pid = json.loads((tmp_path / "services.json").read_text())["crasher"]["pid"]
+            if not pids or pid != pids[-1]:
+                pids.append(pid)
+                times.append(time.monotonic() - t0)
+            time.sleep(0.01)
+    assert keeper.failed == {"crasher"} and keeper.restarts["crasher"] == 3
+    assert len(set(pids)) == 4  # the first start and three restarts, each in services.json
+    gaps = [b - a for a, b in zip(times, times[1:])]
+    assert gaps[0] < 0.5  # the first restart comes within 0.5 s
+    assert gaps[1] > gaps[0] and gaps[2] > gaps[1]  # then backs off
+    assert "restart limit (3) reached" in events[-1]
+
+
+def test_a_process_that_stays_up_is_not_restarted(tmp_path):
+    with Launcher(tmp_path) as lx:
+        lx.start(ProcessSpec("sleeper", [sys.executable, "-c", "import time; time.sleep(30)"]))
+        keeper = Keeper(lx, RestartPolicy(), ["sleeper"])
+        for _ in range(20):
+            assert not keeper.poll()
+            time.sleep(0.01)
+        assert keeper.restarts["sleeper"] == 0
+
+
+def _launch(tmp_path, port: int, extra: str = "") -> str:
+    f = tmp_path / "stack.toml"
+    f.write_text(f"""
+run = "uptest"
+out = "{tmp_path / 'runs'}"
+[router]
+listen = "tcp/127.0.0.1:{port}"
+[restart]
+first_delay_s = 0.2
+[[services]]
+service = "world"
+args = ["--scenario", "scenario1"]
+[[services]]
+service = "dynamics"
+[[services]]
+service = "lidar"
+[[services]]
+service = "autonomy"
+vessels = ["own"]
+{extra}
+""")
+    return str(f)
+
+
+@pytest.mark.parametrize("body, expected", [
+    ("run = 'r'\n[[services]]\nservice = 'world'\ncolour = 'red'\n", "services.0.colour: unknown field"),
+    ("run = 'r'\n[[services]]\nservice = 'autonomy'\n", "names the vessels it pilots"),
+    ("run = 'r'\n[[services]]\nservice = 'lidar'\n[[services]]\nservice = 'lidar'\n", "unique"),
+    ("run = 'bad id!'\n[[services]]\nservice = 'world'\n", "run:"),
+    ("run = 'r'\n[restart]\nfirst_delay_s = 2.0\n[[services]]\nservice = 'world'\n", "restart.first_delay_s"),
+    ("run = 'r'\nservices = []\n", "services:"),
+    ("run = 'r'\n[[services]]\ncommand = ['true']\n", "needs a `name`"),
+])
+def test_a_bad_launch_file_is_exit_2_with_one_line_per_problem(tmp_path, body, expected):
+    f = tmp_path / "bad.toml"
+    f.write_text(body)
+    with pytest.raises(launchfile.LaunchError) as err:
+        launchfile.load(f)
+    assert any(expected in line and line.startswith(str(f)) for line in err.value.problems), err.value.problems
+    p = subprocess.run([sys.executable, "-m", "shipsim", "up", str(f)], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and expected in p.stderr and "Traceback" not in p.stderr
+
+
+def test_shipped_launch_files_are_valid():
+    from pathlib import Path
+
+    files = sorted((Path(launchfile.__file__).parent / "launch").glob("*.toml"))
+    assert len(files) >= 2
+    for f in files:
+        launchfile.load(f)
+
+
+@pytest.mark.integration
+def test_up_runs_the_stack_restarts_a_killed_service_and_stops_clean_on_sigint(tmp_path):
+    port = free_port()
+    remote = '[[services]]\nservice = "recorder"\nname = "logger"\nhost = "elsewhere"\n'
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", _launch(tmp_path, port, remote)],
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    lines: list[str] = []
+    try:
+        while not any("waiting for logger on elsewhere" in line for line in lines):  # after "alive"
+            line = p.stderr.readline()
+            assert line, "shipsim up ended early:\n" + "".join(lines)
+            lines.append(line)
+        assert any("local services alive" in line for line in lines)
+        table_file = tmp_path / "runs" / "uptest" / "services.json"
+        table = json.loads(table_file.read_text())
+        assert {"router", "world", "dynamics", "lidar", "autonomy"} == set(table)
+        st = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
+                             "--run", "uptest", "--json"], capture_output=True, text=True, timeout=60)
+        assert st.returncode == 0, st.stderr
+        alive = {r["service"]: r for r in json.loads(st.stdout)}
+        assert {"router", "world", "dynamics", "lidar", "autonomy"} <= set(alive)
+        assert alive["lidar"]["pid"] == table["lidar"]["pid"]
+        old = table["lidar"]["pid"]
+        t_kill = time.monotonic()
+        os.kill(old, signal.SIGKILL)
+        assert wait_until(lambda: json.loads(table_file.read_text())["lidar"]["pid"] != old, 10.0)
+        assert time.monotonic() - t_kill < 3.0  # restarted at once (first delay 0.2 s)
+        while not any("lidar is alive" in line for line in lines[-3:]):
+            lines.append(p.stderr.readline())
+        pids = [r["pid"] for r in json.loads(table_file.read_text()).values()]
+    finally:
+        os.killpg(p.pid, signal.SIGINT)
+        rest = p.communicate(timeout=60)[1]
+    assert p.returncode == 0, rest
+    assert "stopped" in rest
+    assert not [pid for pid in pids if _alive(pid)], "no process left behind"
+    nobody = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
+                             "--timeout", "0.5"], capture_output=True, text=True, timeout=60)
+    assert nobody.returncode == 1 and "nothing answered" in nobody.stderr
+
+
+@pytest.mark.integration
+def test_a_realtime_run_restarts_a_killed_lidar_and_goes_on(tmp_path):
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time", "6",
+                          "--no-rrd", "--out", str(tmp_path), "--run-id", "rt"], stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        table = tmp_path / "rt" / "services.json"
+        assert wait_until(lambda: table.exists() and "lidar" in json.loads(table.read_text()), 60.0)
+        lines = []
+        while not any(line.startswith("t = ") and "own:" in line for line in lines):
+            line = p.stderr.readline()
+            assert line, "".join(lines)
+            lines.append(line)
+        os.kill(json.loads(table.read_text())["lidar"]["pid"], signal.SIGKILL)
+        err = p.communicate(timeout=120)[1]
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 1, err  # the time limit, not an infrastructure failure
+    assert "lidar restarted (restart 1 of 5" in err
+    assert json.loads((tmp_path / "rt" / "summary.json").read_text())["outcome"] == "timeout"
