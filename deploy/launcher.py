@@ -67,13 +67,39 @@ def wait_for_port(host: str, port: int, timeout: float) -> bool:
     return False
 
 
-def start_router(launcher: "Launcher", run: str, port: int | None = None, timeout: float = 10.0) -> str | None:
-    """Start the run's Zenoh router (a Python session in router mode) on a loopback port
-    (a free one unless given); its endpoint once it accepts connections, else None."""
-    port = port or free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    launcher.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", run, "--listen", endpoint)))
-    return endpoint if wait_for_port("127.0.0.1", port, timeout) else None
+def launch_router(launcher: "Launcher", run: str, listen: str, name: str = "router",
+                  timeout: float = 10.0) -> bool:
+    """Start a Zenoh router process listening on ``listen``; True once it listens.
+
+    Readiness is the router's own ready file, not the port: a port can answer for another
+    process (another run's router that took it first), and then this router has exited."""
+    ready = launcher.run_dir / f"{name}.ready"
+    ready.unlink(missing_ok=True)
+    proc = launcher.start(ProcessSpec(name, python_module("shipsim.deploy.router", "--run", run, "--listen",
+                                                          listen, "--ready-file", str(ready))))
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None and not ready.exists():
+        time.sleep(0.02)
+    ok = ready.exists() and proc.poll() is None
+    ready.unlink(missing_ok=True)
+    return ok
+
+
+def start_router(launcher: "Launcher", run: str, port: int | None = None, timeout: float = 10.0,
+                 attempts: int = 3) -> str | None:
+    """Start the run's router on a loopback port (a free one unless given); its endpoint
+    once it listens, else None. A free port picked here can be taken by another run's
+    router a moment later (parallel batches): then another free port is tried."""
+    for attempt in range(attempts if port is None else 1):
+        endpoint = f"tcp/127.0.0.1:{port or free_port()}"
+        name = "router" if attempt == 0 else f"router-{attempt}"
+        if launch_router(launcher, run, endpoint, name, timeout):
+            if name != "router":  # the stack knows its router as "router"
+                for table in (launcher.procs, launcher.specs, launcher.started_at):
+                    table["router"] = table.pop(name)
+                launcher._write_services()
+            return endpoint
+    return None
 
 
 class ProcessFailure(RuntimeError):

@@ -22,7 +22,7 @@ from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.zenoh_config import BusConfig
 
-from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, python_module, wait_for_port
+from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, launch_router
 from .launchfile import LaunchFile, argv_of
 
 EXIT_OK, EXIT_INFRA = 0, 3
@@ -43,11 +43,9 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
     run_dir = Path(launch.out) / launch.run
     r = launch.restart
     policy = RestartPolicy(first_delay=r.first_delay_s, factor=r.backoff, max_delay=r.max_delay_s, limit=r.limit)
-    connect, host, port = _router_endpoint(launch.router.listen)
+    connect = _router_endpoint(launch.router.listen)[0]
     with Launcher(run_dir, grace=5.0) as lx:
-        lx.start(ProcessSpec("router", python_module("shipsim.deploy.router", "--run", launch.run, "--listen",
-                                                     launch.router.listen)))
-        if not wait_for_port(host, port, 15.0):
+        if not launch_router(lx, launch.run, launch.router.listen, timeout=15.0):
             say(f"shipsim up: the router did not start on {launch.router.listen} (see {run_dir}/logs/router.log)")
             return EXIT_INFRA
         with Bus("up", launch.run, BusConfig(connect=[connect])) as bus:

@@ -170,3 +170,29 @@ def test_a_realtime_run_restarts_a_killed_lidar_and_goes_on(tmp_path):
     assert p.returncode == 1, err  # the time limit, not an infrastructure failure
     assert "lidar restarted (restart 1 of 5" in err
     assert json.loads((tmp_path / "rt" / "summary.json").read_text())["outcome"] == "timeout"
+
+
+def test_a_router_port_taken_by_another_process_is_told_apart(tmp_path, monkeypatch):
+    import socket
+
+    from shipsim.deploy import launcher as launcher_module
+
+    taken = socket.socket()
+    taken.bind(("127.0.0.1", 0))
+    taken.listen()
+    ports = iter([taken.getsockname()[1], free_port()])
+    monkeypatch.setattr(launcher_module, "free_port", lambda host="127.0.0.1": next(ports))
+    try:
+        with Launcher(tmp_path) as lx:
+            endpoint = launcher_module.start_router(lx, "race")  # the first port answers, but not for a router
+            assert endpoint and not endpoint.endswith(f":{taken.getsockname()[1]}")
+            table = json.loads((tmp_path / "services.json").read_text())
+            assert set(table) == {"router"} and table["router"]["pid"] == lx.procs["router"].pid
+        f = tmp_path / "taken.toml"
+        f.write_text(f'run = "t"\nout = "{tmp_path}"\n[router]\nlisten = "tcp/127.0.0.1:{taken.getsockname()[1]}"\n'
+                     '[[services]]\nservice = "world"\nargs = ["--scenario", "scenario1"]\n')
+        p = subprocess.run([sys.executable, "-m", "shipsim", "up", str(f)], capture_output=True, text=True,
+                           timeout=60)
+        assert p.returncode == 3 and "the router did not start" in p.stderr
+    finally:
+        taken.close()
