@@ -126,6 +126,61 @@ def test_sigint_stops_the_whole_stack_cleanly(tmp_path):
     assert not [n for n, r in table.items() if _alive(r["pid"])], "no orphan"
 
 
+@pytest.mark.parametrize("victim", ["lidar", "autonomy"])
+def test_a_service_killed_in_lockstep_ends_the_run_with_exit_3_naming_it(tmp_path, victim):
+    import os
+    import signal
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario2", "--no-rrd", "--out", str(tmp_path),
+                          "--run-id", "kill"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    services = tmp_path / "kill" / "services.json"
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (services.exists() and "clock" in services.read_text()):
+            time.sleep(0.1)
+        time.sleep(1.0)
+        os.kill(json.loads(services.read_text())[victim]["pid"], signal.SIGKILL)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 3, err
+    assert f"{victim} exited with status -9" in err
+    assert json.loads((tmp_path / "kill" / "summary.json").read_text())["outcome"] == "error"
+    assert not [n for n, r in json.loads(services.read_text()).items() if _alive(r["pid"])], "no orphan"
+
+
+def test_run_serve_shows_the_live_view_on_loopback_and_keeps_it_until_ctrl_c(tmp_path):
+    import os
+    import re
+    import signal
+    import urllib.request
+
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--max-time", "3", "--serve",
+                          "--out", str(tmp_path), "--run-id", "srv"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, start_new_session=True)
+    lines = []
+    try:
+        while not any("stays served" in line for line in lines):
+            line = p.stderr.readline()
+            assert line, "".join(lines)
+            lines.append(line)
+        url = next(m.group(1) for line in lines if (m := re.search(r"live view at (http://127\.0\.0\.1:\d+/)", line)))
+        with urllib.request.urlopen(url, timeout=10) as r:  # still served after the run
+            assert r.status == 200
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 1, err  # the run's own outcome (a timeout by --max-time), not 130
+    assert (tmp_path / "srv" / "srv.rrd").stat().st_size > 0
+    assert not [n for n, r in json.loads((tmp_path / "srv" / "services.json").read_text()).items()
+                if _alive(r["pid"])], "no orphan"
+
+
 def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):
     """The example sensor imports nothing from shipsim: only zenoh, msgpack and the schemas."""
     from pathlib import Path
