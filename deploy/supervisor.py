@@ -257,9 +257,10 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     code = proc.poll()
                     if code is not None and not (name == "clock" and code == 0):
                         say(f"shipsim run: {name} exited with status {code} (see {run_dir}/logs/{name}.log)")
-                        tail = (run_dir / "logs" / f"{name}.log").read_text().strip().splitlines()[-1:]
-                        if tail:
-                            say(f"  {tail[0]}")
+                        log_lines = (run_dir / "logs" / f"{name}.log").read_text().strip().splitlines()
+                        errors = [line for line in log_lines if " ERROR " in line or " CRITICAL " in line]
+                        if errors or log_lines:
+                            say(f"  {(errors or log_lines)[-1]}")  # the reason, where the log gives one
                         outcome, status = "error", EXIT_INFRA
                 if outcome:
                     break

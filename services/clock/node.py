@@ -89,6 +89,14 @@ class Clock:
         if lost:
             raise LockstepFailure(f"participant {', '.join(lost)} died (liveliness lost) at step {self.step}")
 
+    def _unresponsive(self, missing: list[str]) -> str:
+        """Which of ``missing`` do not answer their health query: the frozen or hung ones
+        (a participant that only waits for another's output still answers)."""
+        silent = [name for name in missing if not self.bus.query(keys.health(self.bus.run, name), None, timeout=1.0)]
+        if not silent or len(silent) == len(missing) and len(missing) == 1:
+            return ""
+        return f"; not answering health queries (frozen or hung): {', '.join(silent)}"
+
     def wait_for_participants(self, stop: threading.Event) -> bool:
         """Block until every participant is alive; False if stopped first."""
         deadline = time.monotonic() + self.start_timeout
@@ -119,9 +127,10 @@ class Clock:
             self._check_lost()
             now = time.monotonic()
             if now - start > self.step_timeout:
+                missing = self.barrier.missing()
                 raise LockstepFailure(
                     f"lockstep timeout at step {k} (t = {t:.3f} s): no StepDone from "
-                    f"{', '.join(self.barrier.missing())} within {self.step_timeout:g} s")
+                    f"{', '.join(missing)} within {self.step_timeout:g} s{self._unresponsive(missing)}")
             if now - last_send >= self.resend:
                 self._tick.put(tick)
                 last_send = now
