@@ -309,6 +309,19 @@ class Bus:
         self._declared.append(self.session.declare_queryable(key, reply))
         self.publisher(key, type(message)).put(message)
 
+    def serve_latest(self, key: str, latest: Callable[[], Message | None]) -> None:
+        """Answer queries on ``key`` with ``latest()`` when it is not None (e.g. the world
+        keeping each vessel's last state, so that a restarted dynamics resumes from it)."""
+        def reply(query: zenoh.Query) -> None:
+            try:
+                msg = latest()
+                if msg is not None:
+                    query.reply(key, codec.encode(msg), encoding=zenoh.Encoding(codec.encoding_of(msg)))
+            except Exception as exc:  # a query must never take the service down
+                self.counters.error(f"reply on {key} failed: {exc}", counter=None)
+
+        self._declared.append(self.session.declare_queryable(key, reply))
+
     def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
         """Query ``key`` and return the valid replies (invalid ones are counted as rejected)."""
         out: list[M] = []

@@ -196,3 +196,38 @@ def test_a_router_port_taken_by_another_process_is_told_apart(tmp_path, monkeypa
         assert p.returncode == 3 and "the router did not start" in p.stderr
     finally:
         taken.close()
+
+
+@pytest.mark.integration
+def test_a_restarted_dynamics_resumes_from_the_last_state_and_the_failsafe_holds_while_autonomy_is_down(tmp_path):
+    from shipsim.common import keys
+    from shipsim.common.bus import Bus
+    from shipsim.common.messages import VesselState
+    from shipsim.common.zenoh_config import BusConfig
+
+    port = free_port()
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time", "30",
+                          "--no-rrd", "--router-port", str(port), "--out", str(tmp_path), "--run-id", "res"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    table = tmp_path / "res" / "services.json"
+    states: list[VesselState] = []
+    try:
+        with Bus("probe", "res", BusConfig(connect=[f"tcp/127.0.0.1:{port}"])) as bus:
+            bus.subscribe(keys.state("res", "own"), VesselState, lambda k, m: states.append(m))
+            assert wait_until(lambda: states and states[-1].x > 8.0, 60.0), "the vessel got under way"
+            before = states[-1]
+            os.kill(json.loads(table.read_text())["dynamics"]["pid"], signal.SIGKILL)
+            n = len(states)
+            assert wait_until(lambda: len(states) > n + 5, 20.0), "states again after the restart"
+            resumed = states[n]
+            assert abs(resumed.x - before.x) < 3.0 and resumed.x > 5.0, (before.x, resumed.x)  # not the start
+            assert resumed.stamp >= before.stamp  # time goes on
+            os.kill(json.loads(table.read_text())["autonomy"]["pid"], signal.SIGSTOP)  # the command stream stops
+            assert wait_until(lambda: states[-1].actuators.shaft_speed == 0.0, 10.0), "failsafe: propellers stopped"
+            os.kill(json.loads(table.read_text())["autonomy"]["pid"], signal.SIGCONT)
+        err = p.communicate(timeout=120)[1]
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode in (0, 1), err  # the run went on to its end
+    assert "dynamics restarted" in err

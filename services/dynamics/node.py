@@ -80,6 +80,7 @@ class DynamicsNode:
         self.await_cmd = await_cmd
         self.cmd_timeout = cmd_timeout
         self.t = 0.0
+        self.time_offset = 0.0  # realtime: the stamp this process resumed from
         self.commands: queue.Queue = queue.Queue()
         self.last_cmd = {vid: -math.inf for vid in vessels}
         self.failsafe = {vid: False for vid in vessels}
@@ -176,6 +177,21 @@ class DynamicsNode:
         return True
 
     # -- realtime --------------------------------------------------------------------------
+    def resume(self, states: dict[str, VesselState]) -> list[str]:
+        """Start from the vessels' last published states (a restart in realtime): pose,
+        velocities and actuators, and the clock from the newest stamp; returns who resumed."""
+        resumed = []
+        for vid, st in states.items():
+            vessel = self.vessels.get(vid)
+            if vessel is None or st.kind != vessel.kind:
+                continue
+            vessel.set_state(**{k: getattr(st, k) for k in ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w",
+                                                            "p", "q", "r")})
+            vessel.set_state(**{f: getattr(st.actuators, f) for f in vessel.fields if hasattr(st.actuators, f)})
+            self.time_offset = max(self.time_offset, st.stamp)
+            resumed.append(vid)
+        return resumed
+
     def run_realtime(self, stop: threading.Event, rate: float) -> None:
         period = 1.0 / rate
         tick = min(min(v.dt for v in self.vessels.values()), period)
@@ -200,10 +216,10 @@ class DynamicsNode:
                 if target > steps[vid]:
                     vessel.step((target - steps[vid]) * vessel.dt)
                     steps[vid] = target
-            self.t = now - t0
+            self.t = self.time_offset + now - t0
             self.bus.sim_time = self.t
             if now >= next_pub:
-                self.publish(stamps={vid: steps[vid] * v.dt for vid, v in self.vessels.items()})
+                self.publish(stamps={vid: self.time_offset + steps[vid] * v.dt for vid, v in self.vessels.items()})
                 next_pub += period * max(1, math.floor((now - next_pub) / period) + 1)
             stop.wait(max(0.0, min(next_pub, time.monotonic() + tick) - time.monotonic()))
 
@@ -313,6 +329,15 @@ def main(argv: list[str] | None = None) -> int:
                 log.error("the fleet's parameters are unusable: %s", exc)
                 return EXIT_USAGE
         node = DynamicsNode(bus, vessels, await_cmd=set(vessels) - set(args.no_await), cmd_timeout=args.cmd_timeout)
+        if args.clock_mode == "realtime" and args.from_world:  # a restart: the world keeps the last states
+            last = {}
+            for vid in vessels:
+                got = bus.query(keys.state(args.run, vid), VesselState, timeout=1.0)
+                if got and got[0].vessel_id == vid:
+                    last[vid] = got[0]
+            for vid in node.resume(last):
+                log.info("%s: resuming from its last state (t = %.2f s, x = %.1f m, y = %.1f m)", vid,
+                         last[vid].stamp, last[vid].x, last[vid].y)
         node.warm_up()
         log.info("%s: %s", args.clock_mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)" for vid, v in vessels.items()))
         serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop),

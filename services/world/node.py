@@ -1,7 +1,8 @@
 """The world service: serves the scenario and judges every vessel against it.
 
 May touch: the bus (``world/geometry``, ``world/fleet``, ``mission/<vid>`` published once
-and served as queryables; ``vessel/*/state`` in; ``vessel/<vid>/clearance`` and
+and served as queryables; ``vessel/*/state`` in, and the last one served as a queryable so
+that a restarted dynamics resumes from it; ``vessel/<vid>/clearance`` and
 ``vessel/<vid>/contact`` out), the scenario file named on the command line.
 
 Lockstep: on Tick k it waits for state_k of every vessel, judges them together and
@@ -49,14 +50,17 @@ class WorldNode:
         bus.serve(keys.fleet(run), self.fleet)
         for vid, m in self.missions.items():
             bus.serve(keys.mission(run, vid), m)
+        self.last_state: dict[str, VesselState] = {}
         for vid in self.vids:
             bus.subscribe(keys.state(run, vid), VesselState, self._on_state, check=for_vessel(vid))
+            bus.serve_latest(keys.state(run, vid), lambda vid=vid: self.last_state.get(vid))
         bus.set_details(lambda: {f"{vid}.min_clearance": self.min_clearance[vid] for vid in self.vids}
                         | {f"{vid}.contacts": self.judge.contact_counts.get(vid, 0) for vid in self.vids})
         self.realtime = False
 
     def _on_state(self, key: str, msg: VesselState) -> None:  # a Zenoh callback: store only
         self.inbox.put(msg.vessel_id, msg.stamp, msg)
+        self.last_state[msg.vessel_id] = msg
         if self.realtime:
             self._arrived.put(msg)
 
