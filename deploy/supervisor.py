@@ -243,7 +243,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
             keeper = None
             if opts.mode == "realtime":  # a crashed service comes back; in lockstep a crash ends the run
-                keeper = Keeper(lx, opts.restart, [n for n in lx.procs if n != "router"],
+                keeper = Keeper(lx, opts.restart, list(lx.procs),  # the router too: clients reconnect to it
                                 on_event=lambda text: say(f"shipsim run: {text}"))
             while outcome is None:
                 time.sleep(0.05)

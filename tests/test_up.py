@@ -170,6 +170,47 @@ def test_a_realtime_run_restarts_a_killed_lidar_and_goes_on(tmp_path):
     assert p.returncode == 1, err  # the time limit, not an infrastructure failure
     assert "lidar restarted (restart 1 of 5" in err
     assert json.loads((tmp_path / "rt" / "summary.json").read_text())["outcome"] == "timeout"
+    from shipsim.common import codec
+    from shipsim.common.mcapfile import read
+
+    seqs = {}
+    for m in read(tmp_path / "rt" / "recording.mcap"):
+        for topic in ("state", "guidance", "clearance"):  # the publishers that survived
+            if m.topic.endswith(f"vessel/own/{topic}"):
+                seqs.setdefault(topic, []).append(codec.decode(m.data).seq)
+    for topic, s in seqs.items():
+        assert s == list(range(s[0], s[0] + len(s))), f"a gap in the recorded {topic} stream"
+
+
+@pytest.mark.integration
+def test_a_killed_router_is_restarted_and_the_realtime_run_resumes(tmp_path):
+    from shipsim.common import keys
+    from shipsim.common.bus import Bus
+    from shipsim.common.messages import VesselState
+    from shipsim.common.zenoh_config import BusConfig
+
+    port = free_port()
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time", "20",
+                          "--no-rrd", "--router-port", str(port), "--out", str(tmp_path), "--run-id", "rr"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    table = tmp_path / "rr" / "services.json"
+    states: list[VesselState] = []
+    try:
+        with Bus("probe", "rr", BusConfig(connect=[f"tcp/127.0.0.1:{port}"])) as bus:
+            bus.subscribe(keys.state("rr", "own"), VesselState, lambda k, m: states.append(m))
+            assert wait_until(lambda: len(states) > 20, 60.0)
+            old = json.loads(table.read_text())["router"]["pid"]
+            os.kill(old, signal.SIGKILL)
+            time.sleep(0.3)
+            n = len(states)
+            assert wait_until(lambda: json.loads(table.read_text())["router"]["pid"] != old, 5.0)
+            assert wait_until(lambda: len(states) > n + 10, 20.0), "states flow again through the new router"
+        err = p.communicate(timeout=120)[1]
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 1, err  # the time limit: the run went on
+    assert "router restarted" in err
 
 
 def test_a_router_port_taken_by_another_process_is_told_apart(tmp_path, monkeypatch):
