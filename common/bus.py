@@ -94,6 +94,14 @@ def for_vessel(vessel_id: str) -> Callable[[str, Message], str | None]:
     return check
 
 
+def vessel_of_the_key(key: str, msg: Message) -> str | None:
+    """A ``check`` for wildcard subscriptions (``vessel/*/state``): the message's vessel id
+    must be the one in its key."""
+    want = keys.vessel_of_key(key)
+    got = getattr(msg, "vessel_id", None)
+    return None if got == want else f"message of vessel {got!r} on the key of {want!r}"
+
+
 class Publisher(Generic[M]):
     """Publishes messages of one type on one key, with the message's encoding declared."""
 

@@ -156,6 +156,14 @@ def service_of_alive_key(key: str) -> str | None:
     return None
 
 
+def vessel_of_key(key: str) -> str | None:
+    """The vessel id in ``shipsim/<run>/vessel/<vid>/<topic>``, else None."""
+    parts = key.split("/")
+    if len(parts) == 5 and parts[0] == ROOT and parts[2] == "vessel":
+        return parts[3]
+    return None
+
+
 def service_of_done_key(key: str) -> str | None:
     """The service name in ``shipsim/<run>/clock/done/<svc>``, else None."""
     parts = key.split("/")

@@ -38,7 +38,8 @@ TEMPLATES = {
                       range_max=40.0, ranges=np.full(360, 10.0, "<f4")),
 }
 #: Which services subscribe to which vessel keys (realtime).
-SUBSCRIBERS = {"state": ("world", "lidar", "autonomy"), "cmd": ("dynamics",), "scan": ("autonomy",)}
+SUBSCRIBERS = {"state": ("world", "lidar", "autonomy", "viewer"), "cmd": ("dynamics",), "scan": ("autonomy", "viewer")}
+SERVICES = ("world", "dynamics", "lidar", "autonomy", "viewer")
 
 
 def test_every_malformed_payload_is_rejected_by_the_decoder_itself():
@@ -57,14 +58,14 @@ def test_malformed_payloads_on_every_subscribed_key_are_counted_and_the_run_goes
     port = free_port()
     router = f"tcp/127.0.0.1:{port}"
     p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time",
-                          "90", "--no-rrd", "--router-port", str(port), "--run-id", RUN, "--out", str(tmp_path)],
+                          "90", "--router-port", str(port), "--run-id", RUN, "--out", str(tmp_path)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     totals = {}
     try:
         with Bus("stray", RUN, BusConfig(connect=[router])) as bus:
             def health() -> dict[str, Health]:
                 return {h.service: h for h in bus.query(keys.health_any(RUN), Health, timeout=1.0)}
-            assert wait_until(lambda: {"world", "dynamics", "lidar", "autonomy"} <= set(health()), 90.0)
+            assert wait_until(lambda: set(SERVICES) <= set(health()), 90.0)
             pids = json.loads((tmp_path / RUN / "services.json").read_text())
             before = health()
             states, guidance = [], []
@@ -82,8 +83,7 @@ def test_malformed_payloads_on_every_subscribed_key_are_counted_and_the_run_goes
                     pub.put(raw)
                 pub.undeclare()
                 totals[topic] = PER_KEY
-            expected = {svc: sum(PER_KEY for topic, subs in SUBSCRIBERS.items() if svc in subs)
-                        for svc in ("world", "dynamics", "lidar", "autonomy")}
+            expected = {svc: sum(PER_KEY for topic, subs in SUBSCRIBERS.items() if svc in subs) for svc in SERVICES}
 
             def counted() -> dict[str, int]:
                 h = health()

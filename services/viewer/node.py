@@ -20,6 +20,9 @@ import time
 from pathlib import Path
 
 from shipsim.common import keys
+from shipsim.common.bus import vessel_of_the_key
+from shipsim.common.messages import (Clearance, Contact, Fleet, Guidance, LidarScan, Mission, VesselState,
+                                     WorldGeometry)
 from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
 
@@ -27,8 +30,9 @@ from .scene import Scene
 from .sinks import SinkError, open_sinks
 
 SERVICE = "viewer"
-#: Vessel topics the view draws (ticks, done and health are left out).
-TOPICS = ("state", "scan", "guidance", "clearance", "contact")
+#: Vessel topics the view draws, with their message types (ticks, done and health are left out).
+TOPICS = {"state": VesselState, "scan": LidarScan, "guidance": Guidance, "clearance": Clearance, "contact": Contact}
+SERVED = (WorldGeometry, Fleet, Mission)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -77,18 +81,18 @@ def main(argv: list[str] | None = None) -> int:
         raise
     try:
         put = lambda key, msg: inbox.put(msg)  # noqa: E731  (a Zenoh callback: store only)
-        for topic in TOPICS:
-            bus.subscribe(keys.any_vessel(args.run, topic), None, put)
-        for key in keys.served_any(args.run):
-            bus.subscribe(key, None, put)
+        for topic, message_type in TOPICS.items():  # the right type on each key, of the key's vessel
+            bus.subscribe(keys.any_vessel(args.run, topic), message_type, put, check=vessel_of_the_key)
+        for key, message_type in zip(keys.served_any(args.run), SERVED):
+            bus.subscribe(key, message_type, put)
         bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())
         bus.set_details(lambda: {"logged": scene.logged, "queued": inbox.qsize(), "vessels": len(scene.vessels)})
         bus.announce()
         while not stop.is_set():
             if catch_up.is_set():
                 catch_up.clear()
-                for key in keys.served_any(args.run):
-                    for msg in bus.query(key, None, timeout=1.0):
+                for key, message_type in zip(keys.served_any(args.run), SERVED):
+                    for msg in bus.query(key, message_type, timeout=1.0):
                         inbox.put(msg)
             try:
                 msg = inbox.get(timeout=0.2)

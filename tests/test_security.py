@@ -1,0 +1,174 @@
+"""The secure configuration of deploy/zenoh/: TLS, user/password, access control, on loopback
+with throwaway certificates. (The safe defaults: tests/test_zenoh_config.py.)"""
+
+from __future__ import annotations
+
+import datetime
+import ipaddress
+import json
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import zenoh
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.x509.oid import NameOID
+
+from shipsim.common import keys
+from shipsim.common.zenoh_config import BusConfig
+from shipsim.deploy.launcher import free_port
+
+DEPLOY = Path(__file__).parents[1] / "deploy" / "zenoh"
+USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret"}
+
+
+def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=()):
+    now = datetime.datetime.now(datetime.timezone.utc)
+    b = (x509.CertificateBuilder().subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
+         .issuer_name(issuer_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
+         .not_valid_before(now - datetime.timedelta(minutes=5)).not_valid_after(now + datetime.timedelta(days=1))
+         .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True))
+    if sans:
+        b = b.add_extension(x509.SubjectAlternativeName(list(sans)), critical=False)
+    return b.sign(issuer_key, hashes.SHA256())
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("certs")
+    ca_key = ec.generate_private_key(ec.SECP256R1())
+    ca_name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "shipsim test CA")])
+    ca = _cert("shipsim test CA", ca_key, ca_name, ca_key, ca=True)
+    key = ec.generate_private_key(ec.SECP256R1())
+    router = _cert("localhost", ca_key, ca_name, key, ca=False,
+                   sans=[x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))])
+    (d / "ca.pem").write_bytes(ca.public_bytes(serialization.Encoding.PEM))
+    (d / "router.pem").write_bytes(router.public_bytes(serialization.Encoding.PEM))
+    (d / "router-key.pem").write_bytes(key.private_bytes(serialization.Encoding.PEM,
+                                                         serialization.PrivateFormat.PKCS8,
+                                                         serialization.NoEncryption()))
+    (d / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in USERS.items()))
+    return d
+
+
+def _config(template: str, certs: Path, **inserts: str) -> zenoh.Config:
+    conf = zenoh.Config.from_file(str(DEPLOY / template))
+    for key, value in inserts.items():
+        conf.insert_json5(key.replace("__", "/"), value)
+    return conf
+
+
+@pytest.fixture(scope="module")
+def secure_router(certs):
+    port = free_port()
+    conf = _config("secure-router.json5", certs,
+                   listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
+                   transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+                   transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
+                   transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
+                   transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt")))
+    session = zenoh.open(conf)
+    try:
+        yield port
+    finally:
+        session.close()
+
+
+def _client(certs: Path, port: int, user: str | None, password: str | None = None) -> zenoh.Session:
+    inserts = dict(connect__endpoints=json.dumps([f"tls/localhost:{port}"]),
+                   transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")))
+    conf = _config("secure-client.json5", certs, **inserts)
+    if user is None:
+        conf.insert_json5("transport/auth/usrpwd", "{}")
+    else:
+        conf.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
+        conf.insert_json5("transport/auth/usrpwd/password", json.dumps(password or USERS[user]))
+    return zenoh.open(conf)
+
+
+def _delivered(sender: zenoh.Session, receiver: zenoh.Session, key: str) -> bool:
+    """Whether a put of ``sender`` on ``key`` reaches a subscriber of ``receiver``."""
+    got = threading.Event()
+    sub = receiver.declare_subscriber(key, lambda sample: got.set())
+    try:
+        time.sleep(0.3)  # the subscription reaches the router
+        for _ in range(5):
+            sender.put(key, b"x")
+            if got.wait(0.3):
+                return True
+        return False
+    finally:
+        sub.undeclare()
+
+
+def test_without_credentials_or_tls_nothing_connects(certs, secure_router):
+    for user, password in ((None, None), ("autonomy", "wrong"), ("stranger", "pw")):
+        with pytest.raises(Exception):
+            _client(certs, secure_router, user, password).close()
+    plain = BusConfig(mode="client", connect=[f"tcp/127.0.0.1:{secure_router}"]).build()
+    with pytest.raises(Exception):
+        zenoh.open(plain).close()
+
+
+def test_only_the_autonomy_commands_and_only_the_dynamics_moves_the_vessel(certs, secure_router):
+    autonomy, dynamics, viewer = (_client(certs, secure_router, u) for u in ("autonomy", "dynamics", "viewer"))
+    try:
+        cmd, state, scan = (keys.cmd("sec", "own"), keys.state("sec", "own"), keys.scan("sec", "own"))
+        assert not _delivered(viewer, dynamics, cmd)  # authenticated, but not allowed to steer
+        assert _delivered(autonomy, dynamics, cmd)  # the authorised one can
+        assert not _delivered(viewer, autonomy, state)  # nobody but the dynamics publishes a state
+        assert _delivered(dynamics, viewer, state)
+        assert _delivered(viewer, autonomy, scan)  # the shared keys stay open to every service
+    finally:
+        for s in (autonomy, dynamics, viewer):
+            s.close()
+
+
+def test_no_eval_pickle_or_shell_anywhere_in_the_code():
+    import ast
+
+    root = Path(__file__).parents[1]
+    offenders = []
+    for folder in ("common", "services", "deploy", "shipsim"):
+        for f in (root / folder).rglob("*.py"):
+            for node in ast.walk(ast.parse(f.read_text())):
+                bad = None
+                if isinstance(node, ast.Call):
+                    fn = node.func
+                    name = fn.id if isinstance(fn, ast.Name) else fn.attr if isinstance(fn, ast.Attribute) else ""
+                    if name in ("eval", "exec", "__import__", "system", "popen"):
+                        bad = name
+                    if any(k.arg == "shell" and getattr(k.value, "value", False) is True for k in node.keywords):
+                        bad = "shell=True"
+                elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                    mods = [a.name for a in node.names] + ([node.module] if getattr(node, "module", None) else [])
+                    if {"pickle", "marshal", "shelve"} & {m.split(".")[0] for m in mods}:
+                        bad = "pickle"
+                if bad:
+                    offenders.append(f"{f.relative_to(root)}:{node.lineno}: {bad}")
+    assert not offenders, offenders
+
+
+@pytest.mark.parametrize("bad", ["own*", "own/x", "**", "a$b", "", "x" * 65, "own?q=1"])
+def test_ids_that_could_carry_a_wildcard_or_a_path_are_rejected_everywhere(bad):
+    from shipsim.common import codec
+    from shipsim.common.messages import ActuatorCommand, TwinShaft
+
+    with pytest.raises(keys.InvalidIdError):
+        keys.cmd("run", bad)
+    with pytest.raises(keys.InvalidIdError):
+        keys.tick(bad)
+    with pytest.raises(Exception):
+        ActuatorCommand(stamp=0.0, vessel_id=bad, actuators=TwinShaft(shaft_speed_port=0.0,
+                                                                       shaft_speed_starboard=0.0))
+    good = codec.encode(ActuatorCommand(stamp=0.0, vessel_id="own", actuators=TwinShaft(
+        shaft_speed_port=0.0, shaft_speed_starboard=0.0)))
+    import msgpack
+
+    doc = msgpack.unpackb(good)
+    doc["vessel_id"] = bad
+    with pytest.raises(codec.DecodeError):
+        codec.decode(msgpack.packb(doc))
