@@ -158,6 +158,20 @@ def test_a_scan_that_arrives_before_its_state_is_drawn_at_the_pose_it_was_taken_
     assert poses == [(states[k].x, scans[k].stamp) for k in range(3)]
 
 
+def test_messages_that_come_before_the_fleet_are_drawn_once_it_comes():
+    stream = rr.RecordingStream("shipsim", recording_id="early")
+    stream.memory_recording()
+    scene = Scene(stream)
+    msgs = list(_messages(5))
+    fleet = next(m for m in msgs if isinstance(m, Fleet))
+    rest = [m for m in msgs if m is not fleet]
+    for m in rest:
+        scene.handle(m)
+    assert scene.logged == 1  # only the geometry: nothing to draw vessels with yet
+    scene.handle(fleet)
+    assert scene.logged == len(msgs)
+
+
 def test_messages_of_an_unknown_vessel_are_not_drawn():
     stream = rr.RecordingStream("shipsim", recording_id="unknown")
     stream.memory_recording()

@@ -43,6 +43,8 @@ BATCH_SECONDS = 1.0
 #: Grid cell of the accumulated LiDAR map, m.
 MAP_CELL = 0.25
 RAD_S_TO_RPM = 60.0 / (2 * math.pi)
+#: Messages kept while no Fleet has come yet (drawn once it does).
+EARLY_LIMIT = 20_000
 
 
 @dataclass
@@ -55,7 +57,7 @@ class _Vessel:
     state: VesselState | None = None
     recent: dict = field(default_factory=dict)
     scan: LidarScan | None = None
-    pending: LidarScan | None = None
+    pending: list = field(default_factory=list)
     mode: str = ""
     track: list = field(default_factory=list)
     track_batch: int = 0
@@ -106,6 +108,8 @@ class Scene:
         self._series: dict[str, tuple[list, list]] = {}
         self._series_t0: float | None = None
         self._now = 0.0
+        self._fleet_seen = False
+        self._early: list[Message] = []
         self._handlers = {WorldGeometry: self._geometry, Fleet: self._fleet, Mission: self._mission,
                           VesselState: self._state, LidarScan: self._scan, Guidance: self._guidance,
                           Clearance: self._clearance, Contact: self._contact}
@@ -118,7 +122,9 @@ class Scene:
             return False
         vid = getattr(msg, "vessel_id", None)
         if vid is not None and vid not in self.vessels and not isinstance(msg, Fleet):
-            return False  # no Fleet yet (or not a vessel of it): nothing to draw it with
+            if not self._fleet_seen and len(self._early) < EARLY_LIMIT:
+                self._early.append(msg)  # before the Fleet (its one sample can come late): kept for it
+            return False  # else not a vessel of the fleet: nothing to draw it with
         if not isinstance(msg, (WorldGeometry, Fleet, Mission)):
             self.rec.set_time("sim", duration=msg.stamp)
             self._now = msg.stamp
@@ -129,12 +135,20 @@ class Scene:
                 self._series_t0 = msg.stamp
         handler(msg)
         self.logged += 1
+        if isinstance(msg, Fleet) and self._early:
+            early, self._early = self._early, []
+            for m in early:
+                self.handle(m)
         return True
 
     def finish(self) -> None:
         """Log what is still batched (time series, the last track and LiDAR map cells)."""
         self._flush_series()
         for vid, v in self.vessels.items():
+            if v.state is not None:  # scans whose state never came: at the last pose known
+                for sc in v.pending:
+                    self._draw_scan(vid, v, sc)
+                v.pending = []
             self._flush_track(vid, v)
             self._flush_map(vid, v)
 
@@ -162,6 +176,7 @@ class Scene:
                                                         albedo_factor=(130, 130, 130, 255)), static=True)
 
     def _fleet(self, f: Fleet) -> None:
+        self._fleet_seen = True
         for i, info in enumerate(f.vessels):
             if info.vessel_id in self.vessels:
                 continue
@@ -225,9 +240,11 @@ class Scene:
         else:
             self._scalar(f"ts/actuators/{vid}/port_rpm", a.shaft_speed_port * RAD_S_TO_RPM)
             self._scalar(f"ts/actuators/{vid}/starboard_rpm", a.shaft_speed_starboard * RAD_S_TO_RPM)
-        if v.pending is not None and s.stamp >= v.pending.stamp:
-            pending, v.pending = v.pending, None
-            self._draw_scan(vid, v, pending)
+        if v.pending and s.stamp >= v.pending[0].stamp:
+            ready = [sc for sc in v.pending if sc.stamp <= s.stamp]
+            v.pending = [sc for sc in v.pending if sc.stamp > s.stamp]
+            for sc in ready:
+                self._draw_scan(vid, v, sc)
             self.rec.set_time("sim", duration=s.stamp)
 
     def _scan(self, sc: LidarScan) -> None:
@@ -238,8 +255,8 @@ class Scene:
         if finite.size:
             self._scalar(f"ts/min_distance/{vid}/lidar", float(finite.min()))
         if v.state is None or v.state.stamp < sc.stamp:
-            v.pending = sc  # its state is still on the way (another key, another thread): draw it then
-            return
+            v.pending = (v.pending + [sc])[-50:]  # its state is still on the way (another key, another
+            return                                # thread): drawn when it comes
         self._draw_scan(vid, v, sc)
 
     def _draw_scan(self, vid: str, v: _Vessel, sc: LidarScan) -> None:
