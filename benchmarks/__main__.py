@@ -32,6 +32,7 @@ SUITE = [
     ("bench_latency", True),
     ("bench_stack", True),
     ("bench_batch", True),
+    ("bench_scale", True),
 ]
 #: Optional modules and the package each needs.
 OPTIONAL = {"compare_kvlcc2_shipmmg": "shipmmg"}
