@@ -25,7 +25,7 @@ DEPLOY = Path(__file__).parents[1] / "deploy" / "zenoh"
 USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret"}
 
 
-def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=()):
+def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=(), usage=None):
     now = datetime.datetime.now(datetime.timezone.utc)
     b = (x509.CertificateBuilder().subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
          .issuer_name(issuer_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
@@ -33,6 +33,8 @@ def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=()):
          .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True))
     if sans:
         b = b.add_extension(x509.SubjectAlternativeName(list(sans)), critical=False)
+    if usage is not None:
+        b = b.add_extension(x509.ExtendedKeyUsage([usage]), critical=False)
     return b.sign(issuer_key, hashes.SHA256())
 
 
@@ -44,12 +46,20 @@ def certs(tmp_path_factory):
     ca = _cert("shipsim test CA", ca_key, ca_name, ca_key, ca=True)
     key = ec.generate_private_key(ec.SECP256R1())
     router = _cert("localhost", ca_key, ca_name, key, ca=False,
-                   sans=[x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))])
+                   sans=[x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))],
+                   usage=x509.oid.ExtendedKeyUsageOID.SERVER_AUTH)
     (d / "ca.pem").write_bytes(ca.public_bytes(serialization.Encoding.PEM))
     (d / "router.pem").write_bytes(router.public_bytes(serialization.Encoding.PEM))
     (d / "router-key.pem").write_bytes(key.private_bytes(serialization.Encoding.PEM,
                                                          serialization.PrivateFormat.PKCS8,
                                                          serialization.NoEncryption()))
+    ckey = ec.generate_private_key(ec.SECP256R1())
+    client = _cert("autonomy", ca_key, ca_name, ckey, ca=False, sans=[x509.DNSName("autonomy")],
+                   usage=x509.oid.ExtendedKeyUsageOID.CLIENT_AUTH)
+    (d / "client.pem").write_bytes(client.public_bytes(serialization.Encoding.PEM))
+    (d / "client-key.pem").write_bytes(ckey.private_bytes(serialization.Encoding.PEM,
+                                                          serialization.PrivateFormat.PKCS8,
+                                                          serialization.NoEncryption()))
     (d / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in USERS.items()))
     return d
 
@@ -61,25 +71,34 @@ def _config(template: str, certs: Path, **inserts: str) -> zenoh.Config:
     return conf
 
 
-@pytest.fixture(scope="module")
-def secure_router(certs):
+def _router(certs: Path, **extra: str):
     port = free_port()
-    conf = _config("secure-router.json5", certs,
+    conf = _config("secure-router.json5", certs, **extra,
                    listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
                    transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
                    transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
                    transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
                    transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt")))
-    session = zenoh.open(conf)
+    return zenoh.open(conf), port
+
+
+@pytest.fixture(scope="module")
+def secure_router(certs):
+    session, port = _router(certs)
     try:
         yield port
     finally:
         session.close()
 
 
-def _client(certs: Path, port: int, user: str | None, password: str | None = None) -> zenoh.Session:
+def _client(certs: Path, port: int, user: str | None, password: str | None = None, *,
+            client_cert: bool = False) -> zenoh.Session:
     inserts = dict(connect__endpoints=json.dumps([f"tls/localhost:{port}"]),
                    transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")))
+    if client_cert:
+        inserts.update(transport__link__tls__enable_mtls="true",
+                       transport__link__tls__connect_private_key=json.dumps(str(certs / "client-key.pem")),
+                       transport__link__tls__connect_certificate=json.dumps(str(certs / "client.pem")))
     conf = _config("secure-client.json5", certs, **inserts)
     if user is None:
         conf.insert_json5("transport/auth/usrpwd", "{}")
@@ -111,6 +130,16 @@ def test_without_credentials_or_tls_nothing_connects(certs, secure_router):
     plain = BusConfig(mode="client", connect=[f"tcp/127.0.0.1:{secure_router}"]).build()
     with pytest.raises(Exception):
         zenoh.open(plain).close()
+
+
+def test_with_mutual_tls_a_client_needs_a_certificate_of_the_ca(certs):
+    session, port = _router(certs, transport__link__tls__enable_mtls="true")
+    try:
+        with pytest.raises(Exception):
+            _client(certs, port, "autonomy").close()  # the right password, but no certificate
+        _client(certs, port, "autonomy", client_cert=True).close()
+    finally:
+        session.close()
 
 
 def test_only_the_autonomy_commands_and_only_the_dynamics_moves_the_vessel(certs, secure_router):
