@@ -23,6 +23,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from shipsim.common.ports import free_port, wait_for_port  # noqa: F401  (re-exported for deploy)
+
 
 @dataclass
 class ProcessSpec:
@@ -46,25 +48,6 @@ class ProcessSpec:
 def python_module(module: str, *args: str) -> list[str]:
     """``[sys.executable, "-m", module, *args]``: start a service by its entry point."""
     return [sys.executable, "-m", module, *args]
-
-
-def free_port(host: str = "127.0.0.1") -> int:
-    """A TCP port on ``host`` that was free a moment ago."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((host, 0))
-        return s.getsockname()[1]
-
-
-def wait_for_port(host: str, port: int, timeout: float) -> bool:
-    """True once ``host:port`` accepts a TCP connection, False after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            with socket.create_connection((host, port), timeout=0.2):
-                return True
-        except OSError:
-            time.sleep(0.02)
-    return False
 
 
 def launch_router(launcher: "Launcher", run: str, listen: str, name: str = "router",

@@ -223,15 +223,23 @@ def cmd_run(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- up, status
 
 
-def cmd_up(args: argparse.Namespace) -> int:
+def _load_launch(path: Path):
+    """A launch file, or None after printing its problems (one line each)."""
     from shipsim.deploy import launchfile
-    from shipsim.deploy.up import up
 
     try:
-        launch = launchfile.load(args.launch)
+        return launchfile.load(path)
     except launchfile.LaunchError as exc:
         for line in exc.problems:
             print(line, file=sys.stderr)
+        return None
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from shipsim.deploy.up import up
+
+    launch = _load_launch(args.launch)
+    if launch is None:
         return EXIT_USAGE
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -241,16 +249,13 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 def cmd_status(args: argparse.Namespace) -> int:
     from shipsim.common.keys import InvalidIdError, check_id
-    from shipsim.deploy import launchfile, status
+    from shipsim.deploy import status
     from shipsim.deploy.up import _router_endpoint
 
     run, connect = args.run, args.connect
     if args.launch:
-        try:
-            launch = launchfile.load(args.launch)
-        except launchfile.LaunchError as exc:
-            for line in exc.problems:
-                print(line, file=sys.stderr)
+        launch = _load_launch(args.launch)
+        if launch is None:
             return EXIT_USAGE
         run = run or launch.run
         connect = connect or _router_endpoint(launch.router.listen)[0]

@@ -11,15 +11,11 @@ import time
 
 import pytest
 
+from conftest import pid_alive
+
 pytestmark = pytest.mark.integration
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 @pytest.mark.parametrize("victim", ["world", "dynamics", "lidar", "autonomy"])
@@ -47,4 +43,4 @@ def test_a_frozen_lockstep_participant_ends_the_run_with_exit_3_naming_it(tmp_pa
     assert named.split(" within")[0].strip() == victim, line  # the message names the frozen service
     assert took < 5.0 + 15.0  # the step timeout (5 s) and the stack's stop, never a hang
     table = json.loads(services.read_text())
-    assert not [n for n, r in table.items() if _alive(r["pid"])], "no orphan, the frozen one included"
+    assert not [n for n, r in table.items() if pid_alive(r["pid"])], "no orphan, the frozen one included"

@@ -10,7 +10,7 @@ import threading
 
 import pytest
 
-from conftest import wait_until
+from conftest import pid_alive, wait_until
 from shipsim.deploy.launcher import Launcher, ProcessFailure, ProcessSpec
 
 SLEEPER = [sys.executable, "-c", "import time; time.sleep(60)"]
@@ -22,17 +22,6 @@ STUBBORN = [sys.executable, "-c",
             "print(c.pid, flush=True); time.sleep(60)"]
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # a zombie still answers kill(0): read its state
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def test_main_exit_status_is_returned_and_services_json_lists_every_pid(tmp_path):
@@ -61,10 +50,10 @@ def test_stop_kills_stubborn_processes_and_their_children(tmp_path):
     log = tmp_path / "logs" / "stubborn.log"
     assert wait_until(lambda: log.read_text().strip() != "", 10.0)
     grandchild = int(log.read_text().split()[0])
-    assert _alive(grandchild)
+    assert pid_alive(grandchild)
     lx.stop()
     assert p.poll() is not None
-    assert wait_until(lambda: not _alive(grandchild), 5.0), "no orphan left behind"
+    assert wait_until(lambda: not pid_alive(grandchild), 5.0), "no orphan left behind"
 
 
 def test_wait_returns_when_asked_to_stop(tmp_path):
@@ -93,5 +82,5 @@ def test_lockstep_check_runs_the_stack_as_processes_and_cleans_up(tmp_path):
     table = json.loads((tmp_path / "lc1" / "services.json").read_text())
     assert set(table) == {"router", "echo0", "echo1", "echo2", "clock"}
     assert len({row["pid"] for row in table.values()}) == 5
-    assert not [pid for pid in (row["pid"] for row in table.values()) if _alive(pid)]
+    assert not [pid for pid in (row["pid"] for row in table.values()) if pid_alive(pid)]
     assert (tmp_path / "lc1" / "logs" / "clock.log").exists()

@@ -9,6 +9,8 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import pid_alive
+
 pytestmark = pytest.mark.integration
 
 
@@ -17,12 +19,6 @@ def shipsim_run(tmp_path, *args, timeout=300):
                           capture_output=True, text=True, timeout=timeout)
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def test_scenario1_completes_and_writes_the_summary(tmp_path):
@@ -39,7 +35,7 @@ def test_scenario1_completes_and_writes_the_summary(tmp_path):
     table = json.loads((tmp_path / "r1" / "services.json").read_text())
     assert {"router", "world", "dynamics", "lidar", "autonomy", "clock"} <= set(table)
     assert len({r["pid"] for r in table.values()}) == len(table)
-    assert not [name for name, r in table.items() if _alive(r["pid"])], "no process left behind"
+    assert not [name for name, r in table.items() if pid_alive(r["pid"])], "no process left behind"
     assert "t = " in p.stderr and "completed" in p.stderr
     for name in ("trajectory", "min_distance", "heading", "actuators"):
         png = tmp_path / "r1" / "report" / f"{name}.png"
@@ -123,7 +119,7 @@ def test_sigint_stops_the_whole_stack_cleanly(tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 130 and "interrupted" in err
     table = json.loads(services.read_text())
-    assert not [n for n, r in table.items() if _alive(r["pid"])], "no orphan"
+    assert not [n for n, r in table.items() if pid_alive(r["pid"])], "no orphan"
 
 
 @pytest.mark.parametrize("victim", ["lidar", "autonomy"])
@@ -149,7 +145,7 @@ def test_a_service_killed_in_lockstep_ends_the_run_with_exit_3_naming_it(tmp_pat
     assert p.returncode == 3, err
     assert f"{victim} exited with status -9" in err
     assert json.loads((tmp_path / "kill" / "summary.json").read_text())["outcome"] == "error"
-    assert not [n for n, r in json.loads(services.read_text()).items() if _alive(r["pid"])], "no orphan"
+    assert not [n for n, r in json.loads(services.read_text()).items() if pid_alive(r["pid"])], "no orphan"
 
 
 def test_run_serve_shows_the_live_view_on_loopback_and_keeps_it_until_ctrl_c(tmp_path):
@@ -178,7 +174,7 @@ def test_run_serve_shows_the_live_view_on_loopback_and_keeps_it_until_ctrl_c(tmp
     assert p.returncode == 1, err  # the run's own outcome (a timeout by --max-time), not 130
     assert (tmp_path / "srv" / "srv.rrd").stat().st_size > 0
     assert not [n for n, r in json.loads((tmp_path / "srv" / "services.json").read_text()).items()
-                if _alive(r["pid"])], "no orphan"
+                if pid_alive(r["pid"])], "no orphan"
 
 
 def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):

@@ -11,17 +11,11 @@ import time
 
 import pytest
 
-from conftest import wait_until
+from conftest import pid_alive, wait_until
 from shipsim.deploy import launchfile
 from shipsim.deploy.launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def test_a_crashing_process_is_restarted_fast_then_with_backoff_then_given_up(tmp_path):
@@ -143,7 +137,7 @@ def test_up_runs_the_stack_restarts_a_killed_service_and_stops_clean_on_sigint(t
         rest = p.communicate(timeout=60)[1]
     assert p.returncode == 0, rest
     assert "stopped" in rest
-    assert not [pid for pid in pids if _alive(pid)], "no process left behind"
+    assert not [pid for pid in pids if pid_alive(pid)], "no process left behind"
     nobody = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
                              "--timeout", "0.5"], capture_output=True, text=True, timeout=60)
     assert nobody.returncode == 1 and "nothing answered" in nobody.stderr

@@ -12,14 +12,14 @@ and the SDK then retries flushing for ~15 s at exit, so that case is refused up 
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import rerun as rr
+
+from shipsim.common.ports import free_port, wait_for_port
 
 
 class SinkError(RuntimeError):
@@ -31,24 +31,6 @@ def has_display() -> bool:
     if sys.platform in ("darwin", "win32"):
         return True
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def free_port(host: str = "127.0.0.1") -> int:
-    """A TCP port free on ``host`` at the time of the call."""
-    with socket.socket() as s:
-        s.bind((host, 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(host: str, port: int, proc: subprocess.Popen, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and proc.poll() is None:
-        try:
-            with socket.create_connection((host, port), timeout=0.2):
-                return True
-        except OSError:
-            time.sleep(0.05)
-    return False
 
 
 @dataclass
@@ -121,7 +103,7 @@ def open_sinks(app_id: str, recording_id: str, *, rrd: Path | None = None, spawn
         if serve:
             out.procs.append(proc)  # a window is the user's to close
         host = bind if serve else "127.0.0.1"
-        if not _wait_port(host, g, proc, 20.0):
+        if not wait_for_port(host, g, 20.0, alive=lambda: proc.poll() is None):
             out.stop_processes()
             if proc.poll() is None:
                 proc.kill()
