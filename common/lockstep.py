@@ -70,12 +70,22 @@ class Participant:
         The service's bus; its service name is the participant name.
     on_tick : callable
         ``on_tick(tick)`` computes step ``tick.step`` (it may publish on the bus).
+    prepare : callable, optional
+        ``prepare(t)`` computes and publishes the step at time ``t`` if its inputs are
+        already in (waiting a moment at most) and returns True, else False. With it, step
+        k+1 is worked ahead once done k is reported (see :meth:`_work_ahead`).
+    ahead_timeout : float
+        How long to try working ahead before waiting for the tick instead, s.
     """
 
-    def __init__(self, bus: Bus, on_tick: Callable[[Tick], None]) -> None:
+    def __init__(self, bus: Bus, on_tick: Callable[[Tick], None],
+                 prepare: Callable[[float], bool] | None = None, ahead_timeout: float = 1.0) -> None:
         self.bus = bus
         self.on_tick = on_tick
+        self.prepare = prepare
+        self.ahead_timeout = ahead_timeout
         self.last_step = -1
+        self._ahead_t: float | None = None
         self._ticks = bus.subscribe_queue(keys.tick(bus.run), Tick)
         self._done = bus.publisher(keys.done(bus.run, bus.service), StepDone)
 
@@ -94,10 +104,27 @@ class Participant:
                 self._report(tick)
             return True
         self.bus.sim_time = tick.t
-        self.on_tick(tick)
+        if self._ahead_t != tick.t:  # else this step's output went out before its tick came
+            self.on_tick(tick)
         self.last_step = tick.step
         self._report(tick)
+        self._work_ahead(tick)
         return True
+
+    def _work_ahead(self, tick: Tick) -> None:
+        """With done k reported, compute step k+1 as soon as its inputs are in, without
+        waiting for tick k+1: the output depends only on the inputs' stamps, so the run stays
+        deterministic, and the next service in the chain has it when the tick comes. Gives
+        up when a tick arrives or after ``ahead_timeout`` s (the tick path then does it)."""
+        self._ahead_t = None
+        if self.prepare is None:
+            return
+        t_next = (tick.step + 1) * tick.dt  # the clock's own formula: equal to tick k+1's t
+        deadline = time.monotonic() + self.ahead_timeout
+        while self._ticks.qsize() == 0 and time.monotonic() < deadline:
+            if self.prepare(t_next):
+                self._ahead_t = t_next
+                return
 
     def serve(self, stop: threading.Event, poll: float = 0.2) -> None:
         """Serve ticks until ``stop`` is set."""
@@ -153,12 +180,12 @@ class StampedInbox:
 
 
 def serve_mode(bus: Bus, mode: str, on_tick: Callable[[Tick], None], realtime: Callable[[], None],
-               stop: threading.Event) -> None:
+               stop: threading.Event, prepare: Callable[[float], bool] | None = None) -> None:
     """A service's main loop: in ``lockstep`` answer every Tick with ``on_tick`` and report
     done; in ``realtime`` run ``realtime()`` until it returns. Announces the service first
-    (after its subscriptions exist)."""
+    (after its subscriptions exist). ``prepare``: see :class:`Participant`."""
     if mode == "lockstep":
-        part = Participant(bus, on_tick)
+        part = Participant(bus, on_tick, prepare)
         bus.announce()
         part.serve(stop)
     else:

@@ -98,7 +98,7 @@ class Observer:
             self.tracks[msg.vessel_id].states[msg.stamp] = msg
 
 
-def _end_time(obs: Observer, auto: list[str], outcome: str) -> float:
+def _end_time(obs: Observer, auto: list[str], outcome: str, limit: float = math.inf) -> float:
     """Simulation time at which the run ended: mission complete, first contact, or the last state."""
     with obs.lock:
         if outcome == "completed":
@@ -106,11 +106,12 @@ def _end_time(obs: Observer, auto: list[str], outcome: str) -> float:
         hits = [c.stamp for t in obs.tracks.values() for c in t.contacts if c.event == "begin"]
         if outcome == "collision" and hits:
             return min(hits)
-        return max((max(t.states) for t in obs.tracks.values() if t.states), default=0.0)
+        last = max((max(t.states) for t in obs.tracks.values() if t.states), default=0.0)
+        return min(last, limit)  # the dynamics may have sent the state after the last tick
 
 
 def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], outcome: str, wall: float) -> dict:
-    sim = _end_time(obs, auto, outcome)
+    sim = _end_time(obs, auto, outcome, min(fleet.time_limit, opts.max_time or math.inf))
     with obs.lock:
         tracks = {vid: obs.tracks[vid] for vid in obs.tracks}
         out: dict = {"scenario": fleet.scenario, "vessel": ",".join(sorted({v.kind for v in fleet.vessels
@@ -276,7 +277,8 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     outcome, status = "completed", EXIT_OK
                 elif hit:
                     outcome, status = "collision", EXIT_GOAL
-                elif sim >= limit - 1e-9 or (lx.procs.get("clock") and lx.procs["clock"].poll() == 0):
+                elif (opts.mode == "lockstep" and lx.procs["clock"].poll() == 0
+                      or opts.mode != "lockstep" and sim >= limit - 1e-9):  # lockstep: every tick was judged
                     outcome, status = "timeout", EXIT_GOAL
                 now = time.monotonic()
                 if now - last_print > 1.0:

@@ -111,6 +111,17 @@ class AutonomyNode:
         for vid in self.vids:
             self.decide(states[vid], scans[vid], 0.0, tick.t)
 
+    def prepare(self, t: float, stop: threading.Event) -> bool:
+        """Lockstep, worked ahead: the commands of time ``t`` if every state and scan of ``t``
+        is in (the same decisions as on the tick: they depend on the stamped inputs only)."""
+        states = self.states.wait(self.vids, t, stop, timeout=0.02)
+        scans = self.scans.wait(self.vids, t, stop, timeout=0.02) if states is not None else None
+        if states is None or scans is None:
+            return False
+        for vid in self.vids:
+            self.decide(states[vid], scans[vid], 0.0, t)
+        return True
+
     def run_realtime(self, stop: threading.Event, rate: float) -> None:
         period = 1.0 / rate
         next_t = time.monotonic()
@@ -182,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
         node = AutonomyNode(bus, missions, args.lidar_rate, overrides, args.params, args.planner)
         log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)" for vid, m in missions.items()))
         serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop),
-                   lambda: node.run_realtime(stop, args.rate), stop)
+                   lambda: node.run_realtime(stop, args.rate), stop, prepare=lambda t: node.prepare(t, stop))
     finally:
         bus.close()
     return 0

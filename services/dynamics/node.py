@@ -3,9 +3,10 @@
 May touch: the bus (keys ``vessel/<vid>/state`` out, ``vessel/<vid>/cmd`` in, the lockstep
 clock), the vessel models, the parameter files named on the command line.
 
-Lockstep (``--mode lockstep``): on Tick k it publishes state_k of every vessel, waits for
-cmd_k of every vessel it is told to await (a command whose stamp is t_k), applies it over
-[t_k, t_k + dt) and reports StepDone k. Realtime (``--mode realtime``): the vessels are
+Lockstep (``--mode lockstep``): on Tick k it publishes state_k of every vessel (unless it
+went out already at the end of step k-1), waits for cmd_k of every vessel it is told to
+await (a command whose stamp is t_k), applies it over [t_k, t_k + dt), publishes
+state_{k+1} at once (so the others have it when Tick k+1 comes) and reports StepDone k. Realtime (``--mode realtime``): the vessels are
 integrated against the wall clock, states go out at ``--rate``, commands apply when they
 arrive, and a vessel with no command for ``--cmd-timeout`` seconds is put in failsafe
 (propellers stopped, rudder amidships) until commands come again; health says so.
@@ -81,6 +82,7 @@ class DynamicsNode:
         self.cmd_timeout = cmd_timeout
         self.t = 0.0
         self.time_offset = 0.0  # realtime: the stamp this process resumed from
+        self._ahead: tuple[float, dict[str, int]] | None = None  # lockstep: (t, seqs) of the state sent early
         self.commands: queue.Queue = queue.Queue()
         self.last_cmd = {vid: -math.inf for vid in vessels}
         self.failsafe = {vid: False for vid in vessels}
@@ -144,7 +146,10 @@ class DynamicsNode:
         vessel, apply the commands, integrate over the tick. state_k is published again
         while nothing arrives for ``resend`` seconds, so a lost sample cannot stall the run."""
         self.t = tick.t
-        seqs = self.publish()
+        if self._ahead is not None and self._ahead[0] == tick.t:
+            seqs = self._ahead[1]  # state_k went out as soon as step k-1 was integrated
+        else:
+            seqs = self.publish()
         pending = set(self.await_cmd)
         last = time.monotonic()
         while pending and not stop.is_set():
@@ -167,6 +172,11 @@ class DynamicsNode:
                 break
         for vessel in self.vessels.values():
             vessel.step(tick.dt)
+        # state_{k+1} now, not at tick k+1: the LiDAR, the world and the autonomy have it when
+        # the tick comes, one message hop fewer per step. The stamp is the clock's own
+        # formula (step * dt), so it equals tick k+1's t exactly.
+        self.t = (tick.step + 1) * tick.dt
+        self._ahead = (self.t, self.publish())
 
     def _take(self, cmd: ActuatorCommand, t: float) -> bool:
         """Apply a lockstep command unless it answers an earlier or a later step."""

@@ -74,6 +74,14 @@ class LidarNode:
         if states is not None:
             self.scan_all(states)
 
+    def prepare(self, t: float, stop: threading.Event) -> bool:
+        """Lockstep, worked ahead: the scans of time ``t`` if every state of ``t`` is in."""
+        states = self.inbox.wait(list(self.vessels), t, stop, timeout=0.02)
+        if states is None:
+            return False
+        self.scan_all(states)
+        return True
+
     def run_realtime(self, stop: threading.Event) -> None:
         next_due = {vid: time.monotonic() for vid in self.vessels}
         while not stop.is_set():
@@ -120,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
         node = LidarNode(bus, geometry, fleet)
         log.info("%d vessels, %d primitives in %d x %d cells of %.1f m", len(node.vessels),
                  len(node.grid.segments) + len(node.grid.circles), node.grid.nx, node.grid.ny, node.grid.cell)
-        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop), lambda: node.run_realtime(stop), stop)
+        serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop), lambda: node.run_realtime(stop), stop,
+                   prepare=lambda t: node.prepare(t, stop))
     finally:
         bus.close()
     return 0
