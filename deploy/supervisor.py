@@ -128,8 +128,15 @@ def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], out
                            if g.mode in ("goal", "avoid", "hold")]
             pts = [t.states[k] for k in sorted(t.states) if k <= sim]
             length += sum(math.dist((a.x, a.y), (b.x, b.y)) for a, b in zip(pts, pts[1:]))
+        events = set()  # a vessel-vessel contact is reported by both hulls: count it once
         for t in tracks.values():
-            contacts += sum(c.event == "begin" and c.stamp <= sim for c in t.contacts)
+            for c in t.contacts:
+                if c.event == "begin" and c.stamp <= sim:
+                    pair = frozenset((c.vessel_id, c.other_id)) if c.other_kind == "vessel" else (c.vessel_id,
+                                                                                              c.other_id)
+                    events.add((pair, c.stamp))
+        contacts = len(events)
+        for t in tracks.values():
             values = [c.min_clearance for c in t.clearance if c.stamp <= sim]
             if values:
                 min_c = min(min_c, min(values))

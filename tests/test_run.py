@@ -75,6 +75,36 @@ goal = [30, 30]
     assert s["outcome"] == "collision" and s["contacts"] == 1 and s["min_clearance_m"] == 0.0
 
 
+def test_two_vessels_that_meet_are_one_collision_not_two(tmp_path):
+    f = tmp_path / "meet.toml"
+    f.write_text("""
+name = "meet"
+time_limit = 30
+[[vessels]]
+id = "east"
+kind = "otter"
+start = [0, -2.5]
+heading_deg = 90
+speed = 2.0
+autonomous = false
+[vessels.mission]
+goal = [30, 30]
+[[vessels]]
+id = "west"
+kind = "otter"
+start = [0, 2.5]
+heading_deg = 270
+speed = 2.0
+autonomous = false
+[vessels.mission]
+goal = [30, -30]
+""")
+    p = shipsim_run(tmp_path, str(f), "--no-rrd", "--run-id", "m1")
+    assert p.returncode == 1, p.stderr
+    s = json.loads((tmp_path / "m1" / "summary.json").read_text())
+    assert s["outcome"] == "collision" and s["contacts"] == 1  # one event, seen from both hulls
+
+
 def test_time_limit_is_a_timeout(tmp_path):
     p = shipsim_run(tmp_path, "scenario2", "--max-time", "5", "--run-id", "t1")
     assert p.returncode == 1, p.stderr
