@@ -10,6 +10,7 @@ SIGTERM into a :class:`threading.Event` that its main loop watches, then closes 
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import sys
 import threading
@@ -49,8 +50,14 @@ def open_bus(service: str, run: str, args):
         raise SystemExit(EXIT_USAGE) from None
 
 
+#: Set by a launcher in its children's environment: the pid they must not outlive.
+PARENT_ENV = "SHIPSIM_PARENT_PID"
+
+
 def stop_event() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (call from the main thread)."""
+    """An event set by SIGINT or SIGTERM (call from the main thread), and, for a process
+    started by a shipsim launcher (``SHIPSIM_PARENT_PID`` set), when that launcher is gone:
+    a supervisor killed with SIGKILL cannot stop its services, so they stop themselves."""
     stop = threading.Event()
 
     def handler(signum, frame):
@@ -58,4 +65,12 @@ def stop_event() -> threading.Event:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+    parent = os.environ.get(PARENT_ENV, "")
+    if parent.isdigit():
+        def watch(pid: int = int(parent)) -> None:
+            while not stop.wait(0.5):
+                if os.getppid() != pid:  # re-parented: the launcher died
+                    logging.getLogger("shipsim").warning("launcher (pid %d) gone: stopping", pid)
+                    stop.set()
+        threading.Thread(target=watch, name="parent-watch", daemon=True).start()
     return stop

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from shipsim.common.ports import free_port, wait_for_port  # noqa: F401  (re-exported for deploy)
+from shipsim.common.service import PARENT_ENV
 
 
 @dataclass
@@ -156,7 +157,8 @@ class Launcher:
     def _spawn(self, spec: ProcessSpec) -> subprocess.Popen:
         log = open(self.log_dir / f"{spec.name}.log", "ab")
         self._logs.append(log)
-        env = {**os.environ, **spec.env, "PYTHONUNBUFFERED": "1"}
+        env = {**os.environ, **spec.env, "PYTHONUNBUFFERED": "1",
+               PARENT_ENV: str(os.getpid())}  # a service outlives no launcher, even one killed -9
         proc = subprocess.Popen(spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 env=env, start_new_session=True)
         self.procs[spec.name] = proc

@@ -237,3 +237,29 @@ def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):
     assert len(scans) > 20 and all(s.ranges.dtype.str == "<f4" for s in scans)
     assert any(np.isfinite(s.ranges).any() for s in scans)  # it sees its buoy
     assert guidance and guidance[-1].mode in ("goal", "avoid")  # the autonomy steers by it: not stale
+
+
+def test_a_supervisor_killed_with_sigkill_leaves_no_service_running(tmp_path):
+    import os
+    import signal
+    import time
+
+    from conftest import wait_until
+
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--no-rrd",
+                          "--out", str(tmp_path), "--run-id", "k9"], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+    services = tmp_path / "k9" / "services.json"
+    try:
+        assert wait_until(lambda: services.exists() and "autonomy" in services.read_text(), 60.0)
+        time.sleep(2.0)
+        pids = [r["pid"] for r in json.loads(services.read_text()).values()]
+        os.kill(p.pid, signal.SIGKILL)  # no chance to stop anything
+        p.wait(timeout=10)
+        assert wait_until(lambda: not [pid for pid in pids if pid_alive(pid)], 15.0), "services outlived it"
+    finally:
+        for pid in json.loads(services.read_text()).values() if services.exists() else []:
+            try:
+                os.killpg(pid["pid"], signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
