@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import threading
+from pathlib import Path
 
 #: Exit status of a service or run: infrastructure failure (design: lockstep timeout,
 #: a service died for good).
@@ -65,12 +66,23 @@ def stop_event() -> threading.Event:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
-    parent = os.environ.get(PARENT_ENV, "")
-    if parent.isdigit():
-        def watch(pid: int = int(parent)) -> None:
+    if os.environ.get(PARENT_ENV, "").isdigit():
+        def watch(pid: int = os.getppid()) -> None:  # the real parent (a wrapper's child too)
             while not stop.wait(0.5):
-                if os.getppid() != pid:  # re-parented: the launcher died
-                    logging.getLogger("shipsim").warning("launcher (pid %d) gone: stopping", pid)
+                if os.getppid() != pid:  # re-parented: the process that started it died
+                    logging.getLogger("shipsim").warning("parent (pid %d) gone: stopping", pid)
                     stop.set()
         threading.Thread(target=watch, name="parent-watch", daemon=True).start()
     return stop
+
+
+def unused_path(path: Path) -> Path:
+    """``path`` if nothing is there, else ``<stem>.1<suffix>``, ``<stem>.2<suffix>``, ...: a
+    restarted writer (recorder, viewer) must never truncate what the first one wrote."""
+    path = Path(path)
+    n = 0
+    candidate = path
+    while candidate.exists() and candidate.stat().st_size > 0:
+        n += 1
+        candidate = path.with_name(f"{path.stem}.{n}{path.suffix}")
+    return candidate

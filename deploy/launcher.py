@@ -66,6 +66,9 @@ def launch_router(launcher: "Launcher", run: str, listen: str, name: str = "rout
         time.sleep(0.02)
     ok = ready.exists() and proc.poll() is None
     ready.unlink(missing_ok=True)
+    if not ok and proc.poll() is None:  # too slow: it must not linger beside the next attempt
+        _signal_group(proc, signal.SIGKILL)
+        proc.wait()
     return ok
 
 

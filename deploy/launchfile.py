@@ -96,7 +96,7 @@ class ServiceSpec(_Strict):
     host: str = "local"
     """Where it runs: ``local`` (started here) or another host's name (started there, awaited here)."""
     restart: bool = True
-    """Restart it when it crashes (local services)."""
+    """Restart it when it crashes (local services); false: its crash stops the stack (exit 3)."""
 
     @model_validator(mode="after")
     def _one_kind(self):
@@ -106,6 +106,8 @@ class ServiceSpec(_Strict):
             raise ValueError("a `command` entry needs a `name`")
         if self.vessels and self.service != "autonomy":
             raise ValueError("`vessels` is for an autonomy entry")
+        if self.service == "clock" and self.name:
+            raise ValueError("the clock has no `name`: it is always `clock`")
         if self.service == "autonomy" and not self.vessels:
             raise ValueError("an autonomy entry names the vessels it pilots: vessels = [\"own\"]")
         return self

@@ -102,7 +102,8 @@ def _end_time(obs: Observer, auto: list[str], outcome: str, limit: float = math.
     """Simulation time at which the run ended: mission complete, first contact, or the last state."""
     with obs.lock:
         if outcome == "completed":
-            return max(next(g.stamp for g in obs.tracks[v].guidance if g.mode == "complete") for v in auto)
+            return min(limit, max(next(g.stamp for g in obs.tracks[v].guidance if g.mode == "complete")
+                                  for v in auto))
         hits = [c.stamp for t in obs.tracks.values() for c in t.contacts if c.event == "begin"]
         if outcome == "collision" and hits:
             return min(hits)
@@ -182,7 +183,8 @@ def _stop_viewer(lx: Launcher, opts: RunOptions, url: str | None, say) -> None:
 def run(opts: RunOptions, waypoints_total: int) -> int:
     """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
     run_dir = opts.out / opts.run_id
-    (run_dir / "clock.json").unlink(missing_ok=True)  # never read a previous run's
+    for old in ("clock.json", "recording.mcap", f"{opts.run_id}.rrd"):  # never read a previous run's
+        (run_dir / old).unlink(missing_ok=True)
     mode = ["--mode", opts.mode]
     stop = threading.Event()
     say = (lambda *a: print(*a, file=sys.stderr, flush=True)) if opts.progress else (lambda *a: None)
@@ -272,9 +274,9 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                         outcome, status = "error", EXIT_INFRA
                 if outcome:
                     break
-                with obs.lock:
-                    done = all(obs.tracks[v].guidance and obs.tracks[v].guidance[-1].mode == "complete"
-                               for v in auto) if auto else False
+                with obs.lock:  # (a step worked ahead past the limit is not the run's)
+                    done = all(any(g.mode == "complete" and g.stamp <= limit + 1e-9
+                                   for g in obs.tracks[v].guidance[-3:]) for v in auto) if auto else False
                     hit = any(c.event == "begin" for t in obs.tracks.values() for c in t.contacts)
                     sim = max((max(t.states) for t in obs.tracks.values() if t.states), default=0.0)
                     latest = {v: obs.tracks[v].guidance[-1] for v in auto if obs.tracks[v].guidance}

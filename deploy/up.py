@@ -34,7 +34,8 @@ def _router_endpoint(listen: str) -> tuple[str, str, int]:
     host, _, port = rest.rpartition(":")
     host = host.strip("[]")
     here = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
-    return f"{proto}/{here}:{port}", here, int(port)
+    shown = f"[{here}]" if ":" in here else here
+    return f"{proto}/{shown}:{port}", here, int(port)
 
 
 def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text, file=sys.stderr, flush=True),
@@ -63,12 +64,15 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
                                      env={"SHIPSIM_RUN": launch.run, "SHIPSIM_CONNECT": connect}))
             deadline = time.monotonic() + ready_timeout
             while time.monotonic() < deadline and not stop.is_set():
-                with lock:
-                    missing = [s.label for s in local if s.label not in alive]
+                with lock:  # a `command` entry is ready once running: it may have no token
+                    missing = [s.label for s in local if s.label not in alive and s.command is None]
                 dead = [s.label for s in local if lx.procs[s.label].poll() is not None]
                 if not missing or dead:
                     break
                 time.sleep(0.05)
+            if stop.is_set():
+                say("shipsim up: stopped while starting")
+                return EXIT_OK
             if dead or missing:
                 for name in dead or missing:
                     say(f"shipsim up: {name} did not come up (see {run_dir}/logs/{name}.log)")
@@ -82,8 +86,9 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
             keeper = Keeper(lx, policy, ["router"] + [s.label for s in local if s.restart],
                             on_event=lambda text: say(f"shipsim up: {text}"))
             seen = set(alive)
+            fixed = [s.label for s in local if not s.restart]
             while not stop.wait(0.05):
-                failed = keeper.poll()
+                failed = keeper.poll() | {n for n in fixed if lx.procs[n].poll() is not None}
                 if failed:
                     say(f"shipsim up: {', '.join(sorted(failed))} failed for good; stopping the stack")
                     return EXIT_INFRA

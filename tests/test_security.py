@@ -22,7 +22,8 @@ from shipsim.common.zenoh_config import BusConfig
 from shipsim.deploy.launcher import free_port
 
 DEPLOY = Path(__file__).parents[1] / "deploy" / "zenoh"
-USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret"}
+USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret",
+         "lidar": "l-secret"}
 
 
 def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=(), usage=None):
@@ -150,9 +151,32 @@ def test_only_the_autonomy_commands_and_only_the_dynamics_moves_the_vessel(certs
         assert _delivered(autonomy, dynamics, cmd)  # the authorised one can
         assert not _delivered(viewer, autonomy, state)  # nobody but the dynamics publishes a state
         assert _delivered(dynamics, viewer, state)
-        assert _delivered(viewer, autonomy, scan)  # the shared keys stay open to every service
+        assert _delivered(dynamics, viewer, state) and not _delivered(viewer, autonomy, scan)
     finally:
         for s in (autonomy, dynamics, viewer):
+            s.close()
+
+
+def test_nobody_but_its_owner_can_forge_a_scan_a_mission_or_a_served_state(certs, secure_router):
+    lidar, world, viewer, autonomy = (_client(certs, secure_router, u) for u in ("lidar", "world", "viewer",
+                                                                                "autonomy"))
+    try:
+        assert _delivered(lidar, autonomy, keys.scan("sec", "own"))
+        assert not _delivered(viewer, autonomy, keys.scan("sec", "own"))  # a fake obstacle ahead: refused
+
+        def answers(server: zenoh.Session, key: str) -> bool:
+            q = server.declare_queryable(key, lambda query: query.reply(key, b"forged"))
+            try:
+                time.sleep(0.3)
+                return any(r.ok is not None for r in autonomy.get(key, timeout=1.0))
+            finally:
+                q.undeclare()
+        mission = keys.mission("sec", "own")
+        assert not answers(viewer, mission)  # nobody but the world hands out missions
+        assert answers(world, mission)
+        assert not answers(viewer, keys.state("sec", "own"))  # nor the state a restarted dynamics resumes from
+    finally:
+        for s in (lidar, world, viewer, autonomy):
             s.close()
 
 

@@ -266,3 +266,34 @@ def test_a_restarted_dynamics_resumes_from_the_last_state_and_the_failsafe_holds
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode in (0, 1), err  # the run went on to its end
     assert "dynamics restarted" in err
+
+
+def test_a_command_entry_is_ready_when_running_and_one_that_may_not_restart_stops_the_stack(tmp_path):
+    port = free_port()
+    f = tmp_path / "cmd.toml"
+    f.write_text(f"""
+run = "cmd"
+out = "{tmp_path / 'runs'}"
+[router]
+listen = "tcp/127.0.0.1:{port}"
+[[services]]
+command = ["{sys.executable}", "-c", "import time; time.sleep(1.5)"]
+name = "short"
+restart = false
+""")
+    t0 = time.monotonic()
+    p = subprocess.run([sys.executable, "-m", "shipsim", "up", str(f)], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 3, p.stderr
+    assert "local services alive" in p.stderr  # ready without a liveliness token
+    assert "short failed for good" in p.stderr and time.monotonic() - t0 < 30
+
+
+def test_a_restarted_writer_never_truncates_what_the_first_one_wrote(tmp_path):
+    from shipsim.common.service import unused_path
+
+    f = tmp_path / "recording.mcap"
+    assert unused_path(f) == f
+    f.write_bytes(b"first")
+    assert unused_path(f) == tmp_path / "recording.1.mcap"
+    (tmp_path / "recording.1.mcap").write_bytes(b"second")
+    assert unused_path(f) == tmp_path / "recording.2.mcap"

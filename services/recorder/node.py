@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from shipsim.common import keys
-from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
+from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event, unused_path
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from shipsim.common.mcapfile import Recording
@@ -61,8 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     args = p.parse_args(argv)
+    out = unused_path(args.out)  # a restart writes beside what the crashed one left
     try:
-        rec = Recording(args.out)
+        rec = Recording(out)
     except OSError as exc:
         print(f"recorder: cannot write {args.out}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())
         bus.set_details(lambda: {"recorded": rec.count})
         bus.announce()
-        log.info("recording %s to %s", keys.run_all(args.run), args.out)
+        log.info("recording %s to %s", keys.run_all(args.run), out)
         while not stop.is_set():
             if catch_up.is_set():
                 catch_up.clear()

@@ -23,7 +23,7 @@ from shipsim.common import keys
 from shipsim.common.bus import vessel_of_the_key
 from shipsim.common.messages import (Clearance, Contact, Fleet, Guidance, LidarScan, Mission, VesselState,
                                      WorldGeometry)
-from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
+from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event, unused_path
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .scene import Scene
@@ -63,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     stop = stop_event()
     try:
         keys.check_id(args.run, "run id")
-        sinks = open_sinks("shipsim", args.run, rrd=args.rrd, spawn=args.spawn, serve=args.serve, bind=args.bind,
+        rrd = unused_path(args.rrd) if args.rrd else None  # a restart writes beside the first file
+        sinks = open_sinks("shipsim", args.run, rrd=rrd, spawn=args.spawn, serve=args.serve, bind=args.bind,
                            grpc_port=args.grpc_port, web_port=args.web_port)
     except (SinkError, keys.InvalidIdError, OSError) as exc:
         print(f"viewer: {exc}", file=sys.stderr)

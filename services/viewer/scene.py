@@ -177,6 +177,7 @@ class Scene:
 
     def _fleet(self, f: Fleet) -> None:
         self._fleet_seen = True
+        known = len(self.vessels)
         for i, info in enumerate(f.vessels):
             if info.vessel_id in self.vessels:
                 continue
@@ -194,7 +195,8 @@ class Scene:
                 dim = path.endswith(("lidar", "psi_d"))
                 color = tuple(int(c * 0.6) for c in v.color) if dim else v.color
                 self.rec.log(path, rr.SeriesLines(colors=color, names=name), static=True)
-        self.rec.send_blueprint(blueprint(list(self.vessels)))
+        if len(self.vessels) != known:  # a Fleet seen again must not reset the user's layout
+            self.rec.send_blueprint(blueprint(list(self.vessels)))
 
     def _mission(self, m: Mission) -> None:
         v = self.vessels[m.vessel_id]
