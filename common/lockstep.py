@@ -117,7 +117,7 @@ class Participant:
         deterministic, and the next service in the chain has it when the tick comes. Gives
         up when a tick arrives or after ``ahead_timeout`` s (the tick path then does it)."""
         self._ahead_t = None
-        if self.prepare is None:
+        if self.prepare is None or tick.final:  # no step k+1 will come
             return
         t_next = (tick.step + 1) * tick.dt  # the clock's own formula: equal to tick k+1's t
         deadline = time.monotonic() + self.ahead_timeout

@@ -86,6 +86,8 @@ class Tick(Message):
     """Simulation time t_k at the start of the step, s."""
     dt: float = Field(gt=0.0, le=3600.0)
     """Control period: the step covers [t_k, t_k + dt), s."""
+    final: bool = False
+    """The last step of the run: nothing is to be worked ahead for step k+1."""
 
 
 class StepDone(Message):

@@ -63,6 +63,7 @@ class Clock:
         self.start_timeout = start_timeout
         self.resend = resend
         self.step = 0
+        self.last_step: int | None = None  # the final tick's step, when the run has an end
         self._lock = threading.Lock()
         self._alive: set[str] = set()
         self._lost: list[str] = []
@@ -116,7 +117,8 @@ class Clock:
         """Send tick ``self.step`` and wait until all are done; False if stopped."""
         k = self.step
         t = k * self.dt
-        tick = Tick(stamp=t, seq=self._tick.next_seq(), step=k, t=t, dt=self.dt)
+        tick = Tick(stamp=t, seq=self._tick.next_seq(), step=k, t=t, dt=self.dt,
+                    final=self.last_step is not None and k >= self.last_step)
         self.barrier.begin(k)
         self.bus.sim_time = t
         self._tick.put(tick)
@@ -198,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
             if clock.wait_for_participants(stop):
                 log.info("all %d participants alive; ticking", len(args.participant))
                 t0 = time.perf_counter()
+                clock.last_step = None if args.steps is None else args.steps - 1
                 while args.steps is None or clock.step < args.steps:
                     if not clock.run_step(stop):
                         break

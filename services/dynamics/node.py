@@ -6,7 +6,8 @@ clock), the vessel models, the parameter files named on the command line.
 Lockstep (``--mode lockstep``): on Tick k it publishes state_k of every vessel (unless it
 went out already at the end of step k-1), waits for cmd_k of every vessel it is told to
 await (a command whose stamp is t_k), applies it over [t_k, t_k + dt), publishes
-state_{k+1} at once (so the others have it when Tick k+1 comes) and reports StepDone k. Realtime (``--mode realtime``): the vessels are
+state_{k+1} at once (so the others have it when Tick k+1 comes; not after the final tick)
+and reports StepDone k. Realtime (``--mode realtime``): the vessels are
 integrated against the wall clock, states go out at ``--rate``, commands apply when they
 arrive, and a vessel with no command for ``--cmd-timeout`` seconds is put in failsafe
 (propellers stopped, rudder amidships) until commands come again; health says so.
@@ -175,8 +176,9 @@ class DynamicsNode:
         # state_{k+1} now, not at tick k+1: the LiDAR, the world and the autonomy have it when
         # the tick comes, one message hop fewer per step. The stamp is the clock's own
         # formula (step * dt), so it equals tick k+1's t exactly.
-        self.t = (tick.step + 1) * tick.dt
-        self._ahead = (self.t, self.publish())
+        if not tick.final:
+            self.t = (tick.step + 1) * tick.dt
+            self._ahead = (self.t, self.publish())
 
     def _take(self, cmd: ActuatorCommand, t: float) -> bool:
         """Apply a lockstep command unless it answers an earlier or a later step."""
