@@ -44,6 +44,8 @@ class ProcessSpec:
     name: str
     argv: list[str]
     env: dict[str, str] = field(default_factory=dict)
+    grace: float | None = None
+    """Time it gets between SIGTERM and SIGKILL, s (default: the launcher's)."""
 
 
 def python_module(module: str, *args: str) -> list[str]:
@@ -197,17 +199,27 @@ class Launcher:
 
     def stop(self, keep: tuple[str, ...] = (), grace: float | None = None) -> None:
         """SIGTERM every process group (but those in ``keep``), wait up to the grace period
-        (``grace`` or the launcher's), SIGKILL the rest. With nothing kept the logs are closed."""
+        (``grace``, else each process's own, else the launcher's), SIGKILL the rest. With
+        nothing kept the logs are closed."""
         procs = [p for name, p in self.procs.items() if name not in keep]
         for proc in reversed(procs):
             if proc.poll() is None:
                 _signal_group(proc, signal.SIGTERM)
-        deadline = time.monotonic() + (self.grace if grace is None else grace)
-        for proc in procs:
-            try:
-                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
+        t0 = time.monotonic()
+        deadlines = {}
+        for name, proc in self.procs.items():
+            if name not in keep:
+                own = self.specs[name].grace if name in self.specs else None
+                deadlines[name] = t0 + (grace if grace is not None else own if own is not None else self.grace)
+        while deadlines:
+            now = time.monotonic()
+            for name in list(deadlines):
+                proc = self.procs[name]
+                if proc.poll() is not None or now >= deadlines[name]:
+                    if proc.poll() is None:
+                        _signal_group(proc, signal.SIGKILL)  # its grace is over
+                    del deadlines[name]
+            time.sleep(0.02)
         for proc in procs:
             _signal_group(proc, signal.SIGKILL)  # also reaps grandchildren left in the group
             proc.wait()

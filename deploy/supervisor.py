@@ -161,7 +161,8 @@ def _start_viewer(lx: Launcher, opts: RunOptions, run_dir: Path, bus_args: list[
         grpc, web = free_port(), free_port()
         args += ["--serve", "--bind", "127.0.0.1", "--grpc-port", str(grpc), "--web-port", str(web)]
         url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
-    lx.start(ProcessSpec("viewer", python_module("shipsim.services.viewer", *args)))
+    lx.start(ProcessSpec("viewer", python_module("shipsim.services.viewer", *args),
+                         grace=45.0))  # on any stop it may drain its queue (30 s at most) and finish the .rrd
     return url
 
 

@@ -84,3 +84,18 @@ def test_lockstep_check_runs_the_stack_as_processes_and_cleans_up(tmp_path):
     assert len({row["pid"] for row in table.values()}) == 5
     assert not [pid for pid in (row["pid"] for row in table.values()) if pid_alive(pid)]
     assert (tmp_path / "lc1" / "logs" / "clock.log").exists()
+
+
+def test_a_process_given_a_longer_grace_may_finish_before_it_is_killed(tmp_path):
+    code = ("import signal, sys, time\n"
+            "signal.signal(signal.SIGTERM, lambda *a: (time.sleep(1.0), sys.exit(0)))\n"
+            "print('ready', flush=True)\n"
+            "time.sleep(60)\n")
+    with Launcher(tmp_path, grace=0.2) as lx:
+        slow = lx.start(ProcessSpec("slow", [sys.executable, "-c", code], grace=5.0))
+        quick = lx.start(ProcessSpec("quick", [sys.executable, "-c", code]))
+        assert wait_until(lambda: (tmp_path / "logs" / "slow.log").read_text().startswith("ready")
+                          and (tmp_path / "logs" / "quick.log").read_text().startswith("ready"), 30.0)
+        lx.stop()
+    assert slow.returncode == 0  # it finished its work (a viewer finishing its .rrd)
+    assert quick.returncode == -9  # the launcher's own 0.2 s grace: killed
