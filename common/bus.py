@@ -333,11 +333,9 @@ class Bus:
     def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
         """Query ``key`` and return the valid replies (invalid ones are counted as rejected)."""
         out: list[M] = []
-        for reply in self.session.get(key, target=zenoh.QueryTarget.ALL, timeout=timeout):
-            if reply.ok is None:
-                continue
+        for _, payload, _ in self.query_raw(key, timeout):
             try:
-                out.append(codec.decode(reply.ok.payload.to_bytes(), message_type))
+                out.append(codec.decode(payload, message_type))
             except codec.DecodeError as err:
                 self.counters.error(f"reply on {key}: {err.reason}")
         return out

@@ -457,4 +457,7 @@ MESSAGES: tuple[type[Message], ...] = (
     Contact,
     Health,
 )
+#: The messages the world serves (queryable, published once), in the order of
+#: :func:`shipsim.common.keys.served_any`.
+SERVED_MESSAGES: tuple[type[Message], ...] = (WorldGeometry, Fleet, Mission)
 REGISTRY: dict[str, type[Message]] = {m.SCHEMA: m for m in MESSAGES}

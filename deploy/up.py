@@ -28,14 +28,15 @@ from .launchfile import LaunchFile, argv_of
 EXIT_OK, EXIT_INFRA = 0, 3
 
 
-def _router_endpoint(listen: str) -> tuple[str, str, int]:
-    """(endpoint to connect to from here, host, port) for a router listen endpoint."""
+def connect_endpoint(listen: str) -> str:
+    """The endpoint to reach, from this host, a router listening on ``listen`` (every
+    interface: loopback)."""
     proto, _, rest = listen.partition("/")
     host, _, port = rest.rpartition(":")
     host = host.strip("[]")
     here = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
     shown = f"[{here}]" if ":" in here else here
-    return f"{proto}/{shown}:{port}", here, int(port)
+    return f"{proto}/{shown}:{port}"
 
 
 def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text, file=sys.stderr, flush=True),
@@ -44,7 +45,7 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
     run_dir = Path(launch.out) / launch.run
     r = launch.restart
     policy = RestartPolicy(first_delay=r.first_delay_s, factor=r.backoff, max_delay=r.max_delay_s, limit=r.limit)
-    connect = _router_endpoint(launch.router.listen)[0]
+    connect = connect_endpoint(launch.router.listen)
     with Launcher(run_dir, grace=5.0) as lx:
         if not launch_router(lx, launch.run, launch.router.listen, timeout=15.0):
             say(f"shipsim up: the router did not start on {launch.router.listen} (see {run_dir}/logs/router.log)")

@@ -250,7 +250,7 @@ def cmd_up(args: argparse.Namespace) -> int:
 def cmd_status(args: argparse.Namespace) -> int:
     from shipsim.common.keys import InvalidIdError, check_id
     from shipsim.deploy import status
-    from shipsim.deploy.up import _router_endpoint
+    from shipsim.deploy.up import connect_endpoint
 
     run, connect = args.run, args.connect
     if args.launch:
@@ -258,7 +258,7 @@ def cmd_status(args: argparse.Namespace) -> int:
         if launch is None:
             return EXIT_USAGE
         run = run or launch.run
-        connect = connect or _router_endpoint(launch.router.listen)[0]
+        connect = connect or connect_endpoint(launch.router.listen)
     try:
         if run:
             check_id(run, "run id")

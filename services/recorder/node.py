@@ -36,9 +36,9 @@ class ServedOnce:
     that comes both as a publication and as a query reply is written once."""
 
     def __init__(self, run: str):
-        geometry, fleet, _ = keys.served_any(run)
+        geometry, fleet, missions = keys.served_any(run)
         self._exact = {geometry, fleet}
-        self._mission_prefix = keys.mission(run, "x")[:-1]
+        self._mission_prefix = missions.removesuffix("*")
         self._seen: set[tuple[str, bytes]] = set()
 
     def is_new(self, key: str, payload: bytes) -> bool:

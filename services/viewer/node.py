@@ -21,8 +21,7 @@ from pathlib import Path
 
 from shipsim.common import keys
 from shipsim.common.bus import vessel_of_the_key
-from shipsim.common.messages import (Clearance, Contact, Fleet, Guidance, LidarScan, Mission, VesselState,
-                                     WorldGeometry)
+from shipsim.common.messages import SERVED_MESSAGES, Clearance, Contact, Guidance, LidarScan, VesselState
 from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event, unused_path
 from shipsim.common.zenoh_config import add_bus_arguments
 
@@ -32,7 +31,6 @@ from .sinks import SinkError, open_sinks
 SERVICE = "viewer"
 #: Vessel topics the view draws, with their message types (ticks, done and health are left out).
 TOPICS = {"state": VesselState, "scan": LidarScan, "guidance": Guidance, "clearance": Clearance, "contact": Contact}
-SERVED = (WorldGeometry, Fleet, Mission)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -84,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         put = lambda key, msg: inbox.put(msg)  # noqa: E731  (a Zenoh callback: store only)
         for topic, message_type in TOPICS.items():  # the right type on each key, of the key's vessel
             bus.subscribe(keys.any_vessel(args.run, topic), message_type, put, check=vessel_of_the_key)
-        for key, message_type in zip(keys.served_any(args.run), SERVED):
+        for key, message_type in zip(keys.served_any(args.run), SERVED_MESSAGES):
             bus.subscribe(key, message_type, put)
         bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())
         bus.set_details(lambda: {"logged": scene.logged, "queued": inbox.qsize(), "vessels": len(scene.vessels)})
@@ -92,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         while not stop.is_set():
             if catch_up.is_set():
                 catch_up.clear()
-                for key, message_type in zip(keys.served_any(args.run), SERVED):
+                for key, message_type in zip(keys.served_any(args.run), SERVED_MESSAGES):
                     for msg in bus.query(key, message_type, timeout=1.0):
                         inbox.put(msg)
             try:

@@ -18,10 +18,9 @@ from pathlib import Path
 
 from shipsim.common import codec
 from shipsim.common.mcapfile import read
-from shipsim.common.messages import Fleet, Mission, WorldGeometry
+from shipsim.common.messages import SERVED_MESSAGES
 
 EXIT_USAGE = 2
-SERVED = (WorldGeometry, Fleet, Mission)
 
 
 def recorded_messages(recording: Path) -> list:
@@ -32,7 +31,7 @@ def recorded_messages(recording: Path) -> list:
             msgs.append(codec.decode(m.data))
         except codec.DecodeError:
             continue
-    return [m for m in msgs if isinstance(m, SERVED)] + [m for m in msgs if not isinstance(m, SERVED)]
+    return [m for m in msgs if isinstance(m, SERVED_MESSAGES)] + [m for m in msgs if not isinstance(m, SERVED_MESSAGES)]
 
 
 def draw_recording(scene, recording: Path) -> int:
