@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -77,6 +79,12 @@ def pid_alive(pid: int) -> bool:
         return False
 
 
+def orphans(run_dir: Path) -> list[str]:
+    """The processes of a run's services.json still alive."""
+    table = json.loads((run_dir / "services.json").read_text())
+    return [name for name, row in table.items() if pid_alive(row["pid"])]
+
+
 def wait_until(predicate, timeout: float, interval: float = 0.02) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -84,3 +92,22 @@ def wait_until(predicate, timeout: float, interval: float = 0.02) -> bool:
             return True
         time.sleep(interval)
     return predicate()
+
+
+@contextlib.contextmanager
+def lockstep_stack(tmp_path: Path, run_id: str, *args: str, scenario: str = "scenario2"):
+    """``shipsim run SCENARIO`` in lockstep, yielded once its clock ticks (and a second
+    more) as ``(process, pid_of)``, ``pid_of(name)`` reading services.json; the run is
+    killed at exit if it still runs."""
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", scenario, *args, "--out", str(tmp_path),
+                          "--run-id", run_id], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    clock_log = tmp_path / run_id / "logs" / "clock.log"
+    services = tmp_path / run_id / "services.json"
+    try:
+        assert wait_until(lambda: clock_log.exists() and "ticking" in clock_log.read_text(), 60.0), "no tick"
+        time.sleep(1.0)  # well into the run
+        yield p, lambda name: json.loads(services.read_text())[name]["pid"]
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import pid_alive
+from conftest import lockstep_stack, orphans, pid_alive
 
 pytestmark = pytest.mark.integration
 
@@ -132,50 +132,26 @@ def test_realtime_run_is_paced_by_the_wall_clock(tmp_path):
 def test_sigint_stops_the_whole_stack_cleanly(tmp_path):
     import os
     import signal
-    import time
 
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario2", "--out", str(tmp_path), "--run-id",
-                          "int"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    services = tmp_path / "int" / "services.json"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (services.exists() and "clock" in services.read_text()):
-        time.sleep(0.1)
-    time.sleep(2.0)
-    os.kill(p.pid, signal.SIGINT)
-    try:
+    with lockstep_stack(tmp_path, "int") as (p, _):
+        os.kill(p.pid, signal.SIGINT)
         _, err = p.communicate(timeout=30)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 130 and "interrupted" in err
-    table = json.loads(services.read_text())
-    assert not [n for n, r in table.items() if pid_alive(r["pid"])], "no orphan"
+    assert not orphans(tmp_path / "int"), "no orphan"
 
 
 @pytest.mark.parametrize("victim", ["lidar", "autonomy"])
 def test_a_service_killed_in_lockstep_ends_the_run_with_exit_3_naming_it(tmp_path, victim):
     import os
     import signal
-    import time
 
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario2", "--no-rrd", "--out", str(tmp_path),
-                          "--run-id", "kill"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
-    services = tmp_path / "kill" / "services.json"
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (services.exists() and "clock" in services.read_text()):
-            time.sleep(0.1)
-        time.sleep(1.0)
-        os.kill(json.loads(services.read_text())[victim]["pid"], signal.SIGKILL)
+    with lockstep_stack(tmp_path, "kill", "--no-rrd") as (p, pid_of):
+        os.kill(pid_of(victim), signal.SIGKILL)
         _, err = p.communicate(timeout=60)
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 3, err
     assert f"{victim} exited with status -9" in err
     assert json.loads((tmp_path / "kill" / "summary.json").read_text())["outcome"] == "error"
-    assert not [n for n, r in json.loads(services.read_text()).items() if pid_alive(r["pid"])], "no orphan"
+    assert not orphans(tmp_path / "kill"), "no orphan"
 
 
 def test_run_serve_shows_the_live_view_on_loopback_and_keeps_it_until_ctrl_c(tmp_path):
@@ -203,8 +179,7 @@ def test_run_serve_shows_the_live_view_on_loopback_and_keeps_it_until_ctrl_c(tmp
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 1, err  # the run's own outcome (a timeout by --max-time), not 130
     assert (tmp_path / "srv" / "srv.rrd").stat().st_size > 0
-    assert not [n for n, r in json.loads((tmp_path / "srv" / "services.json").read_text()).items()
-                if pid_alive(r["pid"])], "no orphan"
+    assert not orphans(tmp_path / "srv"), "no orphan"
 
 
 def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):
