@@ -29,3 +29,9 @@ def wait_for_port(host: str, port: int, timeout: float, alive=lambda: True) -> b
         except OSError:
             time.sleep(0.02)
     return False
+
+
+def web_viewer_url(host: str, web_port: int, grpc_port: int) -> str:
+    """The address of a Rerun web viewer on ``host:web_port`` that shows the gRPC stream
+    served on ``host:grpc_port``."""
+    return f"http://{host}:{web_port}/?url=rerun%2Bhttp%3A%2F%2F{host}%3A{grpc_port}%2Fproxy"

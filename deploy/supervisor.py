@@ -27,6 +27,7 @@ from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.geometry import wrap_angle
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, VesselState
+from shipsim.common.ports import web_viewer_url
 from shipsim.common.zenoh_config import BusConfig
 
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port, python_module, start_router
@@ -160,7 +161,7 @@ def _start_viewer(lx: Launcher, opts: RunOptions, run_dir: Path, bus_args: list[
     if opts.serve:
         grpc, web = free_port(), free_port()
         args += ["--serve", "--bind", "127.0.0.1", "--grpc-port", str(grpc), "--web-port", str(web)]
-        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+        url = web_viewer_url("127.0.0.1", web, grpc)
     lx.start(ProcessSpec("viewer", python_module("shipsim.services.viewer", *args),
                          grace=45.0))  # on any stop it may drain its queue (30 s at most) and finish the .rrd
     return url

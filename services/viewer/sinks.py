@@ -19,7 +19,7 @@ from pathlib import Path
 
 import rerun as rr
 
-from shipsim.common.ports import free_port, wait_for_port
+from shipsim.common.ports import free_port, wait_for_port, web_viewer_url
 
 
 class SinkError(RuntimeError):
@@ -110,7 +110,7 @@ def open_sinks(app_id: str, recording_id: str, *, rrd: Path | None = None, spawn
             raise SinkError(f"the Rerun {'server' if serve else 'viewer'} did not come up on {host}:{g}")
         sinks.append(rr.sinks.GrpcSink(f"rerun+http://{host}:{g}/proxy"))
         if serve:
-            out.url = f"http://{host}:{w}/?url=rerun%2Bhttp%3A%2F%2F{host}%3A{g}%2Fproxy"
+            out.url = web_viewer_url(host, w, g)
     if sinks:
         stream.set_sinks(*sinks)
     return out
