@@ -8,6 +8,13 @@ the clock sends k+1 only when every participant named on its command line is don
 A participant that misses a step within the step timeout, or whose liveliness token
 vanishes, ends the run with an error naming it.
 
+Windows: a tick may grant steps k .. ``through`` at once. Each participant then goes from
+step to step as its stamped inputs come (the causal order within a step is the same as with
+one tick per step, so every output is byte for byte the same) and reports StepDone once, for
+``through``. That saves a tick and a StepDone per participant per step: the clock still
+bounds how far anyone runs ahead, and a hung participant is still named (the timeout then
+covers the window).
+
 Duplicates are harmless by construction: the clock re-sends tick k while it waits (so a
 tick sent before a subscriber was matched is not lost), and a participant that sees a tick
 it already finished only re-publishes its StepDone.
@@ -22,6 +29,14 @@ from collections.abc import Callable, Iterable
 from . import keys
 from .bus import Bus
 from .messages import StepDone, Tick
+
+
+#: Most steps one tick may grant. A participant off the chain (the world) may lag a window
+#: behind the dynamics, so a :class:`StampedInbox` keeps more stamps than this.
+MAX_WINDOW = 50
+#: Steps per tick of ``shipsim run``: one tick and one StepDone per participant per simulated
+#: second at 10 Hz (benchmarks/bench_stack.py measures a window of 1 beside it).
+DEFAULT_WINDOW = 10
 
 
 class StepBarrier:
@@ -90,26 +105,39 @@ class Participant:
         self._done = bus.publisher(keys.done(bus.run, bus.service), StepDone)
 
     def _report(self, tick: Tick) -> None:
-        self._done.put(StepDone(stamp=tick.t, seq=self._done.next_seq(), service=self.bus.service,
-                                step=tick.step))
+        self._done.put(StepDone(stamp=tick.last * tick.dt if tick.through is not None else tick.t,
+                                seq=self._done.next_seq(), service=self.bus.service, step=tick.last))
 
-    def serve_one(self, timeout: float) -> bool:
-        """Handle at most one tick; False if none arrived within ``timeout`` seconds."""
+    def serve_one(self, timeout: float, stop: threading.Event | None = None) -> bool:
+        """Handle at most one tick (all steps of its window, unless ``stop`` is set on the
+        way); False if none arrived within ``timeout`` seconds."""
         item = self._ticks.get(timeout)
         if item is None:
             return False
         tick = item[1]
-        if tick.step <= self.last_step:  # a re-sent tick: say again that it is done
-            if tick.step == self.last_step:
+        if tick.last <= self.last_step:  # a re-sent tick: say again that it is done
+            if tick.last == self.last_step:
                 self._report(tick)
             return True
-        self.bus.sim_time = tick.t
-        if self._ahead_t != tick.t:  # else this step's output went out before its tick came
-            self.on_tick(tick)
-        self.last_step = tick.step
+        for step in range(max(tick.step, self.last_step + 1), tick.last + 1):
+            if stop is not None and stop.is_set():
+                return True  # the run is over: no StepDone for a window not done
+            sub = tick if tick.through is None else self._step_of(tick, step)
+            self.bus.sim_time = sub.t
+            if self._ahead_t != sub.t:  # else this step's output went out before its tick came
+                self.on_tick(sub)
+            self._ahead_t = None
+            self.last_step = step
         self._report(tick)
         self._work_ahead(tick)
         return True
+
+    @staticmethod
+    def _step_of(tick: Tick, step: int) -> Tick:
+        """Step ``step`` of the window ``tick`` as a single-step tick (t by the clock's own
+        formula, step * dt, so stamps equal those of single-step ticks exactly)."""
+        return Tick(stamp=step * tick.dt, seq=tick.seq, step=step, t=step * tick.dt, dt=tick.dt,
+                    final=tick.final and step == tick.last)
 
     def _work_ahead(self, tick: Tick) -> None:
         """With done k reported, compute step k+1 as soon as its inputs are in, without
@@ -119,7 +147,7 @@ class Participant:
         self._ahead_t = None
         if self.prepare is None or tick.final:  # no step k+1 will come
             return
-        t_next = (tick.step + 1) * tick.dt  # the clock's own formula: equal to tick k+1's t
+        t_next = (tick.last + 1) * tick.dt  # the clock's own formula: equal to tick k+1's t
         deadline = time.monotonic() + self.ahead_timeout
         while self._ticks.qsize() == 0 and time.monotonic() < deadline:
             if self.prepare(t_next):
@@ -127,9 +155,18 @@ class Participant:
                 return
 
     def serve(self, stop: threading.Event, poll: float = 0.2) -> None:
-        """Serve ticks until ``stop`` is set."""
+        """Serve ticks until ``stop`` is set; then log the CPU time it took per step (this
+        thread's, and the whole process's with its Zenoh threads) from the first step on."""
+        start = None
         while not stop.is_set():
-            self.serve_one(poll)
+            self.serve_one(poll, stop)
+            if start is None and self.last_step >= 0:  # start-up (imports, compiling) excluded
+                start = (self.last_step, time.thread_time(), time.process_time(), time.monotonic())
+        if start is not None and self.last_step > start[0]:
+            n = self.last_step - start[0]
+            self.bus.log.info("%d steps: CPU %.0f us per step in the main thread, %.0f us in the process; "
+                              "wall %.0f us per step", n, 1e6 * (time.thread_time() - start[1]) / n,
+                              1e6 * (time.process_time() - start[2]) / n, 1e6 * (time.monotonic() - start[3]) / n)
 
 
 class StampedInbox:
@@ -145,7 +182,7 @@ class StampedInbox:
         Stamps kept per vessel (older ones are dropped).
     """
 
-    def __init__(self, keep: int = 4) -> None:
+    def __init__(self, keep: int = MAX_WINDOW + 4) -> None:
         self.keep = keep
         self._cond = threading.Condition()
         self._by_vessel: dict[str, dict[float, object]] = {}

@@ -17,7 +17,7 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
 from .arrays import ndarray_field
 from .keys import ID_PATTERN
@@ -77,7 +77,8 @@ class Message(_Strict):
 
 
 class Tick(Message):
-    """Lockstep clock tick k: participants compute step k, then report StepDone."""
+    """Lockstep clock tick k: participants compute steps k .. ``through``, then report
+    StepDone for ``through`` (a window of several steps costs one tick and one done each)."""
 
     SCHEMA: ClassVar[str] = "shipsim.Tick/1"
     step: Count
@@ -87,7 +88,21 @@ class Tick(Message):
     dt: float = Field(gt=0.0, le=3600.0)
     """Control period: the step covers [t_k, t_k + dt), s."""
     final: bool = False
-    """The last step of the run: nothing is to be worked ahead for step k+1."""
+    """The window ends with the last step of the run: nothing is to be worked ahead after it."""
+    through: Count | None = None
+    """Last step of the window this tick grants (None: step k alone). Within it every
+    participant goes from step to step on its inputs alone (their stamps), without ticks."""
+
+    @model_validator(mode="after")
+    def _window(self) -> Tick:
+        if self.through is not None and self.through < self.step:
+            raise ValueError(f"through = {self.through} precedes step = {self.step}")
+        return self
+
+    @property
+    def last(self) -> int:
+        """The window's last step (``through``, or ``step`` for a single-step tick)."""
+        return self.step if self.through is None else self.through
 
 
 class StepDone(Message):

@@ -26,6 +26,7 @@ from pathlib import Path
 from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.geometry import wrap_angle
+from shipsim.common.lockstep import DEFAULT_WINDOW
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, VesselState
 from shipsim.common.ports import web_viewer_url
 from shipsim.common.zenoh_config import BusConfig
@@ -57,6 +58,8 @@ class RunOptions:
     """Write ``runs/<id>/<id>.rrd``."""
     restart: RestartPolicy = field(default_factory=RestartPolicy)
     """Realtime: how crashed services are restarted."""
+    window: int = DEFAULT_WINDOW
+    """Lockstep: control steps granted per tick (the outputs do not depend on it)."""
 
     @property
     def viewer(self) -> bool:
@@ -250,7 +253,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                 participants = ["world", "dynamics", "lidar"] + (["autonomy"] if auto else [])
                 lx.start(ProcessSpec("clock", python_module(
                     "shipsim.services.clock", "--run", opts.run_id, "--dt", repr(fleet.control_dt), "--steps",
-                    str(steps), "--start-timeout", "90", "--summary", str(run_dir / "clock.json"), *bus_args,
+                    str(steps), "--window", str(opts.window), "--start-timeout", "90", "--summary", str(run_dir / "clock.json"), *bus_args,
                     *sum((["--participant", p] for p in participants), []))))
             outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
             keeper = None

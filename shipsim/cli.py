@@ -164,6 +164,7 @@ def cmd_lockstep_check(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from shipsim.common.keys import InvalidIdError, check_id
+    from shipsim.common.lockstep import DEFAULT_WINDOW, MAX_WINDOW
     from shipsim.deploy.supervisor import RunOptions, run
     from shipsim.services.world import scenario
 
@@ -179,6 +180,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
         print("shipsim run: --seed must be >= 0 and --max-time > 0", file=sys.stderr)
+        return EXIT_USAGE
+    if args.window is None:
+        args.window = DEFAULT_WINDOW
+    if not 1 <= args.window <= MAX_WINDOW:
+        print(f"shipsim run: --window must be 1 .. {MAX_WINDOW} steps", file=sys.stderr)
         return EXIT_USAGE
     if args.view:
         from shipsim.services.viewer.sinks import has_display
@@ -198,7 +204,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario_arg = args.scenario if Path(args.scenario).exists() else sc.path
     opts = RunOptions(scenario=str(scenario_arg), vessel=args.vessel, mode=args.mode, seed=args.seed,
                       out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
-                      router_port=args.router_port, view=args.view, serve=args.serve, rrd=not args.no_rrd)
+                      router_port=args.router_port, view=args.view, serve=args.serve, rrd=not args.no_rrd,
+                      window=args.window)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     try:
@@ -355,6 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="end earlier than the scenario's "
                    "time limit, simulated seconds")
     s.add_argument("--run-id", default=None, help="run id (default: generated)")
+    s.add_argument("--window", type=int, default=None, metavar="STEPS",
+                   help="lockstep: control steps per clock tick, 1 .. 50 (default 10); within a tick the services go "
+                        "from step to step on their inputs alone, so every output is the same for any window")
     s.add_argument("--without", action="append", default=[], choices=("lidar", "autonomy"),
                    help="realtime: leave a service out, to be replaced by an outside publisher of its keys")
     s.add_argument("--router-port", type=int, default=None,

@@ -29,11 +29,18 @@ def test_every_entry_point_has_help_with_the_zenoh_options(module):
 
 @pytest.mark.parametrize("args", [["--bogus"], ["schema"], ["schema", "--out", "x", "--bogus"], ["nope"],
                                   ["lockstep-check", "--steps", "many"], ["lockstep-check", "--steps", "0"],
-                                  ["lockstep-check", "--run", "a/b"]])
+                                  ["lockstep-check", "--run", "a/b"], ["run", "scenario1", "--window", "0"],
+                                  ["run", "scenario1", "--window", "51"], ["run", "scenario1", "--window", "x"]])
 def test_bad_usage_exits_2_without_traceback(args):
     p = shipsim(*args)
     assert p.returncode == 2, p.stderr
     assert "Traceback" not in p.stderr and p.stderr.strip()
+
+
+def test_run_help_states_the_window_limits_the_code_uses():
+    from shipsim.common.lockstep import DEFAULT_WINDOW, MAX_WINDOW
+    help_text = " ".join(shipsim("run", "--help").stdout.split())
+    assert f"1 .. {MAX_WINDOW} (default {DEFAULT_WINDOW})" in help_text
 
 
 def test_keys_command_fills_in_ids():
@@ -62,6 +69,7 @@ def test_clock_rejects_bad_values():
     ["shipsim.services.clock", "--run", "r", "--participant", "a/b"],
     ["shipsim.services.clock", "--run", "r", "--participant", "a", "--dt", "nan"],
     ["shipsim.services.clock", "--run", "r", "--participant", "a", "--step-timeout", "-1"],
+    ["shipsim.services.clock", "--run", "r", "--participant", "a", "--window", "0"],
     ["shipsim.services.clock.echo", "--run", "r*", "--name", "a"],
     ["shipsim.deploy.router", "--listen", "nonsense"],
 ])

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
+import queue
 import signal
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -13,8 +16,8 @@ import pytest
 from conftest import wait_until
 from shipsim.common import keys
 from shipsim.common.bus import Bus
-from shipsim.common.lockstep import StepBarrier
-from shipsim.common.messages import Health
+from shipsim.common.lockstep import Participant, StepBarrier
+from shipsim.common.messages import Health, StepDone, Tick
 from shipsim.common.zenoh_config import BusConfig
 
 
@@ -38,6 +41,92 @@ def test_barrier_needs_participants():
         StepBarrier([])
 
 
+class _FakeBus:
+    """What a Participant uses of a Bus: a tick queue and a done publisher, in memory."""
+
+    def __init__(self):
+        self.run, self.service, self.sim_time = "fake", "p", 0.0
+        self.ticks, self.done = queue.Queue(), []
+        self.log = logging.getLogger("fake")
+
+    def subscribe_queue(self, key, message_type):
+        bus = self
+
+        class Q:
+            def get(self, timeout=None):
+                try:
+                    return ("tick", bus.ticks.get(timeout=timeout))
+                except queue.Empty:
+                    return None
+
+            def qsize(self):
+                return bus.ticks.qsize()
+        return Q()
+
+    def publisher(self, key, message_type):
+        bus = self
+
+        class P:
+            def next_seq(self):
+                return len(bus.done)
+
+            def put(self, msg):
+                bus.done.append(msg)
+        return P()
+
+
+def _tick(step, through=None, final=False, dt=0.1):
+    return Tick(stamp=step * dt, step=step, t=step * dt, dt=dt, through=through, final=final)
+
+
+def test_a_window_tick_runs_every_step_in_order_and_reports_once():
+    bus, seen = _FakeBus(), []
+    part = Participant(bus, lambda tick: seen.append(tick))
+    bus.ticks.put(_tick(0, through=4))
+    assert part.serve_one(1.0)
+    assert [(t.step, t.t, t.final) for t in seen] == [(k, k * 0.1, False) for k in range(5)]
+    assert [(d.step, d.stamp) for d in bus.done] == [(4, 4 * 0.1)]  # one StepDone, for the window's last step
+    bus.ticks.put(_tick(0, through=4))  # the clock re-sends the window while it waits
+    part.serve_one(1.0)
+    assert len(seen) == 5 and [d.step for d in bus.done] == [4, 4]  # done again, nothing computed twice
+    bus.ticks.put(_tick(5, through=7, final=True))
+    part.serve_one(1.0)
+    assert [t.step for t in seen[5:]] == [5, 6, 7] and [t.final for t in seen[5:]] == [False, False, True]
+    assert bus.done[-1].step == 7
+
+
+def test_single_step_ticks_still_work_and_windows_are_validated():
+    bus, seen = _FakeBus(), []
+    part = Participant(bus, lambda tick: seen.append(tick.step))
+    for k in range(3):
+        bus.ticks.put(_tick(k))
+        part.serve_one(1.0)
+    assert seen == [0, 1, 2] and [d.step for d in bus.done] == [0, 1, 2]
+    with pytest.raises(ValueError, match="precedes"):
+        _tick(5, through=4)
+
+
+def test_a_window_stopped_on_the_way_reports_nothing():
+    stop, bus, seen = threading.Event(), _FakeBus(), []
+
+    def on_tick(tick):
+        seen.append(tick.step)
+        if tick.step == 2:
+            stop.set()  # SIGINT in the middle of a window
+    part = Participant(bus, on_tick)
+    bus.ticks.put(_tick(0, through=9))
+    part.serve_one(1.0, stop)
+    assert seen == [0, 1, 2] and bus.done == []  # a window not done is never reported done
+
+
+def test_work_ahead_follows_the_window_end():
+    bus, asked = _FakeBus(), []
+    part = Participant(bus, lambda tick: None, prepare=lambda t: asked.append(round(t, 9)) or True)
+    bus.ticks.put(_tick(0, through=3))
+    part.serve_one(1.0)
+    assert asked == [0.4]  # step 4, the first of the next window, is worked ahead
+
+
 def _echo(run, name, router, *extra):
     return [sys.executable, "-m", "shipsim.services.clock.echo", "--run", run, "--name", name,
             "--connect", router, *extra]
@@ -56,14 +145,17 @@ def _journal(path: Path) -> dict[int, tuple[float, float]]:
 
 
 @pytest.mark.integration
-def test_ticks_advance_only_when_every_participant_is_done(router, procs, tmp_path):
+@pytest.mark.parametrize("window", [1, 7])
+def test_ticks_advance_only_when_every_participant_is_done(router, procs, tmp_path, window):
     names = ["fast", "slow", "medium"]
     work = {"fast": 0, "slow": 15, "medium": 5}
     steps = 40
+    run = f"ls1w{window}"
     for n in names:
-        procs(_echo("ls1", n, router, "--work-ms", str(work[n]), "--journal", str(tmp_path / f"{n}.txt")))
+        procs(_echo(run, n, router, "--work-ms", str(work[n]), "--journal", str(tmp_path / f"{n}.txt")))
     summary = tmp_path / "summary.json"
-    clock = procs(_clock("ls1", router, names, "--steps", str(steps), "--summary", str(summary)), text=True)
+    clock = procs(_clock(run, router, names, "--steps", str(steps), "--window", str(window),
+                         "--summary", str(summary)), text=True)
     clock.wait(timeout=60)
     assert clock.returncode == 0, clock.stderr.read()
     s = json.loads(summary.read_text())
@@ -71,11 +163,25 @@ def test_ticks_advance_only_when_every_participant_is_done(router, procs, tmp_pa
     journals = {n: _journal(tmp_path / f"{n}.txt") for n in names}
     for n in names:
         assert sorted(journals[n]) == list(range(steps)), f"{n} computed every step exactly once"
-    for k in range(steps - 1):
+    for k in range(window - 1, steps - 1, window):  # the last step of each window (40 = 5 x 7 + 5)
         latest_done_k = max(journals[n][k][1] for n in names)
         earliest_recv_next = min(journals[n][k + 1][0] for n in names)
         assert earliest_recv_next > latest_done_k, f"tick {k + 1} went out before every participant finished {k}"
     assert s["wall_time_s"] >= steps * 0.015  # the slow participant paces the run
+
+
+@pytest.mark.integration
+def test_a_participant_that_does_not_know_windows_is_named(router, procs, tmp_path):
+    """An outside participant written for single-step ticks answers a window's first step
+    only: the run ends at once with a hint, instead of a timeout."""
+    with Bus("legacy", "ls5", BusConfig(connect=[router])) as legacy:
+        done = legacy.publisher(keys.done("ls5", "legacy"), StepDone)
+        legacy.subscribe(keys.tick("ls5"), Tick, lambda k, t: done.put(StepDone(stamp=t.t, service="legacy",
+                                                                                 step=t.step)))
+        legacy.announce()
+        clock = procs(_clock("ls5", router, ["legacy"], "--window", "10", "--step-timeout", "30"), text=True)
+        _, err = clock.communicate(timeout=30)
+    assert clock.returncode == 3 and "legacy" in err and "--window 1" in err
 
 
 @pytest.mark.integration

@@ -50,6 +50,22 @@ def test_same_scenario_and_seed_give_the_same_recording_message_by_message(tmp_p
     assert codec.decode(c["world/fleet"][0].data).seed == 99
 
 
+def test_the_lockstep_window_changes_no_output(tmp_path):
+    """A tick per step (--window 1, the design's base protocol) and the default window of
+    several steps per tick give the same messages, byte for byte, on every key but the
+    clock's own."""
+    one = _run(tmp_path, "win-1", "--window", "1")
+    many = _run(tmp_path, "win-10", "--window", "10")
+    data = {t for t in one if not t.startswith("clock/")}
+    assert data == {t for t in many if not t.startswith("clock/")} and "vessel/own/cmd" in data
+    for topic in data:
+        n = min(len(one[topic]), len(many[topic]))
+        assert n > 0 and abs(len(one[topic]) - len(many[topic])) <= 12, topic  # stopped within a window
+        assert [m.data for m in one[topic][:n]] == [m.data for m in many[topic][:n]], topic
+    assert len(one["clock/tick"]) >= 140 and len(many["clock/tick"]) <= 20  # 151 steps: 151 ticks, 16 ticks
+    assert len(many["clock/tick"]) - 1 <= len(many["clock/done/lidar"]) <= len(many["clock/tick"])  # one per tick
+
+
 def test_every_message_is_kept_as_sent_with_its_schema(tmp_path):
     rec = _run(tmp_path, "rec")
     for topic, msgs in rec.items():

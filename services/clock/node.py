@@ -1,5 +1,9 @@
 """The lockstep clock process: ticks k = 0, 1, ... once every participant is done.
 
+With ``--window W`` each tick grants W steps (see :mod:`shipsim.common.lockstep`): same
+outputs, one tick and one StepDone per participant per W steps. ``--step-timeout`` then
+applies to a whole window.
+
 May touch: the bus, the lockstep protocol, argparse, a summary file named on the command line.
 
 Exit status: 0 when the requested steps are done (or on SIGINT/SIGTERM), 3 when a
@@ -19,7 +23,7 @@ from pathlib import Path
 
 from shipsim.common import keys
 from shipsim.common.bus import Bus
-from shipsim.common.lockstep import StepBarrier
+from shipsim.common.lockstep import MAX_WINDOW, StepBarrier
 from shipsim.common.messages import StepDone, Tick
 from shipsim.common.service import EXIT_INFRA, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
@@ -52,16 +56,22 @@ class Clock:
         Longest wait for every participant's liveliness token, s.
     resend : float
         Re-send the current tick after this long without progress, s.
+    window : int
+        Steps granted per tick: participants compute them one after the other on their
+        inputs alone and report once (1: a tick per step). The outputs do not depend on it.
     """
 
     def __init__(self, bus: Bus, participants: list[str], dt: float, *, step_timeout: float = 5.0,
-                 start_timeout: float = 30.0, resend: float = 0.5) -> None:
+                 start_timeout: float = 30.0, resend: float = 0.5, window: int = 1) -> None:
+        if not 1 <= window <= MAX_WINDOW:
+            raise ValueError(f"window must be 1 .. {MAX_WINDOW} steps, got {window}")
         self.bus = bus
         self.barrier = StepBarrier(participants)
         self.dt = dt
         self.step_timeout = step_timeout
         self.start_timeout = start_timeout
         self.resend = resend
+        self.window = window
         self.step = 0
         self.last_step: int | None = None  # the final tick's step, when the run has an end
         self._lock = threading.Lock()
@@ -114,12 +124,15 @@ class Clock:
             time.sleep(0.01)
 
     def run_step(self, stop: threading.Event) -> bool:
-        """Send tick ``self.step`` and wait until all are done; False if stopped."""
+        """Send the tick of steps ``self.step`` .. (window) and wait until all are done with
+        them; False if stopped."""
         k = self.step
         t = k * self.dt
+        last = k + self.window - 1 if self.last_step is None else min(k + self.window - 1, self.last_step)
         tick = Tick(stamp=t, seq=self._tick.next_seq(), step=k, t=t, dt=self.dt,
-                    final=self.last_step is not None and k >= self.last_step)
-        self.barrier.begin(k)
+                    final=self.last_step is not None and last >= self.last_step,
+                    through=last if last > k else None)
+        self.barrier.begin(last)
         self.bus.sim_time = t
         self._tick.put(tick)
         start = last_send = time.monotonic()
@@ -131,7 +144,7 @@ class Clock:
             if now - start > self.step_timeout:
                 missing = self.barrier.missing()
                 raise LockstepFailure(
-                    f"lockstep timeout at step {k} (t = {t:.3f} s): no StepDone from "
+                    f"lockstep timeout at step {k if last == k else f'{k}-{last}'} (t = {t:.3f} s): no StepDone from "
                     f"{', '.join(missing)} within {self.step_timeout:g} s{self._unresponsive(missing)}")
             if now - last_send >= self.resend:
                 self._tick.put(tick)
@@ -139,8 +152,13 @@ class Clock:
             item = self._done.get(timeout=max(0.0, min(self.resend - (now - last_send),
                                                        self.step_timeout - (now - start))) + 1e-3)
             if item is not None:
-                self.barrier.mark_done(item[1].service, item[1].step)
-        self.step = k + 1
+                done = item[1]
+                if last > k and done.step == k and done.service in self.barrier.participants:
+                    raise LockstepFailure(
+                        f"participant {done.service} answered tick {k} for step {k} alone, not for the window "
+                        f"{k}-{last}: it does not know windowed ticks (Tick.through); run with --window 1")
+                self.barrier.mark_done(done.service, done.step)
+        self.step = last + 1
         return True
 
 
@@ -155,11 +173,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=0.1, help="control period, s (default %(default)s)")
     p.add_argument("--steps", type=int, default=None, help="stop after this many steps (default: run until stopped)")
     p.add_argument("--step-timeout", type=float, default=5.0,
-                   help="end the run (exit 3) if a step is not done within this, s (default %(default)s)")
+                   help="end the run (exit 3) if a step (a window) is not done within this, s (default %(default)s)")
     p.add_argument("--start-timeout", type=float, default=30.0,
                    help="longest wait for every participant to come up, s (default %(default)s)")
     p.add_argument("--resend", type=float, default=0.5,
                    help="re-send the current tick after this long without progress, s (default %(default)s)")
+    p.add_argument("--window", type=int, default=1, metavar="STEPS",
+                   help=f"steps granted per tick, 1 .. {MAX_WINDOW}: fewer ticks and StepDones, same outputs "
+                        "(default %(default)s)")
     p.add_argument("--summary", type=Path, default=None, help="write a JSON summary of the run here")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
@@ -171,6 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     problems = []
     if not (math.isfinite(args.dt) and args.dt > 0):
         problems.append("--dt must be a positive number of seconds")
+    if not 1 <= args.window <= MAX_WINDOW:
+        problems.append(f"--window must be 1 .. {MAX_WINDOW} steps")
     if args.steps is not None and args.steps < 0:
         problems.append("--steps must be >= 0")
     for name, value in (("--step-timeout", args.step_timeout), ("--start-timeout", args.start_timeout),
@@ -188,12 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     log = setup_logging("clock", args.log_level)
     stop = stop_event()
-    summary = {"participants": args.participant, "dt": args.dt, "outcome": "stopped", "error": ""}
+    summary = {"participants": args.participant, "dt": args.dt, "window": args.window, "outcome": "stopped", "error": ""}
     status = 0
     bus = open_bus("clock", args.run, args)
     try:
         clock = Clock(bus, args.participant, args.dt, step_timeout=args.step_timeout,
-                      start_timeout=args.start_timeout, resend=args.resend)
+                      start_timeout=args.start_timeout, resend=args.resend, window=args.window)
         bus.announce()
         t0 = time.perf_counter()
         try:

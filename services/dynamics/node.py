@@ -166,6 +166,8 @@ class DynamicsNode:
             if cmd.vessel_id in pending and cmd.stamp == tick.t:
                 pending.discard(cmd.vessel_id)
                 last = time.monotonic()
+        if pending:  # stopped before the commands came: integrating without them would make a
+            return   # state no deterministic run has
         while True:  # commands nobody awaited (a joystick, say) apply too
             try:
                 self._take(self.commands.get_nowait(), tick.t)
