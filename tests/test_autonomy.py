@@ -199,3 +199,40 @@ def test_goal_outside_a_partial_field_of_view_is_not_taken_as_safe():
     b = math.radians(45) - np.arange(91) * math.radians(1)  # 90 deg ahead, 1 deg steps
     plan = PaperPlanner(P).plan(np.full(91, np.inf), b, psi=0.0, psi_goal=math.radians(170))
     assert plan.mode == "avoid" and math.degrees(plan.psi_d) == pytest.approx(45, abs=1)  # the nearest seen way
+
+
+def _zones_by_loop(planner, ranges, bearings):
+    """The danger zones of Fig. 6 marked ray by ray, as first written: the oracle for the
+    vectorised marking in PaperPlanner.zones."""
+    r = np.asarray(ranges, dtype=float)
+    zones = np.where(r > planner.r_avoid, SAFE, OBSTACLE).astype(np.uint8)
+    obstacle = np.nonzero(zones == OBSTACLE)[0]
+    if len(obstacle) and len(bearings) > 1:
+        step = abs(float(bearings[1] - bearings[0]))
+        full_turn = abs(step * len(bearings) - 2 * math.pi) < 1e-6
+        rr = np.where(np.isfinite(r[obstacle]), np.maximum(r[obstacle], 1e-3), 1e-3)
+        spans = np.ceil(np.arctan2(planner.half_beam + planner.margin, rr) / step - 1e-9).astype(int)
+        n = len(bearings)
+        danger = np.zeros(n, dtype=bool)
+        for i, w in zip(obstacle, spans):
+            if full_turn:
+                danger[np.arange(i - w, i + w + 1) % n] = True
+            else:
+                danger[max(i - w, 0):min(i + w, n - 1) + 1] = True
+        zones[danger & (zones == SAFE)] = DANGER
+    return zones
+
+
+@pytest.mark.parametrize("fan_deg", [360, 270, 90])
+def test_vectorised_danger_zones_equal_the_ray_by_ray_marking(fan_deg):
+    rng = np.random.default_rng(np.random.SeedSequence(20261213))
+    for _ in range(300):
+        n = int(rng.integers(8, 721))
+        bearings = math.radians(fan_deg) / 2 - np.arange(n) * (math.radians(fan_deg) / n)
+        ranges = rng.uniform(0.0, 30.0, n)
+        ranges[rng.random(n) < 0.3] = np.inf
+        ranges[rng.random(n) < 0.02] = 0.0  # hull-touching returns: the widest spans, wrapping round
+        ranges[rng.random(n) < 0.02] = np.nan
+        planner = PaperPlanner(SimpleNamespace(r_avoid=float(rng.uniform(2, 20)), half_beam=float(rng.uniform(0.1, 2)),
+                                               margin=float(rng.uniform(0, 2))))
+        np.testing.assert_array_equal(planner.zones(ranges, bearings), _zones_by_loop(planner, ranges, bearings))

@@ -55,7 +55,7 @@ class LidarNode:
     def scan_all(self, states: dict[str, VesselState], vids=None) -> None:
         """Cast and publish the scans of ``vids`` (default: all) from these states."""
         hulls = {vid: hull_segments(s.x, s.y, s.psi, self.vessels[vid].length, self.vessels[vid].beam)
-                 for vid, s in states.items()}
+                 for vid, s in states.items()} if len(states) > 1 else {}  # alone: no other hull to see
         for vid in vids or states:
             s = states[vid]
             others = [h for other, h in hulls.items() if other != vid]

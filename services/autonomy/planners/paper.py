@@ -32,6 +32,19 @@ def wrap(a):
     return np.pi - np.mod(np.pi - np.asarray(a), 2 * np.pi)
 
 
+def _covered(centres: np.ndarray, spans: np.ndarray, n: int, wrap_around: bool) -> np.ndarray:
+    """Which of ``n`` bearings lie within ``spans[j]`` bearings of ``centres[j]`` for some j
+    (the union of the intervals [c - w, c + w]; modulo n on a full turn, else clipped), by
+    counting interval starts and ends: no loop over the obstacle rays."""
+    if wrap_around:  # on [0, 3n) every interval is whole; folding the thirds wraps it
+        spans = np.minimum(spans, n)
+        lo, hi, size = centres - spans + n, centres + spans + n, 3 * n
+    else:
+        lo, hi, size = np.maximum(centres - spans, 0), np.minimum(centres + spans, n - 1), n
+    depth = np.cumsum(np.bincount(lo, minlength=size + 1) - np.bincount(hi + 1, minlength=size + 1))[:size]
+    return (depth.reshape(3, n).sum(axis=0) if wrap_around else depth) > 0
+
+
 class PaperPlanner:
     """Parameters (``params``): ``r_avoid`` (m), ``half_beam`` (m), ``margin`` (m)."""
 
@@ -53,15 +66,7 @@ class PaperPlanner:
             rr = np.where(np.isfinite(r[obstacle]), np.maximum(r[obstacle], 1e-3), 1e-3)
             widths = np.arctan2(self.half_beam + self.margin, rr)
             spans = np.ceil(widths / step - 1e-9).astype(int)
-            n = len(bearings)
-            danger = np.zeros(n, dtype=bool)
-            for i, w in zip(obstacle, spans):
-                lo, hi = i - w, i + w
-                if full_turn:
-                    danger[np.arange(lo, hi + 1) % n] = True
-                else:
-                    danger[max(lo, 0):min(hi, n - 1) + 1] = True
-            zones[danger & (zones == SAFE)] = DANGER
+            zones[_covered(obstacle, spans, len(bearings), full_turn) & (zones == SAFE)] = DANGER
         return zones
 
     def costs(self, ranges: np.ndarray, bearings: np.ndarray, zones: np.ndarray, psi: float,
