@@ -73,23 +73,25 @@ class ArraySpec:
     def _check_shape(self, shape: tuple[int, ...]) -> None:
         if len(shape) != len(self.shape):
             raise self._fail(f"expected {len(self.shape)} dimension(s), got {len(shape)}")
-        for i, (got, want) in enumerate(zip(shape, self.shape)):
-            if want is not None and got != want:
-                raise self._fail(f"dimension {i} must be {want}, got {got}")
-        if math.prod(shape) > self.max_elements:
-            raise self._fail(f"{math.prod(shape)} elements exceed the limit {self.max_elements}")
+        if self.shape != (None,):  # (a free 1-D array, the common case, has nothing to match)
+            for i, (got, want) in enumerate(zip(shape, self.shape)):
+                if want is not None and got != want:
+                    raise self._fail(f"dimension {i} must be {want}, got {got}")
+        n = shape[0] if len(shape) == 1 else math.prod(shape)
+        if n > self.max_elements:
+            raise self._fail(f"{n} elements exceed the limit {self.max_elements}")
 
     def _check_values(self, arr: np.ndarray) -> None:
         if arr.dtype.kind == "f" and arr.size:
-            if self.allow_inf:
-                if np.isnan(arr).any():
+            if self.allow_inf:  # min and max propagate NaN: one pass, no temporary array
+                if math.isnan(arr.min()):
                     raise self._fail("NaN is not allowed")
-            elif not np.isfinite(arr).all():
+            elif not (math.isfinite(arr.min()) and math.isfinite(arr.max())):
                 raise self._fail("NaN or Inf is not allowed")
 
     def from_wire(self, value: dict) -> np.ndarray:
         """Build a read-only array from the wire map, or raise a validation error."""
-        if set(value) != {"dtype", "shape", "data"}:
+        if len(value) != 3 or "dtype" not in value or "shape" not in value or "data" not in value:
             raise self._fail("array map must have exactly the keys dtype, shape, data")
         dtype_s, shape, data = value["dtype"], value["shape"], value["data"]
         if not isinstance(dtype_s, str) or dtype_s not in self.dtypes:
@@ -103,12 +105,14 @@ class ArraySpec:
         shape = tuple(shape)
         self._check_shape(shape)
         dtype = WIRE_DTYPES[dtype_s]
-        if len(data) != math.prod(shape) * dtype.itemsize:
+        n = shape[0] if len(shape) == 1 else math.prod(shape)
+        if len(data) != n * dtype.itemsize:
             raise self._fail(
-                f"data holds {len(data)} bytes, shape {list(shape)} of {dtype_s} needs "
-                f"{math.prod(shape) * dtype.itemsize}"
+                f"data holds {len(data)} bytes, shape {list(shape)} of {dtype_s} needs {n * dtype.itemsize}"
             )
-        arr = np.frombuffer(bytes(data), dtype=dtype).reshape(shape)
+        arr = np.frombuffer(bytes(data), dtype=dtype)
+        if len(shape) != 1:
+            arr = arr.reshape(shape)
         self._check_values(arr)
         return arr  # a view on immutable bytes: read-only
 

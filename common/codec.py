@@ -134,10 +134,11 @@ def _decode(payload, expected):
         raise DecodeError(f"payload must be bytes, got {type(payload).__name__}")
     if len(payload) > MAX_PAYLOAD:
         raise DecodeError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
-    hook = _counting_hooks()
+    # Every container takes at least one byte, so a payload of at most MAX_CONTAINERS bytes
+    # cannot hold more: only larger ones need counting (the hooks cost ~1 us per message).
+    hooks = {} if len(payload) <= MAX_CONTAINERS else dict.fromkeys(("list_hook", "object_hook"), _counting_hooks())
     try:
-        body = msgpack.unpackb(payload, raw=False, strict_map_key=True, list_hook=hook, object_hook=hook,
-                               **_LIMITS)
+        body = msgpack.unpackb(payload, raw=False, strict_map_key=True, **hooks, **_LIMITS)
     except _TooMany:
         raise DecodeError(f"payload holds more than {MAX_CONTAINERS} arrays and maps") from None
     except Exception as exc:

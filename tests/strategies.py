@@ -87,6 +87,8 @@ def strategy_for(annotation: Any, meta: list | None = None) -> st.SearchStrategy
     if origin is dict:
         k, v = typing.get_args(annotation)
         return st.dictionaries(strategy_for(k), strategy_for(v), max_size=min(b.get("max_len", 4), 4))
+    if annotation is type(None):
+        return st.none()
     if annotation is bool:
         return st.booleans()
     if annotation is int:
@@ -109,6 +111,11 @@ def model_strategy(model: type[BaseModel]) -> st.SearchStrategy:
     fields = {}
     for name, info in model.model_fields.items():
         fields[name] = strategy_for(info.annotation, [info, *info.metadata])
+    if model.__name__ == "Tick":  # a window ends at or after its first step: drawn as its length
+        fields["through"] = st.one_of(st.none(), st.integers(0, 49))
+        return st.fixed_dictionaries(fields).map(
+            lambda kw: model(**kw | {"through": None if kw["through"] is None
+                                     else min(kw["step"] + kw["through"], 2**63 - 1)}))
     return st.fixed_dictionaries(fields).map(lambda kw: model(**kw))
 
 
