@@ -8,7 +8,8 @@ all clients of the router (the routed path: one hop more than peer-to-peer). Eac
 sent alone (the next one after the previous one arrived or 20 ms passed), its send time taken
 just before ``put``; the receiver notes the arrival time after decoding. Both clocks are the
 system-wide ``CLOCK_MONOTONIC``. Reported per message type: p50 and p99, µs. Baseline: the
-same path with raw bytes and no decode (what Zenoh itself costs from Python).
+same path with raw bytes and no decode (what Zenoh itself costs from Python). Also: the
+receiving process's CPU time per message (every delivery costs it, whatever it carries).
 """
 
 from __future__ import annotations
@@ -32,10 +33,13 @@ from shipsim.common.bus import Bus
 from shipsim.common.zenoh_config import BusConfig
 from shipsim.common import keys
 endpoint, out, n_total = sys.argv[1], sys.argv[2], int(sys.argv[3])
-arrivals, done = [], threading.Event()
+arrivals, done, cpu = [], threading.Event(), []
 def got(key, payload):
     arrivals.append((key.rsplit('/', 1)[-1], time.monotonic_ns()))
+    if len(arrivals) == 1:
+        cpu.append(time.process_time())
     if len(arrivals) >= n_total:
+        cpu.append(time.process_time())
         done.set()
 with Bus("receiver", "lat", BusConfig(connect=[endpoint])) as bus:
     for topic in ("state", "scan", "cmd"):
@@ -43,7 +47,8 @@ with Bus("receiver", "lat", BusConfig(connect=[endpoint])) as bus:
     bus.subscribe_raw("shipsim/lat/raw/*", lambda k, data, enc: got(k, data))
     bus.announce()
     done.wait(600)
-json.dump(arrivals, open(out, "w"))
+json.dump({"arrivals": arrivals, "cpu_per_message_s": (cpu[-1] - cpu[0]) / max(1, len(arrivals) - 1)},
+          open(out, "w"))
 """
 
 
@@ -108,7 +113,8 @@ def main(argv: list[str] | None = None) -> int:
                             times.append(t)
                             time.sleep(0.002)  # one at a time: latency, not throughput
             receiver.wait(timeout=120)
-            arrivals = json.loads(out.read_text())
+            result = json.loads(out.read_text())
+            arrivals = result["arrivals"]
         finally:
             for p in (receiver, router):
                 if p is not None and p.poll() is None:
@@ -125,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
             emit("latency", f"{name}_p{q}", float(np.percentile(lat, q)), "us",
                  baseline=float(np.percentile(base, q)),
                  params=params | {"received": int(lat.size), "baseline_is": "raw bytes, no decode"})
+    emit("latency", "receive_cpu_per_message_us", result["cpu_per_message_s"] * 1e6, "us",
+         params=params | {"what": "CPU time of the receiving process (all its threads) per message, one message "
+                                  "every ~2 ms: what each delivery costs the machine, whatever the payload"})
     return 0
 
 
