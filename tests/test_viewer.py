@@ -75,6 +75,15 @@ def test_lidar_map_cells_are_added_once():
     assert len(first) == 2 and len(again) == 0 and len(seen) == 2
 
 
+def test_lidar_map_cells_are_the_cells_of_the_points_anywhere_in_the_world():
+    rng = np.random.default_rng(np.random.SeedSequence(7))
+    pts = rng.uniform(-500.0, 500.0, (4000, 2))  # every sign of north and east
+    seen: set = set()
+    got = np.vstack([draw.new_cells(pts[:1500], seen, 0.25), draw.new_cells(pts, seen, 0.25)])
+    want = {tuple(c) for c in np.floor(pts / 0.25).astype(int)}
+    assert {tuple(c) for c in np.floor(got / 0.25).astype(int)} == want and len(got) == len(want) == len(seen)
+
+
 # --------------------------------------------------------------------------- the scene, read back
 
 

@@ -96,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 msg = inbox.get(timeout=0.2)
             except queue.Empty:
+                scene.flush()  # nothing new: draw what is batched (a paused or ended run)
                 continue
             scene.handle(msg)
     finally:

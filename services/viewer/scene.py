@@ -19,13 +19,16 @@ Entity tree (``<vid>`` per vessel, one colour each), timeline ``sim`` (simulatio
 - ``events/<vid>``: planner mode changes and contacts as text.
 
 Cost: each log call costs ~0.1 ms of Python, so rays are drawn as one zig-zag strip per
-colour, things that rarely change are logged when they change, and the time series are
-sent in columns once per :data:`BATCH_SECONDS` of simulation time.
+colour, things that rarely change are logged when they change, and everything drawn per
+step (poses, scans, polar rays and arrows, time series) is kept as rows and sent in columns,
+one call per entity, once per :data:`BATCH_SECONDS` of simulation time or :data:`LIVE_LAG`
+of wall time, whichever comes first (so a live view lags by at most that).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,8 +41,10 @@ from shipsim.common.messages import (CircleObstacle, Clearance, Contact, Fleet, 
 
 from . import draw
 
-#: Seconds of simulation time per batch of track points and LiDAR map cells.
+#: Seconds of simulation time per batch of track points, LiDAR map cells and per-step rows.
 BATCH_SECONDS = 1.0
+#: Longest wall time a per-step row waits before it is sent, s (the live view's lag).
+LIVE_LAG = 0.1
 #: Grid cell of the accumulated LiDAR map, m.
 MAP_CELL = 0.25
 RAD_S_TO_RPM = 60.0 / (2 * math.pi)
@@ -68,6 +73,27 @@ class _Vessel:
     map_t0: float = 0.0
     contacts: list = field(default_factory=list)
     polar_static: tuple = ()
+
+
+def rgba(color: tuple[int, ...], alpha: int = 255) -> int:
+    """A colour as Rerun's packed 0xRRGGBBAA (``color`` may carry its own alpha)."""
+    r, g, b, *a = color
+    return (int(r) << 24) | (int(g) << 16) | (int(b) << 8) | int(a[0] if a else alpha)
+
+
+#: The polar view's zone colours (safe, obstacle, extra danger), packed.
+ZONE_RGBA = [rgba(tuple(c)) for c in draw.ZONE_COLORS]
+
+
+@dataclass
+class _Rows:
+    """Rows of one entity waiting to be sent as columns: a time per row and, per component,
+    every instance of every row (``lengths``: instances per row)."""
+
+    archetype: type
+    times: list = field(default_factory=list)
+    lengths: list = field(default_factory=list)
+    fields: dict = field(default_factory=dict)
 
 
 def blueprint(vessel_ids: list[str]) -> rrb.Blueprint:
@@ -106,7 +132,9 @@ class Scene:
         self.vessels: dict[str, _Vessel] = {}
         self.logged = 0
         self._series: dict[str, tuple[list, list]] = {}
+        self._rows: dict[str, _Rows] = {}
         self._series_t0: float | None = None
+        self._batch_wall = time.monotonic()
         self._now = 0.0
         self._fleet_seen = False
         self._early: list[Message] = []
@@ -130,8 +158,8 @@ class Scene:
             self._now = msg.stamp
             if self._series_t0 is None:
                 self._series_t0 = msg.stamp
-            elif msg.stamp - self._series_t0 >= BATCH_SECONDS:
-                self._flush_series()
+            elif msg.stamp - self._series_t0 >= BATCH_SECONDS or time.monotonic() - self._batch_wall >= LIVE_LAG:
+                self.flush()
                 self._series_t0 = msg.stamp
         handler(msg)
         self.logged += 1
@@ -141,9 +169,21 @@ class Scene:
                 self.handle(m)
         return True
 
-    def finish(self) -> None:
-        """Log what is still batched (time series, the last track and LiDAR map cells)."""
+    def flush(self) -> None:
+        """Send the rows and time series batched so far (the service also calls it when no
+        message has come for a while, so that a paused run is drawn up to its last step)."""
         self._flush_series()
+        for path, rows in self._rows.items():
+            if rows.times:
+                columns = rows.archetype.columns(**{k: np.asarray(v, dtype=np.uint32) if k == "colors" else v
+                                                    for k, v in rows.fields.items()})
+                self.rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=rows.times)],
+                                      columns=columns.partition(rows.lengths))
+        self._rows = {}
+        self._batch_wall = time.monotonic()
+
+    def finish(self) -> None:
+        """Log what is still batched (rows, time series, the last track and LiDAR map cells)."""
         for vid, v in self.vessels.items():
             if v.state is not None:  # scans whose state never came: at the last pose known
                 for sc in v.pending:
@@ -151,6 +191,7 @@ class Scene:
                 v.pending = []
             self._flush_track(vid, v)
             self._flush_map(vid, v)
+        self.flush()
 
     # -- static ------------------------------------------------------------------------
     def _geometry(self, g: WorldGeometry) -> None:
@@ -221,19 +262,18 @@ class Scene:
         if len(v.recent) > 64:
             del v.recent[min(v.recent)]
         base = f"map/{vid}"
-        self.rec.log(f"{base}/hull", rr.LineStrips2D(
-            [draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))], colors=v.color,
-            radii=0.05))
-        origin = draw.to_map([[s.x, s.y]])
-        self.rec.log(f"{base}/heading", rr.Arrows2D(origins=origin, vectors=[draw.heading_vector_map(s.psi, v.length)],
-                                                    colors=v.color, radii=0.04))
+        self._row(f"{base}/hull", s.stamp, rr.LineStrips2D,
+                  strips=[draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))],
+                  colors=[rgba(v.color)], radii=[0.05])
+        self._row(f"{base}/heading", s.stamp, rr.Arrows2D, origins=draw.to_map([[s.x, s.y]]),
+                  vectors=[draw.heading_vector_map(s.psi, v.length)], colors=[rgba(v.color)], radii=[0.04])
         if not v.track:
             v.track_t0 = s.stamp
         v.track.append((s.x, s.y))
         if s.stamp - v.track_t0 >= BATCH_SECONDS:
             self._flush_track(vid, v)
-        self.rec.log(f"world3d/{vid}", rr.Transform3D(translation=(s.y, s.x, 0.0),
-                                                      quaternion=draw.yaw_quaternion(s.psi)))
+        self._row(f"world3d/{vid}", s.stamp, rr.Transform3D, translation=[(s.y, s.x, 0.0)],
+                  quaternion=[draw.yaw_quaternion(s.psi)])
         self._scalar(f"ts/speed/{vid}", math.hypot(s.u, s.v))
         a = s.actuators
         if isinstance(a, RudderShaft):
@@ -247,7 +287,6 @@ class Scene:
             v.pending = [sc for sc in v.pending if sc.stamp > s.stamp]
             for sc in ready:
                 self._draw_scan(vid, v, sc)
-            self.rec.set_time("sim", duration=s.stamp)
 
     def _scan(self, sc: LidarScan) -> None:
         vid, v = sc.vessel_id, self.vessels[sc.vessel_id]
@@ -265,13 +304,12 @@ class Scene:
         """Draw a scan at the pose it was taken from: the newest state not after it."""
         before = [t for t in v.recent if t <= sc.stamp]
         s = v.recent[max(before)] if before else v.state
-        self.rec.set_time("sim", duration=sc.stamp)
         origin, hits = scan_hits_world(s.x, s.y, s.psi, sc, v.mount)
         o_map = draw.to_map(origin[None, :])
         h_map = draw.to_map(hits)
-        base = f"map/{vid}"
-        self.rec.log(f"{base}/scan", rr.LineStrips2D([draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
-                                                     colors=[(*v.color, 60), (*v.color, 80)], radii=[0.01, 0.02]))
+        self._row(f"map/{vid}/scan", sc.stamp, rr.LineStrips2D,
+                  strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
+                  colors=[rgba(v.color, 60), rgba(v.color, 80)], radii=[0.01, 0.02])
         if not v.cells_new and not v.cells:
             v.map_t0 = sc.stamp
         fresh = draw.new_cells(hits, v.cells, MAP_CELL)
@@ -296,7 +334,7 @@ class Scene:
             r = np.asarray(sc.ranges, dtype=float)
             ends = draw.polar_points(bearings, np.where(np.isfinite(r), np.minimum(r, sc.range_max), sc.range_max))
             fans = [draw.fan(np.zeros(2), ends[zones == z]) for z in range(3)]  # one strip per zone
-            self.rec.log(f"{base}/rays", rr.LineStrips2D(fans, colors=draw.ZONE_COLORS, radii=0.02))
+            self._row(f"{base}/rays", g.stamp, rr.LineStrips2D, strips=fans, colors=ZONE_RGBA, radii=[0.02] * 3)
             static = (sc.range_max, g.r_avoid)
             if static != v.polar_static:  # circles and hull change only with the sensor or r_avoid
                 v.polar_static = static
@@ -306,9 +344,10 @@ class Scene:
                     colors=[(160, 160, 160), (220, 50, 50), v.color], radii=[0.02, 0.04, 0.03],
                     labels=["range", "r_avoid", ""]))
         reach = g.r_avoid * 1.2
-        self.rec.log(f"{base}/arrows", rr.Arrows2D(
-            origins=np.zeros((3, 2)), vectors=draw.polar_points([0.0, g.psi_goal - g.psi, g.psi_d - g.psi], [reach] * 3),
-            colors=[v.color, (40, 40, 40), (30, 90, 230)], radii=0.06, labels=["heading", "goal", "psi_d"]))
+        self._row(f"{base}/arrows", g.stamp, rr.Arrows2D, origins=np.zeros((3, 2)),
+                  vectors=draw.polar_points([0.0, g.psi_goal - g.psi, g.psi_d - g.psi], [reach] * 3),
+                  colors=[rgba(v.color), rgba((40, 40, 40)), rgba((30, 90, 230))], radii=[0.06] * 3,
+                  labels=["heading", "goal", "psi_d"])
 
     def _clearance(self, c: Clearance) -> None:
         if math.isfinite(c.min_clearance):
@@ -324,6 +363,19 @@ class Scene:
                                                                     colors=(255, 0, 0), radii=0.4))
 
     # -- batches -----------------------------------------------------------------------
+    def _row(self, path: str, t: float, archetype: type, **fields) -> None:
+        """One row (time ``t``) of ``path``: every field a sequence with one entry per
+        instance (colours packed by :func:`rgba`), the same count in each."""
+        rows = self._rows.get(path)
+        if rows is None:
+            rows = self._rows[path] = _Rows(archetype)
+        rows.times.append(t)
+        n = 0
+        for name, values in fields.items():
+            rows.fields.setdefault(name, []).extend(values)
+            n = len(values)
+        rows.lengths.append(n)
+
     def _scalar(self, path: str, value: float) -> None:
         times, values = self._series.setdefault(path, ([], []))
         times.append(self._now)
