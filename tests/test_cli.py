@@ -70,6 +70,7 @@ def test_clock_rejects_bad_values():
     ["shipsim.services.clock", "--run", "r", "--participant", "a", "--dt", "nan"],
     ["shipsim.services.clock", "--run", "r", "--participant", "a", "--step-timeout", "-1"],
     ["shipsim.services.clock", "--run", "r", "--participant", "a", "--window", "0"],
+    ["shipsim.services.viewer", "--run", "r", "--rrd", "v.rrd", "--nice", "20"],
     ["shipsim.services.clock.echo", "--run", "r*", "--name", "a"],
     ["shipsim.deploy.router", "--listen", "nonsense"],
 ])

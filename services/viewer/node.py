@@ -4,7 +4,9 @@ May touch: the bus (subscriptions and queries only: the viewer publishes nothing
 never a lockstep participant), the Rerun sinks of :mod:`.sinks`.
 
 Messages are queued by the Zenoh callbacks and logged by the main thread, so a slow viewer
-never holds a publisher up: the lockstep chain does not wait for it. On SIGINT/SIGTERM the
+never holds a publisher up: the lockstep chain does not wait for it. The process runs at a
+lower CPU priority (``--nice``, default 10), so that on a busy machine the simulation's own
+processes come first. On SIGINT/SIGTERM the
 queue is drained (for at most ``--drain`` seconds), the batched track and map are logged
 and the ``.rrd`` is finished. The world's served messages (geometry, fleet, missions) are
 queried whenever a service comes alive, so a viewer started late still draws the map.
@@ -13,6 +15,7 @@ queried whenever a service comes alive, so a viewer started late still draws the
 from __future__ import annotations
 
 import argparse
+import os
 import queue
 import sys
 import threading
@@ -29,6 +32,9 @@ from .scene import Scene
 from .sinks import SinkError, open_sinks
 
 SERVICE = "viewer"
+#: How much the viewer lowers its CPU priority by default (``os.nice``): it is an observer,
+#: and on a machine with few cores a lockstep run should not wait for drawing.
+DEFAULT_NICE = 10
 #: Vessel topics the view draws, with their message types (ticks, done and health are left out).
 TOPICS = {"state": VesselState, "scan": LidarScan, "guidance": Guidance, "clearance": Clearance, "contact": Contact}
 
@@ -46,6 +52,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--web-port", type=int, default=0, help="web viewer port when serving (default: a free one)")
     p.add_argument("--drain", type=float, default=30.0, metavar="S",
                    help="at stop, seconds allowed to log what is still queued (default %(default)s)")
+    p.add_argument("--nice", type=int, default=DEFAULT_NICE, metavar="N",
+                   help="lower this process's CPU priority by N, 0 .. 19 (default %(default)s): the view takes "
+                        "what the simulation leaves, and catches up when it can")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
@@ -57,6 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     if not (args.rrd or args.spawn or args.serve):
         print("viewer: nothing to show the view on: give --rrd FILE, --spawn or --serve", file=sys.stderr)
         return EXIT_USAGE
+    if not 0 <= args.nice <= 19:
+        print("viewer: --nice must be 0 .. 19", file=sys.stderr)
+        return EXIT_USAGE
+    if args.nice:
+        os.nice(args.nice)  # before any thread (Zenoh's, Rerun's) exists: they inherit it
     log = setup_logging(args.name, args.log_level)
     stop = stop_event()
     try:
