@@ -23,7 +23,7 @@ from shipsim.deploy.launcher import free_port
 
 DEPLOY = Path(__file__).parents[1] / "deploy" / "zenoh"
 USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret",
-         "lidar": "l-secret"}
+         "lidar": "l-secret", "clock": "c-secret"}
 
 
 def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=(), usage=None):
@@ -177,6 +177,27 @@ def test_nobody_but_its_owner_can_forge_a_scan_a_mission_or_a_served_state(certs
         assert not answers(viewer, keys.state("sec", "own"))  # nor the state a restarted dynamics resumes from
     finally:
         for s in (lidar, world, viewer, autonomy):
+            s.close()
+
+
+def test_a_service_reports_its_own_steps_and_health_and_nobody_elses(certs, secure_router):
+    lidar, viewer, clock = (_client(certs, secure_router, u) for u in ("lidar", "viewer", "clock"))
+    try:
+        assert _delivered(lidar, clock, keys.done("sec", "lidar"))
+        assert not _delivered(viewer, clock, keys.done("sec", "lidar"))  # a forged StepDone would let the clock
+        assert not _delivered(lidar, clock, keys.done("sec", "autonomy"))  # tick on without that participant
+
+        def answers(server: zenoh.Session, key: str) -> bool:
+            q = server.declare_queryable(key, lambda query: query.reply(key, b"fine"))
+            try:
+                time.sleep(0.3)
+                return any(r.ok is not None for r in clock.get(key, timeout=1.0))
+            finally:
+                q.undeclare()
+        assert answers(lidar, keys.health("sec", "lidar"))
+        assert not answers(viewer, keys.health("sec", "lidar"))  # nor a forged "ok" for a frozen one
+    finally:
+        for s in (lidar, viewer, clock):
             s.close()
 
 
