@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -266,6 +267,52 @@ def test_a_restarted_dynamics_resumes_from_the_last_state_and_the_failsafe_holds
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode in (0, 1), err  # the run went on to its end
     assert "dynamics restarted" in err
+
+
+def test_a_restarted_autonomy_goes_on_from_the_waypoint_it_had_reached(tmp_path):
+    from shipsim.common import keys
+    from shipsim.common.bus import Bus
+    from shipsim.common.messages import Guidance, VesselState
+    from shipsim.common.zenoh_config import BusConfig
+
+    f = tmp_path / "legs.toml"
+    f.write_text("""
+name = "legs"
+time_limit = 120
+[[vessels]]
+id = "own"
+kind = "otter"
+start = [0, 0]
+[vessels.mission]
+waypoints = [[6, 0], [60, 40]]
+goal = [60, -40]
+acceptance_radius = 2.0
+""")
+    port = free_port()
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", str(f), "--mode", "realtime", "--max-time", "40",
+                          "--no-rrd", "--router-port", str(port), "--out", str(tmp_path), "--run-id", "legs"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    table = tmp_path / "legs" / "services.json"
+    guidance: list[Guidance] = []
+    states: list[VesselState] = []
+    try:
+        with Bus("probe", "legs", BusConfig(connect=[f"tcp/127.0.0.1:{port}"])) as bus:
+            bus.subscribe(keys.guidance("legs", "own"), Guidance, lambda k, m: guidance.append(m))
+            bus.subscribe(keys.state("legs", "own"), VesselState, lambda k, m: states.append(m))
+            # past the first waypoint and well clear of it: a fresh pilot would turn back to it
+            assert wait_until(lambda: guidance and guidance[-1].active_waypoint == 1 and states
+                              and math.dist((states[-1].x, states[-1].y), (6.0, 0.0)) > 6.0, 60.0)
+            os.kill(json.loads(table.read_text())["autonomy"]["pid"], signal.SIGKILL)
+            n = len(guidance)
+            assert wait_until(lambda: any(g.seq == 0 for g in guidance[n:]), 30.0), "guidance again after the restart"
+            first = next(g for g in guidance[n:] if g.seq == 0)  # the restarted pilot's first decision
+            assert first.active_waypoint == 1, first
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=60)[1]
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert "autonomy restarted" in err
 
 
 def test_a_command_entry_is_ready_when_running_and_one_that_may_not_restart_stops_the_stack(tmp_path):

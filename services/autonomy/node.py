@@ -7,7 +7,8 @@ command line. It never reads the world's geometry: it knows the world through it
 Lockstep: on Tick k it waits for state_k and scan_k of each vessel and answers cmd_k and
 guidance_k. Realtime: at ``--rate`` it steps each vessel with its latest state and scan; a
 stale scan holds the last desired heading at steerage speed, then stops (see
-:mod:`.pilot`); with no state, no command is sent.
+:mod:`.pilot`); with no state, no command is sent. A restarted realtime autonomy asks the
+world for each vessel's last guidance and goes on from the waypoint it names.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ class AutonomyNode:
         self.params_file = params_file
         self.planner = planner
         self.pilots: dict[str, Pilot] = {}
+        #: Waypoint index each vessel resumes at (a restart: the world's last guidance).
+        self.resume: dict[str, int] = {}
         self.states = StampedInbox()
         self.scans = StampedInbox()
         self.scan_seen: dict[str, float] = {}
@@ -75,8 +78,19 @@ class AutonomyNode:
                 over["planner"] = self.planner
             p = ap.load(kind, self.params_file, over)
             m = self.missions[vid]
-            self.pilots[vid] = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 1.0 / self.lidar_rate)
+            pilot = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 1.0 / self.lidar_rate)
+            pilot.wm.index = min(self.resume.get(vid, 0), pilot.wm.total)
+            self.pilots[vid] = pilot
         return self.pilots[vid]
+
+    def resume_from(self, last: dict[str, Guidance]) -> None:
+        """Go on from each vessel's last guidance (its active waypoint; all done if complete)."""
+        for vid, g in last.items():
+            if vid in self.missions:
+                total = len(self.missions[vid].waypoints) + 1
+                self.resume[vid] = total if g.mode == "complete" else min(g.active_waypoint, total)
+                self.bus.log.info("%s: resuming at waypoint %d of %d (the world's last guidance, t = %.1f s)", vid,
+                                  self.resume[vid], total, g.stamp)
 
     def decide(self, state: VesselState, scan: LidarScan | None, age: float, t: float) -> Decision:
         pilot = self.pilot(state.vessel_id, state.kind)
@@ -191,6 +205,9 @@ def main(argv: list[str] | None = None) -> int:
                 return 0 if stop.is_set() else EXIT_INFRA
             missions[vid] = m
         node = AutonomyNode(bus, missions, args.lidar_rate, overrides, args.params, args.planner)
+        if args.clock_mode == "realtime":  # a restart goes on where the crashed one was
+            node.resume_from({vid: g[0] for vid in missions
+                              if (g := bus.query(keys.guidance(args.run, vid), Guidance, timeout=1.0))})
         log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)" for vid, m in missions.items()))
         serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop),
                    lambda: node.run_realtime(stop, args.rate), stop, prepare=lambda t: node.prepare(t, stop))

@@ -2,8 +2,10 @@
 
 May touch: the bus (``world/geometry``, ``world/fleet``, ``mission/<vid>`` published once
 and served as queryables; ``vessel/*/state`` in, and the last one served as a queryable so
-that a restarted dynamics resumes from it; ``vessel/<vid>/clearance`` and
-``vessel/<vid>/contact`` out), the scenario file named on the command line.
+that a restarted dynamics resumes from it; in realtime ``vessel/*/guidance`` in, the last
+one served likewise so that a restarted autonomy resumes at its waypoint;
+``vessel/<vid>/clearance`` and ``vessel/<vid>/contact`` out), the scenario file named on
+the command line.
 
 Lockstep: on Tick k it waits for state_k of every vessel, judges them together and
 publishes clearance_k (and any contact events), then reports done. Realtime: every state
@@ -20,7 +22,8 @@ import threading
 from shipsim.common import keys
 from shipsim.common.bus import Bus, for_vessel
 from shipsim.common.lockstep import StampedInbox, serve_mode
-from shipsim.common.messages import Clearance, Contact, Fleet, Mission, Point2, Tick, VesselState, WorldGeometry
+from shipsim.common.messages import (Clearance, Contact, Fleet, Guidance, Mission, Point2, Tick, VesselState,
+                                     WorldGeometry)
 from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
 
@@ -57,6 +60,16 @@ class WorldNode:
         bus.set_details(lambda: {f"{vid}.min_clearance": self.min_clearance[vid] for vid in self.vids}
                         | {f"{vid}.contacts": self.judge.contact_counts.get(vid, 0) for vid in self.vids})
         self.realtime = False
+
+    def keep_guidance(self) -> None:
+        """Realtime: keep each vessel's last Guidance and serve it on its guidance key, so
+        that a restarted autonomy goes on from the waypoint it had reached (in lockstep a
+        crash ends the run, and the extra subscription would only cost time)."""
+        self.last_guidance: dict[str, Guidance] = {}
+        for vid in self.vids:
+            self.bus.subscribe(keys.guidance(self.bus.run, vid), Guidance,
+                               lambda k, m: self.last_guidance.__setitem__(m.vessel_id, m), check=for_vessel(vid))
+            self.bus.serve_latest(keys.guidance(self.bus.run, vid), lambda vid=vid: self.last_guidance.get(vid))
 
     def _on_state(self, key: str, msg: VesselState) -> None:  # a Zenoh callback: store only
         self.inbox.put(msg.vessel_id, msg.stamp, msg)
@@ -137,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
         node = WorldNode(bus, scenario)
         log.info("%s: %d obstacles, vessels %s", scenario.name, len(node.geometry.obstacles), ", ".join(node.vids))
         node.realtime = args.clock_mode == "realtime"
+        if node.realtime:
+            node.keep_guidance()
         serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop), lambda: node.run_realtime(stop), stop)
     finally:
         bus.close()
