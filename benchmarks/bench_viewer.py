@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
         recording = out / "view-0" / "recording.mcap"
         msgs = recorded_messages(recording)
-        steps = max(1, sum(m.last - m.step + 1 for m in msgs if type(m).__name__ == "Tick"))  # windows too
+        steps = max(1, len({m.stamp for m in msgs if type(m).__name__ == "VesselState"}))  # whatever the window
         raw = [m.data for m in read(recording)]
         t0 = time.perf_counter()
         for data in raw:

@@ -77,7 +77,8 @@ class StepBarrier:
 
 
 class Participant:
-    """Runs a service's step function once per tick and reports done.
+    """Runs a service's step function once per step of each tick and reports done once
+    per tick (for the window's last step).
 
     Parameters
     ----------
@@ -127,6 +128,8 @@ class Participant:
             if self._ahead_t != sub.t:  # else this step's output went out before its tick came
                 self.on_tick(sub)
             self._ahead_t = None
+            if stop is not None and stop.is_set():
+                return True  # stopped during the step: on_tick may have left it undone
             self.last_step = step
         self._report(tick)
         self._work_ahead(tick)

@@ -17,7 +17,7 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_serializer, model_validator
 
 from .arrays import ndarray_field
 from .keys import ID_PATTERN
@@ -92,6 +92,16 @@ class Tick(Message):
     through: Count | None = None
     """Last step of the window this tick grants (None: step k alone). Within it every
     participant goes from step to step on its inputs alone (their stamps), without ticks."""
+
+    @model_serializer(mode="wrap")
+    def _no_window_no_field(self, handler):
+        """A single-step tick is encoded without ``through``: byte for byte the Tick/1 of
+        before windows, so a participant that predates them decodes it (with
+        ``extra="forbid"`` it would reject the field)."""
+        out = handler(self)
+        if out.get("through", 0) is None:
+            del out["through"]
+        return out
 
     @model_validator(mode="after")
     def _window(self) -> Tick:

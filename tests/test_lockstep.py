@@ -11,10 +11,11 @@ import sys
 import threading
 from pathlib import Path
 
+import msgpack
 import pytest
 
 from conftest import wait_until
-from shipsim.common import keys
+from shipsim.common import codec, keys
 from shipsim.common.bus import Bus
 from shipsim.common.lockstep import Participant, StepBarrier
 from shipsim.common.messages import Health, StepDone, Tick
@@ -119,6 +120,28 @@ def test_a_window_stopped_on_the_way_reports_nothing():
     assert seen == [0, 1, 2] and bus.done == []  # a window not done is never reported done
 
 
+def test_a_stop_during_the_last_step_of_a_window_reports_nothing():
+    stop, bus, seen = threading.Event(), _FakeBus(), []
+
+    def on_tick(tick):
+        seen.append(tick.step)
+        if tick.step == 4:
+            stop.set()  # SIGTERM while the last step waits for its inputs: it returns undone
+    part = Participant(bus, on_tick)
+    bus.ticks.put(_tick(0, through=4))
+    part.serve_one(1.0, stop)
+    assert seen == [0, 1, 2, 3, 4] and bus.done == [] and part.last_step == 3
+
+
+def test_a_single_step_tick_is_encoded_as_before_windows():
+    """Without a window the payload has no ``through`` key: a participant that predates
+    windows (and rejects unknown fields) still decodes every tick of ``--window 1``."""
+    single = msgpack.unpackb(codec.encode(_tick(3)))
+    assert set(single) == {"schema", "stamp", "seq", "step", "t", "dt", "final"}
+    assert msgpack.unpackb(codec.encode(_tick(3, through=9)))["through"] == 9
+    assert codec.decode(codec.encode(_tick(3)), Tick).through is None
+
+
 def test_work_ahead_follows_the_window_end():
     bus, asked = _FakeBus(), []
     part = Participant(bus, lambda tick: None, prepare=lambda t: asked.append(round(t, 9)) or True)
@@ -182,6 +205,45 @@ def test_a_participant_that_does_not_know_windows_is_named(router, procs, tmp_pa
         clock = procs(_clock("ls5", router, ["legacy"], "--window", "10", "--step-timeout", "30"), text=True)
         _, err = clock.communicate(timeout=30)
     assert clock.returncode == 3 and "legacy" in err and "--window 1" in err
+
+
+@pytest.mark.integration
+def test_a_window_slower_than_the_step_timeout_goes_on_while_everyone_answers(router, procs, tmp_path):
+    """40 ms per step, windows of 10 steps, a 0.3 s step timeout: each window takes longer
+    than the timeout, but every participant still answers its health, so the window gets the
+    timeout per step and the run completes."""
+    for n in ("a", "b"):
+        procs(_echo("ls6", n, router, "--work-ms", "40"))
+    clock = procs(_clock("ls6", router, ["a", "b"], "--steps", "30", "--window", "10", "--step-timeout", "0.3"),
+                  text=True)
+    _, err = clock.communicate(timeout=60)
+    assert clock.returncode == 0, err
+
+
+@pytest.mark.integration
+def test_a_participant_that_rejects_windowed_ticks_is_named_with_the_way_out(router, procs):
+    """A participant built before windows decodes ticks with a model that forbids unknown
+    fields: it rejects every windowed tick (its health says so), and the clock says which
+    one and to use --window 1, at the first step timeout."""
+    from typing import ClassVar
+
+    from shipsim.common.messages import Message
+
+    class OldTick(Message):  # Tick/1 as it was: no ``through``
+        SCHEMA: ClassVar[str] = "shipsim.Tick/1"
+        step: int
+        t: float
+        dt: float
+        final: bool = False
+
+    with Bus("old", "ls7", BusConfig(connect=[router])) as old:
+        done = old.publisher(keys.done("ls7", "old"), StepDone)
+        old.subscribe(keys.tick("ls7"), OldTick, lambda k, t: done.put(StepDone(stamp=t.t, service="old",
+                                                                                 step=t.step)))
+        old.announce()
+        clock = procs(_clock("ls7", router, ["old"], "--window", "10", "--step-timeout", "1"), text=True)
+        _, err = clock.communicate(timeout=30)
+    assert clock.returncode == 3 and "old rejects the ticks" in err and "--window 1" in err
 
 
 @pytest.mark.integration

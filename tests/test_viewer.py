@@ -261,3 +261,19 @@ def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=30)
     assert proc.returncode == 0
+
+
+def test_the_viewer_lowers_the_priority_of_every_thread_it_has():
+    code = ("import os, rerun\n"
+            "from shipsim.services.viewer.node import lower_priority\n"
+            "base = os.getpriority(os.PRIO_PROCESS, 0)\n"
+            "lower_priority(3)\n"
+            "print(base, sorted({os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir('/proc/self/task')}))\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    base, prios = p.stdout.split(" ", 1)
+    assert _ints(prios) == [min(19, int(base) + 3)]  # Rerun's own threads too, not just the main one
+
+
+def _ints(text: str) -> list[int]:
+    return [int(x) for x in text.strip().strip("[]").split(",")]

@@ -1,8 +1,9 @@
-"""The lockstep clock process: ticks k = 0, 1, ... once every participant is done.
+"""The lockstep clock process: tick k (steps k .. k+W-1) once every participant is done with the last.
 
 With ``--window W`` each tick grants W steps (see :mod:`shipsim.common.lockstep`): same
-outputs, one tick and one StepDone per participant per W steps. ``--step-timeout`` then
-applies to a whole window.
+outputs, one tick and one StepDone per participant per W steps. A tick not done within
+``--step-timeout`` ends the run if a missing participant does not answer its health (frozen
+or hung) or rejects the ticks; if all answer, a window gets ``--step-timeout`` per step.
 
 May touch: the bus, the lockstep protocol, argparse, a summary file named on the command line.
 
@@ -24,7 +25,7 @@ from pathlib import Path
 from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.lockstep import MAX_WINDOW, StepBarrier
-from shipsim.common.messages import StepDone, Tick
+from shipsim.common.messages import Health, StepDone, Tick
 from shipsim.common.service import EXIT_INFRA, open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import add_bus_arguments
 
@@ -51,7 +52,8 @@ class Clock:
     dt : float
         Control period, s.
     step_timeout : float
-        Longest wait for all StepDone of one step, s.
+        Longest wait for all StepDone of one tick, s; per step of a window when every
+        missing participant still answers its health.
     start_timeout : float
         Longest wait for every participant's liveliness token, s.
     resend : float
@@ -100,13 +102,25 @@ class Clock:
         if lost:
             raise LockstepFailure(f"participant {', '.join(lost)} died (liveliness lost) at step {self.step}")
 
-    def _unresponsive(self, missing: list[str]) -> str:
-        """Which of ``missing`` do not answer their health query: the frozen or hung ones
-        (a participant that only waits for another's output still answers)."""
-        silent = [name for name in missing if not self.bus.query(keys.health(self.bus.run, name), None, timeout=1.0)]
-        if not silent or len(silent) == len(missing) and len(missing) == 1:
-            return ""
-        return f"; not answering health queries (frozen or hung): {', '.join(silent)}"
+    def _health(self, names: list[str]) -> dict[str, Health | None]:
+        """The health of each of ``names`` (None: no answer: frozen or hung; a participant
+        that only waits for another's output still answers)."""
+        out = {}
+        for name in names:
+            replies = self.bus.query(keys.health(self.bus.run, name), Health, timeout=1.0)
+            out[name] = replies[0] if replies else None
+        return out
+
+    def _timeout(self, k: int, last: int, t: float, waited: float, health: dict[str, Health | None]) -> LockstepFailure:
+        missing = list(health)
+        text = (f"lockstep timeout at step {k if last == k else f'{k}-{last}'} (t = {t:.3f} s): no StepDone from "
+                f"{', '.join(missing)} within {waited:g} s")
+        silent = [name for name, h in health.items() if h is None]
+        if silent and not (len(silent) == len(missing) == 1):
+            text += f"; not answering health queries (frozen or hung): {', '.join(silent)}"
+        if last > k and not silent:
+            text += "; a participant that predates windowed ticks may reject them: try --window 1"
+        return LockstepFailure(text)
 
     def wait_for_participants(self, stop: threading.Event) -> bool:
         """Block until every participant is alive; False if stopped first."""
@@ -136,21 +150,30 @@ class Clock:
         self.bus.sim_time = t
         self._tick.put(tick)
         start = last_send = time.monotonic()
+        # The step timeout per step of the window, but a window whose participants all still
+        # answer their health is slow, not stuck: only then does it get the whole budget.
+        deadline, budget = self.step_timeout, self.step_timeout * (last - k + 1)
         while not self.barrier.complete:
             if stop.is_set():
                 return False
             self._check_lost()
             now = time.monotonic()
-            if now - start > self.step_timeout:
-                missing = self.barrier.missing()
-                raise LockstepFailure(
-                    f"lockstep timeout at step {k if last == k else f'{k}-{last}'} (t = {t:.3f} s): no StepDone from "
-                    f"{', '.join(missing)} within {self.step_timeout:g} s{self._unresponsive(missing)}")
+            if now - start > deadline:
+                health = self._health(self.barrier.missing())
+                for name, h in health.items():
+                    if h is not None and "clock/tick" in h.last_error:
+                        raise LockstepFailure(
+                            f"participant {name} rejects the ticks ({h.last_error[:200]}): a participant that "
+                            f"predates windowed ticks cannot decode them; run with --window 1")
+                if deadline < budget and all(h is not None for h in health.values()):
+                    deadline = budget
+                    continue
+                raise self._timeout(k, last, t, deadline, health)
             if now - last_send >= self.resend:
                 self._tick.put(tick)
                 last_send = now
             item = self._done.get(timeout=max(0.0, min(self.resend - (now - last_send),
-                                                       self.step_timeout - (now - start))) + 1e-3)
+                                                       deadline - (now - start))) + 1e-3)
             if item is not None:
                 done = item[1]
                 if last > k and done.step == k and done.service in self.barrier.participants:
@@ -165,7 +188,8 @@ class Clock:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m shipsim.services.clock",
-        description="Lockstep clock: publishes Tick k+1 only when every participant reported StepDone k.",
+        description="Lockstep clock: publishes the next tick only when every participant reported StepDone for the "
+                    "last step of the current one.",
     )
     p.add_argument("--run", required=True, help="run id (namespace shipsim/<run>/)")
     p.add_argument("--participant", action="append", required=True, metavar="NAME",
@@ -173,7 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=0.1, help="control period, s (default %(default)s)")
     p.add_argument("--steps", type=int, default=None, help="stop after this many steps (default: run until stopped)")
     p.add_argument("--step-timeout", type=float, default=5.0,
-                   help="end the run (exit 3) if a step (a window) is not done within this, s (default %(default)s)")
+                   help="end the run (exit 3) if a tick is not done within this, s (per step of a window when the "
+                        "missing participants still answer their health) (default %(default)s)")
     p.add_argument("--start-timeout", type=float, default=30.0,
                    help="longest wait for every participant to come up, s (default %(default)s)")
     p.add_argument("--resend", type=float, default=0.5,

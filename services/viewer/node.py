@@ -39,6 +39,23 @@ DEFAULT_NICE = 10
 TOPICS = {"state": VesselState, "scan": LidarScan, "guidance": Guidance, "clearance": Clearance, "contact": Contact}
 
 
+def lower_priority(n: int) -> None:
+    """Lower this process's CPU priority by ``n``: niceness is per thread on Linux, so the
+    threads that importing Rerun already started are lowered too (threads started later,
+    Zenoh's among them, inherit it)."""
+    os.nice(n)
+    prio = os.getpriority(os.PRIO_PROCESS, 0)
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:  # not Linux: the process-wide nice is all there is
+        return
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, prio)
+        except OSError:
+            pass  # a thread that ended meanwhile
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m shipsim.services.viewer",
                                 description="Draw a run live with Rerun: write an .rrd, open a viewer window, "
@@ -70,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         print("viewer: --nice must be 0 .. 19", file=sys.stderr)
         return EXIT_USAGE
     if args.nice:
-        os.nice(args.nice)  # before any thread (Zenoh's, Rerun's) exists: they inherit it
+        lower_priority(args.nice)
     log = setup_logging(args.name, args.log_level)
     stop = stop_event()
     try:

@@ -316,7 +316,9 @@ class Scene:
         if len(fresh):
             v.cells_new.append(fresh)
         if sc.stamp - v.map_t0 >= BATCH_SECONDS:
+            self.rec.set_time("sim", duration=sc.stamp)  # the batch at the scan that closed it
             self._flush_map(vid, v)
+            self.rec.set_time("sim", duration=self._now)
             v.map_t0 = sc.stamp
 
     def _guidance(self, g: Guidance) -> None:
