@@ -9,7 +9,9 @@ Where the configuration comes from, first match wins:
 3. shipsim's defaults: multicast scouting off, listen only on ``127.0.0.1`` (an ephemeral
    port for peers), connect to the explicit endpoints given (``--connect``).
 
-``--zenoh-mode``, ``--listen`` and ``--connect`` override the same keys of 1 and 2 as well.
+``--zenoh-mode``, ``--listen`` and ``--connect`` override the same keys of 1 and 2 as well;
+without ``--zenoh-mode`` a config file keeps its own mode (a ``secure-client.json5`` service
+is a client), and without a file the service's default mode applies.
 Nothing listens on ``0.0.0.0`` unless the user writes it.
 """
 
@@ -39,8 +41,8 @@ class BusConfig:
 
     Parameters
     ----------
-    mode : {"peer", "client", "router"}
-        Zenoh session mode.
+    mode : {"peer", "client", "router"} or None
+        Zenoh session mode; None: the config file's own (``peer`` without a file).
     connect : list of str
         Endpoints to connect to, e.g. ``tcp/127.0.0.1:7447``.
     listen : list of str or None
@@ -50,13 +52,13 @@ class BusConfig:
         A Zenoh json5 file to start from instead of the defaults.
     """
 
-    mode: str = "peer"
+    mode: str | None = "peer"
     connect: list[str] = field(default_factory=list)
     listen: list[str] | None = None
     config_file: str | None = None
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
+        if self.mode is not None and self.mode not in MODES:
             raise ConfigError(f"zenoh mode {self.mode!r} is not one of {', '.join(MODES)}")
         for ep in [*self.connect, *(self.listen or [])]:
             if not isinstance(ep, str) or "/" not in ep:
@@ -64,7 +66,7 @@ class BusConfig:
 
     def to_args(self) -> list[str]:
         """Command-line arguments that rebuild this configuration in a child process."""
-        args = ["--zenoh-mode", self.mode]
+        args = [] if self.mode is None else ["--zenoh-mode", self.mode]
         for ep in self.connect:
             args += ["--connect", ep]
         for ep in self.listen or []:
@@ -87,11 +89,12 @@ class BusConfig:
         else:
             conf = zenoh.Config()
             _insert(conf, "scouting/multicast/enabled", False)
-        _insert(conf, "mode", self.mode)
+        if self.mode is not None or not source:
+            _insert(conf, "mode", self.mode or "peer")
         listen = self.listen
         if listen is None and not source:
             listen = {"peer": [PEER_LISTEN], "client": [], "router": [DEFAULT_ROUTER_ENDPOINT]}[
-                self.mode
+                self.mode or "peer"
             ]
         if listen is not None:
             _insert(conf, "listen/endpoints", list(listen))
@@ -110,8 +113,9 @@ def _insert(conf: zenoh.Config, key: str, value) -> None:
 def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: str = "peer") -> None:
     """Add ``--zenoh-mode --connect --listen --zenoh-config`` to a service's argument parser."""
     g = parser.add_argument_group("zenoh")
-    g.add_argument("--zenoh-mode", choices=MODES, default=default_mode,
-                   help="zenoh session mode (default: %(default)s)")
+    g.add_argument("--zenoh-mode", choices=MODES, default=None,
+                   help=f"zenoh session mode (default: the config file's, else {default_mode})")
+    parser.set_defaults(zenoh_default_mode=default_mode)
     g.add_argument(
         "--connect",
         action="append",
@@ -136,6 +140,6 @@ def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: str = "p
 
 def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
     """The :class:`BusConfig` described by :func:`add_bus_arguments` options."""
-    return BusConfig(
-        mode=args.zenoh_mode, connect=list(args.connect), listen=args.listen, config_file=args.zenoh_config
-    )
+    from_file = args.zenoh_config or os.environ.get("ZENOH_CONFIG")
+    mode = args.zenoh_mode or (None if from_file else getattr(args, "zenoh_default_mode", "peer"))
+    return BusConfig(mode=mode, connect=list(args.connect), listen=args.listen, config_file=args.zenoh_config)

@@ -54,15 +54,17 @@ def python_module(module: str, *args: str) -> list[str]:
 
 
 def launch_router(launcher: "Launcher", run: str, listen: str, name: str = "router",
-                  timeout: float = 10.0) -> bool:
-    """Start a Zenoh router process listening on ``listen``; True once it listens.
+                  timeout: float = 10.0, zenoh_config: str | None = None) -> bool:
+    """Start a Zenoh router process listening on ``listen`` (with its own json5 file
+    ``zenoh_config`` if given); True once it listens.
 
     Readiness is the router's own ready file, not the port: a port can answer for another
     process (another run's router that took it first), and then this router has exited."""
     ready = launcher.run_dir / f"{name}.ready"
     ready.unlink(missing_ok=True)
+    extra = ["--zenoh-config", zenoh_config] if zenoh_config else []
     proc = launcher.start(ProcessSpec(name, python_module("shipsim.deploy.router", "--run", run, "--listen",
-                                                          listen, "--ready-file", str(ready))))
+                                                          listen, "--ready-file", str(ready), *extra)))
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None and not ready.exists():
         time.sleep(0.02)

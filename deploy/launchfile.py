@@ -10,6 +10,10 @@ A launch file (see ``deploy/launch/*.toml``)::
 
     [router]                       # the stack's Zenoh router, started first
     listen = "tcp/127.0.0.1:7447"  # where it listens (another host: its reachable address)
+    # zenoh_config = "router.json5"   a secure network: the router's own config (TLS, users,
+    #                                 access control); then every service gets a
+    #                                 `zenoh_config` of its own identity, and
+    #                                 observer_config (top level) is what `up` joins with
 
     [restart]                      # crashed local services (realtime)
     first_delay_s = 0.2
@@ -68,7 +72,9 @@ class _Strict(BaseModel):
 
 class RouterSpec(_Strict):
     listen: str = "tcp/127.0.0.1:7447"
-    """Endpoint the router listens on, e.g. ``tcp/127.0.0.1:7447``."""
+    """Endpoint the router listens on, e.g. ``tcp/127.0.0.1:7447`` (``tls/...`` with a secure config)."""
+    zenoh_config: str | None = None
+    """The router's own Zenoh json5 file, e.g. a copy of ``deploy/zenoh/secure-router.json5``."""
 
 
 class RestartSpec(_Strict):
@@ -97,6 +103,9 @@ class ServiceSpec(_Strict):
     """Where it runs: ``local`` (started here) or another host's name (started there, awaited here)."""
     restart: bool = True
     """Restart it when it crashes (local services); false: its crash stops the stack (exit 3)."""
+    zenoh_config: str | None = None
+    """Its Zenoh json5 file (``--zenoh-config``): on a secure network, a copy of
+    ``deploy/zenoh/secure-client.json5`` with this service's identity."""
 
     @model_validator(mode="after")
     def _one_kind(self):
@@ -129,6 +138,9 @@ class LaunchFile(_Strict):
     out: str = "runs"
     """Folder of run folders (relative to the working directory)."""
     router: RouterSpec = RouterSpec()
+    observer_config: str | None = None
+    """The Zenoh json5 file ``shipsim up`` itself joins with to watch liveliness (on a secure
+    network: an identity that may listen, e.g. ``operator``)."""
     restart: RestartSpec = RestartSpec()
     services: list[ServiceSpec] = Field(min_length=1)
 
@@ -173,4 +185,6 @@ def argv_of(spec: ServiceSpec, launch: LaunchFile, router: str, python: str) -> 
         argv += ["--vessel", vid]
     if spec.service == "dynamics" and "--vessel" not in spec.args:
         argv.append("--from-world")  # the vessels of the world's Fleet
+    if spec.zenoh_config:
+        argv += ["--zenoh-config", spec.zenoh_config]
     return argv + list(spec.args)

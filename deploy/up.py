@@ -47,10 +47,13 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
     policy = RestartPolicy(first_delay=r.first_delay_s, factor=r.backoff, max_delay=r.max_delay_s, limit=r.limit)
     connect = connect_endpoint(launch.router.listen)
     with Launcher(run_dir, grace=5.0) as lx:
-        if not launch_router(lx, launch.run, launch.router.listen, timeout=15.0):
+        if not launch_router(lx, launch.run, launch.router.listen, timeout=15.0,
+                             zenoh_config=launch.router.zenoh_config):
             say(f"shipsim up: the router did not start on {launch.router.listen} (see {run_dir}/logs/router.log)")
             return EXIT_INFRA
-        with Bus("up", launch.run, BusConfig(connect=[connect])) as bus:
+        observer = BusConfig(mode=None, connect=[connect], config_file=launch.observer_config) \
+            if launch.observer_config else BusConfig(connect=[connect])
+        with Bus("up", launch.run, observer) as bus:
             alive: set[str] = set()
             lock = threading.Lock()
 

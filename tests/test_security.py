@@ -6,6 +6,7 @@ from __future__ import annotations
 import datetime
 import ipaddress
 import json
+import os
 import threading
 import time
 from pathlib import Path
@@ -19,11 +20,11 @@ from cryptography.x509.oid import NameOID
 
 from shipsim.common import keys
 from shipsim.common.zenoh_config import BusConfig
-from shipsim.deploy.launcher import free_port
+from shipsim.deploy.launcher import free_port, wait_for_port
 
 DEPLOY = Path(__file__).parents[1] / "deploy" / "zenoh"
 USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret",
-         "lidar": "l-secret", "clock": "c-secret"}
+         "lidar": "l-secret", "clock": "c-secret", "operator": "o-secret"}
 
 
 def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=(), usage=None):
@@ -199,6 +200,71 @@ def test_a_service_reports_its_own_steps_and_health_and_nobody_elses(certs, secu
     finally:
         for s in (lidar, viewer, clock):
             s.close()
+
+
+def _config_file(path: Path, conf: zenoh.Config) -> str:
+    path.write_text(str(conf))  # the config as JSON, which json5 reads
+    return str(path)
+
+
+@pytest.mark.integration
+def test_the_whole_stack_runs_under_the_secure_config(certs, tmp_path):
+    """`shipsim up` with the secure router and one client identity per service (TLS,
+    user/password, access control): the vessel gets under way, and an operator sees it."""
+    import signal
+    import subprocess
+    import sys
+
+    from conftest import wait_until
+    from shipsim.common.bus import Bus
+    from shipsim.common.messages import VesselState
+
+    port = free_port()
+    endpoint = f"tls/localhost:{port}"
+    tls = dict(transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")))
+    router = _config_file(tmp_path / "router.json5", _config(
+        "secure-router.json5", certs, **tls,
+        transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
+        transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
+        transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt"))))
+
+    def identity(user: str) -> str:
+        return _config_file(tmp_path / f"{user}.json5", _config(
+            "secure-client.json5", certs, **tls, connect__endpoints=json.dumps([endpoint]),
+            transport__auth__usrpwd__user=json.dumps(user),
+            transport__auth__usrpwd__password=json.dumps(USERS[user])))
+    services = "".join(f"""
+[[services]]
+service = "{name}"
+zenoh_config = "{identity(name)}"
+{extra}
+""" for name, extra in (("world", 'args = ["--scenario", "scenario1"]'), ("dynamics", ""), ("lidar", ""),
+                        ("autonomy", 'vessels = ["own"]')))
+    launch = tmp_path / "secure.toml"
+    launch.write_text(f"""
+run = "sec-stack"
+out = "{tmp_path / 'runs'}"
+observer_config = "{identity('operator')}"
+[router]
+listen = "{endpoint}"
+zenoh_config = "{router}"
+{services}""")
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", str(launch)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    states: list[VesselState] = []
+    try:
+        assert wait_for_port("127.0.0.1", port, 30), "the secure router listens"
+        conf = BusConfig(mode=None, connect=[endpoint], config_file=identity("operator"))
+        with Bus("operator", "sec-stack", conf) as operator:
+            operator.subscribe(keys.state("sec-stack", "own"), VesselState, lambda k, m: states.append(m))
+            assert wait_until(lambda: states and states[-1].x > 1.0, 90.0), "the vessel got under way"
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=60)[1]
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 0, err
+    assert "4 local services alive" in err
 
 
 def test_no_eval_pickle_or_shell_anywhere_in_the_code():

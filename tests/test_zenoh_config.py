@@ -86,3 +86,22 @@ def test_shipped_config_files_load():
         conf = BusConfig(mode=json.loads(zenoh.Config.from_file(str(f)).get_json("mode")), config_file=str(f)).build()
         assert _get(conf, "scouting/multicast/enabled") is False
         assert all("0.0.0.0" not in ep for ep in _get(conf, "listen/endpoints"))
+
+
+def test_a_config_file_keeps_its_own_mode_unless_the_command_line_says_otherwise(tmp_path):
+    import argparse
+
+    from shipsim.common.zenoh_config import add_bus_arguments, bus_config_from_args
+
+    f = tmp_path / "client.json5"
+    f.write_text('{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7447"] }, '
+                 'scouting: { multicast: { enabled: false } } }')
+    p = argparse.ArgumentParser()
+    add_bus_arguments(p)
+    mode = lambda *argv: json.loads(bus_config_from_args(p.parse_args(list(argv))).build().get_json("mode"))  # noqa: E731
+    assert mode("--zenoh-config", str(f)) == "client"  # a secure-client file makes a client
+    assert mode("--zenoh-config", str(f), "--zenoh-mode", "peer") == "peer"
+    assert mode() == "peer"  # no file: the service's default
+    r = argparse.ArgumentParser()
+    add_bus_arguments(r, default_mode="router")
+    assert json.loads(bus_config_from_args(r.parse_args([])).build().get_json("mode")) == "router"
