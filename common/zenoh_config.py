@@ -64,6 +64,12 @@ class BusConfig:
             if not isinstance(ep, str) or "/" not in ep:
                 raise ConfigError(f"endpoint {ep!r} is not of the form proto/host:port")
 
+    @classmethod
+    def joining(cls, connect: str, config_file: str | None = None) -> BusConfig:
+        """A tool's session to ``connect``: with ``config_file`` (a secure identity, say) in
+        that file's own mode, else a plain loopback peer."""
+        return cls(mode=None, connect=[connect], config_file=config_file) if config_file else cls(connect=[connect])
+
     def to_args(self) -> list[str]:
         """Command-line arguments that rebuild this configuration in a child process."""
         args = [] if self.mode is None else ["--zenoh-mode", self.mode]

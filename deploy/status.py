@@ -20,12 +20,13 @@ from shipsim.common.zenoh_config import BusConfig
 COLUMNS = ("run", "service", "state", "pid", "uptime_s", "received", "published", "rejected", "dropped")
 
 
-def collect(connect: str, run: str | None, timeout: float = 2.0) -> list[dict]:
-    """Health of every service answering through ``connect`` (one run, or all runs)."""
+def collect(connect: str, run: str | None, timeout: float = 2.0, config_file: str | None = None) -> list[dict]:
+    """Health of every service answering through ``connect`` (one run, or all runs);
+    ``config_file``: a Zenoh json5 file to join with (its own mode), e.g. a secure identity."""
     key = keys.health_any(run) if run else f"{keys.ROOT}/*/svc/*/health"
     rows = []
     replies: dict[str, bytes] = {}
-    with Bus("status", run or "status", BusConfig(connect=[connect])) as bus:
+    with Bus("status", run or "status", BusConfig.joining(connect, config_file)) as bus:
         # A new session learns the network's queryables a moment after it opens: ask until
         # two rounds in a row bring nobody new (or the time is up).
         deadline, grew = time.monotonic() + timeout, True

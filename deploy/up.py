@@ -51,9 +51,7 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
                              zenoh_config=launch.router.zenoh_config):
             say(f"shipsim up: the router did not start on {launch.router.listen} (see {run_dir}/logs/router.log)")
             return EXIT_INFRA
-        observer = BusConfig(mode=None, connect=[connect], config_file=launch.observer_config) \
-            if launch.observer_config else BusConfig(connect=[connect])
-        with Bus("up", launch.run, observer) as bus:
+        with Bus("up", launch.run, BusConfig.joining(connect, launch.observer_config)) as bus:
             alive: set[str] = set()
             lock = threading.Lock()
 

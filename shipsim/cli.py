@@ -259,20 +259,24 @@ def cmd_status(args: argparse.Namespace) -> int:
     from shipsim.deploy import status
     from shipsim.deploy.up import connect_endpoint
 
-    run, connect = args.run, args.connect
+    run, connect, config = args.run, args.connect, args.zenoh_config
     if args.launch:
         launch = _load_launch(args.launch)
         if launch is None:
             return EXIT_USAGE
         run = run or launch.run
         connect = connect or connect_endpoint(launch.router.listen)
+        config = config or launch.observer_config
+    if config and not Path(config).is_file():
+        print(f"shipsim status: zenoh config file {config} does not exist", file=sys.stderr)
+        return EXIT_USAGE
     try:
         if run:
             check_id(run, "run id")
     except InvalidIdError as exc:
         print(f"shipsim status: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    rows = status.collect(connect or "tcp/127.0.0.1:7447", run, timeout=args.timeout)
+    rows = status.collect(connect or "tcp/127.0.0.1:7447", run, timeout=args.timeout, config_file=config)
     if args.json:
         print(json.dumps(rows, indent=2))
     elif rows:
@@ -396,6 +400,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--connect", default=None, metavar="ENDPOINT",
                    help="router to ask (default tcp/127.0.0.1:7447, or the launch file's)")
     s.add_argument("--run", default=None, help="only this run (default: every run)")
+    s.add_argument("--zenoh-config", default=None, metavar="FILE",
+                   help="join with this Zenoh json5 file (a secure network: an identity that may listen; "
+                        "default: the launch file's observer_config)")
     s.add_argument("--timeout", type=float, default=2.0, metavar="S", help="how long to wait for answers")
     s.add_argument("--json", action="store_true", help="print JSON instead of a table")
     s.set_defaults(func=cmd_status)

@@ -254,10 +254,13 @@ zenoh_config = "{router}"
     states: list[VesselState] = []
     try:
         assert wait_for_port("127.0.0.1", port, 30), "the secure router listens"
-        conf = BusConfig(mode=None, connect=[endpoint], config_file=identity("operator"))
-        with Bus("operator", "sec-stack", conf) as operator:
+        with Bus("operator", "sec-stack", BusConfig.joining(endpoint, identity("operator"))) as operator:
             operator.subscribe(keys.state("sec-stack", "own"), VesselState, lambda k, m: states.append(m))
             assert wait_until(lambda: states and states[-1].x > 1.0, 90.0), "the vessel got under way"
+        st = subprocess.run([sys.executable, "-m", "shipsim", "status", str(launch), "--json"], capture_output=True,
+                            text=True, timeout=60)  # joins with the launch file's observer identity
+        assert st.returncode == 0, st.stderr
+        assert {"world", "dynamics", "lidar", "autonomy"} <= {row["service"] for row in json.loads(st.stdout)}
         p.send_signal(signal.SIGINT)
         err = p.communicate(timeout=60)[1]
     finally:
