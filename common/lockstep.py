@@ -12,8 +12,9 @@ Windows: a tick may grant steps k .. ``through`` at once. Each participant then 
 step to step as its stamped inputs come (the causal order within a step is the same as with
 one tick per step, so every output is byte for byte the same) and reports StepDone once, for
 ``through``. That saves a tick and a StepDone per participant per step: the clock still
-bounds how far anyone runs ahead, and a hung participant is still named (the timeout then
-covers the window).
+bounds how far anyone runs ahead, and a hung participant is still named at the first step
+timeout (one that answers its health is slow, not hung: the window then gets the timeout
+per step). A single-step tick carries no ``through`` on the wire.
 
 Duplicates are harmless by construction: the clock re-sends tick k while it waits (so a
 tick sent before a subscriber was matched is not lost), and a participant that sees a tick
