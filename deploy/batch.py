@@ -26,8 +26,11 @@ COLUMNS = ("run_id", "scenario", "vessel", "outcome", "exit_status", "waypoints_
            "mean_abs_heading_error_deg")
 
 
-def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None) -> dict:
+def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
+         views: bool = False) -> dict:
     argv = [sys.executable, "-m", "shipsim", "run", scenario, "--out", str(out), "--run-id", run_id]
+    if not views:  # no viewer process, no figures: the recording has it all, drawn later on demand
+        argv += ["--no-rrd", "--no-report"]
     if vessel:
         argv += ["--vessel", vessel]
     if max_time:
@@ -79,14 +82,15 @@ def aggregate(rows: list[dict]) -> dict:
 
 
 def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel: str | None = None,
-              max_time: float | None = None, progress=print) -> tuple[list[dict], dict]:
-    """Run ``(scenario, run_id)`` pairs with ``workers`` in parallel; write the tables."""
+              max_time: float | None = None, progress=print, views: bool = False) -> tuple[list[dict], dict]:
+    """Run ``(scenario, run_id)`` pairs with ``workers`` in parallel; write the tables.
+    ``views``: each run also writes its ``.rrd`` and report figures."""
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
     lock = threading.Lock()
     t0 = time.monotonic()
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_one, sc, rid, out, vessel, max_time) for sc, rid in scenarios]
+        futures = [pool.submit(_one, sc, rid, out, vessel, max_time, views) for sc, rid in scenarios]
         for fut in as_completed(futures):
             row = fut.result()
             with lock:

@@ -211,7 +211,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         status = run(opts, waypoints)
         run_dir = args.out / run_id
-        if (run_dir / "recording.mcap").exists():
+        if not args.no_report and (run_dir / "recording.mcap").exists():
             try:
                 from shipsim.services.recorder.report import figures
 
@@ -319,7 +319,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
                 return EXIT_USAGE
             jobs.append((f, f"{sc.name}-{i}"))
     print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
-    rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time,
+    rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
                           progress=lambda line: print(line, file=sys.stderr, flush=True))
     print(json.dumps(agg, indent=2))
     print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
@@ -382,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "it stays served until Ctrl-C")
     s.add_argument("--no-rrd", action="store_true",
                    help="do not write runs/<id>/<id>.rrd (without --view or --serve: no viewer service at all)")
+    s.add_argument("--no-report", action="store_true",
+                   help="do not draw runs/<id>/report/*.png at the end (`shipsim report RUN` draws them later)")
     s.set_defaults(func=cmd_run, view=False)
 
     s = sub.add_parser("up", help="run a stack from a launch file until Ctrl-C (hardware in the loop)",
@@ -418,6 +420,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--vessel", choices=("onrt", "otter"), default=None, help="kind of every autonomous vessel")
     s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
+    s.add_argument("--views", action="store_true",
+                   help="also write each run's Rerun .rrd and report figures (slower; by default a run keeps its "
+                        "summary, recording and logs: `shipsim replay` and `shipsim report` draw any of them later)")
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
     s.set_defaults(func=cmd_batch)
 

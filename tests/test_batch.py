@@ -28,6 +28,9 @@ def test_random_batch_in_parallel_writes_every_run_and_an_aggregate(tmp_path):
     for r in rows:  # each run in its own folder and namespace, with its own summary
         s = json.loads((batch / r["run_id"] / "summary.json").read_text())
         assert s["run_id"] == r["run_id"] and s["sim_time_s"] <= 8.5
+        run_dir = batch / r["run_id"]  # the recording, not the views (drawn later on demand: --views)
+        assert (run_dir / "recording.mcap").exists()
+        assert not list(run_dir.glob("*.rrd")) and not (run_dir / "report").exists()
     assert "[" in p.stderr and "3/3" in p.stderr  # the progress bar
 
 
