@@ -212,11 +212,19 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                                  lambda k, up: alive.add(keys.service_of_alive_key(k) or "") if up else None)
             lx.start(ProcessSpec("recorder", python_module("shipsim.services.recorder", "--run", opts.run_id,
                                                            "--out", str(run_dir / "recording.mcap"), *bus_args)))
-            deadline = time.monotonic() + 30.0
-            while "recorder" not in alive and time.monotonic() < deadline and lx.procs["recorder"].poll() is None:
-                time.sleep(0.02)  # everything is recorded from the first message on
-            if "recorder" not in alive:
-                say(f"shipsim run: the recorder did not start (see {run_dir}/logs/recorder.log)")
+
+            def recorder_alive() -> bool:
+                deadline = time.monotonic() + 30.0
+                while "recorder" not in alive and time.monotonic() < deadline and lx.procs["recorder"].poll() is None:
+                    time.sleep(0.02)  # everything is recorded from the first message on
+                if "recorder" not in alive:
+                    say(f"shipsim run: the recorder did not start (see {run_dir}/logs/recorder.log)")
+                return "recorder" in alive
+            # Lockstep: nothing but the served messages (which the recorder asks for) flows before
+            # the first tick, so the services start together and the recorder is awaited before
+            # the clock. Realtime: data flows at once, so the recorder comes first.
+            lockstep = opts.mode == "lockstep"
+            if not lockstep and not recorder_alive():
                 return EXIT_INFRA
             if opts.viewer:
                 url = _start_viewer(lx, opts, run_dir, bus_args)
@@ -229,6 +237,15 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                 if url:
                     say(f"shipsim run: live view at {url}")
             lx.start(ProcessSpec("world", python_module("shipsim.services.world", *world_args)))
+
+            def start_dynamics_and_lidar() -> None:  # both take what they need from the world
+                lx.start(ProcessSpec("dynamics", python_module("shipsim.services.dynamics", "--run", opts.run_id,
+                                                               "--from-world", *mode, *bus_args)))
+                if "lidar" not in opts.without:
+                    lx.start(ProcessSpec("lidar", python_module("shipsim.services.lidar", "--run", opts.run_id,
+                                                                *mode, *bus_args)))
+            if lockstep:
+                start_dynamics_and_lidar()  # their start-up overlaps the world's
             fleet = bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
             if fleet is None:
                 code = lx.procs["world"].poll()
@@ -236,19 +253,16 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                 return EXIT_USAGE if code == 2 else EXIT_INFRA
             auto = [v.vessel_id for v in fleet.vessels if v.autonomous]
             obs = Observer(bus, [v.vessel_id for v in fleet.vessels])
-            lx.start(ProcessSpec("dynamics", python_module("shipsim.services.dynamics", "--run", opts.run_id,
-                                                           "--from-world", *mode, *bus_args,
-                                                           *sum((["--no-await", v.vessel_id] for v in fleet.vessels
-                                                                 if not v.autonomous), []))))
-            if "lidar" not in opts.without:
-                lx.start(ProcessSpec("lidar", python_module("shipsim.services.lidar", "--run", opts.run_id, *mode,
-                                                            *bus_args)))
+            if not lockstep:  # after the observer: it sees the first state
+                start_dynamics_and_lidar()
             if auto and "autonomy" not in opts.without:
                 lx.start(ProcessSpec("autonomy", python_module("shipsim.services.autonomy", "--run", opts.run_id,
                                                                *sum((["--vessel", v] for v in auto), []), *mode,
                                                                *bus_args)))
             limit = min(fleet.time_limit, opts.max_time or math.inf)
-            if opts.mode == "lockstep":
+            if lockstep:
+                if not recorder_alive():
+                    return EXIT_INFRA
                 steps = int(math.ceil(limit / fleet.control_dt - 1e-9)) + 1  # ticks 0..N: the state at the limit too
                 participants = ["world", "dynamics", "lidar"] + (["autonomy"] if auto else [])
                 lx.start(ProcessSpec("clock", python_module(

@@ -264,7 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cmd-timeout", type=float, default=1.0,
                    help="realtime failsafe: no command for this long stops the vessel, s (default %(default)s)")
     p.add_argument("--no-await", action="append", default=[], metavar="ID",
-                   help="lockstep: do not wait for commands of this vessel (nobody commands it)")
+                   help="lockstep: do not wait for commands of this vessel (nobody commands it; with --from-world "
+                        "the fleet's vessels that are not autonomous are not waited for either)")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     return p
@@ -342,6 +343,7 @@ def main(argv: list[str] | None = None) -> int:
             except ParamsError as exc:
                 log.error("the fleet's parameters are unusable: %s", exc)
                 return EXIT_USAGE
+            args.no_await += [v.vessel_id for v in fleet.vessels if not v.autonomous]  # nobody pilots them
         node = DynamicsNode(bus, vessels, await_cmd=set(vessels) - set(args.no_await), cmd_timeout=args.cmd_timeout)
         if args.clock_mode == "realtime" and args.from_world:  # a restart: the world keeps the last states
             last = {}
