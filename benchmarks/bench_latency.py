@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -25,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import emit, machine
+from benchmarks.common import emit, machine, router
 
 RECEIVER = r"""
 import json, sys, threading, time
@@ -75,18 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     from shipsim.common import codec, keys
     from shipsim.common.bus import Bus
     from shipsim.common.zenoh_config import BusConfig
-    from shipsim.deploy.launcher import free_port, wait_for_port
-
     msgs = _messages()
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, router("lat") as endpoint:
         out = Path(tmp) / "arrivals.json"
-        router = subprocess.Popen([sys.executable, "-m", "shipsim.deploy.router", "--run", "lat", "--listen",
-                                   endpoint], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         receiver = None
         try:
-            assert wait_for_port("127.0.0.1", port, 15), "router did not start"
             receiver = subprocess.Popen([sys.executable, "-c", RECEIVER, endpoint, str(out), str(n * 6)],
                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
             sent: dict[str, list[int]] = {}
@@ -116,10 +108,9 @@ def main(argv: list[str] | None = None) -> int:
             result = json.loads(out.read_text())
             arrivals = result["arrivals"]
         finally:
-            for p in (receiver, router):
-                if p is not None and p.poll() is None:
-                    p.terminate()
-                    p.wait(timeout=10)
+            if receiver is not None and receiver.poll() is None:
+                receiver.terminate()
+                receiver.wait(timeout=10)
     got: dict[str, list[int]] = {}
     for label, t in arrivals:
         got.setdefault(label, []).append(t)

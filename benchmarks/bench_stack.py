@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import emit, machine
+from benchmarks.common import emit, machine, router
 from shipsim.common.lockstep import DEFAULT_WINDOW
 
 PAPER_WALL_PER_SIM = 1.0  # the paper's testbed runs in real time
@@ -92,17 +92,10 @@ with Bus(f"ring{i}", "ring", BusConfig(connect=[endpoint])) as bus:
 def chain_floor(rounds: int, hops: int = 3) -> float:
     """Median time of one message round ``hops`` processes (peers linked through a router,
     as in ``shipsim run``), s."""
-    from shipsim.deploy.launcher import free_port, wait_for_port
-
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, router("ring") as endpoint:
         out = Path(tmp) / "ring.txt"
-        procs = [subprocess.Popen([sys.executable, "-m", "shipsim.deploy.router", "--run", "ring", "--listen",
-                                   endpoint], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+        procs = []
         try:
-            if not wait_for_port("127.0.0.1", port, 15):
-                raise RuntimeError("router did not start")
             for i in range(hops - 1, -1, -1):  # node 0, which starts the rounds, last
                 procs.append(subprocess.Popen([sys.executable, "-c", RING, str(i), str(hops), endpoint, str(rounds),
                                                str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))

@@ -6,12 +6,15 @@ Every entry prints one JSON object per line:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 
 def per_call_us(fn: Callable[[], object], *, number: int, repeat: int = 7) -> float:
@@ -43,3 +46,23 @@ def emit(name: str, metric: str, value: float, unit: str, *, baseline: float | N
            "ratio": None if baseline is None else round(baseline / value, 3), "params": params or {}}
     print(json.dumps(row), flush=True)
     return row
+
+
+@contextlib.contextmanager
+def router(run: str) -> Iterator[str]:
+    """A shipsim router process on a free loopback port while the block runs; yields its
+    endpoint (``tcp/127.0.0.1:PORT``)."""
+    from shipsim.deploy.launcher import free_port, wait_for_port
+
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    proc = subprocess.Popen([sys.executable, "-m", "shipsim.deploy.router", "--run", run, "--listen", endpoint],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        if not wait_for_port("127.0.0.1", port, 15):
+            raise RuntimeError("router did not start")
+        yield endpoint
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=10)

@@ -95,6 +95,29 @@ def wait_until(predicate, timeout: float, interval: float = 0.02) -> bool:
 
 
 @contextlib.contextmanager
+def running_stack(tmp_path: Path, run_id: str, scenario: str, *args: str):
+    """``shipsim run SCENARIO ARGS`` with its router on a free loopback port, yielded at once
+    as ``(process, router endpoint)`` (stderr piped as text); at exit a run still going is
+    stopped with SIGINT, and killed if it has not stopped within 60 s."""
+    from shipsim.deploy.launcher import free_port
+
+    port = free_port()
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", scenario, *args, "--router-port", str(port),
+                          "--run-id", run_id, "--out", str(tmp_path)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        yield p, f"tcp/127.0.0.1:{port}"
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+        try:
+            p.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+
+
+@contextlib.contextmanager
 def lockstep_stack(tmp_path: Path, run_id: str, *args: str, scenario: str = "scenario2"):
     """``shipsim run SCENARIO`` in lockstep, yielded once its clock ticks (and a second
     more) as ``(process, pid_of)``, ``pid_of(name)`` reading services.json; the run is

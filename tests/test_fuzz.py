@@ -9,23 +9,18 @@ pid), keep processing the valid stream, and count every rejection in its health.
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 import zenoh
 
-from conftest import wait_until
+from conftest import running_stack, wait_until
 from helpers.malformed import GENERATORS, payloads
 from shipsim.common import codec, keys
 from shipsim.common.bus import Bus
 from shipsim.common.messages import ActuatorCommand, Guidance, Health, LidarScan, TwinShaft, VesselState
 from shipsim.common.zenoh_config import BusConfig
-from shipsim.deploy.launcher import free_port
 
 PER_KEY = 10_000
 RUN = "fz"
@@ -55,13 +50,8 @@ def test_every_malformed_payload_is_rejected_by_the_decoder_itself():
 
 @pytest.mark.integration
 def test_malformed_payloads_on_every_subscribed_key_are_counted_and_the_run_goes_on(tmp_path):
-    port = free_port()
-    router = f"tcp/127.0.0.1:{port}"
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time",
-                          "90", "--router-port", str(port), "--run-id", RUN, "--out", str(tmp_path)],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     totals = {}
-    try:
+    with running_stack(tmp_path, RUN, "scenario1", "--mode", "realtime", "--max-time", "90") as (p, router):
         with Bus("stray", RUN, BusConfig(connect=[router])) as bus:
             def health() -> dict[str, Health]:
                 return {h.service: h for h in bus.query(keys.health_any(RUN), Health, timeout=1.0)}
@@ -102,27 +92,15 @@ def test_malformed_payloads_on_every_subscribed_key_are_counted_and_the_run_goes
             assert p.poll() is None, "the run went on"
             assert during_states > 5 * elapsed and during_guidance > 5 * elapsed  # the valid stream kept flowing
             assert states[-1].x > states[n_states].x  # and still steers the vessel along
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-        try:
-            p.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
 
 
 @pytest.mark.integration
 def test_malformed_ticks_and_step_reports_in_lockstep_are_counted_and_the_clock_goes_on(tmp_path):
     from shipsim.common.messages import StepDone, Tick
 
-    port = free_port()
-    router = f"tcp/127.0.0.1:{port}"
     run = "fzl"
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario2", "--no-rrd", "--router-port", str(port),
-                          "--run-id", run, "--out", str(tmp_path)], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
     participants = ("world", "dynamics", "lidar", "autonomy")
-    try:
+    with running_stack(tmp_path, run, "scenario2", "--no-rrd") as (p, router):
         with Bus("stray", run, BusConfig(connect=[router])) as bus:
             def health() -> dict[str, Health]:
                 return {h.service: h for h in bus.query(keys.health_any(run), Health, timeout=1.0)}
@@ -152,10 +130,3 @@ def test_malformed_ticks_and_step_reports_in_lockstep_are_counted_and_the_clock_
             print(f"\nfuzz lockstep: sent {sum(sent.values())} malformed ticks and step reports; rejected {got}")
             assert got == expected
             assert p.poll() is None
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGINT)
-        try:
-            p.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)

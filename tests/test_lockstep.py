@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -193,15 +194,23 @@ def test_ticks_advance_only_when_every_participant_is_done(router, procs, tmp_pa
     assert s["wall_time_s"] >= steps * 0.015  # the slow participant paces the run
 
 
+@contextlib.contextmanager
+def _single_step_participant(router: str, run: str, name: str, tick_model):
+    """An outside participant that decodes ticks with ``tick_model`` and answers each one
+    for its first step only, as one written before windows would."""
+    with Bus(name, run, BusConfig(connect=[router])) as bus:
+        done = bus.publisher(keys.done(run, name), StepDone)
+        bus.subscribe(keys.tick(run), tick_model, lambda k, t: done.put(StepDone(stamp=t.t, service=name,
+                                                                               step=t.step)))
+        bus.announce()
+        yield
+
+
 @pytest.mark.integration
 def test_a_participant_that_does_not_know_windows_is_named(router, procs, tmp_path):
     """An outside participant written for single-step ticks answers a window's first step
     only: the run ends at once with a hint, instead of a timeout."""
-    with Bus("legacy", "ls5", BusConfig(connect=[router])) as legacy:
-        done = legacy.publisher(keys.done("ls5", "legacy"), StepDone)
-        legacy.subscribe(keys.tick("ls5"), Tick, lambda k, t: done.put(StepDone(stamp=t.t, service="legacy",
-                                                                                 step=t.step)))
-        legacy.announce()
+    with _single_step_participant(router, "ls5", "legacy", Tick):
         clock = procs(_clock("ls5", router, ["legacy"], "--window", "10", "--step-timeout", "30"), text=True)
         _, err = clock.communicate(timeout=30)
     assert clock.returncode == 3 and "legacy" in err and "--window 1" in err
@@ -236,11 +245,7 @@ def test_a_participant_that_rejects_windowed_ticks_is_named_with_the_way_out(rou
         dt: float
         final: bool = False
 
-    with Bus("old", "ls7", BusConfig(connect=[router])) as old:
-        done = old.publisher(keys.done("ls7", "old"), StepDone)
-        old.subscribe(keys.tick("ls7"), OldTick, lambda k, t: done.put(StepDone(stamp=t.t, service="old",
-                                                                                 step=t.step)))
-        old.announce()
+    with _single_step_participant(router, "ls7", "old", OldTick):
         clock = procs(_clock("ls7", router, ["old"], "--window", "10", "--step-timeout", "1"), text=True)
         _, err = clock.communicate(timeout=30)
     assert clock.returncode == 3 and "old rejects the ticks" in err and "--window 1" in err

@@ -125,6 +125,16 @@ def _delivered(sender: zenoh.Session, receiver: zenoh.Session, key: str) -> bool
         sub.undeclare()
 
 
+def _answered(server: zenoh.Session, asker: zenoh.Session, key: str) -> bool:
+    """Whether a queryable of ``server`` on ``key`` gets a reply through to ``asker``'s query."""
+    q = server.declare_queryable(key, lambda query: query.reply(key, b"x"))
+    try:
+        time.sleep(0.3)  # the queryable reaches the router
+        return any(r.ok is not None for r in asker.get(key, timeout=1.0))
+    finally:
+        q.undeclare()
+
+
 def test_without_credentials_or_tls_nothing_connects(certs, secure_router):
     for user, password in ((None, None), ("autonomy", "wrong"), ("stranger", "pw")):
         with pytest.raises(Exception):
@@ -164,18 +174,10 @@ def test_nobody_but_its_owner_can_forge_a_scan_a_mission_or_a_served_state(certs
     try:
         assert _delivered(lidar, autonomy, keys.scan("sec", "own"))
         assert not _delivered(viewer, autonomy, keys.scan("sec", "own"))  # a fake obstacle ahead: refused
-
-        def answers(server: zenoh.Session, key: str) -> bool:
-            q = server.declare_queryable(key, lambda query: query.reply(key, b"forged"))
-            try:
-                time.sleep(0.3)
-                return any(r.ok is not None for r in autonomy.get(key, timeout=1.0))
-            finally:
-                q.undeclare()
         mission = keys.mission("sec", "own")
-        assert not answers(viewer, mission)  # nobody but the world hands out missions
-        assert answers(world, mission)
-        assert not answers(viewer, keys.state("sec", "own"))  # nor the state a restarted dynamics resumes from
+        assert not _answered(viewer, autonomy, mission)  # nobody but the world hands out missions
+        assert _answered(world, autonomy, mission)
+        assert not _answered(viewer, autonomy, keys.state("sec", "own"))  # nor the state a dynamics resumes from
     finally:
         for s in (lidar, world, viewer, autonomy):
             s.close()
@@ -187,16 +189,8 @@ def test_a_service_reports_its_own_steps_and_health_and_nobody_elses(certs, secu
         assert _delivered(lidar, clock, keys.done("sec", "lidar"))
         assert not _delivered(viewer, clock, keys.done("sec", "lidar"))  # a forged StepDone would let the clock
         assert not _delivered(lidar, clock, keys.done("sec", "autonomy"))  # tick on without that participant
-
-        def answers(server: zenoh.Session, key: str) -> bool:
-            q = server.declare_queryable(key, lambda query: query.reply(key, b"fine"))
-            try:
-                time.sleep(0.3)
-                return any(r.ok is not None for r in clock.get(key, timeout=1.0))
-            finally:
-                q.undeclare()
-        assert answers(lidar, keys.health("sec", "lidar"))
-        assert not answers(viewer, keys.health("sec", "lidar"))  # nor a forged "ok" for a frozen one
+        assert _answered(lidar, clock, keys.health("sec", "lidar"))
+        assert not _answered(viewer, clock, keys.health("sec", "lidar"))  # nor a forged "ok" for a frozen one
     finally:
         for s in (lidar, viewer, clock):
             s.close()

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from conftest import pid_alive, wait_until
+from conftest import pid_alive, running_stack, wait_until
 from shipsim.deploy import launchfile
 from shipsim.deploy.launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port
 
@@ -184,14 +184,11 @@ def test_a_killed_router_is_restarted_and_the_realtime_run_resumes(tmp_path):
     from shipsim.common.messages import VesselState
     from shipsim.common.zenoh_config import BusConfig
 
-    port = free_port()
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time", "20",
-                          "--no-rrd", "--router-port", str(port), "--out", str(tmp_path), "--run-id", "rr"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     table = tmp_path / "rr" / "services.json"
     states: list[VesselState] = []
-    try:
-        with Bus("probe", "rr", BusConfig(connect=[f"tcp/127.0.0.1:{port}"])) as bus:
+    with running_stack(tmp_path, "rr", "scenario1", "--mode", "realtime", "--max-time", "20",
+                       "--no-rrd") as (p, router):
+        with Bus("probe", "rr", BusConfig(connect=[router])) as bus:
             bus.subscribe(keys.state("rr", "own"), VesselState, lambda k, m: states.append(m))
             assert wait_until(lambda: len(states) > 20, 60.0)
             old = json.loads(table.read_text())["router"]["pid"]
@@ -201,9 +198,6 @@ def test_a_killed_router_is_restarted_and_the_realtime_run_resumes(tmp_path):
             assert wait_until(lambda: json.loads(table.read_text())["router"]["pid"] != old, 5.0)
             assert wait_until(lambda: len(states) > n + 10, 20.0), "states flow again through the new router"
         err = p.communicate(timeout=120)[1]
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 1, err  # the time limit: the run went on
     assert "router restarted" in err
 
@@ -241,14 +235,11 @@ def test_a_restarted_dynamics_resumes_from_the_last_state_and_the_failsafe_holds
     from shipsim.common.messages import VesselState
     from shipsim.common.zenoh_config import BusConfig
 
-    port = free_port()
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time", "30",
-                          "--no-rrd", "--router-port", str(port), "--out", str(tmp_path), "--run-id", "res"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     table = tmp_path / "res" / "services.json"
     states: list[VesselState] = []
-    try:
-        with Bus("probe", "res", BusConfig(connect=[f"tcp/127.0.0.1:{port}"])) as bus:
+    with running_stack(tmp_path, "res", "scenario1", "--mode", "realtime", "--max-time", "30",
+                       "--no-rrd") as (p, router):
+        with Bus("probe", "res", BusConfig(connect=[router])) as bus:
             bus.subscribe(keys.state("res", "own"), VesselState, lambda k, m: states.append(m))
             assert wait_until(lambda: states and states[-1].x > 8.0, 60.0), "the vessel got under way"
             before = states[-1]
@@ -262,9 +253,6 @@ def test_a_restarted_dynamics_resumes_from_the_last_state_and_the_failsafe_holds
             assert wait_until(lambda: states[-1].actuators.shaft_speed == 0.0, 10.0), "failsafe: propellers stopped"
             os.kill(json.loads(table.read_text())["autonomy"]["pid"], signal.SIGCONT)
         err = p.communicate(timeout=120)[1]
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode in (0, 1), err  # the run went on to its end
     assert "dynamics restarted" in err
 
@@ -288,15 +276,11 @@ waypoints = [[6, 0], [60, 40]]
 goal = [60, -40]
 acceptance_radius = 2.0
 """)
-    port = free_port()
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", str(f), "--mode", "realtime", "--max-time", "40",
-                          "--no-rrd", "--router-port", str(port), "--out", str(tmp_path), "--run-id", "legs"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     table = tmp_path / "legs" / "services.json"
     guidance: list[Guidance] = []
     states: list[VesselState] = []
-    try:
-        with Bus("probe", "legs", BusConfig(connect=[f"tcp/127.0.0.1:{port}"])) as bus:
+    with running_stack(tmp_path, "legs", str(f), "--mode", "realtime", "--max-time", "40", "--no-rrd") as (p, router):
+        with Bus("probe", "legs", BusConfig(connect=[router])) as bus:
             bus.subscribe(keys.guidance("legs", "own"), Guidance, lambda k, m: guidance.append(m))
             bus.subscribe(keys.state("legs", "own"), VesselState, lambda k, m: states.append(m))
             # past the first waypoint and well clear of it: a fresh pilot would turn back to it
@@ -309,9 +293,6 @@ acceptance_radius = 2.0
             assert first.active_waypoint == 1, first
         p.send_signal(signal.SIGINT)
         err = p.communicate(timeout=60)[1]
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
     assert "autonomy restarted" in err
 
 
