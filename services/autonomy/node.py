@@ -50,8 +50,8 @@ class AutonomyNode:
         self.params_file = params_file
         self.planner = planner
         self.pilots: dict[str, Pilot] = {}
-        #: Waypoint index each vessel resumes at (a restart: the world's last guidance).
-        self.resume: dict[str, int] = {}
+        #: Each vessel's last guidance before a restart (the world's): its pilot goes on from it.
+        self.resume: dict[str, Guidance] = {}
         self.states = StampedInbox()
         self.scans = StampedInbox()
         self.scan_seen: dict[str, float] = {}
@@ -79,18 +79,13 @@ class AutonomyNode:
             p = ap.load(kind, self.params_file, over)
             m = self.missions[vid]
             pilot = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 1.0 / self.lidar_rate)
-            pilot.wm.index = min(self.resume.get(vid, 0), pilot.wm.total)
+            g = self.resume.get(vid)
+            if g is not None:  # its active waypoint; every one done if the mission was complete
+                pilot.wm.index = pilot.wm.total if g.mode == "complete" else min(g.active_waypoint, pilot.wm.total)
+                self.bus.log.info("%s: resuming at waypoint %d of %d (the world's last guidance, t = %.1f s)", vid,
+                                  pilot.wm.index, pilot.wm.total, g.stamp)
             self.pilots[vid] = pilot
         return self.pilots[vid]
-
-    def resume_from(self, last: dict[str, Guidance]) -> None:
-        """Go on from each vessel's last guidance (its active waypoint; all done if complete)."""
-        for vid, g in last.items():
-            if vid in self.missions:
-                total = len(self.missions[vid].waypoints) + 1
-                self.resume[vid] = total if g.mode == "complete" else min(g.active_waypoint, total)
-                self.bus.log.info("%s: resuming at waypoint %d of %d (the world's last guidance, t = %.1f s)", vid,
-                                  self.resume[vid], total, g.stamp)
 
     def decide(self, state: VesselState, scan: LidarScan | None, age: float, t: float) -> Decision:
         pilot = self.pilot(state.vessel_id, state.kind)
@@ -206,8 +201,8 @@ def main(argv: list[str] | None = None) -> int:
             missions[vid] = m
         node = AutonomyNode(bus, missions, args.lidar_rate, overrides, args.params, args.planner)
         if args.clock_mode == "realtime":  # a restart goes on where the crashed one was
-            node.resume_from({vid: g[0] for vid in missions
-                              if (g := bus.query(keys.guidance(args.run, vid), Guidance, timeout=1.0))})
+            node.resume = {vid: g[0] for vid in missions
+                           if (g := bus.query(keys.guidance(args.run, vid), Guidance, timeout=1.0))}
         log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)" for vid, m in missions.items()))
         serve_mode(bus, args.clock_mode, lambda tick: node.on_tick(tick, stop),
                    lambda: node.run_realtime(stop, args.rate), stop, prepare=lambda t: node.prepare(t, stop))

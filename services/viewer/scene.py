@@ -131,9 +131,8 @@ class Scene:
         self.rec = stream
         self.vessels: dict[str, _Vessel] = {}
         self.logged = 0
-        self._series: dict[str, tuple[list, list]] = {}
         self._rows: dict[str, _Rows] = {}
-        self._series_t0: float | None = None
+        self._batch_t0: float | None = None
         self._batch_wall = time.monotonic()
         self._now = 0.0
         self._fleet_seen = False
@@ -156,11 +155,11 @@ class Scene:
         if not isinstance(msg, (WorldGeometry, Fleet, Mission)):
             self.rec.set_time("sim", duration=msg.stamp)
             self._now = msg.stamp
-            if self._series_t0 is None:
-                self._series_t0 = msg.stamp
-            elif msg.stamp - self._series_t0 >= BATCH_SECONDS or time.monotonic() - self._batch_wall >= LIVE_LAG:
+            if self._batch_t0 is None:
+                self._batch_t0 = msg.stamp
+            elif msg.stamp - self._batch_t0 >= BATCH_SECONDS or time.monotonic() - self._batch_wall >= LIVE_LAG:
                 self.flush()
-                self._series_t0 = msg.stamp
+                self._batch_t0 = msg.stamp
         handler(msg)
         self.logged += 1
         if isinstance(msg, Fleet) and self._early:
@@ -170,9 +169,8 @@ class Scene:
         return True
 
     def flush(self) -> None:
-        """Send the rows and time series batched so far (the service also calls it when no
-        message has come for a while, so that a paused run is drawn up to its last step)."""
-        self._flush_series()
+        """Send the rows batched so far, time series included (the service also calls it when
+        no message has come for a while, so that a paused run is drawn up to its last step)."""
         for path, rows in self._rows.items():
             if rows.times:
                 columns = rows.archetype.columns(**{k: np.asarray(v, dtype=np.uint32) if k == "colors" else v
@@ -379,18 +377,9 @@ class Scene:
         rows.lengths.append(n)
 
     def _scalar(self, path: str, value: float) -> None:
-        times, values = self._series.setdefault(path, ([], []))
-        times.append(self._now)
-        values.append(value)
-
-    def _flush_series(self) -> None:
-        """Send the batched time series, one column chunk per entity (a log call per value
-        would cost most of the view's time)."""
-        for path, (times, values) in self._series.items():
-            if times:
-                self.rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=times)],
-                                      columns=rr.Scalars.columns(scalars=values))
-        self._series = {}
+        """One time-series value at the current time (a log call per value would cost most
+        of the view's time: it goes out with the other rows)."""
+        self._row(path, self._now, rr.Scalars, scalars=[value])
 
     def _flush_track(self, vid: str, v: _Vessel) -> None:
         if len(v.track) < 2:
