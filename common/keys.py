@@ -106,6 +106,11 @@ def mission(run: str, vid: str) -> str:
     return f"{run_prefix(run)}/mission/{check_id(vid, 'vessel id')}"
 
 
+def verdict(run: str) -> str:
+    """``shipsim/<run>/world/verdict``: Verdict of every step, world -> dynamics, clock, all."""
+    return f"{run_prefix(run)}/world/verdict"
+
+
 def served_any(run: str) -> tuple[str, ...]:
     """The keys the world serves (queryable, published once at start): geometry, fleet and
     every mission. A late subscriber (or one whose first sample raced the publisher's

@@ -85,6 +85,9 @@ class Recording:
         self._last_flush = time.monotonic()
 
     def close(self) -> None:
+        """Finish the file (its summary) and close it; idempotent."""
+        if self._f.closed:
+            return
         self._w.finish()
         self._f.close()
 

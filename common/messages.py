@@ -399,6 +399,28 @@ class Fleet(Message):
     """Simulated time after which a run ends as a timeout, s."""
 
 
+class Verdict(Message):
+    """The world's judgement of one step: the run goes on, or it ends here and why (world -> all).
+
+    Lockstep: one per step, stamped t_k, for the whole fleet; the dynamics integrates step k
+    only after the verdict ``running`` for it, so the end is a definite step and nothing is
+    stamped after it. Realtime: one per judged state.
+    """
+
+    SCHEMA: ClassVar[str] = "shipsim.Verdict/1"
+    step: Count | None = None
+    """Lockstep step index k (None in realtime)."""
+    outcome: Literal["running", "completed", "collision", "timeout"]
+    """running: the run goes on; completed: every autonomous vessel's mission is done;
+    collision: a contact began; timeout: the time limit is reached."""
+    vessel_id: Annotated[str, StringConstraints(max_length=64)] = ""
+    """The vessel whose contact or arrival decided it, empty otherwise."""
+    reason: ShortText = ""
+    """One line: what ended the run."""
+    waypoints_reached: Count = 0
+    """Targets (waypoints and goals) reached so far by every autonomous vessel together."""
+
+
 # --------------------------------------------------------------------------- autonomy
 
 
@@ -480,6 +502,7 @@ MESSAGES: tuple[type[Message], ...] = (
     Guidance,
     Clearance,
     Contact,
+    Verdict,
     Health,
 )
 #: The messages the world serves (queryable, published once), in the order of

@@ -51,6 +51,50 @@ def open_bus(service: str, run: str, args):
         raise SystemExit(EXIT_USAGE) from None
 
 
+def serve_component(component, run: str, args, *, name: str | None = None, strict: bool = True,
+                    linger: float = 0.0) -> int:
+    """Host one component in this process on the Zenoh network until SIGINT/SIGTERM (or
+    until it finishes, like the lockstep clock): the body of every service's ``main``.
+
+    ``args`` are the parsed options of
+    :func:`~shipsim.common.zenoh_config.add_bus_arguments` and ``--log-level``. Exit status
+    2 for an unusable run id, name or Zenoh configuration; 3 when the component cannot start
+    or (``strict``: lockstep) raises; else the component's own (0 by default). ``linger``:
+    after a stop, take what is still in flight for this long, s (the recorder).
+    """
+    from .host import Host, StartFailure
+    from .keys import InvalidIdError
+    from .zenoh_config import ConfigError, bus_config_from_args
+
+    service = name or component.name
+    log = setup_logging(service, getattr(args, "log_level", "INFO"))
+    stop = stop_event()
+    try:
+        host = Host(run, bus_config_from_args(args), strict=strict, stop=stop)
+    except (InvalidIdError, ConfigError) as exc:
+        print(f"{service}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except Exception as exc:  # zenoh refused the configuration (bad endpoint, unreadable TLS file...)
+        print(f"{service}: cannot open the Zenoh session: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        try:
+            host.add(component, service)
+        except StartFailure as exc:
+            if stop.is_set():
+                return 0
+            log.error("%s", exc)
+            return exc.status
+        status = host.serve()
+        if host.failure is not None:
+            log.error("%s", host.reason)
+        if linger > 0:
+            host.drain(linger)
+        return status
+    finally:
+        host.close()
+
+
 #: Set by a launcher in its children's environment: the pid they must not outlive.
 PARENT_ENV = "SHIPSIM_PARENT_PID"
 

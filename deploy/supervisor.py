@@ -27,7 +27,7 @@ from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.geometry import wrap_angle
 from shipsim.common.lockstep import DEFAULT_WINDOW
-from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, VesselState
+from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict, VesselState
 from shipsim.common.ports import web_viewer_url
 from shipsim.common.zenoh_config import BusConfig
 
@@ -82,7 +82,10 @@ class Observer:
         self.lock = threading.Lock()
         self.tracks = {vid: _Track() for vid in vids}
         self.first_state: float | None = None  # monotonic time of the first state seen
+        self.verdict: Verdict | None = None  # the world's latest
+        self.end: Verdict | None = None  # the world's verdict that ended the run
         run = bus.run
+        bus.subscribe(keys.verdict(run), Verdict, self._store_verdict)
         for vid in vids:
             bus.subscribe(keys.guidance(run, vid), Guidance, self._store("guidance"))
             bus.subscribe(keys.state(run, vid), VesselState, self._store_state)
@@ -95,6 +98,12 @@ class Observer:
                 getattr(self.tracks[msg.vessel_id], attr).append(msg)
         return handler
 
+    def _store_verdict(self, key, msg: Verdict):
+        with self.lock:
+            self.verdict = msg
+            if self.end is None and msg.outcome != "running":
+                self.end = msg
+
     def _store_state(self, key, msg):
         with self.lock:
             if self.first_state is None:
@@ -103,8 +112,11 @@ class Observer:
 
 
 def _end_time(obs: Observer, auto: list[str], outcome: str, limit: float = math.inf) -> float:
-    """Simulation time at which the run ended: mission complete, first contact, or the last state."""
+    """Simulation time at which the run ended: the world's verdict; without one (the run
+    was cut short) the last state."""
     with obs.lock:
+        if obs.end is not None:
+            return min(obs.end.stamp, limit)
         if outcome == "completed":
             return min(limit, max(next(g.stamp for g in obs.tracks[v].guidance if g.mode == "complete")
                                   for v in auto))
@@ -293,20 +305,18 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                         outcome, status = "error", EXIT_INFRA
                 if outcome:
                     break
-                with obs.lock:  # (a step worked ahead past the limit is not the run's)
-                    done = all(any(g.mode == "complete" and g.stamp <= limit + 1e-9
-                                   for g in obs.tracks[v].guidance[-3:]) for v in auto) if auto else False
-                    hit = any(c.event == "begin" for t in obs.tracks.values() for c in t.contacts)
-                    sim = max((max(t.states) for t in obs.tracks.values() if t.states), default=0.0)
+                with obs.lock:
+                    end = obs.end
+                    sim = obs.verdict.stamp if obs.verdict is not None else 0.0
                     latest = {v: obs.tracks[v].guidance[-1] for v in auto if obs.tracks[v].guidance}
                     clear = {v: obs.tracks[v].clearance[-1].min_clearance for v in obs.tracks
                              if obs.tracks[v].clearance}
-                if done:
-                    outcome, status = "completed", EXIT_OK
-                elif hit:
-                    outcome, status = "collision", EXIT_GOAL
-                elif (opts.mode == "lockstep" and lx.procs["clock"].poll() == 0
-                      or opts.mode != "lockstep" and sim >= limit - 1e-9):  # lockstep: every tick was judged
+                # The world's verdict ends the run; in lockstep once the clock has every
+                # participant's last step too (it exits then), so nothing of it is lost.
+                if end is not None and (not lockstep or lx.procs["clock"].poll() == 0):
+                    outcome = end.outcome
+                    status = EXIT_OK if outcome == "completed" else EXIT_GOAL
+                elif lockstep and lx.procs["clock"].poll() == 0:  # every step done, no verdict: cut short
                     outcome, status = "timeout", EXIT_GOAL
                 now = time.monotonic()
                 if now - last_print > 1.0:

@@ -14,7 +14,7 @@ import pytest
 from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.geometry import primitives
-from shipsim.common.messages import (ActuatorCommand, Clearance, Contact, Fleet, LidarScan, Mission, TwinShaft,
+from shipsim.common.messages import (Verdict, ActuatorCommand, Clearance, Contact, Fleet, LidarScan, Mission, TwinShaft,
                                      VesselState, WorldGeometry)
 from shipsim.common.zenoh_config import BusConfig
 from shipsim.services.lidar.raycast import Grid
@@ -48,7 +48,9 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
         clock = procs(clock_argv, text=True)
         states, scans = {}, {}
         deadline = time.monotonic() + 150
-        while (len(scans) < steps or len(states) < steps) and time.monotonic() < deadline and clock.poll() is None:
+        verdicts = []
+        pilot.subscribe(keys.verdict(run), Verdict, lambda k, m: verdicts.append(m))
+        while time.monotonic() < deadline and clock.poll() is None:
             try:
                 m = inbox.get(timeout=0.5)
             except queue.Empty:
@@ -67,7 +69,13 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
         mission = pilot.query(keys.mission(run, "own"), Mission)[0]
         time.sleep(0.5)
     assert fleet.vessels[0].kind == "otter" and mission.goal.x == 110.0
-    assert sorted(scans) == sorted(states) and len(scans) == steps
+    # the world's verdict ends the run at the step of the first contact, before the limit:
+    # no state, scan or clearance stamped after it, and one verdict per step
+    end = next(v for v in verdicts if v.outcome != "running")
+    assert end.outcome == "collision" and end.vessel_id == "own" and 50 < end.step < steps - 1
+    assert [v.step for v in verdicts] == list(range(end.step + 1))
+    assert sorted(scans) == sorted(states) and len(scans) == end.step + 1
+    assert max(states) == pytest.approx(end.stamp)
     # every scan is exactly what the raycaster gives from that state
     seg, circ = primitives(geometry)
     grid = Grid(seg, circ)
@@ -79,9 +87,10 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
     ahead = [scans[t].ranges[len(scans[t].ranges) // 2] for t in sorted(scans)[:60]]  # bearing 0
     assert np.isfinite(ahead).all() and ahead[0] > ahead[30] > ahead[59]
     # the judge: clearance each step, then the contact with the buoy
-    assert len({c.stamp for c in clear}) == steps
-    assert [c.other_id for c in contacts if c.event == "begin"][0] == "buoy"  # (it sails on through)
+    assert len({c.stamp for c in clear}) == end.step + 1
+    assert [c.other_id for c in contacts if c.event == "begin"][0] == "buoy"
     hit = next(c for c in contacts if c.event == "begin")
+    assert hit.stamp == end.stamp
     bow_at_hit = states[hit.stamp].x + 1.0
     assert bow_at_hit == pytest.approx(20.0 - math.sqrt(2.5**2 - 0.8**2), abs=0.35)
     assert min(c.min_clearance for c in clear) == 0.0 and any(c.in_contact for c in clear)

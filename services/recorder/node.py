@@ -1,55 +1,24 @@
-"""The recorder service: subscribes to ``shipsim/<run>/**`` and writes every sample to MCAP.
+"""The recorder service: :class:`~.component.Recorder` in its own process (``python -m shipsim.services.recorder``).
 
-May touch: the bus (raw samples in), the output file named on the command line.
+May touch: the command line, the output file it names, the component host.
 
-Samples are queued by the Zenoh callback and written by the main thread; on SIGINT/SIGTERM
-the queue is drained and the file finished (with its summary), so a clean stop loses
-nothing and a crash at most the last second.
-
-The world's served messages (geometry, fleet, missions) are published once when the world
-starts; that one sample can race the world session's discovery of this subscriber. So each
-time a service comes alive the recorder also queries the served keys and records what it
-has not seen yet: every recording holds each served message exactly once.
+On SIGINT/SIGTERM the samples still in flight are taken for a moment and the file finished
+(with its summary), so a clean stop loses nothing and a crash at most the last second.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
-import queue
-import threading
 import sys
-import time
 from pathlib import Path
 
-from shipsim.common import keys
-from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event, unused_path
+from shipsim.common.mcapfile import Recording
+from shipsim.common.service import EXIT_USAGE, serve_component, unused_path
 from shipsim.common.zenoh_config import add_bus_arguments
 
-from shipsim.common.mcapfile import Recording
+from .component import Recorder, ServedOnce  # noqa: F401  (ServedOnce: part of this module's API)
 
-SERVICE = "recorder"
-
-
-class ServedOnce:
-    """Remembers the served messages (key, payload digest) already recorded, so a sample
-    that comes both as a publication and as a query reply is written once."""
-
-    def __init__(self, run: str):
-        geometry, fleet, missions = keys.served_any(run)
-        self._exact = {geometry, fleet}
-        self._mission_prefix = missions.removesuffix("*")
-        self._seen: set[tuple[str, bytes]] = set()
-
-    def is_new(self, key: str, payload: bytes) -> bool:
-        """False for a served message already seen; True otherwise (and it is now seen)."""
-        if key not in self._exact and not key.startswith(self._mission_prefix):
-            return True
-        token = (key, hashlib.blake2b(payload, digest_size=16).digest())
-        if token in self._seen:
-            return False
-        self._seen.add(token)
-        return True
+SERVICE = Recorder.name
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,47 +36,12 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"recorder: cannot write {args.out}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
-    log = setup_logging(args.name, args.log_level)
-    stop = stop_event()
-    inbox: queue.SimpleQueue = queue.SimpleQueue()
-    served = ServedOnce(args.run)
-    catch_up = threading.Event()
-
-    def add(key: str, data: bytes, encoding: str, log_time: int) -> None:
-        if served.is_new(key, data):
-            rec.add(key, data, encoding, log_time)
-
+    recorder = Recorder(rec)
     try:
-        bus = open_bus(args.name, args.run, args)
-    except SystemExit:
-        rec.close()
-        raise
-    try:
-        bus.subscribe_raw(keys.run_all(args.run), lambda k, data, enc: inbox.put((k, data, enc, time.time_ns())))
-        bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())
-        bus.set_details(lambda: {"recorded": rec.count})
-        bus.announce()
-        log.info("recording %s to %s", keys.run_all(args.run), out)
-        while not stop.is_set():
-            if catch_up.is_set():
-                catch_up.clear()
-                for key in keys.served_any(args.run):
-                    for reply in bus.query_raw(key, timeout=1.0):
-                        inbox.put((*reply, time.time_ns()))
-            try:
-                item = inbox.get(timeout=0.2)
-            except queue.Empty:
-                rec.flush()
-                continue
-            add(*item)
-        time.sleep(0.2)  # let the last samples in flight arrive
+        return serve_component(recorder, args.run, args, name=args.name, strict=False, linger=0.2)
     finally:
-        bus.close()
-        while True:
-            try:
-                add(*inbox.get_nowait())
-            except queue.Empty:
-                break
-        rec.close()
-        log.info("%d messages recorded", rec.count)
-    return 0
+        rec.close()  # idempotent: also when the component never started
+
+
+if __name__ == "__main__":
+    sys.exit(main())

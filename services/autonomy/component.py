@@ -1,0 +1,153 @@
+"""The autonomy component: the pilots (planner, heading PID, waypoints) of one or more vessels.
+
+May touch: its :class:`~shipsim.common.host.ComponentIO` (in: ``vessel/<vid>/state``,
+``vessel/<vid>/scan``, ``mission/<vid>`` at start; out: ``vessel/<vid>/cmd`` and
+``vessel/<vid>/guidance``), the pilot and the parameter files it is given. It never reads
+the world's geometry: it knows the world through its sensor.
+
+Lockstep: step k runs once state_k and scan_k of every vessel are in, and answers cmd_k and
+guidance_k. Realtime: at ``rate`` each vessel is stepped with its latest state and scan; a
+stale scan holds the last desired heading at steerage speed, then stops (see
+:mod:`.pilot`); with no state, no command is sent. A restarted realtime autonomy asks the
+world for each vessel's last guidance and goes on from the waypoint it names.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shipsim.common import keys
+from shipsim.common.bus import for_vessel
+from shipsim.common.component import Component, LockstepDriver, Stamped
+from shipsim.common.host import StartFailure
+from shipsim.common.messages import (ActuatorCommand, Guidance, LidarScan, Mission, RudderShaft, TwinShaft,
+                                     VesselState)
+
+from . import params as ap
+from .pilot import Decision, Pilot
+
+
+class Autonomy(Component):
+    """Parameters: the vessels to pilot, the clock mode, the LiDAR rate (Hz, for staleness),
+    the realtime control rate (Hz), parameter overrides, an autonomy parameter file, a
+    planner name, and the longest wait for each mission at start, s."""
+
+    name = "autonomy"
+
+    def __init__(self, vessels: list[str], mode: str = "lockstep", *, lidar_rate: float = 10.0, rate: float = 10.0,
+                 overrides: dict | None = None, params_file=None, planner: str | None = None,
+                 mission_timeout: float = 60.0) -> None:
+        self.vids = list(vessels)
+        self.mode = mode
+        self.lidar_rate = lidar_rate
+        self.rate = rate
+        self.overrides = dict(overrides or {})
+        self.params_file = params_file
+        self.planner = planner
+        self.mission_timeout = mission_timeout
+        self.pilots: dict[str, Pilot] = {}
+        #: Each vessel's last guidance before a restart (the world's): its pilot goes on from it.
+        self.resume: dict[str, Guidance] = {}
+        self.states = Stamped()
+        self.scans = Stamped()
+        self.scan_seen: dict[str, float] = {}
+        self.modes: dict[str, str] = {vid: "waiting" for vid in self.vids}
+        self.driver: LockstepDriver | None = None
+
+    def start(self, io) -> None:
+        self.io = io
+        self.missions: dict[str, Mission] = {}
+        for vid in self.vids:
+            m = io.query_until(keys.mission(io.run, vid), Mission, self.mission_timeout)
+            if m is None:
+                raise StartFailure(f"no mission for {vid} on {keys.mission(io.run, vid)} within "
+                                   f"{self.mission_timeout:g} s")
+            self.missions[vid] = m
+        if self.mode == "realtime":  # a restart goes on where the crashed one was
+            self.resume = {vid: g[0] for vid in self.vids
+                           if (g := io.query(keys.guidance(io.run, vid), Guidance, timeout=1.0))}
+        self.cmd = {vid: io.publisher(keys.cmd(io.run, vid), ActuatorCommand) for vid in self.vids}
+        self.guid = {vid: io.publisher(keys.guidance(io.run, vid), Guidance) for vid in self.vids}
+        for vid in self.vids:
+            io.subscribe(keys.state(io.run, vid), VesselState, self._on_state, check=for_vessel(vid))
+            io.subscribe(keys.scan(io.run, vid), LidarScan, self._on_scan, check=for_vessel(vid))
+        io.set_details(lambda: {f"{vid}.mode": self.modes[vid] for vid in self.vids}
+                       | {f"{vid}.waypoint": (self.pilots[vid].wm.index if vid in self.pilots else 0)
+                          for vid in self.vids})
+        if self.mode == "lockstep":
+            self.driver = LockstepDriver(io, self._ready, self._step)
+        else:
+            io.every(1.0 / self.rate, self._realtime)
+        io.log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)" for vid, m in self.missions.items()))
+
+    def _on_state(self, key: str, msg: VesselState) -> None:
+        self.states.put(msg.vessel_id, msg.stamp, msg)
+        if self.driver is not None:
+            self.driver.poll()
+
+    def _on_scan(self, key: str, msg: LidarScan) -> None:
+        self.scans.put(msg.vessel_id, msg.stamp, msg)
+        self.scan_seen[msg.vessel_id] = self.io.now()
+        if self.driver is not None:
+            self.driver.poll()
+
+    def pilot(self, vid: str, kind: str) -> Pilot:
+        """The pilot of a vessel, built when its first state tells its kind."""
+        if vid not in self.pilots:
+            over = dict(self.overrides)
+            if self.planner:
+                over["planner"] = self.planner
+            p = ap.load(kind, self.params_file, over)
+            m = self.missions[vid]
+            pilot = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 1.0 / self.lidar_rate)
+            g = self.resume.get(vid)
+            if g is not None:  # its active waypoint; every one done if the mission was complete
+                pilot.wm.index = pilot.wm.total if g.mode == "complete" else min(g.active_waypoint, pilot.wm.total)
+                self.io.log.info("%s: resuming at waypoint %d of %d (the world's last guidance, t = %.1f s)", vid,
+                                 pilot.wm.index, pilot.wm.total, g.stamp)
+            self.pilots[vid] = pilot
+        return self.pilots[vid]
+
+    def decide(self, state: VesselState, scan: LidarScan | None, age: float, t: float) -> Decision:
+        pilot = self.pilot(state.vessel_id, state.kind)
+        if scan is not None:
+            bearings = scan.angle_first + scan.angle_increment * np.arange(len(scan.ranges))
+            d = pilot.step(t, state.x, state.y, state.psi, np.asarray(scan.ranges, dtype=float), bearings, age)
+        else:
+            bearings = np.zeros(0)
+            d = pilot.step(t, state.x, state.y, state.psi, None, None, age)
+        self.publish(state.vessel_id, d, t, bearings if len(d.zones) else np.zeros(0))
+        return d
+
+    def publish(self, vid: str, d: Decision, t: float, bearings: np.ndarray) -> None:
+        act = RudderShaft(**d.command) if "rudder_angle" in d.command else TwinShaft(**d.command)
+        pub = self.cmd[vid]
+        pub.put(ActuatorCommand(stamp=t, seq=pub.next_seq(), vessel_id=vid, actuators=act))
+        if self.modes[vid] != d.mode:
+            self.io.log.info("t = %.1f s: %s %s (waypoint %d of %d)", t, vid, d.mode, d.active_waypoint,
+                             self.pilots[vid].wm.total)
+        self.modes[vid] = d.mode
+        g = self.guid[vid]
+        g.put(Guidance(stamp=t, seq=g.next_seq(), vessel_id=vid, planner=self.pilots[vid].planner.name, mode=d.mode,
+                       psi=d.psi, psi_goal=d.psi_goal, psi_d=d.psi_d, active_waypoint=d.active_waypoint,
+                       distance_to_waypoint=d.distance, r_avoid=self.pilots[vid].p.r_avoid,
+                       bearings=bearings, zones=d.zones.astype(np.uint8), costs=d.costs.astype(float)))
+
+    def _ready(self, t: float, k: int) -> bool:
+        return self.states.has(self.vids, t) and self.scans.has(self.vids, t)
+
+    def _step(self, t: float, k: int) -> None:
+        states, scans = self.states.get(self.vids, t), self.scans.get(self.vids, t)
+        for vid in self.vids:
+            self.decide(states[vid], scans[vid], 0.0, t)
+
+    def _realtime(self) -> None:
+        now = self.io.now()
+        for vid in self.vids:
+            state = self.states.latest(vid)
+            if state is None:
+                continue  # no state: no command
+            scan = self.scans.latest(vid)
+            age = now - self.scan_seen.get(vid, -1e9)
+            self.io.sim_time = state.stamp
+            self.decide(state, scan, age, state.stamp)
