@@ -25,12 +25,12 @@ from pathlib import Path
 
 from shipsim.common import keys
 from shipsim.common.bus import Bus
-from shipsim.common.geometry import wrap_angle
 from shipsim.common.lockstep import DEFAULT_WINDOW
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict, VesselState
 from shipsim.common.ports import web_viewer_url
 from shipsim.common.zenoh_config import BusConfig
 
+from .runstats import RunStats
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port, python_module, start_router
 
 EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = 0, 1, 2, 3
@@ -67,102 +67,57 @@ class RunOptions:
         return self.view or self.serve or self.rrd
 
 
-@dataclass
-class _Track:
-    guidance: list = field(default_factory=list)
-    states: dict = field(default_factory=dict)
-    clearance: list = field(default_factory=list)
-    contacts: list = field(default_factory=list)
-
-
 class Observer:
-    """Collects what the supervisor needs from the bus (in Zenoh callbacks: store only)."""
+    """Collects what the supervisor needs from the bus (in Zenoh callbacks: store only):
+    the run's statistics, and the latest guidance and clearance for the progress line."""
 
-    def __init__(self, bus: Bus, vids: list[str]) -> None:
+    def __init__(self, bus: Bus, vids: list[str], auto: list[str]) -> None:
         self.lock = threading.Lock()
-        self.tracks = {vid: _Track() for vid in vids}
+        self.stats = RunStats(vids, auto)
         self.first_state: float | None = None  # monotonic time of the first state seen
-        self.verdict: Verdict | None = None  # the world's latest
-        self.end: Verdict | None = None  # the world's verdict that ended the run
+        self.guidance: dict[str, Guidance] = {}
+        self.clearance: dict[str, Clearance] = {}
         run = bus.run
-        bus.subscribe(keys.verdict(run), Verdict, self._store_verdict)
+        bus.subscribe(keys.verdict(run), Verdict, self._store)
         for vid in vids:
-            bus.subscribe(keys.guidance(run, vid), Guidance, self._store("guidance"))
-            bus.subscribe(keys.state(run, vid), VesselState, self._store_state)
-            bus.subscribe(keys.clearance(run, vid), Clearance, self._store("clearance"))
-            bus.subscribe(keys.contact(run, vid), Contact, self._store("contacts"))
+            for key, typ in ((keys.guidance(run, vid), Guidance), (keys.state(run, vid), VesselState),
+                             (keys.clearance(run, vid), Clearance), (keys.contact(run, vid), Contact)):
+                bus.subscribe(key, typ, self._store)
 
-    def _store(self, attr):
-        def handler(key, msg):
-            with self.lock:
-                getattr(self.tracks[msg.vessel_id], attr).append(msg)
-        return handler
-
-    def _store_verdict(self, key, msg: Verdict):
+    def _store(self, key, msg) -> None:
         with self.lock:
-            self.verdict = msg
-            if self.end is None and msg.outcome != "running":
-                self.end = msg
-
-    def _store_state(self, key, msg):
-        with self.lock:
-            if self.first_state is None:
+            self.stats.add(msg)
+            if isinstance(msg, VesselState) and self.first_state is None:
                 self.first_state = time.monotonic()
-            self.tracks[msg.vessel_id].states[msg.stamp] = msg
-
-
-def _end_time(obs: Observer, auto: list[str], outcome: str, limit: float = math.inf) -> float:
-    """Simulation time at which the run ended: the world's verdict; without one (the run
-    was cut short) the last state."""
-    with obs.lock:
-        if obs.end is not None:
-            return min(obs.end.stamp, limit)
-        if outcome == "completed":
-            return min(limit, max(next(g.stamp for g in obs.tracks[v].guidance if g.mode == "complete")
-                                  for v in auto))
-        hits = [c.stamp for t in obs.tracks.values() for c in t.contacts if c.event == "begin"]
-        if outcome == "collision" and hits:
-            return min(hits)
-        last = max((max(t.states) for t in obs.tracks.values() if t.states), default=0.0)
-        return min(last, limit)  # the dynamics may have sent the state after the last tick
+            elif isinstance(msg, Guidance):
+                self.guidance[msg.vessel_id] = msg
+            elif isinstance(msg, Clearance):
+                self.clearance[msg.vessel_id] = msg
 
 
 def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], outcome: str, wall: float) -> dict:
-    sim = _end_time(obs, auto, outcome, min(fleet.time_limit, opts.max_time or math.inf))
+    limit = min(fleet.time_limit, opts.max_time or math.inf)
     with obs.lock:
-        tracks = {vid: obs.tracks[vid] for vid in obs.tracks}
-        out: dict = {"scenario": fleet.scenario, "vessel": ",".join(sorted({v.kind for v in fleet.vessels
-                                                                            if v.vessel_id in auto})),
-                     "mode": opts.mode, "seed": fleet.seed, "outcome": outcome}
-        reached = contacts = 0
-        min_c, length, errors = math.inf, 0.0, []
-        for vid in auto:
-            t = tracks[vid]
-            guidance = [g for g in t.guidance if g.stamp <= sim]
-            if guidance:
-                reached += max(g.active_waypoint for g in guidance)
-                errors += [abs(math.degrees(wrap_angle(g.psi_d - g.psi))) for g in guidance
-                           if g.mode in ("goal", "avoid", "hold")]
-            pts = [t.states[k] for k in sorted(t.states) if k <= sim]
-            length += sum(math.dist((a.x, a.y), (b.x, b.y)) for a, b in zip(pts, pts[1:]))
-        events = set()  # a vessel-vessel contact is reported by both hulls: count it once
-        for t in tracks.values():
-            for c in t.contacts:
-                if c.event == "begin" and c.stamp <= sim:
-                    pair = frozenset((c.vessel_id, c.other_id)) if c.other_kind == "vessel" else (c.vessel_id,
-                                                                                              c.other_id)
-                    events.add((pair, c.stamp))
-        contacts = len(events)
-        for t in tracks.values():
-            values = [c.min_clearance for c in t.clearance if c.stamp <= sim]
-            if values:
-                min_c = min(min_c, min(values))
-    out.update(waypoints_reached=reached, waypoints_total=None, contacts=contacts,
-               min_clearance_m=None if math.isinf(min_c) else round(min_c, 3), sim_time_s=round(sim, 3),
-               wall_time_s=round(wall, 3), real_time_factor=round(sim / wall, 2) if wall > 0 else None,
-               path_length_m=round(length, 2),
-               mean_abs_heading_error_deg=round(sum(errors) / len(errors), 3) if errors else None)
-    return out
+        stats = obs.stats.summary(outcome, limit)
+    out: dict = {"scenario": fleet.scenario, "vessel": ",".join(sorted({v.kind for v in fleet.vessels
+                                                                        if v.vessel_id in auto})),
+                 "mode": opts.mode, "seed": fleet.seed}
+    out.update(stats)
+    sim = stats["sim_time_s"]
+    out.update(waypoints_total=None, wall_time_s=round(wall, 3),
+               real_time_factor=round(sim / wall, 2) if wall > 0 else None)
+    return _ordered(out)
+
+
+#: The order of the fields in summary.json.
+SUMMARY_FIELDS = ("scenario", "vessel", "mode", "seed", "outcome", "waypoints_reached", "waypoints_total", "contacts",
+                  "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
+                  "mean_abs_heading_error_deg")
+
+
+def _ordered(summary: dict) -> dict:
+    return {k: summary[k] for k in SUMMARY_FIELDS if k in summary} | {k: v for k, v in summary.items()
+                                                                      if k not in SUMMARY_FIELDS}
 
 
 def _start_viewer(lx: Launcher, opts: RunOptions, run_dir: Path, bus_args: list[str]) -> str | None:
@@ -264,7 +219,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                 say(f"shipsim run: the world did not come up (status {code}; see {run_dir}/logs/world.log)")
                 return EXIT_USAGE if code == 2 else EXIT_INFRA
             auto = [v.vessel_id for v in fleet.vessels if v.autonomous]
-            obs = Observer(bus, [v.vessel_id for v in fleet.vessels])
+            obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto)
             if not lockstep:  # after the observer: it sees the first state
                 start_dynamics_and_lidar()
             if auto and "autonomy" not in opts.without:
@@ -306,11 +261,10 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                 if outcome:
                     break
                 with obs.lock:
-                    end = obs.end
-                    sim = obs.verdict.stamp if obs.verdict is not None else 0.0
-                    latest = {v: obs.tracks[v].guidance[-1] for v in auto if obs.tracks[v].guidance}
-                    clear = {v: obs.tracks[v].clearance[-1].min_clearance for v in obs.tracks
-                             if obs.tracks[v].clearance}
+                    end = obs.stats.end
+                    sim = obs.stats.verdict.stamp if obs.stats.verdict is not None else 0.0
+                    latest = {v: obs.guidance[v] for v in auto if v in obs.guidance}
+                    clear = {v: c.min_clearance for v, c in obs.clearance.items()}
                 # The world's verdict ends the run; in lockstep once the clock has every
                 # participant's last step too (it exits then), so nothing of it is lost.
                 if end is not None and (not lockstep or lx.procs["clock"].poll() == 0):

@@ -1,0 +1,98 @@
+"""Run statistics: a run's summary from its messages.
+
+May touch: the message types. Pure: fed messages (from a live subscription, a composed
+run or a recording), it computes what ``summary.json`` reports, so every way of running
+a scenario summarises it the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from shipsim.common.geometry import wrap_angle
+from shipsim.common.messages import Clearance, Contact, Guidance, Message, Verdict, VesselState
+
+#: Guidance modes in which the heading error counts (steering toward a desired heading).
+STEERING_MODES = ("goal", "avoid", "hold")
+
+
+@dataclass
+class _Vessel:
+    guidance: list = field(default_factory=list)  # (stamp, active waypoint, heading error deg or None, mode)
+    states: dict = field(default_factory=dict)  # stamp -> (x, y)
+    clearance: list = field(default_factory=list)  # (stamp, min clearance)
+    contacts: list = field(default_factory=list)  # (stamp, other id, other kind) of contact begins
+
+
+class RunStats:
+    """Collects what a summary needs; :meth:`summary` computes it.
+
+    Parameters
+    ----------
+    vessels : iterable of str
+        Every vessel of the run.
+    autonomous : iterable of str
+        The autonomous ones (their waypoints, path and heading error are reported).
+    """
+
+    def __init__(self, vessels, autonomous) -> None:
+        self.vessels = {vid: _Vessel() for vid in vessels}
+        self.autonomous = [v for v in autonomous]
+        self.end: Verdict | None = None
+        self.verdict: Verdict | None = None
+        self.first_state_wall: float | None = None
+
+    def add(self, msg: Message) -> None:
+        """Take one message (others than those below are ignored)."""
+        vid = getattr(msg, "vessel_id", None)
+        track = self.vessels.get(vid)
+        if isinstance(msg, Verdict):
+            self.verdict = msg
+            if self.end is None and msg.outcome != "running":
+                self.end = msg
+        elif track is None:
+            return
+        elif isinstance(msg, VesselState):
+            track.states[msg.stamp] = (msg.x, msg.y)
+        elif isinstance(msg, Guidance):
+            err = abs(math.degrees(wrap_angle(msg.psi_d - msg.psi))) if msg.mode in STEERING_MODES else None
+            track.guidance.append((msg.stamp, msg.active_waypoint, err, msg.mode))
+        elif isinstance(msg, Clearance):
+            track.clearance.append((msg.stamp, msg.min_clearance))
+        elif isinstance(msg, Contact) and msg.event == "begin":
+            track.contacts.append((msg.stamp, msg.other_id, msg.other_kind))
+
+    def end_time(self, limit: float = math.inf) -> float:
+        """Simulation time at which the run ended: the world's verdict; without one (a run
+        cut short) the last state, s."""
+        if self.end is not None:
+            return min(self.end.stamp, limit)
+        last = max((max(t.states) for t in self.vessels.values() if t.states), default=0.0)
+        return min(last, limit)
+
+    def summary(self, outcome: str, limit: float = math.inf) -> dict:
+        """The summary fields of one run that ended with ``outcome``."""
+        sim = self.end_time(limit)
+        reached, length, errors, min_c = 0, 0.0, [], math.inf
+        for vid in self.autonomous:
+            t = self.vessels[vid]
+            guidance = [g for g in t.guidance if g[0] <= sim]
+            if guidance:
+                reached += max(g[1] for g in guidance)
+                errors += [g[2] for g in guidance if g[2] is not None]
+            pts = [t.states[k] for k in sorted(t.states) if k <= sim]
+            length += sum(math.dist(a, b) for a, b in zip(pts, pts[1:]))
+        events = set()  # a vessel-vessel contact is reported by both hulls: count it once
+        for vid, t in self.vessels.items():
+            for stamp, other, kind in t.contacts:
+                if stamp <= sim:
+                    events.add((frozenset((vid, other)) if kind == "vessel" else (vid, other), stamp))
+        for t in self.vessels.values():
+            values = [c for s, c in t.clearance if s <= sim]
+            if values:
+                min_c = min(min_c, min(values))
+        return {"outcome": outcome, "waypoints_reached": reached, "contacts": len(events),
+                "min_clearance_m": None if math.isinf(min_c) else round(min_c, 3), "sim_time_s": round(sim, 3),
+                "path_length_m": round(length, 2),
+                "mean_abs_heading_error_deg": round(sum(errors) / len(errors), 3) if errors else None}

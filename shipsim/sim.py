@@ -1,0 +1,94 @@
+"""The library entry point: run one scenario in this process and get its summary.
+
+May touch: the composed runner (:mod:`shipsim.deploy.composed`), the scenario loader, the
+run folder asked for. Signal-free and callable from any thread: the CLI, batches and
+notebooks use it.
+
+>>> from shipsim import sim
+>>> summary = sim.run("scenario1", vessel="otter")          # doctest: +SKIP
+>>> summary["outcome"], summary["sim_time_s"]                  # doctest: +SKIP
+('completed', 88.7)
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+
+from shipsim.common.lockstep import DEFAULT_WINDOW
+from shipsim.deploy.composed import RunSettings, run_composed
+from shipsim.deploy.supervisor import SUMMARY_FIELDS
+
+
+def load_scenario(scenario, vessel: str | None = None, seed: int | None = None):
+    """A scenario from a built-in name, a file path, a TOML text's Scenario, with every
+    autonomous vessel of kind ``vessel`` and the run seed ``seed`` when given."""
+    from shipsim.services.world import scenario as sc
+
+    s = scenario if isinstance(scenario, sc.Scenario) else sc.load(scenario)
+    if vessel:
+        s = s.with_kind(vessel)
+    if seed is not None:
+        s = s.with_seed(seed)
+    return s
+
+
+def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner: str | None = None,
+        record: str | Path | None = None, out: str | Path | None = None, max_time: float | None = None,
+        window: int = DEFAULT_WINDOW, run_id: str = "sim", stop: threading.Event | None = None) -> dict:
+    """Run ``scenario`` composed in this process (lockstep) and return its summary.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A built-in scenario name, a scenario file, or a loaded scenario.
+    vessel : {"onrt", "otter"}, optional
+        Kind of every autonomous vessel (default: the scenario's).
+    seed : int, optional
+        Run seed (default: the scenario's).
+    planner : str, optional
+        Planner of the autonomy (default: the parameter file's, ``paper``).
+    record : path, optional
+        Write every message into this MCAP file.
+    out : path, optional
+        A run folder: ``recording.mcap`` and ``summary.json`` are written into it.
+    max_time : float, optional
+        End earlier than the scenario's time limit, simulated s.
+    window : int
+        Steps per lockstep tick (the outputs do not depend on it).
+    run_id : str
+        The run's id (its key namespace).
+    stop : threading.Event, optional
+        Set it to stop the run early (outcome ``stopped``).
+
+    Returns
+    -------
+    dict
+        The summary, as ``summary.json`` has it (outcome, sim_time_s, contacts, ...).
+
+    Raises
+    ------
+    shipsim.services.world.scenario.ScenarioError
+        For a scenario that cannot be loaded.
+    """
+    s = load_scenario(scenario, vessel, seed)
+    run_dir = Path(out) if out is not None else None
+    if run_dir is not None:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        record = record or run_dir / "recording.mcap"
+    settings = RunSettings(scenario=s, max_time=max_time, planner=planner, window=window,
+                           record=Path(record) if record else None)
+    result = run_composed(settings, run_id, stop=stop)
+    summary = dict(result.summary)
+    auto = [v for v in s.spec.vessels if v.autonomous]
+    summary["waypoints_total"] = sum(len(v.mission.waypoints) + 1 for v in auto)
+    summary["run_id"] = run_id
+    summary["compose"] = "all"
+    if result.error:
+        summary["error"] = result.error
+    summary = {k: summary[k] for k in SUMMARY_FIELDS if k in summary} | {k: v for k, v in summary.items()
+                                                                         if k not in SUMMARY_FIELDS}
+    if run_dir is not None:
+        (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
