@@ -1,7 +1,10 @@
 """Every Zenoh key expression of shipsim, built from a run id and a vessel or service id.
 
 May touch: nothing but strings. This is the only place a key is spelled out; services call
-these functions and never format keys themselves (README "Key expressions" shows the table).
+these functions and never format keys themselves. :data:`KEYS` lists every key with its
+message type, producers and consumers: ``shipsim keys`` prints it and the README's "Key
+expressions" table is generated from it (:func:`markdown_table`; ``scripts/readme-keys``
+rewrites the README's copy, and a test fails when the two differ).
 
 All keys live under ``shipsim/<run>/`` so several runs share one Zenoh network. Ids match
 ``[A-Za-z0-9_-]+`` (at most 64 characters): an id can never carry a Zenoh wildcard (``*``,
@@ -11,6 +14,7 @@ All keys live under ``shipsim/<run>/`` so several runs share one Zenoh network. 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 ROOT = "shipsim"
 ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
@@ -173,3 +177,98 @@ def service_of_done_key(key: str) -> str | None:
 
 
 VESSEL_TOPICS = ("state", "cmd", "scan", "guidance", "clearance", "contact")
+
+
+# --------------------------------------------------------------------------- the table of keys
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """One key of shipsim: its shape under ``shipsim/<run>/``, what travels on it, who puts it
+    and who takes it.
+
+    Attributes
+    ----------
+    builder : str
+        The function of this module that builds the key (``state``, ``cmd``, ...).
+    pattern : str
+        The key after ``shipsim/<run>/``, with ``{vid}`` (a vessel id) or ``{svc}`` (a
+        service name) where an id goes.
+    message : str or None
+        The message type's name in :mod:`shipsim.common.messages`; None for a liveliness token.
+    producers, consumers : str
+        Who puts (or answers, or declares) it, and who listens (or asks).
+    note : str
+        How it is served, when that is more than a put (queryable, published once).
+    """
+
+    builder: str
+    pattern: str
+    message: str | None
+    producers: str
+    consumers: str
+    note: str = ""
+
+    def key(self, run: str | None = None, vid: str | None = None, svc: str | None = None) -> str:
+        """The key filled in; an id not given shows as ``<run>``, ``<vid>`` or ``<svc>``.
+
+        Raises
+        ------
+        InvalidIdError
+            If an id given is not a valid id (an empty string included).
+        """
+        fill = {"vid": "<vid>" if vid is None else check_id(vid, "vessel id"),
+                "svc": "<svc>" if svc is None else check_id(svc, "service name")}
+        head = f"{ROOT}/<run>" if run is None else run_prefix(run)
+        return f"{head}/{self.pattern.format(**fill)}"
+
+    @property
+    def description(self) -> str:
+        """``Message: producers -> consumers`` (and the note): one line of ``shipsim keys``."""
+        text = f"{self.message or 'liveliness token'}: {self.producers} -> {self.consumers}"
+        return f"{text}; {self.note}" if self.note else text
+
+
+KEYS: tuple[KeySpec, ...] = (
+    KeySpec("state", "vessel/{vid}/state", "VesselState", "dynamics", "all",
+            "the world answers queries with the last one (a restarted dynamics resumes from it)"),
+    KeySpec("cmd", "vessel/{vid}/cmd", "ActuatorCommand", "autonomy (or a joystick, hardware)", "dynamics"),
+    KeySpec("scan", "vessel/{vid}/scan", "LidarScan", "lidar (or a real driver)", "autonomy"),
+    KeySpec("guidance", "vessel/{vid}/guidance", "Guidance", "autonomy", "viewer, recorder, supervisor",
+            "realtime: the world answers queries with the last one (a restarted autonomy resumes from it)"),
+    KeySpec("clearance", "vessel/{vid}/clearance", "Clearance", "world", "all"),
+    KeySpec("contact", "vessel/{vid}/contact", "Contact", "world", "all", "contact events (begin, end)"),
+    KeySpec("geometry", "world/geometry", "WorldGeometry", "world", "lidar, viewer, recorder",
+            "queryable (and published once)"),
+    KeySpec("fleet", "world/fleet", "Fleet", "world", "all",
+            "vessels, start states, sensors; queryable (and published once)"),
+    KeySpec("mission", "mission/{vid}", "Mission", "world", "autonomy", "queryable (and published once)"),
+    KeySpec("tick", "clock/tick", "Tick", "clock", "lockstep participants"),
+    KeySpec("done", "clock/done/{svc}", "StepDone", "participant", "clock"),
+    KeySpec("health", "svc/{svc}/health", "Health", "every service", "anyone asking (shipsim status, the clock)",
+            "queryable"),
+    KeySpec("alive", "svc/{svc}/alive", None, "every service", "supervisor, shipsim up, the clock",
+            "declared once the service is ready"),
+)
+"""Every key of shipsim, in the order the README shows them."""
+
+
+def table(run: str | None = None, vid: str | None = None, svc: str | None = None) -> list[tuple[str, str]]:
+    """``(key, description)`` for every key of :data:`KEYS`, filled in with the ids given
+    (``<run>``, ``<vid>``, ``<svc>`` where not); the rows of ``shipsim keys``.
+
+    Raises
+    ------
+    InvalidIdError
+        If an id given is invalid (an empty string included).
+    """
+    return [(spec.key(run, vid, svc), spec.description) for spec in KEYS]
+
+
+def markdown_table() -> str:
+    """The README's "Key expressions" table (Markdown), generated from :data:`KEYS`."""
+    rows = ["| key | message | from | to | notes |", "|---|---|---|---|---|"]
+    for spec in KEYS:
+        message = spec.message or "(liveliness token)"
+        rows.append(f"| `{spec.key()}` | {message} | {spec.producers} | {spec.consumers} | {spec.note} |")
+    return "\n".join(rows) + "\n"
