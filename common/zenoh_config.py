@@ -65,10 +65,13 @@ class BusConfig:
                 raise ConfigError(f"endpoint {ep!r} is not of the form proto/host:port")
 
     @classmethod
-    def joining(cls, connect: str, config_file: str | None = None) -> BusConfig:
+    def joining(cls, connect: str | None, config_file: str | None = None) -> BusConfig:
         """A tool's session to ``connect``: with ``config_file`` (a secure identity, say) in
-        that file's own mode, else a plain loopback peer."""
-        return cls(mode=None, connect=[connect], config_file=config_file) if config_file else cls(connect=[connect])
+        that file's own mode, else a plain loopback peer. ``connect`` None: where the file
+        connects (without a file: the default router endpoint)."""
+        if config_file:
+            return cls(mode=None, connect=[connect] if connect else [], config_file=config_file)
+        return cls(connect=[connect or DEFAULT_ROUTER_ENDPOINT])
 
     def to_args(self) -> list[str]:
         """Command-line arguments that rebuild this configuration in a child process."""
@@ -107,6 +110,25 @@ class BusConfig:
         if self.connect or not source:
             _insert(conf, "connect/endpoints", list(self.connect))
         return conf
+
+
+def file_endpoints(config_file: str) -> list[str]:
+    """The ``connect/endpoints`` of a Zenoh json5 file (an empty list if it names none).
+
+    Raises
+    ------
+    ConfigError
+        If the file does not exist or Zenoh cannot read it.
+    """
+    if not Path(config_file).is_file():
+        raise ConfigError(f"zenoh config file {config_file} does not exist")
+    try:
+        endpoints = json.loads(zenoh.Config.from_file(str(config_file)).get_json("connect/endpoints"))
+    except Exception as exc:
+        raise ConfigError(f"zenoh config file {config_file}: {exc}") from None
+    if isinstance(endpoints, dict):  # a per-mode value: {router: [...], peer: [...], client: [...]}
+        endpoints = [e for v in endpoints.values() for e in (v if isinstance(v, list) else [v])]
+    return [str(e) for e in endpoints] if isinstance(endpoints, list) else []
 
 
 def _insert(conf: zenoh.Config, key: str, value) -> None:

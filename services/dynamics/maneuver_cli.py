@@ -54,11 +54,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also draw trajectory, heading and actuators (needs matplotlib: pip install shipsim[report])")
 
 
+DESCRIPTION = ("Simulate one vessel model: a command schedule, a turning circle or a zigzag test. "
+               "Writes the trajectory as CSV; turning circle and zigzag print their metrics as JSON.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="shipsim maneuver",
-        description="Simulate one vessel model: a command schedule, a turning circle or a zigzag test. "
-                    "Writes the trajectory as CSV; turning circle and zigzag print their metrics as JSON.")
+    p = argparse.ArgumentParser(prog="shipsim maneuver", description=DESCRIPTION)
     add_arguments(p)
     return p
 

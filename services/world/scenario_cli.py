@@ -20,10 +20,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     sub.add_parser("list", help="the built-in scenarios", description="List the built-in scenarios.")
     s = sub.add_parser("show", help="print a scenario's TOML (copy it to start your own)",
                        description="Print the TOML of a built-in scenario or a file.")
-    s.add_argument("name", metavar="NAME|FILE")
+    s.add_argument("name", metavar="NAME|FILE", help="a built-in scenario (see `shipsim scenario list`) or a file")
     s = sub.add_parser("validate", help="check a scenario file", description="Validate a scenario file: "
                        "prints a summary, or one line per problem (file, field, what was expected) and exits 2.")
-    s.add_argument("file", metavar="FILE")
+    s.add_argument("file", metavar="FILE", help="the scenario file (TOML) to check")
     s = sub.add_parser("random", help="write a random scenario", description="Write a random scenario: seeded "
                        "(the same seed gives the same file), mixed shapes, free start and goal.")
     s.add_argument("--seed", type=int, required=True, help="seed (>= 0)")

@@ -1,0 +1,55 @@
+"""What the subcommand modules share: one-line errors, id checks, generated run ids."""
+
+from __future__ import annotations
+
+import secrets
+import sys
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+from shipsim.common.exit_status import ExitStatus
+
+
+def error(command: str, message: str, status: ExitStatus = ExitStatus.USAGE) -> ExitStatus:
+    """Print ``shipsim COMMAND: message`` (one line, stderr) and return ``status``."""
+    print(f"shipsim {command}: {message}", file=sys.stderr)
+    return status
+
+
+def problems(lines: Iterable[str]) -> ExitStatus:
+    """Print a bad input file's problems, one line each; exit status 2."""
+    for line in lines:
+        print(line, file=sys.stderr)
+    return ExitStatus.USAGE
+
+
+def bad_id(command: str, **ids: tuple[str, str | None]) -> ExitStatus | None:
+    """Check every id given on a command line (``option=(what, value)``; None: not given, an
+    empty string is given and invalid). Prints one line and returns 2 for the first bad one."""
+    from shipsim.common.keys import InvalidIdError, check_id
+
+    for option, (what, value) in ids.items():
+        if value is None:
+            continue
+        try:
+            check_id(value, what)
+        except InvalidIdError as exc:
+            return error(command, f"--{option.replace('_', '-')}: {exc}")
+    return None
+
+
+def new_run_id(prefix: str) -> str:
+    """A fresh run id: ``<prefix>-<date>-<time>-<4 hex digits>``."""
+    return f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}"
+
+
+def load_launch(path: Path):
+    """A launch file, or None after printing its problems (one line each)."""
+    from shipsim.deploy import launchfile
+
+    try:
+        return launchfile.load(path)
+    except launchfile.LaunchError as exc:
+        problems(exc.problems)
+        return None

@@ -1,0 +1,73 @@
+"""``shipsim batch``: many lockstep runs in parallel (the work is :func:`shipsim.deploy.batch.run_batch`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from shipsim.common.exit_status import ExitStatus
+
+from ._util import error, new_run_id, problems
+
+HELP = "many lockstep runs in parallel, with a table of results"
+DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in parallel "
+               "processes, each in its own run namespace; write batch.csv and batch.json "
+               "with every run and an aggregate (success rate, collisions, clearance "
+               "percentiles, time and path length).")
+
+
+def add_arguments(s: argparse.ArgumentParser) -> None:
+    s.add_argument("files", nargs="*", metavar="FILE", help="scenario files or built-in names")
+    s.add_argument("--random", type=int, default=None, metavar="N", help="N random scenarios")
+    s.add_argument("--seed", type=int, default=0, help="seed of the first random scenario (default 0)")
+    s.add_argument("--vessel", choices=("onrt", "otter"), default=None, help="kind of every autonomous vessel")
+    s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
+    s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
+    s.add_argument("--views", action="store_true",
+                   help="also write each run's Rerun .rrd and report figures (slower; by default a run keeps its "
+                        "summary, recording and logs: `shipsim replay` and `shipsim report` draw any of them later)")
+    s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
+
+
+def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitStatus:
+    """(scenario file, run id) of every run: random scenarios written into ``out/scenarios``,
+    or the files given (each checked first: a bad one is exit 2 before anything runs)."""
+    from shipsim.services.world import generate, scenario
+
+    jobs = []
+    if args.random is not None:
+        (out / "scenarios").mkdir(parents=True, exist_ok=True)
+        for i in range(args.random):
+            path = out / "scenarios" / f"random-{args.seed + i}.toml"
+            path.write_text(generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
+            jobs.append((str(path), f"random-{args.seed + i}"))
+        return jobs
+    for i, f in enumerate(args.files):
+        try:
+            sc = scenario.load(f)
+        except scenario.ScenarioError as exc:
+            return problems(exc.problems)
+        jobs.append((f, f"{sc.name}-{i}"))
+    return jobs
+
+
+def run(args: argparse.Namespace) -> int:
+    from shipsim.deploy.batch import run_batch
+
+    if (args.random is None) == (not args.files):
+        return error("batch", "give --random N (with --seed S) or scenario FILES")
+    if args.workers < 1 or (args.random is not None and args.random < 1) or args.seed < 0:
+        return error("batch", "--workers and --random must be >= 1, --seed >= 0")
+    batch_id = new_run_id("batch")
+    out = args.out / batch_id
+    jobs = _jobs(args, out)
+    if isinstance(jobs, ExitStatus):
+        return jobs
+    print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
+    rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
+                          progress=lambda line: print(line, file=sys.stderr, flush=True))
+    print(json.dumps(agg, indent=2))
+    print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
+    return ExitStatus.INFRA if any(r.get("outcome") == "error" for r in rows) else ExitStatus.OK

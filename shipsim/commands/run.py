@@ -1,0 +1,108 @@
+"""``shipsim run SCENARIO``: the main job, one scenario with the whole stack (the work is
+:func:`shipsim.deploy.supervisor.run`; the figures at the end are ``shipsim report``'s)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from shipsim.common.exit_status import ExitStatus
+
+from ._util import bad_id, error, new_run_id, problems
+
+HELP = "run a scenario: the whole stack as processes, to mission complete, contact or time limit"
+DESCRIPTION = ("Run a scenario with the whole stack (router, recorder, viewer, world, dynamics, LiDAR, "
+               "autonomy, clock), each its own process; show progress; write runs/<run-id>/summary.json, "
+               "recording.mcap, <run-id>.rrd, report/, logs/ and services.json. Exit 0 completed without contact, "
+               "1 collision or timeout, 2 bad usage or scenario, 3 a service failed.")
+
+
+def add_arguments(s: argparse.ArgumentParser) -> None:
+    from shipsim.common.lockstep import DEFAULT_WINDOW, MAX_WINDOW
+
+    s.add_argument("scenario", metavar="SCENARIO", help="scenario1, scenario2 or a scenario file")
+    s.add_argument("--vessel", choices=("onrt", "otter"), default=None,
+                   help="kind of every autonomous vessel (default: what the scenario says)")
+    s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="clock mode")
+    s.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
+    s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
+    s.add_argument("--max-time", type=float, default=None, metavar="S", help="end earlier than the scenario's "
+                   "time limit, simulated seconds")
+    s.add_argument("--run-id", default=None, help="run id (default: generated)")
+    s.add_argument("--window", type=int, default=None, metavar="STEPS",
+                   help=f"lockstep: control steps per clock tick, 1 .. {MAX_WINDOW} (default {DEFAULT_WINDOW}); "
+                        "within a tick the services go from step to step on their inputs alone, so every output "
+                        "is the same for any window")
+    s.add_argument("--without", action="append", default=[], choices=("lidar", "autonomy"),
+                   help="realtime: leave a service out, to be replaced by an outside publisher of its keys")
+    s.add_argument("--router-port", type=int, default=None,
+                   help="loopback port of the run's router (default: a free one), for outside clients")
+    view = s.add_mutually_exclusive_group()
+    view.add_argument("--view", dest="view", action="store_true",
+                      help="open a Rerun viewer window (needs a display)")
+    view.add_argument("--no-view", dest="view", action="store_false", help="no viewer window (the default)")
+    s.add_argument("--serve", action="store_true",
+                   help="serve the live view (gRPC + web viewer) on 127.0.0.1 and print its URL; after the run "
+                        "it stays served until Ctrl-C")
+    s.add_argument("--no-rrd", action="store_true",
+                   help="do not write runs/<id>/<id>.rrd (without --view or --serve: no viewer service at all)")
+    s.add_argument("--no-report", action="store_true",
+                   help="do not draw runs/<id>/report/*.png at the end (`shipsim report RUN` draws them later)")
+    s.set_defaults(view=False)
+
+
+def run(args: argparse.Namespace) -> int:
+    from shipsim.common.lockstep import DEFAULT_WINDOW, MAX_WINDOW
+    from shipsim.deploy.supervisor import RunOptions
+    from shipsim.deploy.supervisor import run as supervise
+    from shipsim.services.world import scenario
+
+    if (status := bad_id("run", run_id=("run id", args.run_id))) is not None:
+        return status
+    try:
+        sc = scenario.load(args.scenario)  # a bad file is exit 2 here, before anything starts
+    except scenario.ScenarioError as exc:
+        return problems(exc.problems)
+    if args.without and args.mode != "realtime":
+        return error("run", "--without needs --mode realtime (in lockstep every participant must answer)")
+    if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
+        return error("run", "--seed must be >= 0 and --max-time > 0")
+    window = DEFAULT_WINDOW if args.window is None else args.window
+    if not 1 <= window <= MAX_WINDOW:
+        return error("run", f"--window must be 1 .. {MAX_WINDOW} steps")
+    view = args.view
+    if view:
+        from shipsim.services.viewer.sinks import has_display
+
+        if not has_display():
+            error("run", "no display here (DISPLAY/WAYLAND_DISPLAY unset): no viewer window; the .rrd is "
+                  "written as usual (--serve shows the live view in a browser)")
+            view = False
+    run_id = args.run_id if args.run_id is not None else new_run_id(sc.name)
+    if (status := bad_id("run", run_id=("run id", run_id))) is not None:
+        return status  # a generated id from a scenario name that is not an id
+    auto = [v for v in sc.spec.vessels if v.autonomous]
+    waypoints = sum(len(v.mission.waypoints) + 1 for v in auto)  # every target of every autonomous vessel
+    scenario_arg = args.scenario if Path(args.scenario).exists() else sc.path
+    opts = RunOptions(scenario=str(scenario_arg), vessel=args.vessel, mode=args.mode, seed=args.seed,
+                      out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
+                      router_port=args.router_port, view=view, serve=args.serve, rrd=not args.no_rrd,
+                      window=window)
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
+    try:
+        status = supervise(opts, waypoints)
+        run_dir = args.out / run_id
+        if not args.no_report and (run_dir / "recording.mcap").exists():
+            try:
+                from shipsim.services.recorder.report import figures
+
+                paths = figures(run_dir)
+                print(f"report: {', '.join(str(p) for p in paths)}", file=sys.stderr)
+            except ImportError:
+                print("report skipped: needs matplotlib (pip install 'shipsim[report]')", file=sys.stderr)
+        return status
+    except KeyboardInterrupt:
+        error("run", "interrupted; everything stopped")
+        return ExitStatus.INTERRUPTED
