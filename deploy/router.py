@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from shipsim.common.exit_status import ExitStatus
 from shipsim.common.service import open_bus, setup_logging, stop_event
 from shipsim.common.zenoh_config import DEFAULT_ROUTER_ENDPOINT, add_bus_arguments
 
@@ -18,7 +19,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m shipsim.deploy.router",
                                 description=f"Zenoh router for shipsim (default listen {DEFAULT_ROUTER_ENDPOINT}).")
     p.add_argument("--run", default="shipsim", help="run id whose svc/router/health this router serves")
-    p.add_argument("--log-level", default="INFO")
+    p.add_argument("--log-level", default="INFO", help="log level (default %(default)s)")
     p.add_argument("--ready-file", default=None, metavar="FILE",
                    help="write FILE once the router listens (a launcher waits for it: a port taken by "
                         "another process is then told apart from this router's)")
@@ -36,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
         stop.wait()
     finally:
         bus.close()
-    return 0
+    return ExitStatus.OK
 
 
 if __name__ == "__main__":

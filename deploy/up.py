@@ -20,12 +20,13 @@ from pathlib import Path
 
 from shipsim.common import keys
 from shipsim.common.bus import Bus
+from shipsim.common.exit_status import ExitStatus
 from shipsim.common.zenoh_config import BusConfig
 
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, launch_router
 from .launchfile import LaunchFile, argv_of
 
-EXIT_OK, EXIT_INFRA = 0, 3
+EXIT_OK, EXIT_INFRA = ExitStatus.OK, ExitStatus.INFRA  # the names this module had
 
 
 def connect_endpoint(listen: str) -> str:

@@ -14,11 +14,13 @@ import math
 import sys
 from pathlib import Path
 
+from shipsim.common.exit_status import ExitStatus
+
 from . import maneuvers
 from .params import ParamsError, parse_overrides
 from .vessel import KINDS, STATE_NAMES, CommandError, Vessel, load_params
 
-EXIT_USAGE = 2
+EXIT_USAGE = ExitStatus.USAGE
 
 
 class UsageError(Exception):
@@ -193,7 +195,7 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UsageError(f"cannot write {exc.filename}: {exc.strerror or exc}") from None
     print(json.dumps(result, indent=2))
-    return 0
+    return ExitStatus.OK
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -22,13 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from shipsim.common import codec
+from shipsim.common.exit_status import ExitStatus
 from shipsim.common.geometry import scan_hits_world
 from shipsim.common.messages import (CircleObstacle, Clearance, Guidance, LidarScan, Mission, VesselState,
                                      WorldGeometry)
 
 from shipsim.common.mcapfile import read
 
-EXIT_USAGE = 2
+EXIT_USAGE = ExitStatus.USAGE
 
 
 def load(run_dir: Path) -> dict:
@@ -181,4 +182,4 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     for path in figures(args.run_dir):
         print(path)
-    return 0
+    return ExitStatus.OK

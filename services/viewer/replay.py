@@ -17,10 +17,11 @@ import threading
 from pathlib import Path
 
 from shipsim.common import codec
+from shipsim.common.exit_status import ExitStatus
 from shipsim.common.mcapfile import read
 from shipsim.common.messages import SERVED_MESSAGES
 
-EXIT_USAGE = 2
+EXIT_USAGE = ExitStatus.USAGE
 
 
 def recorded_messages(recording: Path) -> list:
@@ -86,4 +87,4 @@ def main(args: argparse.Namespace) -> int:
                 pass
     finally:
         sinks.close()
-    return 0
+    return ExitStatus.OK

@@ -10,9 +10,11 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+from shipsim.common.exit_status import ExitStatus
+
 from . import generate, scenario
 
-EXIT_USAGE = 2
+EXIT_USAGE = ExitStatus.USAGE
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -69,4 +71,4 @@ def run(args: argparse.Namespace) -> int:
         for line in exc.problems:
             print(line, file=sys.stderr)
         return EXIT_USAGE
-    return 0
+    return ExitStatus.OK
