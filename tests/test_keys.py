@@ -64,3 +64,30 @@ def test_readme_key_table_matches_the_key_module():
     text = README.read_text()
     for key, _ in key_table():
         assert f"`{key}`" in text, f"README key table lacks {key}"
+
+
+def test_readme_key_table_is_the_one_generated_from_the_registry():
+    text = README.read_text()
+    begin = text.index("<!-- key table:")
+    block = text[text.index("\n", begin) + 1:text.index("<!-- end of key table -->")]
+    assert block == keys.markdown_table(), "README key table differs from common/keys.py KEYS: run scripts/readme-keys"
+
+
+def test_every_registry_entry_is_what_its_builder_builds():
+    from shipsim.common import messages
+
+    assert len({spec.builder for spec in keys.KEYS}) == len(keys.KEYS)
+    for spec in keys.KEYS:
+        ids = [{"vid": "v1", "svc": "s1"}[name] for name in ("vid", "svc") if f"{{{name}}}" in spec.pattern]
+        assert getattr(keys, spec.builder)("r1", *ids) == spec.key("r1", vid="v1", svc="s1"), spec
+        assert spec.message is None or issubclass(getattr(messages, spec.message), messages.Message), spec
+    assert set(keys.VESSEL_TOPICS) == {s.pattern.split("/")[2] for s in keys.KEYS if s.pattern.startswith("vessel/")}
+
+
+def test_shipsim_keys_prints_the_registry_filled_in():
+    rows = keys.table("r7", "otter1", "lidar")
+    assert len(rows) == len(keys.KEYS)
+    assert ("shipsim/r7/vessel/otter1/cmd", "ActuatorCommand: autonomy (or a joystick, hardware) -> dynamics") in rows
+    assert ("shipsim/r7/svc/lidar/alive", keys.KEYS[-1].description) in rows
+    with pytest.raises(keys.InvalidIdError):
+        keys.table("", None, None)  # an empty id is invalid, never "not given"
