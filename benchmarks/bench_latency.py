@@ -117,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     params = {"messages": n, "path": "client -> router -> client, loopback", **machine()}
     for name in msgs:
         lat = (np.array(got.get(name, [])) - np.array(sent[name][:len(got.get(name, []))])) / 1e3
-        base = (np.array(got.get(f"raw_{name}", [])) - np.array(sent[f"raw_{name}"][:len(got.get(f"raw_{name}", []))])) / 1e3
+        raw = got.get(f"raw_{name}", [])
+        base = (np.array(raw) - np.array(sent[f"raw_{name}"][:len(raw)])) / 1e3
         for q in (50, 99):
             emit("latency", f"{name}_p{q}", float(np.percentile(lat, q)), "us",
                  baseline=float(np.percentile(base, q)),

@@ -14,7 +14,7 @@ field says so. Use :data:`REGISTRY` to map a schema name to its model.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, ClassVar, Literal, Union
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_serializer, model_validator
@@ -151,7 +151,7 @@ class TwinShaft(_Strict):
     """Starboard propeller shaft speed, rad/s."""
 
 
-Actuators = Annotated[Union[RudderShaft, TwinShaft], Field(discriminator="kind")]
+Actuators = Annotated[RudderShaft | TwinShaft, Field(discriminator="kind")]
 
 
 class ActuatorCommand(Message):
@@ -278,7 +278,7 @@ class CircleObstacle(_Strict):
     """Radius, m."""
 
 
-Obstacle = Annotated[Union[PolygonObstacle, CircleObstacle], Field(discriminator="shape")]
+Obstacle = Annotated[PolygonObstacle | CircleObstacle, Field(discriminator="shape")]
 
 
 class WorldGeometry(Message):
@@ -378,7 +378,7 @@ class VesselInfo(_Strict):
     """Driven by the autonomy (else by whoever publishes its commands)."""
     lidar: LidarConfig
     """Its LiDAR."""
-    overrides: dict[Annotated[str, StringConstraints(max_length=64)], Union[bool, int, float, ShortText]] = Field(
+    overrides: dict[Annotated[str, StringConstraints(max_length=64)], bool | int | float | ShortText] = Field(
         default_factory=dict, max_length=256)
     """Model parameter overrides by name (as ``shipsim maneuver --set``)."""
 
@@ -461,7 +461,7 @@ class Health(Message):
     """Valid messages dropped because a local queue was full."""
     last_error: Annotated[str, StringConstraints(max_length=2000)] = ""
     """The most recent rejection or error, empty if none."""
-    details: dict[Annotated[str, StringConstraints(max_length=100)], Union[bool, int, float, ShortText]] = Field(
+    details: dict[Annotated[str, StringConstraints(max_length=100)], bool | int | float | ShortText] = Field(
         default_factory=dict, max_length=4096
     )
     """Service-specific counters and flags (e.g. ``failsafe``, ``saturated``)."""

@@ -151,7 +151,8 @@ def test_otter_allocation_inverts_paper_eq_9():
     t = [(p.thrust_k_pos if n > 0 else p.thrust_k_neg) * n * abs(n)
          for n in (cmd["shaft_speed_port"], cmd["shaft_speed_starboard"])]
     assert t[0] + t[1] == pytest.approx(2 * p.thrust_k_pos * 70.0**2)
-    assert -(-p.propeller_y) * t[0] - p.propeller_y * t[1] == pytest.approx(20.0)  # tau_N = -l1 T1 - l2 T2
+    l1, l2 = -p.propeller_y, p.propeller_y  # port and starboard lever arms
+    assert -l1 * t[0] - l2 * t[1] == pytest.approx(20.0)  # tau_N = -l1 T1 - l2 T2
     assert cmd["shaft_speed_port"] > cmd["shaft_speed_starboard"]  # starboard turn: more port thrust
     huge = control.differential_command(1e6, p, 70.0)
     assert huge["shaft_speed_port"] == p.shaft_speed_max and huge["shaft_speed_starboard"] == p.shaft_speed_min

@@ -115,9 +115,9 @@ def test_field_of_wrong_type_is_rejected(msg, data):
     field = data.draw(st.sampled_from(sorted(k for k in body if k != "schema")))
     original = body[field]
     nullable = type(None) in typing.get_args(type(msg).model_fields[field].annotation)  # Tick.through
-    wrong = data.draw(st.one_of(st.text(max_size=5), st.binary(max_size=5), st.lists(st.integers(-(2**31), 2**31), max_size=2),
-                                st.none()).filter(lambda w: type(w) is not type(original)
-                                                  and not (w is None and nullable)))
+    wrong = data.draw(st.one_of(st.text(max_size=5), st.binary(max_size=5),
+                                st.lists(st.integers(-(2**31), 2**31), max_size=2), st.none())
+                      .filter(lambda w: type(w) is not type(original) and not (w is None and nullable)))
     body[field] = wrong
     with pytest.raises(codec.DecodeError):
         codec.decode(_pack(body), type(msg))

@@ -68,7 +68,7 @@ def test_the_lockstep_window_changes_no_output(tmp_path):
 
 def test_every_message_is_kept_as_sent_with_its_schema(tmp_path):
     rec = _run(tmp_path, "rec")
-    for topic, msgs in rec.items():
+    for msgs in rec.values():
         for m in msgs[:5]:
             msg = codec.decode(m.data)
             assert m.schema == msg.SCHEMA and m.publish_time == round(msg.stamp * 1e9)

@@ -17,6 +17,7 @@ from cryptography import x509
 from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import NameOID
+from pydantic import ValidationError
 
 from shipsim.common import keys
 from shipsim.common.zenoh_config import BusConfig
@@ -28,7 +29,7 @@ USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "
 
 
 def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=(), usage=None):
-    now = datetime.datetime.now(datetime.timezone.utc)
+    now = datetime.datetime.now(datetime.UTC)
     b = (x509.CertificateBuilder().subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
          .issuer_name(issuer_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
          .not_valid_before(now - datetime.timedelta(minutes=5)).not_valid_after(now + datetime.timedelta(days=1))
@@ -137,17 +138,17 @@ def _answered(server: zenoh.Session, asker: zenoh.Session, key: str) -> bool:
 
 def test_without_credentials_or_tls_nothing_connects(certs, secure_router):
     for user, password in ((None, None), ("autonomy", "wrong"), ("stranger", "pw")):
-        with pytest.raises(Exception):
+        with pytest.raises(zenoh.ZError):
             _client(certs, secure_router, user, password).close()
     plain = BusConfig(mode="client", connect=[f"tcp/127.0.0.1:{secure_router}"]).build()
-    with pytest.raises(Exception):
+    with pytest.raises(zenoh.ZError):
         zenoh.open(plain).close()
 
 
 def test_with_mutual_tls_a_client_needs_a_certificate_of_the_ca(certs):
     session, port = _router(certs, transport__link__tls__enable_mtls="true")
     try:
-        with pytest.raises(Exception):
+        with pytest.raises(zenoh.ZError):
             _client(certs, port, "autonomy").close()  # the right password, but no certificate
         _client(certs, port, "autonomy", client_cert=True).close()
     finally:
@@ -298,7 +299,7 @@ def test_ids_that_could_carry_a_wildcard_or_a_path_are_rejected_everywhere(bad):
         keys.cmd("run", bad)
     with pytest.raises(keys.InvalidIdError):
         keys.tick(bad)
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         ActuatorCommand(stamp=0.0, vessel_id=bad, actuators=TwinShaft(shaft_speed_port=0.0,
                                                                        shaft_speed_starboard=0.0))
     good = codec.encode(ActuatorCommand(stamp=0.0, vessel_id="own", actuators=TwinShaft(

@@ -135,7 +135,7 @@ def figures(run_dir: Path) -> list[Path]:
     paths.append(_save(fig, out / "heading.png"))
 
     fig, ax = plt.subplots(figsize=(9, 4))
-    for i, vid in enumerate(vids):
+    for vid in vids:
         states = [s for _, s in sorted(d["states"][vid].items())]
         t = [s.stamp for s in states]
         a = states[0].actuators if states else None

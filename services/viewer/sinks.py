@@ -103,7 +103,7 @@ def open_sinks(app_id: str, recording_id: str, *, rrd: Path | None = None, spawn
         if serve:
             out.procs.append(proc)  # a window is the user's to close
         host = bind if serve else "127.0.0.1"
-        if not wait_for_port(host, g, 20.0, alive=lambda: proc.poll() is None):
+        if not wait_for_port(host, g, 20.0, alive=lambda p=proc: p.poll() is None):
             out.stop_processes()
             if proc.poll() is None:
                 proc.kill()

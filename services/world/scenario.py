@@ -20,7 +20,7 @@ import json
 import math
 import tomllib
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import numpy as np
 import shapely
@@ -117,7 +117,7 @@ class GeoJsonSpec(_Model):
     """Thickness of imported lines, m."""
 
 
-ObstacleSpec = Annotated[Union[CircleSpec, PolygonSpec, RectangleSpec, WallSpec, GeoJsonSpec],
+ObstacleSpec = Annotated[CircleSpec | PolygonSpec | RectangleSpec | WallSpec | GeoJsonSpec,
                          Field(discriminator="kind")]
 
 
@@ -156,7 +156,8 @@ class LidarSpec(_Model):
     def _whole_number_of_rays(self):
         ratio = self.fov_deg / self.resolution_deg
         if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
-            raise ValueError(f"fov_deg {self.fov_deg:g} must be a whole number of resolution_deg {self.resolution_deg:g}")
+            raise ValueError(f"fov_deg {self.fov_deg:g} must be a whole number of "
+                             f"resolution_deg {self.resolution_deg:g}")
         if self.range_min >= self.range_max:
             raise ValueError("range_min must be below range_max")
         return self
@@ -183,7 +184,7 @@ class VesselSpec(_Model):
     """Start surge speed, m/s."""
     autonomous: bool = True
     """Driven by the autonomy service (False: by whoever publishes its commands)."""
-    params: dict[str, Union[bool, int, float, str]] = Field(default_factory=dict)
+    params: dict[str, bool | int | float | str] = Field(default_factory=dict)
     """Model parameter overrides by name (as ``shipsim maneuver --set``)."""
     mission: MissionSpec
     """Its mission."""
