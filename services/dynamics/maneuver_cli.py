@@ -14,11 +14,13 @@ import math
 import sys
 from pathlib import Path
 
+from shipsim.common.exit_status import ExitStatus
+
 from . import maneuvers
 from .params import ParamsError, parse_overrides
 from .vessel import KINDS, STATE_NAMES, CommandError, Vessel, load_params
 
-EXIT_USAGE = 2
+EXIT_USAGE = ExitStatus.USAGE
 
 
 class UsageError(Exception):
@@ -54,11 +56,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also draw trajectory, heading and actuators (needs matplotlib: pip install shipsim[report])")
 
 
+DESCRIPTION = ("Simulate one vessel model: a command schedule, a turning circle or a zigzag test. "
+               "Writes the trajectory as CSV; turning circle and zigzag print their metrics as JSON.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="shipsim maneuver",
-        description="Simulate one vessel model: a command schedule, a turning circle or a zigzag test. "
-                    "Writes the trajectory as CSV; turning circle and zigzag print their metrics as JSON.")
+    p = argparse.ArgumentParser(prog="shipsim maneuver", description=DESCRIPTION)
     add_arguments(p)
     return p
 
@@ -192,7 +195,7 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UsageError(f"cannot write {exc.filename}: {exc.strerror or exc}") from None
     print(json.dumps(result, indent=2))
-    return 0
+    return ExitStatus.OK
 
 
 def main(argv: list[str] | None = None) -> int:
