@@ -50,6 +50,9 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                    help="do not write runs/<id>/<id>.rrd (without --view or --serve: no viewer service at all)")
     s.add_argument("--no-report", action="store_true",
                    help="do not draw runs/<id>/report/*.png at the end (`shipsim report RUN` draws them later)")
+    s.add_argument("--compose", action="append", default=[], metavar="GROUP",
+                   help="run services composed in one process: 'all' (every service, no router and no Zenoh: the "
+                        "fastest, same messages byte for byte); the default is one process per service")
     s.set_defaults(view=False)
 
 
@@ -91,9 +94,28 @@ def run(args: argparse.Namespace) -> int:
                       router_port=args.router_port, view=view, serve=args.serve, rrd=not args.no_rrd,
                       window=window)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
+    if args.compose:
+        from shipsim.deploy.registry import COMPOSABLE, parse_groups
+
+        try:
+            groups = parse_groups(args.compose)
+        except ValueError as exc:
+            return error("run", str(exc))
+        if groups != [COMPOSABLE]:
+            return error("run", "--compose takes 'all' (every service in one process); groups of services in "
+                                "several processes are not available yet")
+        network = [flag for flag, on in (("--mode realtime", args.mode == "realtime"), ("--without", args.without),
+                                          ("--router-port", args.router_port is not None), ("--serve", args.serve),
+                                          ("--view", view)) if on]
+        if network:
+            return error("run", f"--compose all runs without a network; {', '.join(network)} needs one (run "
+                                "without --compose)")
     try:
-        status = supervise(opts, waypoints)
         run_dir = args.out / run_id
+        if args.compose:
+            status = _composed(args, opts, run_dir)
+        else:
+            status = supervise(opts, waypoints)
         if not args.no_report and (run_dir / "recording.mcap").exists():
             try:
                 from shipsim.services.recorder.report import figures
@@ -106,3 +128,29 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         error("run", "interrupted; everything stopped")
         return ExitStatus.INTERRUPTED
+
+
+def _composed(args: argparse.Namespace, opts, run_dir: Path) -> int:
+    """``--compose all``: :func:`shipsim.sim.run` into the run folder, and the .rrd drawn from
+    its recording unless ``--no-rrd``."""
+    import json
+
+    from shipsim import sim
+
+    for old in ("recording.mcap", f"{opts.run_id}.rrd"):  # never read a previous run's
+        (run_dir / old).unlink(missing_ok=True)
+    summary = sim.run(opts.scenario, vessel=opts.vessel, seed=opts.seed, out=run_dir, max_time=opts.max_time,
+                      window=opts.window, run_id=opts.run_id)
+    print(f"{summary['outcome']}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.2f} s "
+          f"({summary['real_time_factor']}x, composed), min clearance {summary['min_clearance_m']} m, "
+          f"{summary['contacts']} contacts; {run_dir}/summary.json", file=sys.stderr)
+    if summary.get("error"):
+        error("run", summary["error"])
+    if opts.rrd:
+        from shipsim.services.viewer import replay
+
+        rrd = run_dir / f"{opts.run_id}.rrd"
+        replay.main(argparse.Namespace(run_dir=run_dir, view=False, serve=False, bind="127.0.0.1", web_port=0,
+                                       grpc_port=0, rrd=rrd))
+    print(json.dumps(summary, indent=2))
+    return {"completed": ExitStatus.OK, "error": ExitStatus.INFRA}.get(summary["outcome"], ExitStatus.GOAL_NOT_MET)

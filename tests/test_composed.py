@@ -1,0 +1,215 @@
+"""Components composed in one process: the same messages as one process per service, byte for
+byte; what a component receives; a component that raises; ``--compose`` on the command line."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections import defaultdict
+
+import numpy as np
+import pytest
+
+from shipsim import sim
+from shipsim.common import codec, keys
+from shipsim.common.component import Component
+from shipsim.common.host import Host
+from shipsim.common.mcapfile import read
+from shipsim.common.messages import Fleet, Guidance, LidarConfig, VesselInfo
+from shipsim.deploy.composed import RunSettings, run_composed
+
+#: Two Otters whose missions cross: each sees the other's hull, and both are piloted.
+CROSSING = """
+name = "crossing"
+time_limit = 40.0
+[[obstacles]]
+kind = "circle"
+id = "buoy"
+center = [40, 0]
+radius = 2
+[[vessels]]
+id = "a"
+kind = "otter"
+start = [0, 0]
+heading_deg = 0
+[vessels.mission]
+goal = [70, 0]
+[[vessels]]
+id = "b"
+kind = "otter"
+start = [30, -25]
+heading_deg = 90
+[vessels.mission]
+goal = [30, 30]
+"""
+
+
+def per_key(path) -> dict[str, list[bytes]]:
+    """Every payload of a recording by key, in order, clock and health keys left out (the
+    ticks and StepDones depend on the hosting, nothing else may)."""
+    out = defaultdict(list)
+    for m in read(path):
+        if "/clock/" not in m.topic and "/svc/" not in m.topic:
+            out[m.topic].append(m.data)
+    return dict(out)
+
+
+def _process_run(tmp_path, scenario, run_id, *extra) -> dict:
+    out = tmp_path / "processes"
+    subprocess.run([sys.executable, "-m", "shipsim.cli", "run", scenario, "--out", str(out), "--run-id", run_id,
+                    "--no-report", "--no-rrd", *extra], check=False, capture_output=True, timeout=240)
+    return per_key(out / run_id / "recording.mcap")
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("vessel", ["onrt", "otter"])
+def test_compose_all_gives_the_bytes_of_one_process_per_service(tmp_path, vessel):
+    processes = _process_run(tmp_path, "scenario1", "same", "--vessel", vessel)
+    summary = sim.run("scenario1", vessel=vessel, run_id="same", record=tmp_path / "composed.mcap")
+    composed = per_key(tmp_path / "composed.mcap")
+    assert summary["outcome"] == "completed"
+    assert set(composed) == set(processes)
+    for key in composed:  # whole lists: the same messages, the same bytes, nothing after the end
+        assert composed[key] == processes[key], key
+    states = composed[keys.state("same", "own")]
+    assert codec.decode(states[-1]).stamp == pytest.approx(summary["sim_time_s"])
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(300)
+def test_two_piloted_vessels_give_the_same_bytes_composed_and_as_processes(tmp_path):
+    f = tmp_path / "crossing.toml"
+    f.write_text(CROSSING)
+    processes = _process_run(tmp_path, str(f), "two")
+    sim.run(str(f), run_id="two", record=tmp_path / "composed.mcap")
+    composed = per_key(tmp_path / "composed.mcap")
+    assert keys.scan("two", "a") in composed and keys.scan("two", "b") in composed
+    assert composed == processes
+
+
+def test_a_composed_run_twice_is_the_same_run(tmp_path):
+    a = sim.run("scenario1", vessel="otter", max_time=20.0, run_id="twice", record=tmp_path / "a.mcap")
+    b = sim.run("scenario1", vessel="otter", max_time=20.0, run_id="twice", record=tmp_path / "b.mcap")
+    assert per_key(tmp_path / "a.mcap") == per_key(tmp_path / "b.mcap")
+    drop = {"wall_time_s", "real_time_factor"}
+    assert {k: v for k, v in a.items() if k not in drop} == {k: v for k, v in b.items() if k not in drop}
+    assert a["outcome"] == "timeout" and a["sim_time_s"] == 20.0
+
+
+def test_the_paper_scenarios_end_as_before_composed():
+    """The outcomes and end times of the process-per-service stack (README "Autonomy")."""
+    got = {(v, s): sim.run(s, vessel=v)["sim_time_s"] for v in ("onrt", "otter") for s in ("scenario1",)}
+    assert got == {("onrt", "scenario1"): 113.8, ("otter", "scenario1"): 88.7}
+
+
+class _Probe(Component):
+    """Subscribes to one key and keeps what it receives."""
+
+    def __init__(self, name: str, key: str, typ) -> None:
+        self.name, self.key, self.typ, self.got = name, key, typ, []
+
+    def start(self, io) -> None:
+        io.subscribe(self.key, self.typ, lambda k, m: self.got.append(m))
+
+
+class _Talker(Component):
+    name = "talker"
+
+    def start(self, io) -> None:
+        self.io = io
+
+
+def _fleet() -> Fleet:
+    info = VesselInfo(vessel_id="own", kind="otter", length=2.0, beam=1.08, x=0.0, y=0.0, psi=0.0, u=0.0,
+                      autonomous=True, lidar=LidarConfig())
+    return Fleet(stamp=0.0, scenario="s", seed=1, vessels=[info])
+
+
+def test_a_component_receives_what_the_wire_gives_and_nobody_can_change_it():
+    host = Host("w")
+    a = _Probe("a", keys.guidance("w", "own"), Guidance)
+    b = _Probe("b", keys.guidance("w", "own"), Guidance)
+    fa = _Probe("fa", keys.fleet("w"), Fleet)
+    fb = _Probe("fb", keys.fleet("w"), Fleet)
+    talker = _Talker()
+    for c in (a, b, fa, fb, talker):
+        host.add(c)
+    zones = np.array([0, 1, 2], dtype=np.int64)  # the model keeps uint8; a float64 array of its own
+    g = Guidance(stamp=1.0, vessel_id="own", planner="paper", mode="goal", psi=0.0, psi_goal=0.0, psi_d=0.0,
+                 active_waypoint=0, distance_to_waypoint=1.0, r_avoid=5.0, bearings=np.array([0.1, 0.0, -0.1]),
+                 zones=zones.astype(np.uint8), costs=np.array([1.0, np.inf, 2.0]))
+    talker.io.publisher(keys.guidance("w", "own"), Guidance).put(g)
+    talker.io.publisher(keys.fleet("w"), Fleet).put(_fleet())
+    host.finish(0)  # deliver what is queued, then stop
+    host.status = None
+    while host._local:
+        host._call(host._local.popleft())
+    host.close()
+    wire = codec.decode(codec.encode(g))
+    got = a.got[0]
+    assert got == wire and got.bearings.dtype == wire.bearings.dtype and got.zones.dtype == np.uint8
+    assert not got.bearings.flags.writeable and not got.costs.flags.writeable
+    with pytest.raises(ValueError):
+        got.costs[0] = 0.0  # read-only: no subscriber can change what another receives
+    with pytest.raises(Exception):
+        got.mode = "avoid"  # frozen
+    fa.got[0].vessels.clear()  # a list: each subscriber has its own
+    assert len(fb.got[0].vessels) == 1
+    assert b.got[0] == wire
+
+
+def test_the_autonomy_receives_only_what_it_declared(tmp_path):
+    """Composed with the whole simulator, the autonomy's subscriptions are its own vessel's
+    state and scan and the ticks; it queries its mission; nothing of the world reaches it."""
+    from shipsim.services.world import scenario as sc
+
+    settings = RunSettings(scenario=sc.load("scenario1").with_kind("otter"), max_time=5.0)
+    seen: dict[str, set] = {}
+    from shipsim.common import host as host_module
+
+    original = host_module.Host._call
+
+    def spy(self, item):
+        sub, key, arg = item
+        if sub.io.service == "autonomy":
+            seen.setdefault(sub.key, set()).add(key)
+        return original(self, item)
+
+    host_module.Host._call = spy
+    try:
+        result = run_composed(settings, "iso")
+    finally:
+        host_module.Host._call = original
+    assert result.summary["outcome"] == "timeout"
+    delivered = set().union(*seen.values())
+    assert {keys.state("iso", "own"), keys.scan("iso", "own"), keys.tick("iso")} <= delivered
+    assert not [k for k in delivered if "/world/" in k or "/clearance" in k or "/contact" in k or "/vessel/" in k
+                and k.split("/")[3] != "own"]
+    assert delivered <= {keys.state("iso", "own"), keys.scan("iso", "own"), keys.tick("iso")} | {
+        k for k in delivered if k.endswith("/alive")}
+
+
+def test_a_component_that_raises_ends_the_composed_run_naming_it(monkeypatch):
+    from shipsim.services.lidar.component import LidarService
+    from shipsim.services.world import scenario as sc
+
+    def broken(self, states, vids=None):
+        raise RuntimeError("raycaster broke")
+    monkeypatch.setattr(LidarService, "scan_all", broken)
+    result = run_composed(RunSettings(scenario=sc.load("scenario1")), "boom")
+    assert result.status == 3 and result.summary["outcome"] == "error"
+    assert "lidar" in result.error and "raycaster broke" in result.error
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--compose", "bogus"], "unknown service 'bogus'"),
+    (["--compose", "world,dynamics", "--compose", "world"], "world is in two groups"),
+    (["--compose", "all", "--mode", "realtime"], "--mode realtime needs one"),
+])
+def test_bad_compose_is_exit_2_with_one_line(tmp_path, argv, message):
+    p = subprocess.run([sys.executable, "-m", "shipsim.cli", "run", "scenario1", "--out", str(tmp_path), *argv],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0]
