@@ -6,7 +6,10 @@ Layout: each Zenoh key is a channel (topic = the key), ``message_encoding = "msg
 the channel's schema is the message's JSON Schema (``schema_encoding = "jsonschema"``,
 name = ``shipsim.<Name>/<v>``) when the payload declared a shipsim encoding, none
 otherwise. ``log_time`` is the receive time (wall clock, ns), ``publish_time`` the message's
-stamp (simulation time, ns) and ``sequence`` its seq where the payload decodes. Records are
+stamp (simulation time, ns) and ``sequence`` its seq (mod 2^32) where the payload decodes;
+a payload with no stamp, or one MCAP's unsigned 64-bit nanoseconds cannot hold (NaN,
+negative, a string, 1e11 s), is recorded as sent with its receive time as publish time and
+counted (:attr:`Recording.unrepresentable_stamps`, :attr:`Recording.unstamped`). Records are
 written unchunked and the file is flushed every second, so a crash loses at most the last
 second; a file cut short still reads up to the cut (:func:`read`).
 """
@@ -32,17 +35,82 @@ from shipsim.common.schema import json_schema
 ENCODING_PREFIX = codec.MIME + ";"
 
 
-def header_of(payload: bytes, default_ns: int) -> tuple[int, int]:
-    """(stamp in ns, seq mod 2^32) read from a payload's msgpack map without validating the
-    rest (the recorder keeps everything as sent, valid or not); defaults when absent."""
+#: Largest MCAP time: times are unsigned 64-bit nanoseconds (MCAP specification, "Message"
+#: record: ``log_time`` and ``publish_time`` are uint64; ``sequence`` is uint32).
+MAX_TIME_NS = 2**64 - 1
+_SCALAR = frozenset([*range(0x00, 0x80), *range(0xE0, 0x100), 0xC0, 0xC2, 0xC3, 0xCA, 0xCB,
+                     *range(0xCC, 0xD4)])  # msgpack first bytes of nil, bool, int, float
+_STR = frozenset([*range(0xA0, 0xC0), 0xD9, 0xDA, 0xDB])  # fixstr, str8/16/32
+
+#: :func:`header_of` statuses.
+STAMPED, UNSTAMPED, UNREPRESENTABLE = "stamped", "unstamped", "unrepresentable"
+_PRESENT = object()  # a header field that is there but no number (a string, a list, nil)
+
+
+def _header_fields(payload: bytes) -> tuple[object, object, bool]:
+    """(stamp, seq, is_map) of a msgpack map, reading only scalar values under string keys and
+    skipping everything else unbuilt (a hostile 16 MB of nested containers costs no memory)."""
+    u = msgpack.Unpacker(raw=False, strict_map_key=False, max_buffer_size=max(1, len(payload)), **codec._LIMITS)
+    u.feed(payload)
     try:
-        body = msgpack.unpackb(payload, raw=False, strict_map_key=False, **codec._LIMITS)
-        stamp, seq = body.get("stamp"), body.get("seq", 0)
-        if isinstance(stamp, (int, float)) and not isinstance(stamp, bool) and math.isfinite(stamp) and stamp >= 0:
-            return int(round(stamp * 1e9)), int(seq) % 2**32 if isinstance(seq, int) else 0
+        n = u.read_map_header()
     except Exception:
-        pass
-    return default_ns, 0
+        return None, None, False
+    stamp = seq = None
+    for _ in range(n):
+        if payload[u.tell()] not in _STR:
+            u.skip()  # a key that is no string: skip it and its value
+            u.skip()
+            continue
+        key = u.unpack()
+        if key in ("stamp", "seq") and payload[u.tell()] in _SCALAR:
+            value = u.unpack()
+        else:
+            u.skip()
+            value = _PRESENT
+        if key == "stamp":
+            stamp = _PRESENT if value is None else value
+        elif key == "seq":
+            seq = value
+        if stamp is not None and seq is not None:
+            break
+    return stamp, seq, True
+
+
+def stamp_ns(stamp: object) -> int | None:
+    """A stamp (s) as MCAP nanoseconds, or None where it has none: not a number, NaN, Inf,
+    negative, or beyond :data:`MAX_TIME_NS` (about 1.8e10 s)."""
+    if isinstance(stamp, bool) or not isinstance(stamp, (int, float)):
+        return None
+    if isinstance(stamp, float):
+        if not math.isfinite(stamp):
+            return None
+        scaled = stamp * 1e9
+        if not math.isfinite(scaled):
+            return None
+        ns = int(round(scaled))
+    else:
+        ns = stamp * 10**9
+    return ns if 0 <= ns <= MAX_TIME_NS else None
+
+
+def header_of(payload: bytes, default_ns: int) -> tuple[int, int, str]:
+    """(stamp in ns, seq mod 2^32, status) read from a payload's msgpack map without validating
+    the rest (the recorder keeps everything as sent, valid or not). Status :data:`STAMPED`;
+    :data:`UNSTAMPED` for a payload with no stamp (not a map, undecodable, no ``stamp``) and
+    :data:`UNREPRESENTABLE` for a stamp MCAP cannot hold: both get ``default_ns`` (the receive
+    time). Never raises."""
+    try:
+        stamp, seq, _ = _header_fields(bytes(payload))
+    except Exception:  # truncated or malformed msgpack
+        stamp, seq = None, None
+    seq = seq % 2**32 if isinstance(seq, int) and not isinstance(seq, bool) else 0
+    if stamp is None:
+        return default_ns, seq, UNSTAMPED
+    ns = stamp_ns(stamp)
+    if ns is None:
+        return default_ns, seq, UNREPRESENTABLE
+    return ns, seq, STAMPED
 
 
 class Recording:
@@ -58,6 +126,11 @@ class Recording:
         self.flush_interval = flush_interval
         self._last_flush = time.monotonic()
         self.count = 0
+        #: Messages whose stamp MCAP cannot hold (NaN, negative, not a number, beyond 2^64-1
+        #: ns): recorded with their receive time as publish time.
+        self.unrepresentable_stamps = 0
+        #: Messages with no stamp at all (not a msgpack map, or no ``stamp``): likewise.
+        self.unstamped = 0
 
     def _schema_id(self, schema_name: str | None) -> int:
         if schema_name is None or schema_name not in REGISTRY:
@@ -68,13 +141,20 @@ class Recording:
         return self._schemas[schema_name]
 
     def add(self, key: str, payload: bytes, encoding: str, receive_ns: int) -> None:
-        """Append one message as it was sent."""
+        """Append one message as it was sent, whatever it holds (only the receive time, which
+        the recorder takes itself, must be a valid MCAP time)."""
+        receive_ns = min(max(0, int(receive_ns)), MAX_TIME_NS)
+        payload = bytes(payload)
         schema_name = encoding[len(ENCODING_PREFIX):] if encoding.startswith(ENCODING_PREFIX) else None
         if key not in self._channels:
             self._channels[key] = self._w.register_channel(key, "msgpack", self._schema_id(schema_name),
                                                            {"encoding": encoding})
-        stamp_ns, seq = header_of(payload, receive_ns)
-        self._w.add_message(self._channels[key], log_time=receive_ns, data=payload, publish_time=stamp_ns,
+        publish_ns, seq, status = header_of(payload, receive_ns)
+        if status == UNREPRESENTABLE:
+            self.unrepresentable_stamps += 1
+        elif status == UNSTAMPED:
+            self.unstamped += 1
+        self._w.add_message(self._channels[key], log_time=receive_ns, data=payload, publish_time=publish_ns,
                             sequence=seq)
         self.count += 1
         if time.monotonic() - self._last_flush >= self.flush_interval:

@@ -10,6 +10,11 @@ The world's served messages (geometry, fleet, missions) are published once when 
 starts; that one sample can race the world session's discovery of this subscriber. So each
 time a service comes alive the recorder also queries the served keys and records what it
 has not seen yet: every recording holds each served message exactly once.
+
+Whatever arrives is recorded as sent: a payload that is no shipsim message, or whose stamp
+MCAP cannot hold (its times are unsigned 64-bit nanoseconds: NaN, negative, a string, 1e11 s),
+gets its receive time as publish time and is counted in health (``unrepresentable_stamps``,
+``unstamped``); no payload can stop the recorder.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_eve
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from shipsim.common.mcapfile import Recording
+from shipsim.common.ratelimit import RateLimitedLog
 
 SERVICE = "recorder"
 
@@ -73,9 +79,20 @@ def main(argv: list[str] | None = None) -> int:
     served = ServedOnce(args.run)
     catch_up = threading.Event()
 
+    failures = [0]
+    failure_log = RateLimitedLog(log, 5.0)
+
     def add(key: str, data: bytes, encoding: str, log_time: int) -> None:
-        if served.is_new(key, data):
-            rec.add(key, data, encoding, log_time)
+        # Recording.add takes any payload (an unusable stamp is recorded with its receive
+        # time and counted); a bug there must still cost one message, never the recording.
+        try:
+            if served.is_new(key, data):
+                rec.add(key, data, encoding, log_time)
+        except OSError:
+            raise  # the file itself failed (disk full): a restart writes beside it
+        except Exception as exc:
+            failures[0] += 1
+            failure_log(f"could not record a message on {key[:200]}: {type(exc).__name__}: {exc}"[:500])
 
     try:
         bus = open_bus(args.name, args.run, args)
@@ -85,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bus.subscribe_raw(keys.run_all(args.run), lambda k, data, enc: inbox.put((k, data, enc, time.time_ns())))
         bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())
-        bus.set_details(lambda: {"recorded": rec.count})
+        bus.set_details(lambda: {"recorded": rec.count, "unrepresentable_stamps": rec.unrepresentable_stamps,
+                                 "unstamped": rec.unstamped, "failed": failures[0]})
         bus.announce()
         log.info("recording %s to %s", keys.run_all(args.run), out)
         while not stop.is_set():

@@ -1,0 +1,133 @@
+"""The recorder never dies of a payload: whatever arrives is recorded as sent, and a stamp
+MCAP cannot hold (its times are unsigned 64-bit nanoseconds) gets the receive time instead
+and is counted."""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+
+import msgpack
+import numpy as np
+import pytest
+
+from conftest import wait_until
+from shipsim.common import codec, keys
+from shipsim.common.bus import Bus
+from shipsim.common.mcapfile import MAX_TIME_NS, Recording, header_of, read
+from shipsim.common.messages import Health, LidarScan, VesselState, TwinShaft
+from shipsim.common.zenoh_config import BusConfig
+
+RECEIVED = 1_700_000_000_000_000_000  # a wall-clock receive time, ns
+
+
+def _state(stamp: float = 1.0) -> VesselState:
+    return VesselState(stamp=stamp, seq=3, vessel_id="own", kind="otter", x=0.0, y=0.0, psi=0.0,
+                       actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+
+
+def _with(**fields) -> bytes:
+    doc = msgpack.unpackb(codec.encode(_state()))
+    doc.update(fields)
+    return msgpack.packb(doc, use_bin_type=True)
+
+
+#: Payloads whose stamp MCAP cannot hold, as a hostile or buggy publisher sends them.
+UNREPRESENTABLE = {
+    "1e11 s": msgpack.packb({"stamp": 1e11}),
+    "2**64-1 s, schema-valid otherwise": _with(stamp=2**64 - 1),
+    "1e308 s": _with(stamp=1e308),
+    "just past the largest ns": _with(stamp=(MAX_TIME_NS + 1) / 1e9),
+    "NaN": _with(stamp=math.nan),
+    "+inf": _with(stamp=math.inf),
+    "negative": _with(stamp=-1.0),
+    "negative int": _with(stamp=-(2**63)),
+    "string": _with(stamp="12.5"),
+    "nil": _with(stamp=None),
+    "bool": _with(stamp=True),
+    "list": _with(stamp=[1.0] * 100),
+    "map": _with(stamp={"s": 1.0}),
+}
+#: Payloads with no stamp at all.
+UNSTAMPED = {
+    "list": msgpack.packb([1, 2, 3]),
+    "int": msgpack.packb(7),
+    "string": msgpack.packb("x"),
+    "empty": b"",
+    "random bytes": bytes(range(256)),
+    "truncated": codec.encode(_state())[:9],
+    "map without stamp": msgpack.packb({"a": None}),
+    "non-string keys": msgpack.packb({1: 2, (3,): 4}),
+    "deep nesting": b"\x91" * 100_000 + b"\x00",
+    "wide nesting": msgpack.packb({"x": [[] for _ in range(190_000)]}),
+}
+
+
+def test_a_stamp_mcap_cannot_hold_is_recorded_with_its_receive_time_and_counted(tmp_path):
+    rec = Recording(tmp_path / "r.mcap")
+    for payload in UNREPRESENTABLE.values():
+        rec.add("shipsim/h/vessel/own/state", payload, codec.encoding_of(VesselState), RECEIVED)
+    for payload in UNSTAMPED.values():
+        rec.add("shipsim/h/anything", payload, "application/octet-stream", RECEIVED)
+    good = codec.encode(_state(12.5))
+    rec.add("shipsim/h/vessel/own/state", good, codec.encoding_of(VesselState), RECEIVED + 1)
+    rec.close()
+    got = list(read(tmp_path / "r.mcap"))
+    assert [m.data for m in got] == [*UNREPRESENTABLE.values(), *UNSTAMPED.values(), good]  # all, as sent
+    assert all(m.publish_time == m.log_time == RECEIVED for m in got[:-1])
+    assert got[-1].publish_time == 12_500_000_000 and got[-1].sequence == 3
+    assert rec.unrepresentable_stamps == len(UNREPRESENTABLE) and rec.unstamped == len(UNSTAMPED)
+    assert rec.count == len(got)
+
+
+def test_the_largest_stamps_that_fit_keep_their_own_time():
+    assert header_of(_with(stamp=0.0), RECEIVED)[::2] == (0, "stamped")
+    assert header_of(_with(stamp=18_446_744_073), RECEIVED)[::2] == (18_446_744_073 * 10**9, "stamped")
+    assert header_of(_with(stamp=1.8e10), RECEIVED)[::2] == (18_000_000_000 * 10**9, "stamped")
+    assert header_of(_with(seq=2**64 - 1), RECEIVED)[1] == 2**32 - 1  # MCAP's sequence is 32 bits
+
+
+def test_any_bytes_at_all_are_recorded(tmp_path):
+    rng = np.random.default_rng(25)
+    rec = Recording(tmp_path / "r.mcap")
+    sent = []
+    for i in range(2000):
+        raw = codec.encode(_state(float(i)))
+        cut = bytearray(raw)
+        for _ in range(int(rng.integers(1, 4))):  # flip a few bytes anywhere: header, stamp, body
+            cut[int(rng.integers(0, len(cut)))] = int(rng.integers(0, 256))
+        sent.append(bytes(cut[: int(rng.integers(0, len(cut) + 1))]))
+        rec.add("shipsim/h/vessel/own/state", sent[-1], codec.encoding_of(VesselState), RECEIVED + i)
+    rec.close()
+    assert [m.data for m in read(tmp_path / "r.mcap")] == sent
+
+
+@pytest.mark.integration
+def test_the_recorder_process_survives_hostile_stamps_on_any_key(tmp_path, router, procs):
+    """Through Zenoh: the 21-byte ``{"stamp": 1e11}`` that crashed it, and the rest, on keys
+    under shipsim/<run>/; it keeps its pid, counts them, and the file holds them all."""
+    out = tmp_path / "h.mcap"
+    rec = procs([sys.executable, "-m", "shipsim.services.recorder", "--run", "h", "--out", str(out),
+                 "--connect", router])
+    scan = LidarScan(stamp=1.0, vessel_id="own", angle_first=np.pi, angle_increment=-np.pi / 180, range_min=0.2,
+                     range_max=40.0, ranges=np.full(360, 10.0, "<f4"))
+    with Bus("probe", "h", BusConfig(connect=[router])) as probe:
+        def health() -> Health | None:
+            got = probe.query(keys.health("h", "recorder"), Health, timeout=0.5)
+            return got[0] if got else None
+        assert wait_until(lambda: health() is not None, 30.0), "the recorder is up"
+        sent = 0
+        for i, payload in enumerate([*UNREPRESENTABLE.values(), *UNSTAMPED.values(), codec.encode(scan)]):
+            key = [keys.state("h", "own"), keys.cmd("h", "own"), "shipsim/h/anything/at/all"][i % 3]
+            probe.session.put(key, payload)
+            sent += 1
+        assert wait_until(lambda: (h := health()) is not None and h.details.get("recorded", 0) >= sent, 30.0)
+        h = health()
+        assert rec.poll() is None, "the recorder is still running"
+        assert h.details["unrepresentable_stamps"] == len(UNREPRESENTABLE)
+        assert h.details["unstamped"] == len(UNSTAMPED)
+        assert h.details["failed"] == 0
+    rec.send_signal(signal.SIGTERM)
+    assert rec.wait(timeout=20) == 0
+    assert len([m for m in read(out) if "/svc/" not in m.topic]) == sent
