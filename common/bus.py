@@ -7,7 +7,8 @@ One :class:`Bus` per service process. It opens the session in the process that u
 token when the service calls :meth:`Bus.announce` (after its subscribers exist, so whoever
 sees the token can rely on them). Typed subscribers decode and validate every payload; a
 payload that fails is counted, logged at a bounded rate and dropped, and the subscriber
-keeps serving. :meth:`Bus.close` undeclares everything and closes the session: call it (or
+keeps serving; so is a valid message on the key of another vessel or service
+(:func:`key_mismatch`). :meth:`Bus.close` undeclares everything and closes the session: call it (or
 use the bus as a context manager) so that the interpreter never hangs at exit.
 """
 
@@ -100,6 +101,23 @@ def vessel_of_the_key(key: str, msg: Message) -> str | None:
     want = keys.vessel_of_key(key)
     got = getattr(msg, "vessel_id", None)
     return None if got == want else f"message of vessel {got!r} on the key of {want!r}"
+
+
+def key_mismatch(key: str, msg: Message) -> str | None:
+    """Why a valid message cannot be on ``key``, or None: on a key that names a vessel
+    (``vessel/<vid>/...``, ``mission/<vid>``) or a service (``svc/<name>/...``,
+    ``clock/done/<name>``) the message must name the same one. Every typed subscription and
+    query applies it, so a message of vessel ``intruder`` on ``vessel/own/state`` is
+    rejected and counted like any malformed payload (it used to reach a handler that had
+    no check, which failed on it uncounted)."""
+    owner = keys.owner_of_key(key)
+    if owner is None:
+        return None
+    what, name = owner
+    got = getattr(msg, "vessel_id" if what == "vessel" else "service", None)
+    if got is None or got == name:
+        return None
+    return f"message of {what} {got!r} on the key of {name!r}"
 
 
 class Publisher(Generic[M]):
@@ -237,7 +255,7 @@ class Bus:
             key = str(sample.key_expr)
             try:
                 msg = codec.decode(sample.payload.to_bytes(), message_type)
-                reason = check(key, msg) if check else None
+                reason = key_mismatch(key, msg) or (check(key, msg) if check else None)
                 if reason:
                     raise codec.DecodeError(reason, msg.SCHEMA)
             except codec.DecodeError as err:
@@ -333,9 +351,13 @@ class Bus:
     def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
         """Query ``key`` and return the valid replies (invalid ones are counted as rejected)."""
         out: list[M] = []
-        for _, payload, _ in self.query_raw(key, timeout):
+        for reply_key, payload, _ in self.query_raw(key, timeout):
             try:
-                out.append(codec.decode(payload, message_type))
+                msg = codec.decode(payload, message_type)
+                reason = key_mismatch(reply_key, msg)
+                if reason:
+                    raise codec.DecodeError(reason, msg.SCHEMA)
+                out.append(msg)
             except codec.DecodeError as err:
                 self.counters.error(f"reply on {key}: {err.reason}")
         return out

@@ -164,6 +164,22 @@ def vessel_of_key(key: str) -> str | None:
     return None
 
 
+def owner_of_key(key: str) -> tuple[str, str] | None:
+    """Whose key this is: ``("vessel", vid)`` for ``vessel/<vid>/<topic>`` and
+    ``mission/<vid>``, ``("service", name)`` for ``svc/<name>/<x>`` and ``clock/done/<name>``,
+    None for the others (a message on an owned key must name the same owner)."""
+    parts = key.split("/")
+    if len(parts) < 4 or parts[0] != ROOT:
+        return None
+    if (parts[2] == "vessel" and len(parts) == 5) or (parts[2] == "mission" and len(parts) == 4):
+        return "vessel", parts[3]
+    if parts[2] == "svc" and len(parts) == 5:
+        return "service", parts[3]
+    if parts[2:4] == ["clock", "done"] and len(parts) == 5:
+        return "service", parts[4]
+    return None
+
+
 def service_of_done_key(key: str) -> str | None:
     """The service name in ``shipsim/<run>/clock/done/<svc>``, else None."""
     parts = key.split("/")

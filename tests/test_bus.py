@@ -75,8 +75,67 @@ def test_bad_payloads_are_counted_and_the_subscriber_keeps_serving(peer_config):
         assert wait_until(lambda: b.counters.rejected == rounds * len(bad), 5.0)
         got = [q.get(1.0)[1].seq for _ in range(rounds)]
         assert got == list(range(rounds))  # every valid one, in order
-        assert b.counters.last_error.endswith("vessel id other")  # the last bad one of the stream
+        assert b.counters.last_error.endswith("message of vessel 'other' on the key of 'v1'")  # the last bad one
         raw.undeclare()
+
+
+def test_every_malformed_payload_of_every_kind_is_counted_rejected_once_without_any_check(peer_config):
+    """N malformed payloads of every kind (tests/helpers/malformed.py: random bytes, truncated,
+    not a map, missing field, wrong schema, another vessel's id, NaN, bad arrays, huge
+    strings), on keys of every owner kind, to typed subscribers that pass no ``check`` (as
+    the supervisor's): rejected == N for each, received == 0, the handler never called."""
+    import numpy as np
+
+    from helpers.malformed import GENERATORS, payloads
+    from shipsim.common.messages import LidarScan, Mission, Point2, StepDone, VesselState
+
+    state = VesselState(stamp=1.0, vessel_id="v1", kind="otter", x=0.0, y=0.0, psi=0.0,
+                        actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+    scan = LidarScan(stamp=1.0, vessel_id="v1", angle_first=np.pi, angle_increment=-np.pi / 180, range_min=0.2,
+                     range_max=40.0, ranges=np.full(360, 10.0, "<f4"))
+    mission = Mission(stamp=0.0, vessel_id="v1", waypoints=np.zeros((2, 2)), goal=Point2(x=1.0, y=2.0),
+                      acceptance_radius=1.0)
+    cases = [(keys.state("r1", "v1"), state), (keys.cmd("r1", "v1"), cmd()), (keys.scan("r1", "v1"), scan),
+             (keys.mission("r1", "v1"), mission), (keys.done("r1", "w1"), StepDone(stamp=1.0, service="w1", step=3))]
+    n = len(GENERATORS) * 30
+    with Bus("a", "r1", peer_config()) as a, Bus("b", "r1", peer_config()) as b:
+        handled = []
+        for key, template in cases:
+            b.subscribe(key, type(template), lambda k, m: handled.append(m))
+        probe = cmd(vid="v1")
+        pub = a.publisher(keys.cmd("r1", "v1"), ActuatorCommand)
+        assert wait_until(lambda: (pub.put(probe), b.counters.received > 0)[1], 5.0)  # matched
+        time.sleep(0.2)
+        base_received, base_rejected, handled[:] = b.counters.received, b.counters.rejected, []
+        for i, (key, template) in enumerate(cases):
+            raw = a.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+            for payload in payloads(template, n, seed=i):
+                raw.put(payload)
+            raw.undeclare()
+        total = n * len(cases)
+        assert wait_until(lambda: b.counters.rejected - base_rejected >= total, 20.0)
+        time.sleep(0.2)
+        assert b.counters.rejected - base_rejected == total
+        assert b.counters.received == base_received and handled == []
+
+
+def test_a_valid_message_on_another_owners_key_is_rejected_and_counted(peer_config):
+    from shipsim.common.bus import key_mismatch
+    from shipsim.common.messages import StepDone
+
+    assert key_mismatch(keys.cmd("r1", "v1"), cmd(vid="v2")) == "message of vessel 'v2' on the key of 'v1'"
+    assert key_mismatch(keys.cmd("r1", "v1"), cmd(vid="v1")) is None
+    assert key_mismatch(keys.done("r1", "lidar"), StepDone(stamp=0.0, service="world", step=1))
+    assert key_mismatch(keys.health("r1", "lidar"), Health(stamp=0, service="world", state="ok", pid=1, uptime=0,
+                                                           received=0, rejected=0, published=0))
+    assert key_mismatch("shipsim/r1/world/fleet", cmd(vid="v2")) is None  # keys of nobody in particular
+    with Bus("a", "r1", peer_config()) as a, Bus("liar", "r1", peer_config()) as liar:
+        liar.session.declare_queryable(keys.health("r1", "lidar"), lambda q: q.reply(
+            keys.health("r1", "lidar"), codec.encode(Health(stamp=0, service="world", state="ok", pid=1, uptime=0,
+                                                            received=0, rejected=0, published=0))))
+        time.sleep(0.3)
+        assert a.query(keys.health("r1", "lidar"), Health, timeout=1.0) == []  # a forged reply is not taken
+        assert a.counters.rejected == 1 and "service 'world'" in a.counters.last_error
 
 
 def test_handler_exception_does_not_stop_the_subscription(peer_config):
