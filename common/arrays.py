@@ -54,12 +54,15 @@ class ArraySpec:
     allow_inf : bool
         Whether +/-inf may appear (e.g. LiDAR "no return"). NaN is never accepted for
         floating-point arrays.
+    max_abs : float or None
+        Largest absolute value of an element (finite arrays only), None for no bound.
     """
 
     dtypes: tuple[str, ...]
     shape: tuple[int | None, ...]
     max_elements: int = DEFAULT_MAX_ELEMENTS
     allow_inf: bool = False
+    max_abs: float | None = None
 
     def __post_init__(self) -> None:
         unknown = [d for d in self.dtypes if d not in WIRE_DTYPES]
@@ -86,8 +89,10 @@ class ArraySpec:
             if self.allow_inf:  # min and max propagate NaN: one pass, no temporary array
                 if math.isnan(arr.min()):
                     raise self._fail("NaN is not allowed")
-            elif not (math.isfinite(arr.min()) and math.isfinite(arr.max())):
+            elif not (math.isfinite(lo := arr.min()) and math.isfinite(hi := arr.max())):
                 raise self._fail("NaN or Inf is not allowed")
+            elif self.max_abs is not None and max(-float(lo), float(hi)) > self.max_abs:
+                raise self._fail(f"values beyond +/-{self.max_abs:g} are not allowed")
 
     def from_wire(self, value: dict) -> np.ndarray:
         """Build a read-only array from the wire map, or raise a validation error."""
@@ -155,12 +160,13 @@ class ArraySpec:
                 f"numeric array, shape [{fixed}], at most {self.max_elements} elements; "
                 f"data is raw little-endian bytes (msgpack bin)"
                 + ("; +/-inf allowed, NaN never" if self.allow_inf else "; finite values")
+                + (f" within +/-{self.max_abs:g}" if self.max_abs is not None else "")
             ),
             "properties": {
                 "dtype": {"enum": list(self.dtypes)},
                 "shape": {
                     "type": "array",
-                    "items": {"type": "integer", "minimum": 0},
+                    "items": {"type": "integer", "minimum": 0, "maximum": self.max_elements},
                     "minItems": len(self.shape),
                     "maxItems": len(self.shape),
                 },
@@ -192,6 +198,7 @@ def ndarray_field(
     *,
     max_elements: int = DEFAULT_MAX_ELEMENTS,
     allow_inf: bool = False,
+    max_abs: float | None = None,
 ) -> Any:
     """An annotation for a numpy array message field (see :class:`ArraySpec`)."""
-    return Annotated[np.ndarray, ArraySpec(tuple(dtypes), tuple(shape), max_elements, allow_inf)]
+    return Annotated[np.ndarray, ArraySpec(tuple(dtypes), tuple(shape), max_elements, allow_inf, max_abs)]

@@ -9,7 +9,11 @@ frame is NED (x north, y east, z down; heading psi from north, clockwise) and th
 x forward, y starboard, z down (design contract, "Frames and units").
 
 Models are strict: no string-to-number coercion, no extra fields, no NaN, no Inf unless a
-field says so. Use :data:`REGISTRY` to map a schema name to its model.
+field says so. Every number a service uses is range-checked here, so a payload that decodes
+carries nothing a service cannot compute with: stamps within MCAP's time range
+(:data:`MAX_STAMP`), positions within :data:`MAX_DISTANCE` of the origin, speeds, rates and
+angles within bounds no vessel reaches, sizes and counts bounded. Use :data:`REGISTRY` to map
+a schema name to its model.
 """
 
 from __future__ import annotations
@@ -22,6 +26,28 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_seri
 from .arrays import ndarray_field
 from .keys import ID_PATTERN
 
+#: Largest stamp or simulation time, s: MCAP records times as unsigned 64-bit nanoseconds
+#: (MCAP specification, Message record: ``log_time``, ``publish_time`` uint64), so a stamp
+#: must satisfy stamp * 1e9 <= 2^64 - 1 (about 1.84e10 s); rounded down (570 years).
+MAX_STAMP = 1.8e10
+#: Largest distance from the origin of the run's local NED frame, m (10 000 km: a quarter of
+#: the Earth's circumference; beyond it a flat local frame means nothing).
+MAX_DISTANCE = 1e7
+#: Largest linear speed, m/s, and angular rate, rad/s, a message may carry (no vessel comes
+#: near; a diverging model is caught well before values stop being computable).
+MAX_SPEED = 1e3
+MAX_RATE = 1e3
+#: Largest absolute angle, rad (headings are wrapped to (-pi, pi]; inputs such as a
+#: scenario's start heading may be any turn count within this).
+MAX_ANGLE = 1e3
+#: Largest hull or sensor size, m.
+MAX_SIZE = 1e4
+
+Stamp = Annotated[float, Field(ge=0.0, le=MAX_STAMP)]
+Coordinate = Annotated[float, Field(ge=-MAX_DISTANCE, le=MAX_DISTANCE)]
+Angle = Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE)]
+Speed = Annotated[float, Field(ge=-MAX_SPEED, le=MAX_SPEED)]
+Rate = Annotated[float, Field(ge=-MAX_RATE, le=MAX_RATE)]
 Id = Annotated[str, StringConstraints(pattern=ID_PATTERN)]
 ShortText = Annotated[str, StringConstraints(max_length=200)]
 UInt64 = Annotated[int, Field(ge=0, le=2**64 - 1)]
@@ -67,8 +93,9 @@ class Message(_Strict):
 
     SCHEMA: ClassVar[str] = ""
 
-    stamp: float = Field(ge=0.0)
-    """Simulation time of the content, s (lockstep: the tick's t; realtime: since run start)."""
+    stamp: Stamp
+    """Simulation time of the content, s (lockstep: the tick's t; realtime: since run start);
+    at most :data:`MAX_STAMP`."""
     seq: UInt64 = 0
     """Per-publisher message counter, starts at 0."""
 
@@ -83,7 +110,7 @@ class Tick(Message):
     SCHEMA: ClassVar[str] = "shipsim.Tick/1"
     step: Count
     """Step index k, from 0."""
-    t: float = Field(ge=0.0)
+    t: Stamp
     """Simulation time t_k at the start of the step, s."""
     dt: float = Field(gt=0.0, le=3600.0)
     """Control period: the step covers [t_k, t_k + dt), s."""
@@ -176,29 +203,29 @@ class VesselState(Message):
     """Vessel this state belongs to."""
     kind: Id
     """Vessel model, e.g. ``onrt``, ``otter``, ``kvlcc2``."""
-    x: float
+    x: Coordinate
     """North position, m."""
-    y: float
+    y: Coordinate
     """East position, m."""
-    z: float = 0.0
+    z: Coordinate = 0.0
     """Down position (heave), m."""
-    phi: float = 0.0
+    phi: Angle = 0.0
     """Roll angle, rad."""
-    theta: float = 0.0
+    theta: Angle = 0.0
     """Pitch angle, rad."""
-    psi: float
+    psi: Angle
     """Heading from north, clockwise, rad, wrapped to (-pi, pi]."""
-    u: float = 0.0
+    u: Speed = 0.0
     """Surge velocity, m/s."""
-    v: float = 0.0
+    v: Speed = 0.0
     """Sway velocity (to starboard), m/s."""
-    w: float = 0.0
+    w: Speed = 0.0
     """Heave velocity (down), m/s."""
-    p: float = 0.0
+    p: Rate = 0.0
     """Roll rate, rad/s."""
-    q: float = 0.0
+    q: Rate = 0.0
     """Pitch rate, rad/s."""
-    r: float = 0.0
+    r: Rate = 0.0
     """Yaw rate, rad/s."""
     actuators: Actuators
     """Actual actuator states (after servo, lag and saturation)."""
@@ -222,9 +249,9 @@ class LidarScan(Message):
     """Bearing of ray 0 in the body frame, rad (fov/2)."""
     angle_increment: float = Field(ge=-2 * np.pi, le=2 * np.pi)
     """Bearing step between rays, rad (-R: rays sweep from starboard-positive down)."""
-    range_min: float = Field(ge=0.0)
+    range_min: float = Field(ge=0.0, le=MAX_DISTANCE)
     """Shortest range the sensor reports, m."""
-    range_max: float = Field(gt=0.0)
+    range_max: float = Field(gt=0.0, le=MAX_DISTANCE)
     """Longest range the sensor reports, m; farther or no return is +inf."""
     ranges: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000, allow_inf=True)
     """Range per ray, m; +inf where a ray has no return."""
@@ -236,9 +263,9 @@ class LidarScan(Message):
 class Point2(_Strict):
     """A point in the horizontal plane of the world frame."""
 
-    x: float
+    x: Coordinate
     """North, m."""
-    y: float
+    y: Coordinate
     """East, m."""
 
 
@@ -248,11 +275,11 @@ class Mission(Message):
     SCHEMA: ClassVar[str] = "shipsim.Mission/1"
     vessel_id: Id
     """Vessel the mission is for."""
-    waypoints: ndarray_field(("<f8",), (None, 2), max_elements=20_000)
+    waypoints: ndarray_field(("<f8",), (None, 2), max_elements=20_000, max_abs=MAX_DISTANCE)
     """Intermediate waypoints in order, rows (x north, y east), m; may be empty."""
     goal: Point2
     """Final goal, m."""
-    acceptance_radius: float = Field(gt=0.0)
+    acceptance_radius: float = Field(gt=0.0, le=MAX_DISTANCE)
     """A waypoint counts as reached within this distance, m."""
 
 
@@ -262,7 +289,7 @@ class PolygonObstacle(_Strict):
     shape: Literal["polygon"] = "polygon"
     id: Id
     """Obstacle id, unique within the world."""
-    vertices: ndarray_field(("<f8",), (None, 2), max_elements=200_000)
+    vertices: ndarray_field(("<f8",), (None, 2), max_elements=200_000, max_abs=MAX_DISTANCE)
     """Exterior ring, rows (x north, y east), m, without repeating the first vertex."""
 
 
@@ -274,7 +301,7 @@ class CircleObstacle(_Strict):
     """Obstacle id, unique within the world."""
     center: Point2
     """Centre, m."""
-    radius: float = Field(gt=0.0)
+    radius: float = Field(gt=0.0, le=MAX_DISTANCE)
     """Radius, m."""
 
 
@@ -287,13 +314,13 @@ class WorldGeometry(Message):
     SCHEMA: ClassVar[str] = "shipsim.WorldGeometry/1"
     obstacles: list[Obstacle] = Field(max_length=100_000)
     """All obstacles."""
-    x_min: float
+    x_min: Coordinate
     """Southern bound of the area, m."""
-    x_max: float
+    x_max: Coordinate
     """Northern bound of the area, m."""
-    y_min: float
+    y_min: Coordinate
     """Western bound of the area, m."""
-    y_max: float
+    y_max: Coordinate
     """Eastern bound of the area, m."""
 
 
@@ -328,7 +355,7 @@ class Contact(Message):
     """Whether contact begins or ends."""
     point: Point2
     """A point of the contact (on the footprint), m."""
-    depth: float = Field(ge=0.0)
+    depth: float = Field(ge=0.0, le=MAX_DISTANCE)
     """Penetration depth, m (0 when merely touching or at the end)."""
 
 
@@ -339,17 +366,17 @@ class LidarConfig(_Strict):
     """Field of view, rad (2 pi: a full turn)."""
     resolution: float = Field(default=np.pi / 180, gt=0.0, le=np.pi)
     """Angle between rays R, rad."""
-    range_min: float = Field(default=0.2, ge=0.0)
+    range_min: float = Field(default=0.2, ge=0.0, le=10_000.0)
     """Shortest range, m; nearer returns read -inf (too close, as REP 117)."""
     range_max: float = Field(default=40.0, gt=0.0, le=10_000.0)
     """Longest range, m; farther or no return reads +inf."""
     rate: float = Field(default=10.0, gt=0.0, le=1000.0)
     """Scan rate in realtime, Hz (lockstep: one scan per tick)."""
-    mount_x: float = 0.0
+    mount_x: float = Field(default=0.0, ge=-MAX_SIZE, le=MAX_SIZE)
     """Sensor position forward of the body origin, m."""
-    mount_y: float = 0.0
+    mount_y: float = Field(default=0.0, ge=-MAX_SIZE, le=MAX_SIZE)
     """Sensor position to starboard of the body origin, m."""
-    noise_std: float = Field(default=0.0, ge=0.0)
+    noise_std: float = Field(default=0.0, ge=0.0, le=MAX_SIZE)
     """Standard deviation of Gaussian range noise, m (0: exact)."""
     dropout: float = Field(default=0.0, ge=0.0, lt=1.0)
     """Probability that a ray returns nothing (+inf)."""
@@ -362,17 +389,17 @@ class VesselInfo(_Strict):
     """Vessel id."""
     kind: Id
     """Vessel model: ``onrt``, ``otter``, ``kvlcc2``."""
-    length: float = Field(gt=0.0)
+    length: float = Field(gt=0.0, le=MAX_SIZE)
     """Hull length for the footprint, m."""
-    beam: float = Field(gt=0.0)
+    beam: float = Field(gt=0.0, le=MAX_SIZE)
     """Hull beam for the footprint, m."""
-    x: float
+    x: Coordinate
     """Start north, m."""
-    y: float
+    y: Coordinate
     """Start east, m."""
-    psi: float
+    psi: Angle
     """Start heading, rad."""
-    u: float = 0.0
+    u: Speed = 0.0
     """Start surge speed, m/s."""
     autonomous: bool = True
     """Driven by the autonomy (else by whoever publishes its commands)."""
@@ -395,7 +422,7 @@ class Fleet(Message):
     """The vessels."""
     control_dt: float = Field(default=0.1, gt=0.0, le=60.0)
     """Control (lockstep tick) period of the scenario, s."""
-    time_limit: float = Field(default=600.0, gt=0.0)
+    time_limit: float = Field(default=600.0, gt=0.0, le=MAX_STAMP)
     """Simulated time after which a run ends as a timeout, s."""
 
 
@@ -416,17 +443,17 @@ class Guidance(Message):
     mode: Literal["goal", "avoid", "hold", "stop", "complete"]
     """goal: heading straight to the goal; avoid: steering by the cost function; hold:
     stale scan, holding psi_d; stop: stopped (stale scan or no state); complete: mission done."""
-    psi: float
+    psi: Angle
     """Current heading, rad."""
-    psi_goal: float
+    psi_goal: Angle
     """Bearing from the vessel to the active waypoint, world frame, rad."""
-    psi_d: float
+    psi_d: Angle
     """Desired heading chosen, rad."""
     active_waypoint: Count
     """Index of the active waypoint (the goal is index = number of waypoints)."""
-    distance_to_waypoint: float = Field(ge=0.0)
+    distance_to_waypoint: float = Field(ge=0.0, le=4 * MAX_DISTANCE)
     """Distance to the active waypoint, m."""
-    r_avoid: float = Field(gt=0.0)
+    r_avoid: float = Field(gt=0.0, le=MAX_DISTANCE)
     """Avoidance radius in use, m."""
     bearings: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000)
     """Body-frame bearing of each ray, rad."""
@@ -449,7 +476,7 @@ class Health(Message):
     """Overall state."""
     pid: Count
     """Operating-system process id."""
-    uptime: float = Field(ge=0.0)
+    uptime: float = Field(ge=0.0, le=MAX_STAMP)
     """Wall-clock time since the service started, s."""
     received: Count
     """Valid messages received."""

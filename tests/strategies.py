@@ -55,7 +55,8 @@ def _array(spec: ArraySpec) -> st.SearchStrategy:
     def build(dtype_s: str):
         dtype = WIRE_DTYPES[dtype_s]
         if dtype.kind == "f":
-            elems = st.floats(allow_nan=False, allow_infinity=spec.allow_inf, width=dtype.itemsize * 8)
+            bound = {} if spec.max_abs is None else dict(min_value=-spec.max_abs, max_value=spec.max_abs)
+            elems = st.floats(allow_nan=False, allow_infinity=spec.allow_inf, width=dtype.itemsize * 8, **bound)
         else:
             info = np.iinfo(dtype)
             elems = st.integers(int(info.min), int(info.max))
