@@ -18,6 +18,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import NameOID
 
+from conftest import wait_until
 from shipsim.common import keys
 from shipsim.common.zenoh_config import BusConfig
 from shipsim.deploy.launcher import free_port, wait_for_port
@@ -193,6 +194,81 @@ def test_a_service_reports_its_own_steps_and_health_and_nobody_elses(certs, secu
         assert not _answered(viewer, clock, keys.health("sec", "lidar"))  # nor a forged "ok" for a frozen one
     finally:
         for s in (lidar, viewer, clock):
+            s.close()
+
+
+def _tokens(watcher: zenoh.Session, key: str):
+    """The liveliness tokens alive under ``key`` as ``watcher`` sees them (a set kept up to
+    date by a liveliness subscriber with history), and the subscriber."""
+    alive: set[str] = set()
+    lock = threading.Lock()
+
+    def on_sample(sample) -> None:
+        with lock:
+            (alive.add if sample.kind == zenoh.SampleKind.PUT else alive.discard)(str(sample.key_expr))
+    sub = watcher.liveliness().declare_subscriber(key, on_sample, history=True)
+    return alive, sub
+
+
+def test_an_identity_holds_only_its_own_liveliness_token(certs, secure_router):
+    """A forged `svc/autonomy/alive` from another identity never reaches anyone; the real one
+    does, and every identity may still watch all of them."""
+    autonomy, viewer, clock = (_client(certs, secure_router, u) for u in ("autonomy", "viewer", "clock"))
+    try:
+        alive, sub = _tokens(clock, keys.alive_any("sec"))
+        time.sleep(0.3)
+        forged = viewer.liveliness().declare_token(keys.alive("sec", "autonomy"))
+        own = viewer.liveliness().declare_token(keys.alive("sec", "viewer"))
+        assert wait_until(lambda: keys.alive("sec", "viewer") in alive, 5.0)
+        time.sleep(0.5)
+        assert keys.alive("sec", "autonomy") not in alive  # refused by the router
+        real = autonomy.liveliness().declare_token(keys.alive("sec", "autonomy"))
+        assert wait_until(lambda: keys.alive("sec", "autonomy") in alive, 5.0)
+        for token in (forged, own, real):
+            token.undeclare()
+        sub.undeclare()
+    finally:
+        for s in (autonomy, viewer, clock):
+            s.close()
+
+
+def test_a_killed_service_is_reported_gone_while_an_attacker_holds_its_token(certs, secure_router, tmp_path):
+    """The autonomy, a process of its own with its own identity, is killed with SIGKILL while
+    the viewer's identity declares the autonomy's token: the watchers see it gone."""
+    import signal
+    import subprocess
+    import sys
+
+    endpoint = f"tls/localhost:{secure_router}"
+    identity = _config_file(tmp_path / "autonomy.json5", _config(
+        "secure-client.json5", certs, connect__endpoints=json.dumps([endpoint]),
+        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+        transport__auth__usrpwd__user=json.dumps("autonomy"),
+        transport__auth__usrpwd__password=json.dumps(USERS["autonomy"])))
+    code = ("import sys, time\n"
+            "from shipsim.common.bus import Bus\n"
+            "from shipsim.common.zenoh_config import BusConfig\n"
+            "bus = Bus('autonomy', 'sec', BusConfig.joining(sys.argv[1], sys.argv[2]))\n"
+            "bus.announce()\n"
+            "time.sleep(120)\n")
+    viewer, clock = (_client(certs, secure_router, u) for u in ("viewer", "clock"))
+    p = subprocess.Popen([sys.executable, "-c", code, endpoint, identity], start_new_session=True,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        alive, sub = _tokens(clock, keys.alive_any("sec"))
+        assert wait_until(lambda: keys.alive("sec", "autonomy") in alive, 30.0), "the autonomy is up"
+        forged = viewer.liveliness().declare_token(keys.alive("sec", "autonomy"))  # the attacker holds on
+        time.sleep(0.5)
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait(timeout=10)
+        assert wait_until(lambda: keys.alive("sec", "autonomy") not in alive, 15.0), "reported gone"
+        forged.undeclare()
+        sub.undeclare()
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+        for s in (viewer, clock):
             s.close()
 
 
