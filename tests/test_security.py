@@ -272,6 +272,101 @@ def test_a_killed_service_is_reported_gone_while_an_attacker_holds_its_token(cer
             s.close()
 
 
+#: zenoh 1.10's access-control trace (ANSI colours as it prints them), in the order a router
+#: printed it for: a viewer's forged token (the cache evaluation first, then the decision),
+#: its own token, and two puts on a key it may not command.
+_ACL = "\x1b[2mzenoh::net::routing::interceptor::access_control\x1b[0m\x1b[2m:\x1b[0m "
+_SUBJ = "1efc on Interface(lo)+Username(viewer)+Transport(Tcp)+1efc"
+TRACE = [f"\x1b[2m2026-12-15T13:25:24.6Z\x1b[0m \x1b[35mTRACE\x1b[0m rx-0 ThreadId(08) {_ACL}{text}" for text in (
+    "ACL (ingress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
+    f"{_SUBJ} is unauthorized to Reply (ingress) on shipsim/r/svc/autonomy/alive",
+    f"{_SUBJ} is unauthorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
+    f"{_SUBJ} is authorized to Declare Liveliness Subscriber (ingress) on shipsim/r/svc/autonomy/alive",
+    "ACL (egress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
+    f"{_SUBJ} is unauthorized to Delete (egress) on shipsim/r/svc/autonomy/alive",
+    "Using cached result: 1efc is unauthorized to Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
+    "ACL (ingress): caching permissions for `shipsim/r/svc/viewer/alive` ...",
+    f"{_SUBJ} is authorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
+    "Using cached result: 1efc is authorized to Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
+    f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
+    f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
+)]
+
+
+def test_denied_operations_are_told_apart_from_the_permission_cache_and_reported_at_a_bounded_rate():
+    import logging
+
+    from shipsim.deploy.acl_log import Denial, DenialParser, DenialReport, relevant
+
+    parser = DenialParser()
+    got = [d for line in TRACE if relevant(line) and (d := parser.feed(line))]
+    forged = Denial("viewer", "Liveliness Token (ingress)", "shipsim/r/svc/autonomy/alive")
+    put = Denial("viewer", "Put (ingress)", "shipsim/r/vessel/own/cmd")
+    assert got == [forged, put, put]  # what was attempted, nothing the cache evaluated
+
+    now = [0.0]
+    records: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: records.append(record.getMessage())
+    logger = logging.getLogger("test.acl")
+    logger.addHandler(handler)
+    report = DenialReport(logger, interval=10.0, clock=lambda: now[0])
+    report.add(forged)  # the first at once
+    for _ in range(10_000):  # a flood: held back
+        report.add(put)
+    report.flush()
+    assert len(records) == 1 and "viewer: Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive" in records[0]
+    now[0] = 10.0
+    report.flush()
+    assert len(records) == 2 and records[1] == ("access control denied 10000 operations: viewer: Put (ingress) "
+                                                "on shipsim/r/vessel/own/cmd x10000")
+    logger.removeHandler(handler)
+
+
+@pytest.mark.integration
+def test_the_router_logs_what_it_denies_at_a_bounded_rate(certs, tmp_path):
+    """The router process (deploy/router.py) under the secure config: a forged token and a
+    flood of forbidden commands give its log one line at once and one summary at exit."""
+    import signal
+    import subprocess
+    import sys
+
+    port = free_port()
+    router = _config_file(tmp_path / "router.json5", _config(
+        "secure-router.json5", certs, listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
+        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+        transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
+        transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
+        transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt"))))
+    env = {k: v for k, v in os.environ.items() if k != "RUST_LOG"}
+    p = subprocess.Popen([sys.executable, "-m", "shipsim.deploy.router", "--run", "sec", "--zenoh-config", router,
+                          "--denial-interval", "3600"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=env, start_new_session=True)
+    try:
+        assert wait_for_port("127.0.0.1", port, 30), "the router listens"
+        viewer = _client(certs, port, "viewer")
+        try:
+            token = viewer.liveliness().declare_token(keys.alive("sec", "autonomy"))
+            pub = viewer.declare_publisher(keys.cmd("sec", "own"))
+            for _ in range(2000):
+                pub.put(b"x")
+            time.sleep(1.0)
+            token.undeclare()
+        finally:
+            viewer.close()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+    lines = [line for line in err.splitlines() if "access control denied" in line]
+    assert len(lines) == 2, err[-3000:]  # the first denial at once, the rest summed up at exit
+    assert "viewer: Liveliness Token (ingress) on shipsim/sec/svc/autonomy/alive" in lines[0]
+    assert "viewer: Put (ingress) on shipsim/sec/vessel/own/cmd x" in lines[1]
+    assert "TRACE" not in out + err  # the trace itself is consumed, never printed
+
+
 def _config_file(path: Path, conf: zenoh.Config) -> str:
     path.write_text(str(conf))  # the config as JSON, which json5 reads
     return str(path)
