@@ -37,7 +37,7 @@ import zenoh
 from pydantic import BaseModel
 
 from . import codec, keys
-from .bus import Counters, _init_zenoh_log, _open_buses
+from .bus import Counters, _init_zenoh_log, _open_buses, key_mismatch
 from .component import Component, Port
 from .messages import REGISTRY, Health, Message
 from .ratelimit import RateLimitedLog
@@ -266,7 +266,7 @@ class ComponentIO:
         already, for a type whose messages cannot be changed in place), or None, counted."""
         try:
             msg = decoded if decoded is not None else codec.decode(payload, sub.message_type)
-            reason = sub.check(key, msg) if sub.check else None
+            reason = key_mismatch(key, msg) or (sub.check(key, msg) if sub.check else None)
             if reason:
                 raise codec.DecodeError(reason, msg.SCHEMA)
         except codec.DecodeError as err:
@@ -312,9 +312,13 @@ class ComponentIO:
     def query(self, key: str, message_type: type[Message] | None, timeout: float = 2.0) -> list[Message]:
         """Valid replies to a query on ``key`` (invalid ones are counted as rejected)."""
         out = []
-        for _, payload, _ in self.query_raw(key, timeout):
+        for reply_key, payload, _ in self.query_raw(key, timeout):
             try:
-                out.append(codec.decode(payload, message_type))
+                msg = codec.decode(payload, message_type)
+                reason = key_mismatch(reply_key, msg)
+                if reason:
+                    raise codec.DecodeError(reason, msg.SCHEMA)
+                out.append(msg)
             except codec.DecodeError as err:
                 self.counters.error(f"reply on {key}: {err.reason}")
         return out

@@ -19,6 +19,7 @@ from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import NameOID
 from pydantic import ValidationError
 
+from conftest import wait_until
 from shipsim.common import keys
 from shipsim.common.zenoh_config import BusConfig
 from shipsim.deploy.launcher import free_port, wait_for_port
@@ -195,6 +196,176 @@ def test_a_service_reports_its_own_steps_and_health_and_nobody_elses(certs, secu
     finally:
         for s in (lidar, viewer, clock):
             s.close()
+
+
+def _tokens(watcher: zenoh.Session, key: str):
+    """The liveliness tokens alive under ``key`` as ``watcher`` sees them (a set kept up to
+    date by a liveliness subscriber with history), and the subscriber."""
+    alive: set[str] = set()
+    lock = threading.Lock()
+
+    def on_sample(sample) -> None:
+        with lock:
+            (alive.add if sample.kind == zenoh.SampleKind.PUT else alive.discard)(str(sample.key_expr))
+    sub = watcher.liveliness().declare_subscriber(key, on_sample, history=True)
+    return alive, sub
+
+
+def test_an_identity_holds_only_its_own_liveliness_token(certs, secure_router):
+    """A forged `svc/autonomy/alive` from another identity never reaches anyone; the real one
+    does, and every identity may still watch all of them."""
+    autonomy, viewer, clock = (_client(certs, secure_router, u) for u in ("autonomy", "viewer", "clock"))
+    try:
+        alive, sub = _tokens(clock, keys.alive_any("sec"))
+        time.sleep(0.3)
+        forged = viewer.liveliness().declare_token(keys.alive("sec", "autonomy"))
+        own = viewer.liveliness().declare_token(keys.alive("sec", "viewer"))
+        assert wait_until(lambda: keys.alive("sec", "viewer") in alive, 5.0)
+        time.sleep(0.5)
+        assert keys.alive("sec", "autonomy") not in alive  # refused by the router
+        real = autonomy.liveliness().declare_token(keys.alive("sec", "autonomy"))
+        assert wait_until(lambda: keys.alive("sec", "autonomy") in alive, 5.0)
+        for token in (forged, own, real):
+            token.undeclare()
+        sub.undeclare()
+    finally:
+        for s in (autonomy, viewer, clock):
+            s.close()
+
+
+def test_a_killed_service_is_reported_gone_while_an_attacker_holds_its_token(certs, secure_router, tmp_path):
+    """The autonomy, a process of its own with its own identity, is killed with SIGKILL while
+    the viewer's identity declares the autonomy's token: the watchers see it gone."""
+    import signal
+    import subprocess
+    import sys
+
+    endpoint = f"tls/localhost:{secure_router}"
+    identity = _config_file(tmp_path / "autonomy.json5", _config(
+        "secure-client.json5", certs, connect__endpoints=json.dumps([endpoint]),
+        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+        transport__auth__usrpwd__user=json.dumps("autonomy"),
+        transport__auth__usrpwd__password=json.dumps(USERS["autonomy"])))
+    code = ("import sys, time\n"
+            "from shipsim.common.bus import Bus\n"
+            "from shipsim.common.zenoh_config import BusConfig\n"
+            "bus = Bus('autonomy', 'sec', BusConfig.joining(sys.argv[1], sys.argv[2]))\n"
+            "bus.announce()\n"
+            "time.sleep(120)\n")
+    viewer, clock = (_client(certs, secure_router, u) for u in ("viewer", "clock"))
+    p = subprocess.Popen([sys.executable, "-c", code, endpoint, identity], start_new_session=True,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        alive, sub = _tokens(clock, keys.alive_any("sec"))
+        assert wait_until(lambda: keys.alive("sec", "autonomy") in alive, 30.0), "the autonomy is up"
+        forged = viewer.liveliness().declare_token(keys.alive("sec", "autonomy"))  # the attacker holds on
+        time.sleep(0.5)
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait(timeout=10)
+        assert wait_until(lambda: keys.alive("sec", "autonomy") not in alive, 15.0), "reported gone"
+        forged.undeclare()
+        sub.undeclare()
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+        for s in (viewer, clock):
+            s.close()
+
+
+#: zenoh 1.10's access-control trace (ANSI colours as it prints them), in the order a router
+#: printed it for: a viewer's forged token (the cache evaluation first, then the decision),
+#: its own token, and two puts on a key it may not command.
+_ACL = "\x1b[2mzenoh::net::routing::interceptor::access_control\x1b[0m\x1b[2m:\x1b[0m "
+_SUBJ = "1efc on Interface(lo)+Username(viewer)+Transport(Tcp)+1efc"
+TRACE = [f"\x1b[2m2026-12-15T13:25:24.6Z\x1b[0m \x1b[35mTRACE\x1b[0m rx-0 ThreadId(08) {_ACL}{text}" for text in (
+    "ACL (ingress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
+    f"{_SUBJ} is unauthorized to Reply (ingress) on shipsim/r/svc/autonomy/alive",
+    f"{_SUBJ} is unauthorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
+    f"{_SUBJ} is authorized to Declare Liveliness Subscriber (ingress) on shipsim/r/svc/autonomy/alive",
+    "ACL (egress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
+    f"{_SUBJ} is unauthorized to Delete (egress) on shipsim/r/svc/autonomy/alive",
+    "Using cached result: 1efc is unauthorized to Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
+    "ACL (ingress): caching permissions for `shipsim/r/svc/viewer/alive` ...",
+    f"{_SUBJ} is authorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
+    "Using cached result: 1efc is authorized to Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
+    f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
+    f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
+)]
+
+
+def test_denied_operations_are_told_apart_from_the_permission_cache_and_reported_at_a_bounded_rate():
+    import logging
+
+    from shipsim.deploy.acl_log import Denial, DenialParser, DenialReport, relevant
+
+    parser = DenialParser()
+    got = [d for line in TRACE if relevant(line) and (d := parser.feed(line))]
+    forged = Denial("viewer", "Liveliness Token (ingress)", "shipsim/r/svc/autonomy/alive")
+    put = Denial("viewer", "Put (ingress)", "shipsim/r/vessel/own/cmd")
+    assert got == [forged, put, put]  # what was attempted, nothing the cache evaluated
+
+    now = [0.0]
+    records: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: records.append(record.getMessage())
+    logger = logging.getLogger("test.acl")
+    logger.addHandler(handler)
+    report = DenialReport(logger, interval=10.0, clock=lambda: now[0])
+    report.add(forged)  # the first at once
+    for _ in range(10_000):  # a flood: held back
+        report.add(put)
+    report.flush()
+    assert len(records) == 1 and "viewer: Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive" in records[0]
+    now[0] = 10.0
+    report.flush()
+    assert len(records) == 2 and records[1] == ("access control denied 10000 operations: viewer: Put (ingress) "
+                                                "on shipsim/r/vessel/own/cmd x10000")
+    logger.removeHandler(handler)
+
+
+@pytest.mark.integration
+def test_the_router_logs_what_it_denies_at_a_bounded_rate(certs, tmp_path):
+    """The router process (deploy/router.py) under the secure config: a forged token and a
+    flood of forbidden commands give its log one line at once and one summary at exit."""
+    import signal
+    import subprocess
+    import sys
+
+    port = free_port()
+    router = _config_file(tmp_path / "router.json5", _config(
+        "secure-router.json5", certs, listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
+        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+        transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
+        transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
+        transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt"))))
+    env = {k: v for k, v in os.environ.items() if k != "RUST_LOG"}
+    p = subprocess.Popen([sys.executable, "-m", "shipsim.deploy.router", "--run", "sec", "--zenoh-config", router,
+                          "--denial-interval", "3600"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=env, start_new_session=True)
+    try:
+        assert wait_for_port("127.0.0.1", port, 30), "the router listens"
+        viewer = _client(certs, port, "viewer")
+        try:
+            token = viewer.liveliness().declare_token(keys.alive("sec", "autonomy"))
+            pub = viewer.declare_publisher(keys.cmd("sec", "own"))
+            for _ in range(2000):
+                pub.put(b"x")
+            time.sleep(1.0)
+            token.undeclare()
+        finally:
+            viewer.close()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+    lines = [line for line in err.splitlines() if "access control denied" in line]
+    assert len(lines) == 2, err[-3000:]  # the first denial at once, the rest summed up at exit
+    assert "viewer: Liveliness Token (ingress) on shipsim/sec/svc/autonomy/alive" in lines[0]
+    assert "viewer: Put (ingress) on shipsim/sec/vessel/own/cmd x" in lines[1]
+    assert "TRACE" not in out + err  # the trace itself is consumed, never printed
 
 
 def _config_file(path: Path, conf: zenoh.Config) -> str:

@@ -9,6 +9,11 @@ time a service comes alive the recorder also queries the served keys and records
 has not seen yet: every recording holds each served message exactly once. A sample that is
 the same bytes as the one before it on its key (a lockstep publisher repeating a message
 that may have been lost) is recorded once too.
+
+Whatever arrives is recorded as sent: a payload that is no shipsim message, or whose stamp
+MCAP cannot hold (its times are unsigned 64-bit nanoseconds: NaN, negative, a string, 1e11 s),
+gets its receive time as publish time and is counted in health (``unrepresentable_stamps``,
+``unstamped``); no payload can stop the recorder.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import time
 from shipsim.common import keys
 from shipsim.common.component import Component
 from shipsim.common.mcapfile import Recording
+from shipsim.common.ratelimit import RateLimitedLog
 
 
 class ServedOnce:
@@ -51,13 +57,17 @@ class Recorder(Component):
         self.rec = recording
         self._last: dict[str, bytes] = {}
         self.repeated = 0
+        self.failed = 0
 
     def start(self, io) -> None:
         self.io = io
         self.served = ServedOnce(io.run)
         io.subscribe_raw(keys.run_all(io.run), self._on_sample)
         io.watch_liveliness(keys.alive_any(io.run), self._on_alive)
-        io.set_details(lambda: {"recorded": self.rec.count, "repeated": self.repeated})
+        self._failure_log = RateLimitedLog(io.log, 5.0)
+        io.set_details(lambda: {"recorded": self.rec.count, "repeated": self.repeated,
+                                "unrepresentable_stamps": self.rec.unrepresentable_stamps,
+                                "unstamped": self.rec.unstamped, "failed": self.failed})
         io.every(1.0, self.rec.flush)
         io.log.info("recording %s to %s", keys.run_all(io.run), self.rec.path)
 
@@ -66,16 +76,26 @@ class Recorder(Component):
             self.repeated += 1
             return
         self._last[key] = payload
-        if self.served.is_new(key, payload):
-            self.rec.add(key, payload, encoding, time.time_ns())
+        self._add(key, payload, encoding)
+
+    def _add(self, key: str, payload: bytes, encoding: str) -> None:
+        # Recording.add takes any payload (an unusable stamp is recorded with its receive
+        # time and counted); a bug there must still cost one message, never the recording.
+        try:
+            if self.served.is_new(key, payload):
+                self.rec.add(key, payload, encoding, time.time_ns())
+        except OSError:
+            raise  # the file itself failed (disk full): a restart writes beside it
+        except Exception as exc:
+            self.failed += 1
+            self._failure_log(f"could not record a message on {key[:200]}: {type(exc).__name__}: {exc}"[:500])
 
     def _on_alive(self, key: str, alive: bool) -> None:
         if not alive:
             return
         for served in keys.served_any(self.io.run):
             for reply in self.io.query_raw(served, timeout=1.0):
-                if self.served.is_new(reply[0], reply[1]):
-                    self.rec.add(*reply, time.time_ns())
+                self._add(*reply)
 
     def close(self) -> None:
         self.rec.close()
