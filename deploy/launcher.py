@@ -53,7 +53,7 @@ def python_module(module: str, *args: str) -> list[str]:
     return [sys.executable, "-m", module, *args]
 
 
-def launch_router(launcher: "Launcher", run: str, listen: str, name: str = "router",
+def launch_router(launcher: Launcher, run: str, listen: str, name: str = "router",
                   timeout: float = 10.0, zenoh_config: str | None = None) -> bool:
     """Start a Zenoh router process listening on ``listen`` (with its own json5 file
     ``zenoh_config`` if given); True once it listens.
@@ -76,7 +76,7 @@ def launch_router(launcher: "Launcher", run: str, listen: str, name: str = "rout
     return ok
 
 
-def start_router(launcher: "Launcher", run: str, port: int | None = None, timeout: float = 10.0,
+def start_router(launcher: Launcher, run: str, port: int | None = None, timeout: float = 10.0,
                  attempts: int = 3) -> str | None:
     """Start the run's router on a loopback port (a free one unless given); its endpoint
     once it listens, else None. A free port picked here can be taken by another run's
@@ -209,7 +209,7 @@ class Launcher:
                 _signal_group(proc, signal.SIGTERM)
         t0 = time.monotonic()
         deadlines = {}
-        for name, proc in self.procs.items():
+        for name in self.procs:
             if name not in keep:
                 own = self.specs[name].grace if name in self.specs else None
                 deadlines[name] = t0 + (grace if grace is not None else own if own is not None else self.grace)

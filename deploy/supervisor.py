@@ -234,7 +234,8 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                 participants = ["world", "dynamics", "lidar"] + (["autonomy"] if auto else [])
                 lx.start(ProcessSpec("clock", python_module(
                     "shipsim.services.clock", "--run", opts.run_id, "--dt", repr(fleet.control_dt), "--steps",
-                    str(steps), "--window", str(opts.window), "--start-timeout", "90", "--summary", str(run_dir / "clock.json"), *bus_args,
+                    str(steps), "--window", str(opts.window), "--start-timeout", "90",
+                    "--summary", str(run_dir / "clock.json"), *bus_args,
                     *sum((["--participant", p] for p in participants), []))))
             outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
             keeper = None

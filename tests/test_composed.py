@@ -8,6 +8,7 @@ import sys
 from collections import defaultdict
 
 import numpy as np
+import pydantic
 import pytest
 
 from shipsim import sim
@@ -152,7 +153,7 @@ def test_a_component_receives_what_the_wire_gives_and_nobody_can_change_it():
     assert not got.bearings.flags.writeable and not got.costs.flags.writeable
     with pytest.raises(ValueError):
         got.costs[0] = 0.0  # read-only: no subscriber can change what another receives
-    with pytest.raises(Exception):
+    with pytest.raises(pydantic.ValidationError):
         got.mode = "avoid"  # frozen
     fa.got[0].vessels.clear()  # a list: each subscriber has its own
     assert len(fb.got[0].vessels) == 1

@@ -8,6 +8,7 @@ import math
 
 import msgpack
 import numpy as np
+import pydantic
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -98,7 +99,7 @@ def test_waypoints_and_obstacles_far_away_are_rejected():
         codec.decode(msgpack.packb({**doc, "goal": {"x": 1e12, "y": 0.0}}), messages.Mission)
     with pytest.raises(codec.DecodeError):
         codec.decode(msgpack.packb({**doc, "acceptance_radius": 1e300}), messages.Mission)
-    with pytest.raises(Exception):
+    with pytest.raises(pydantic.ValidationError):
         messages.PolygonObstacle(id="a", vertices=far)
-    with pytest.raises(Exception):
+    with pytest.raises(pydantic.ValidationError):
         messages.Tick(stamp=0.0, step=0, t=1e11, dt=0.1)

@@ -78,7 +78,8 @@ class Autonomy(Component):
             self.driver = LockstepDriver(io, self._ready, self._step)
         else:
             io.every(1.0 / self.rate, self._realtime)
-        io.log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)" for vid, m in self.missions.items()))
+        io.log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)"
+                                             for vid, m in self.missions.items()))
 
     def _on_state(self, key: str, msg: VesselState) -> None:
         self.states.put(msg.vessel_id, msg.stamp, msg)

@@ -28,7 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vessel", action="append", required=True, metavar="ID", help="vessel to pilot (repeatable)")
     p.add_argument("--planner", default=None, help=f"planner by name (default: the parameter file's; "
                                                      f"known: {', '.join(sorted(planners.PLANNERS))})")
-    p.add_argument("--params", default=None, metavar="FILE", help="autonomy parameter file (default: data/paper_<kind>.toml)")
+    p.add_argument("--params", default=None, metavar="FILE",
+                   help="autonomy parameter file (default: data/paper_<kind>.toml)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one autonomy parameter")
     p.add_argument("--lidar-rate", type=float, default=10.0, help="LiDAR rate for staleness, Hz (default %(default)s)")
     p.add_argument("--rate", type=float, default=10.0, help="realtime control rate, Hz (default %(default)s)")

@@ -147,7 +147,8 @@ class Dynamics(Component):
             self._steps = {vid: 0 for vid in self.vessels}
             self._publish_rate = Rate(1.0 / self.rate, self._t0)
             io.every(min(min(v.dt for v in self.vessels.values()), 1.0 / self.rate), self._realtime)
-        io.log.info("%s: %s", self.mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)" for vid, v in self.vessels.items()))
+        io.log.info("%s: %s", self.mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)"
+                                                   for vid, v in self.vessels.items()))
 
     def _warm_up(self) -> None:
         """Compile the model kernels now (a first compile takes seconds), not in step 0."""

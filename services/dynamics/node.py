@@ -44,7 +44,8 @@ class VesselSpec:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m shipsim.services.dynamics",
-                                description="Vessel dynamics service: publishes vessel/<id>/state, takes vessel/<id>/cmd.")
+                                description="Vessel dynamics service: publishes vessel/<id>/state, takes "
+                                            "vessel/<id>/cmd.")
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--name", default=SERVICE,
                    help="service name: health, liveliness and lockstep done keys (default %(default)s; give each "
