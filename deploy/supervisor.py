@@ -30,6 +30,7 @@ from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict
 from shipsim.common.ports import web_viewer_url
 from shipsim.common.zenoh_config import BusConfig
 
+from .registry import COMPOSABLE, SIM_GROUP
 from .runstats import RunStats
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port, python_module, start_router
 
@@ -60,6 +61,8 @@ class RunOptions:
     """Realtime: how crashed services are restarted."""
     window: int = DEFAULT_WINDOW
     """Lockstep: control steps granted per tick (the outputs do not depend on it)."""
+    compose: tuple[tuple[str, ...], ...] = ()
+    """Groups of services that run composed, one process per group (see deploy.registry)."""
 
     @property
     def viewer(self) -> bool:
@@ -152,6 +155,28 @@ def _stop_viewer(lx: Launcher, opts: RunOptions, url: str | None, say) -> None:
         say(f"view: {rrd} (open it with `rerun {rrd}` or `shipsim replay {opts.out / opts.run_id}`)")
 
 
+def group_name(group: tuple[str, ...]) -> str:
+    """The process name of a group of services (its log is ``logs/<name>.log``)."""
+    if set(group) == set(COMPOSABLE):
+        return "all"
+    return "sim" if set(group) == set(SIM_GROUP) else "-".join(group)
+
+
+def group_args(opts: RunOptions, group: tuple[str, ...], bus_args: list[str]) -> list[str]:
+    """The command line of ``python -m shipsim.deploy.group`` for ``group`` in this run."""
+    run_dir = opts.out / opts.run_id
+    everyone = [n for n in ("recorder", "world", "dynamics", "lidar", "autonomy") if n not in opts.without]
+    everyone += ["clock"] if opts.mode == "lockstep" else []
+    args = ["--run", opts.run_id, "--services", ",".join(n for n in group if n in everyone),
+            "--run-services", ",".join(everyone), "--scenario", opts.scenario, "--mode", opts.mode,
+            "--window", str(opts.window), "--record", str(run_dir / "recording.mcap"),
+            "--clock-summary", str(run_dir / "clock.json"), *bus_args]
+    for flag, value in (("--vessel-kind", opts.vessel), ("--seed", opts.seed), ("--max-time", opts.max_time)):
+        if value is not None:
+            args += [flag, repr(value) if isinstance(value, float) else str(value)]
+    return args
+
+
 def run(opts: RunOptions, waypoints_total: int) -> int:
     """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
     run_dir = opts.out / opts.run_id
@@ -166,6 +191,23 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
     if opts.seed is not None:
         world_args += ["--seed", str(opts.seed)]
     t_start = time.monotonic()
+    group_of = {name: group for group in opts.compose for name in group}
+    proc_of = {}  # service -> the process it runs in
+
+    def start(name: str, module: str, *args: str) -> None:
+        """Start service ``name`` as its own process, or the process of its group (once)."""
+        group = group_of.get(name)
+        if group is None:
+            lx.start(ProcessSpec(name, python_module(module, *args)))
+            proc_of[name] = name
+            return
+        pname = group_name(group)
+        if pname not in lx.procs:
+            lx.start(ProcessSpec(pname, python_module("shipsim.deploy.group", *group_args(opts, group, bus_args))))
+        proc_of.update({n: pname for n in group})
+
+    def proc_for(name: str):
+        return lx.procs[proc_of.get(name, name)]
     with Launcher(run_dir, grace=3.0) as lx:
         router = start_router(lx, opts.run_id, opts.router_port)
         if router is None:
@@ -177,12 +219,12 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             alive: set[str] = set()
             bus.watch_liveliness(keys.alive_any(opts.run_id),
                                  lambda k, up: alive.add(keys.service_of_alive_key(k) or "") if up else None)
-            lx.start(ProcessSpec("recorder", python_module("shipsim.services.recorder", "--run", opts.run_id,
-                                                           "--out", str(run_dir / "recording.mcap"), *bus_args)))
+            start("recorder", "shipsim.services.recorder", "--run", opts.run_id, "--out",
+                  str(run_dir / "recording.mcap"), *bus_args)
 
             def recorder_alive() -> bool:
                 deadline = time.monotonic() + 30.0
-                while "recorder" not in alive and time.monotonic() < deadline and lx.procs["recorder"].poll() is None:
+                while "recorder" not in alive and time.monotonic() < deadline and proc_for("recorder").poll() is None:
                     time.sleep(0.02)  # everything is recorded from the first message on
                 if "recorder" not in alive:
                     say(f"shipsim run: the recorder did not start (see {run_dir}/logs/recorder.log)")
@@ -203,40 +245,37 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     return EXIT_INFRA
                 if url:
                     say(f"shipsim run: live view at {url}")
-            lx.start(ProcessSpec("world", python_module("shipsim.services.world", *world_args)))
+            start("world", "shipsim.services.world", *world_args)
 
             def start_dynamics_and_lidar() -> None:  # both take what they need from the world
-                lx.start(ProcessSpec("dynamics", python_module("shipsim.services.dynamics", "--run", opts.run_id,
-                                                               "--from-world", *mode, *bus_args)))
+                start("dynamics", "shipsim.services.dynamics", "--run", opts.run_id, "--from-world", *mode, *bus_args)
                 if "lidar" not in opts.without:
-                    lx.start(ProcessSpec("lidar", python_module("shipsim.services.lidar", "--run", opts.run_id,
-                                                                *mode, *bus_args)))
+                    start("lidar", "shipsim.services.lidar", "--run", opts.run_id, *mode, *bus_args)
             if lockstep:
                 start_dynamics_and_lidar()  # their start-up overlaps the world's
             fleet = bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
             if fleet is None:
-                code = lx.procs["world"].poll()
-                say(f"shipsim run: the world did not come up (status {code}; see {run_dir}/logs/world.log)")
+                code = proc_for("world").poll()
+                say(f"shipsim run: the world did not come up (status {code}; see {run_dir}/logs/"
+                    f"{proc_of['world']}.log)")
                 return EXIT_USAGE if code == 2 else EXIT_INFRA
             auto = [v.vessel_id for v in fleet.vessels if v.autonomous]
             obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto)
             if not lockstep:  # after the observer: it sees the first state
                 start_dynamics_and_lidar()
             if auto and "autonomy" not in opts.without:
-                lx.start(ProcessSpec("autonomy", python_module("shipsim.services.autonomy", "--run", opts.run_id,
-                                                               *sum((["--vessel", v] for v in auto), []), *mode,
-                                                               *bus_args)))
+                start("autonomy", "shipsim.services.autonomy", "--run", opts.run_id,
+                      *sum((["--vessel", v] for v in auto), []), *mode, *bus_args)
             limit = min(fleet.time_limit, opts.max_time or math.inf)
             if lockstep:
                 if not recorder_alive():
                     return EXIT_INFRA
                 steps = int(math.ceil(limit / fleet.control_dt - 1e-9)) + 1  # ticks 0..N: the state at the limit too
                 participants = ["world", "dynamics", "lidar"] + (["autonomy"] if auto else [])
-                lx.start(ProcessSpec("clock", python_module(
-                    "shipsim.services.clock", "--run", opts.run_id, "--dt", repr(fleet.control_dt), "--steps",
-                    str(steps), "--window", str(opts.window), "--start-timeout", "90",
-                    "--summary", str(run_dir / "clock.json"), *bus_args,
-                    *sum((["--participant", p] for p in participants), []))))
+                start("clock", "shipsim.services.clock", "--run", opts.run_id, "--dt", repr(fleet.control_dt),
+                      "--steps", str(steps), "--window", str(opts.window), "--start-timeout", "90",
+                      "--summary", str(run_dir / "clock.json"), *bus_args,
+                      *sum((["--participant", p] for p in participants), []))
             outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
             keeper = None
             if opts.mode == "realtime":  # a crashed service comes back; in lockstep a crash ends the run
@@ -252,7 +291,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     if keeper is not None and name in keeper.names:
                         continue
                     code = proc.poll()
-                    if code is not None and not (name == "clock" and code == 0):
+                    if code is not None and not (name == proc_of.get("clock") and code == 0):
                         say(f"shipsim run: {name} exited with status {code} (see {run_dir}/logs/{name}.log)")
                         log_lines = (run_dir / "logs" / f"{name}.log").read_text().strip().splitlines()
                         errors = [line for line in log_lines if " ERROR " in line or " CRITICAL " in line]
@@ -268,10 +307,10 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     clear = {v: c.min_clearance for v, c in obs.clearance.items()}
                 # The world's verdict ends the run; in lockstep once the clock has every
                 # participant's last step too (it exits then), so nothing of it is lost.
-                if end is not None and (not lockstep or lx.procs["clock"].poll() == 0):
+                if end is not None and (not lockstep or proc_for("clock").poll() == 0):
                     outcome = end.outcome
                     status = EXIT_OK if outcome == "completed" else EXIT_GOAL
-                elif lockstep and lx.procs["clock"].poll() == 0:  # every step done, no verdict: cut short
+                elif lockstep and proc_for("clock").poll() == 0:  # every step done, no verdict: cut short
                     outcome, status = "timeout", EXIT_GOAL
                 now = time.monotonic()
                 if now - last_print > 1.0:

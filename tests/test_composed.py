@@ -56,7 +56,7 @@ def per_key(path) -> dict[str, list[bytes]]:
 
 
 def _process_run(tmp_path, scenario, run_id, *extra) -> dict:
-    out = tmp_path / "processes"
+    out = tmp_path / ("processes" + "".join(extra).replace("-", "_"))
     subprocess.run([sys.executable, "-m", "shipsim.cli", "run", scenario, "--out", str(out), "--run-id", run_id,
                     "--no-report", "--no-rrd", *extra], check=False, capture_output=True, timeout=240)
     return per_key(out / run_id / "recording.mcap")
@@ -87,6 +87,18 @@ def test_two_piloted_vessels_give_the_same_bytes_composed_and_as_processes(tmp_p
     composed = per_key(tmp_path / "composed.mcap")
     assert keys.scan("two", "a") in composed and keys.scan("two", "b") in composed
     assert composed == processes
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(300)
+def test_the_simulator_composed_with_the_autonomy_apart_gives_the_same_bytes(tmp_path):
+    """``--compose sim`` (recorder, world, dynamics, LiDAR and clock in one process on Zenoh,
+    the autonomy in its own) and ``--compose all --publish`` equal the in-process run."""
+    sim.run("scenario1", vessel="otter", run_id="grp", record=tmp_path / "composed.mcap")
+    composed = per_key(tmp_path / "composed.mcap")
+    assert composed == _process_run(tmp_path, "scenario1", "grp", "--vessel", "otter", "--compose", "sim")
+    assert composed == _process_run(tmp_path, "scenario1", "grp", "--vessel", "otter", "--compose", "all",
+                                    "--publish")
 
 
 def test_a_composed_run_twice_is_the_same_run(tmp_path):
@@ -206,7 +218,8 @@ def test_a_component_that_raises_ends_the_composed_run_naming_it(monkeypatch):
 @pytest.mark.parametrize("argv, message", [
     (["--compose", "bogus"], "unknown service 'bogus'"),
     (["--compose", "world,dynamics", "--compose", "world"], "world is in two groups"),
-    (["--compose", "all", "--mode", "realtime"], "--mode realtime needs one"),
+    (["--compose", "viewer"], "viewer runs as its own process only"),
+    (["--publish"], "--publish goes with --compose all"),
 ])
 def test_bad_compose_is_exit_2_with_one_line(tmp_path, argv, message):
     p = subprocess.run([sys.executable, "-m", "shipsim.cli", "run", "scenario1", "--out", str(tmp_path), *argv],

@@ -51,8 +51,14 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--no-report", action="store_true",
                    help="do not draw runs/<id>/report/*.png at the end (`shipsim report RUN` draws them later)")
     s.add_argument("--compose", action="append", default=[], metavar="GROUP",
-                   help="run services composed in one process: 'all' (every service, no router and no Zenoh: the "
-                        "fastest, same messages byte for byte); the default is one process per service")
+                   help="run services composed, one process per group (repeatable): 'all' (every service in one "
+                        "process; without a network option or --publish no router and no Zenoh at all: the "
+                        "fastest), 'sim' (recorder, world, dynamics, LiDAR and clock together, the autonomy in its "
+                        "own process), or names such as world,dynamics; the messages are the same byte for byte. "
+                        "Default: one process per service")
+    s.add_argument("--publish", action="store_true",
+                   help="with --compose all: put every message on Zenoh too (a router, outside subscribers, the "
+                        "live view); implied by --mode realtime, --without, --router-port, --serve and --view")
     s.set_defaults(view=False)
 
 
@@ -101,18 +107,15 @@ def run(args: argparse.Namespace) -> int:
             groups = parse_groups(args.compose)
         except ValueError as exc:
             return error("run", str(exc))
-        if groups != [COMPOSABLE]:
-            return error("run", "--compose takes 'all' (every service in one process); groups of services in "
-                                "several processes are not available yet")
-        network = [flag for flag, on in (("--mode realtime", args.mode == "realtime"), ("--without", args.without),
-                                          ("--router-port", args.router_port is not None), ("--serve", args.serve),
-                                          ("--view", view)) if on]
-        if network:
-            return error("run", f"--compose all runs without a network; {', '.join(network)} needs one (run "
-                                "without --compose)")
+        network = (args.publish or args.mode == "realtime" or args.without or args.router_port is not None
+                   or args.serve or view)
+        in_process = groups == [COMPOSABLE] and not network
+        opts.compose = tuple(groups)
+    elif args.publish:
+        return error("run", "--publish goes with --compose all")
     try:
         run_dir = args.out / run_id
-        if args.compose:
+        if args.compose and in_process:
             status = _composed(args, opts, run_dir)
         else:
             status = supervise(opts, waypoints)
