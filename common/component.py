@@ -22,6 +22,7 @@ ahead of what was granted. A final tick names the run's last step: nothing runs 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -88,6 +89,7 @@ class LockstepDriver:
         self.final: int | None = None
         self.dt: float | None = None
         self._report: int | None = None  # the last step of the latest tick: StepDone for it
+        self._cpu_start: tuple | None = None  # (step, thread CPU, process CPU, wall) after step 0
         io.subscribe(keys.tick(io.run), Tick, self._on_tick)
         self._done = io.publisher(keys.done(io.run, io.service), StepDone)
 
@@ -121,8 +123,22 @@ class LockstepDriver:
             self.io.sim_time = t
             self.step(t, k)
             self.next_step = k + 1
+            if self._cpu_start is None:  # from the first step on: start-up (compiling) excluded
+                self._cpu_start = (k, time.thread_time(), time.process_time(), time.monotonic())
             if k == self._report:
                 self._publish_done(k)
+
+
+    def cpu_report(self) -> str | None:
+        """CPU time per step since the first step (this thread, the whole process) and wall
+        time per step, as a log line; None before two steps."""
+        if self._cpu_start is None or self.next_step - 1 <= self._cpu_start[0]:
+            return None
+        k0, thread0, process0, wall0 = self._cpu_start
+        n = self.next_step - 1 - k0
+        return (f"{n} steps: CPU {1e6 * (time.thread_time() - thread0) / n:.0f} us per step in the main thread, "
+                f"{1e6 * (time.process_time() - process0) / n:.0f} us in the process; "
+                f"wall {1e6 * (time.monotonic() - wall0) / n:.0f} us per step")
 
 
 class Rate:

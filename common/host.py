@@ -238,7 +238,9 @@ class ComponentIO:
                 key, self._remote(sub), allowed_origin=zenoh.Locality.REMOTE))
 
     def subscribe_raw(self, key: str, handler: Callable[[str, bytes, str], None]) -> None:
-        """Call ``handler(key, payload, encoding)`` for every sample on ``key``, undecoded."""
+        """Call ``handler(key, payload, encoding)`` for every sample on ``key``, undecoded (a
+        sample published in this process also gives its message: ``handler(key, payload,
+        encoding, message)``, so the handler need not read the payload's header again)."""
         self.ports.append(Port("sub", key, None))
         sub = _Sub(self, key, None, handler, None, True)
         self.host._add_sub(sub)
@@ -448,20 +450,16 @@ class Host:
         subs = self._match.get(key)
         if subs is None:
             subs = self._match[key] = [s for s in self._subs if key_matches(s.key, key)]
-        shared: dict = {}  # message type -> the payload decoded once, for immutable messages
+        # A message that cannot be changed in place (frozen, read-only arrays that its model
+        # copied at construction) is what its own decode would give (tested for every type):
+        # every subscriber of its type gets it as it is; the others decode the bytes.
+        immutable = not _PER_SUBSCRIBER.get(type(message), True)
         for sub in subs:
             if sub.raw:
-                self._local.append((sub, key, (payload, encoding)))
+                self._local.append((sub, key, (payload, encoding, message)))
                 continue
-            decoded = None
-            if not _PER_SUBSCRIBER.get(type(message), True):
-                decoded = shared.get(sub.message_type)
-                if decoded is None:
-                    try:
-                        decoded = shared[sub.message_type] = codec.decode(payload, sub.message_type)
-                    except codec.DecodeError:
-                        decoded = None  # counted by the subscriber's own decode below
-            msg = sub.io._validate(sub, key, payload, decoded)
+            same = immutable and (sub.message_type is None or sub.message_type is type(message))
+            msg = sub.io._validate(sub, key, payload, message if same else None)
             if msg is not None:
                 self._local.append((sub, key, msg))
 

@@ -140,16 +140,20 @@ class Recording:
             self._schemas[schema_name] = self._w.register_schema(schema_name, "jsonschema", data)
         return self._schemas[schema_name]
 
-    def add(self, key: str, payload: bytes, encoding: str, receive_ns: int) -> None:
+    def add(self, key: str, payload: bytes, encoding: str, receive_ns: int, message=None) -> None:
         """Append one message as it was sent, whatever it holds (only the receive time, which
-        the recorder takes itself, must be a valid MCAP time)."""
+        the recorder takes itself, must be a valid MCAP time). ``message``: the payload
+        decoded already (in process), whose stamp and seq then need no second reading."""
         receive_ns = min(max(0, int(receive_ns)), MAX_TIME_NS)
         payload = bytes(payload)
         schema_name = encoding[len(ENCODING_PREFIX):] if encoding.startswith(ENCODING_PREFIX) else None
         if key not in self._channels:
             self._channels[key] = self._w.register_channel(key, "msgpack", self._schema_id(schema_name),
                                                            {"encoding": encoding})
-        publish_ns, seq, status = header_of(payload, receive_ns)
+        if message is not None and (ns := stamp_ns(message.stamp)) is not None:
+            publish_ns, seq, status = ns, message.seq % 2**32, STAMPED
+        else:
+            publish_ns, seq, status = header_of(payload, receive_ns)
         if status == UNREPRESENTABLE:
             self.unrepresentable_stamps += 1
         elif status == UNSTAMPED:

@@ -88,6 +88,9 @@ def serve_component(component, run: str, args, *, name: str | None = None, stric
         status = host.serve()
         if host.failure is not None:
             log.error("%s", host.reason)
+        driver = getattr(component, "driver", None)
+        if driver is not None and (report := driver.cpu_report()):
+            log.info("%s", report)
         if linger > 0:
             host.drain(linger)
         return status

@@ -215,6 +215,8 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             return EXIT_INFRA
         bus_args = ["--connect", router]
         world_args += bus_args
+        if opts.max_time is not None:  # the world ends the run as a timeout there
+            world_args += ["--max-time", repr(opts.max_time)]
         with Bus("supervisor", opts.run_id, BusConfig(connect=[router])) as bus:
             alive: set[str] = set()
             bus.watch_liveliness(keys.alive_any(opts.run_id),

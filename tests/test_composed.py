@@ -19,6 +19,13 @@ from shipsim.common.mcapfile import read
 from shipsim.common.messages import Fleet, Guidance, LidarConfig, VesselInfo
 from shipsim.deploy.composed import RunSettings, run_composed
 
+
+def host_module_registry():
+    """The message types the host delivers as built (those without lists or dicts)."""
+    from shipsim.common import host as h
+
+    return [m for m, per_subscriber in h._PER_SUBSCRIBER.items() if not per_subscriber]
+
 #: Two Otters whose missions cross: each sees the other's hull, and both are piloted.
 CROSSING = """
 name = "crossing"
@@ -227,3 +234,32 @@ def test_bad_compose_is_exit_2_with_one_line(tmp_path, argv, message):
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0]
+
+
+def _same_in_every_way(a, b) -> bool:
+    """Equal values, and equal array dtypes, shapes and writability, field by field."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype
+                and a.shape == b.shape and a.flags.writeable == b.flags.writeable and np.array_equal(a, b))
+    if isinstance(a, pydantic.BaseModel):
+        return type(a) is type(b) and all(_same_in_every_way(getattr(a, f), getattr(b, f))
+                                          for f in type(a).model_fields)
+    if isinstance(a, (list, tuple)):
+        return type(a) is type(b) and len(a) == len(b) and all(map(_same_in_every_way, a, b))
+    return type(a) is type(b) and a == b
+
+
+@pytest.mark.parametrize("model", sorted(host_module_registry(), key=lambda m: m.SCHEMA), ids=lambda m: m.SCHEMA)
+def test_a_message_delivered_as_it_was_built_is_what_its_decode_gives(model):
+    """The host hands a message that cannot be changed in place to the components of its own
+    process as built, without decoding its bytes: that is only right if the built message is
+    its own decode in every respect (values, types, dtypes, read-only arrays)."""
+    from hypothesis import given, settings
+
+    from strategies import model_strategy
+
+    @settings(max_examples=40, deadline=None)
+    @given(model_strategy(model))
+    def check(msg):
+        assert _same_in_every_way(msg, codec.decode(codec.encode(msg), model))
+    check()

@@ -109,7 +109,15 @@ def test_time_limit_is_a_timeout(tmp_path):
     p = shipsim_run(tmp_path, "scenario2", "--max-time", "5", "--run-id", "t1")
     assert p.returncode == 1, p.stderr
     s = json.loads((tmp_path / "t1" / "summary.json").read_text())
-    assert s["outcome"] == "timeout" and 4.5 <= s["sim_time_s"] <= 5.5
+    assert s["outcome"] == "timeout" and s["sim_time_s"] == 5.0
+    # the world ended it at the step of the limit, and nothing is stamped after it
+    from shipsim.common import codec
+    from shipsim.common.mcapfile import read
+
+    msgs = [codec.decode(m.data) for m in read(tmp_path / "t1" / "recording.mcap") if "/svc/" not in m.topic]
+    verdicts = [m for m in msgs if type(m).__name__ == "Verdict"]
+    assert [v.outcome for v in verdicts][-2:] == ["running", "timeout"] and verdicts[-1].step == 50
+    assert max(m.stamp for m in msgs) == 5.0
 
 
 def test_bad_scenario_file_is_exit_2_with_a_readable_message(tmp_path):

@@ -71,19 +71,19 @@ class Recorder(Component):
         io.every(1.0, self.rec.flush)
         io.log.info("recording %s to %s", keys.run_all(io.run), self.rec.path)
 
-    def _on_sample(self, key: str, payload: bytes, encoding: str) -> None:
+    def _on_sample(self, key: str, payload: bytes, encoding: str, message=None) -> None:
         if self._last.get(key) == payload:
             self.repeated += 1
             return
         self._last[key] = payload
-        self._add(key, payload, encoding)
+        self._add(key, payload, encoding, message)
 
-    def _add(self, key: str, payload: bytes, encoding: str) -> None:
+    def _add(self, key: str, payload: bytes, encoding: str, message=None) -> None:
         # Recording.add takes any payload (an unusable stamp is recorded with its receive
         # time and counted); a bug there must still cost one message, never the recording.
         try:
             if self.served.is_new(key, payload):
-                self.rec.add(key, payload, encoding, time.time_ns())
+                self.rec.add(key, payload, encoding, time.time_ns(), message)
         except OSError:
             raise  # the file itself failed (disk full): a restart writes beside it
         except Exception as exc:

@@ -1,0 +1,143 @@
+"""Composed against one process per service: real-time factors measured in the same run.
+
+``python -m benchmarks.bench_compose [--quick]``
+
+Entries (recording included in every wall time):
+- ``compose_all``: ``shipsim.sim.run`` with every component in this process and no Zenoh,
+  scenario x vessel; value wall s per simulated s, baseline the paper's real time (so
+  ``ratio`` is the real-time factor), params the CPU time per step of each component and of
+  the host's own hand-over (the composed overhead).
+- ``compose_all_vs_processes``: the real-time factor of ``compose_all`` over that of
+  ``shipsim run`` (one process per service) on the same scenario and vessel, in this run.
+- ``compose_sim``: ``shipsim run --compose sim`` (the simulator in one process on Zenoh, the
+  autonomy in its own).
+- ``bare_cores``: the same steps with the pure cores called one after another (judge,
+  raycaster, vessel model, pilot; no messages), the floor the composed run approaches.
+Full: scenario1 and scenario2 with both vessels, three runs each (median); ``--quick``:
+scenario1, one run each.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+from benchmarks.bench_stack import run_once
+from benchmarks.common import emit, machine
+
+PAPER_WALL_PER_SIM = 1.0
+
+
+def composed_once(scenario: str, vessel: str, out: Path) -> tuple[dict, dict]:
+    """One composed run with its recording; (summary, CPU us per step per component)."""
+    from shipsim import sim
+    from shipsim.common import host as host_module
+
+    cpu: dict[str, float] = defaultdict(float)
+    original = host_module.Host._call
+
+    def timed(self, item):  # CPU of each delivery, charged to the component that handles it
+        t0 = time.thread_time()
+        try:
+            return original(self, item)
+        finally:
+            cpu[item[0].io.service] += time.thread_time() - t0
+    host_module.Host._call = timed
+    try:
+        summary = sim.run(scenario, vessel=vessel, record=out / f"{scenario}-{vessel}.mcap")
+    finally:
+        host_module.Host._call = original
+    steps = max(1, round(summary["sim_time_s"] / 0.1))
+    return summary, {name: round(1e6 * s / steps, 1) for name, s in sorted(cpu.items())}
+
+
+def bare_cores(scenario: str, vessel: str) -> float:
+    """Wall s per simulated s of the cores alone, stepped as the lockstep run steps them."""
+    import numpy as np
+
+    from shipsim.common.geometry import primitives
+    from shipsim.services.autonomy import params as ap
+    from shipsim.services.autonomy.pilot import Pilot
+    from shipsim.services.dynamics.component import vessels_from_fleet
+    from shipsim.services.lidar.raycast import Grid
+    from shipsim.services.lidar.sensor import Lidar, generator
+    from shipsim.services.world import scenario as sc
+    from shipsim.services.world.judge import Judge
+    from shipsim.services.world.referee import Referee
+
+    s = sc.load(scenario).with_kind(vessel)
+    fleet, geometry = s.fleet(), s.geometry()
+    missions = {m.vessel_id: m for m in s.missions()}
+    info = fleet.vessels[0]
+    vid = info.vessel_id
+    boat = vessels_from_fleet(fleet)[vid]
+    seg, circ = primitives(geometry)
+    grid = Grid(seg, circ)
+    lidar = Lidar(info.lidar, generator(fleet.seed, vid))
+    judge = Judge(geometry, {vid: (info.length, info.beam)})
+    referee = Referee({vid: missions[vid]}, fleet.time_limit)
+    m = missions[vid]
+    pilot = Pilot(ap.load(info.kind), m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 0.1)
+    bearings = lidar.bearings
+    dt, k = fleet.control_dt, 0
+    t0 = time.perf_counter()
+    while True:
+        st = boat.state()
+        t = k * dt
+        _, events = judge.assess({vid: (st["x"], st["y"], st["psi"])})
+        call = referee.judge(t, {vid: (st["x"], st["y"])}, [(e.vessel_id, e.other_id) for e in events
+                                                             if e.event == "begin"])
+        if call.outcome != "running":
+            break
+        ranges = lidar.scan(grid, st["x"], st["y"], st["psi"], None)
+        d = pilot.step(t, st["x"], st["y"], st["psi"], np.asarray(ranges, dtype=float), bearings, 0.0)
+        boat.command(d.command)
+        boat.step(dt)
+        k += 1
+    return (time.perf_counter() - t0) / max(t, dt)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    cases = [("scenario1", "onrt"), ("scenario1", "otter")]
+    if not args.quick:
+        cases += [("scenario2", "onrt"), ("scenario2", "otter")]
+    repeat = 1 if args.quick else 3
+    emit("machine", "info", 0, "", params=machine())
+    from shipsim import sim
+
+    sim.run("scenario1", vessel="otter", max_time=5.0)  # compile the kernels once, outside the timings
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        for scenario, vessel in cases:
+            params = {"scenario": scenario, "vessel": vessel, "runs": repeat}
+            composed, processes, groups, bare = [], [], [], []
+            cpu = {}
+            for i in range(repeat):
+                summary, cpu = composed_once(scenario, vessel, out)
+                composed.append(summary["wall_time_s"] / summary["sim_time_s"])
+                s = run_once(out, f"p{i}-{scenario}-{vessel}", scenario, vessel, "--no-rrd", "--no-report")
+                processes.append(s["wall_time_s"] / s["sim_time_s"])
+                s = run_once(out, f"g{i}-{scenario}-{vessel}", scenario, vessel, "--no-rrd", "--no-report",
+                             "--compose", "sim")
+                groups.append(s["wall_time_s"] / s["sim_time_s"])
+                bare.append(bare_cores(scenario, vessel))
+            c, p, g, b = (statistics.median(x) for x in (composed, processes, groups, bare))
+            emit("compose_all", "wall_per_sim_s", c, "s/s", baseline=PAPER_WALL_PER_SIM,
+                 params=params | {"cpu_us_per_step": cpu, "outcome": summary["outcome"]})
+            emit("compose_all_vs_processes", "wall_per_sim_s", c, "s/s", baseline=p,
+                 params=params | {"processes_real_time_factor": round(1 / p, 1)})
+            emit("compose_sim", "wall_per_sim_s", g, "s/s", baseline=PAPER_WALL_PER_SIM, params=params)
+            emit("bare_cores", "wall_per_sim_s", b, "s/s", baseline=PAPER_WALL_PER_SIM,
+                 params=params | {"composed_over_bare": round(c / b, 2)})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
