@@ -440,7 +440,7 @@ class Verdict(Message):
     outcome: Literal["running", "completed", "collision", "timeout"]
     """running: the run goes on; completed: every autonomous vessel's mission is done;
     collision: a contact began; timeout: the time limit is reached."""
-    vessel_id: Annotated[str, StringConstraints(max_length=64)] = ""
+    decided_by: Annotated[str, StringConstraints(max_length=64)] = ""
     """The vessel whose contact or arrival decided it, empty otherwise."""
     reason: ShortText = ""
     """One line: what ended the run."""

@@ -41,10 +41,12 @@ def test_realtime_stale_scan_holds_then_stops_and_no_state_means_no_command(rout
         t0 = time.monotonic()
         assert wait_until(lambda: guidance[-1].mode == "hold", 3.0)
         hold_after = time.monotonic() - t0
-        assert cmds[-1].actuators.shaft_speed == pytest.approx(30.0)  # minimum steerage
+        # (command and guidance come on two subscriptions: the command may land a moment later)
+        assert wait_until(lambda: cmds[-1].actuators.shaft_speed == pytest.approx(30.0), 0.5)  # minimum steerage
         assert wait_until(lambda: guidance[-1].mode == "stop", 5.0)
         stop_after = time.monotonic() - t0
-        assert cmds[-1].actuators.shaft_speed == 0.0 and cmds[-1].actuators.rudder_angle == 0.0
+        assert wait_until(lambda: cmds[-1].actuators.shaft_speed == 0.0 and cmds[-1].actuators.rudder_angle == 0.0,
+                          0.5)
         assert hold_after < stop_after < 3.0
         os.killpg(lidar.pid, signal.SIGCONT)
         assert wait_until(lambda: guidance[-1].mode in ("goal", "avoid"), 5.0)  # and it recovers

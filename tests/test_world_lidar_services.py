@@ -72,7 +72,7 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
     # the world's verdict ends the run at the step of the first contact, before the limit:
     # no state, scan or clearance stamped after it, and one verdict per step
     end = next(v for v in verdicts if v.outcome != "running")
-    assert end.outcome == "collision" and end.vessel_id == "own" and 50 < end.step < steps - 1
+    assert end.outcome == "collision" and end.decided_by == "own" and 50 < end.step < steps - 1
     assert [v.step for v in verdicts] == list(range(end.step + 1))
     assert sorted(scans) == sorted(states) and len(scans) == end.step + 1
     assert max(states) == pytest.approx(end.stamp)

@@ -115,7 +115,7 @@ class World(Component):
         positions = {vid: (s.x, s.y) for vid, s in states.items() if only is None or vid == only}
         call = self.referee.judge(t, positions, began)
         self._verdict.put(Verdict(stamp=t, seq=self._verdict.next_seq(), step=step, outcome=call.outcome,
-                                  vessel_id=call.vessel_id, reason=call.reason,
+                                  decided_by=call.vessel_id, reason=call.reason,
                                   waypoints_reached=self.referee.reached))
         if call is not was:
             self.io.log.info("verdict: %s (%s)", call.outcome, call.reason)
