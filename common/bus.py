@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import atexit
 import logging
+import math
 import os
 import queue
 import threading
@@ -223,7 +224,8 @@ class Bus:
     def health(self) -> Health:
         """The current health message of this service."""
         c = self.counters.snapshot()
-        details = {str(k)[:100]: v for k, v in list(self._details().items())[:4096]}
+        details = {str(k)[:100]: (str(v) if isinstance(v, float) and not math.isfinite(v) else v)
+                   for k, v in list(self._details().items())[:4096]}
         return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
                       uptime=time.monotonic() - self._started, details=details, **c)
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import logging
+import math
 import os
 import queue
 import threading
@@ -72,6 +73,14 @@ def _holds_mutable(model: type[Message]) -> bool:
 
 
 _PER_SUBSCRIBER = {m: _holds_mutable(m) for m in REGISTRY.values()}
+
+
+def _detail(value):
+    """A health detail as Health can carry it: a float that is not finite (a clearance with
+    nothing around: inf) as its text."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
 
 
 class StartFailure(RuntimeError):
@@ -195,7 +204,7 @@ class ComponentIO:
     def health(self) -> Health:
         """The current health message of this component."""
         c = self.counters.snapshot()
-        details = {str(k)[:100]: v for k, v in list(self._details().items())[:4096]}
+        details = {str(k)[:100]: _detail(v) for k, v in list(self._details().items())[:4096]}
         return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
                       uptime=time.monotonic() - self._started, details=details, **c)
 
@@ -302,8 +311,15 @@ class ComponentIO:
         """Replies to a query on ``key``, undecoded ``(key, payload, encoding)``: from the
         components of this process, else (with a session) from the network."""
         self.ports.append(Port("query", key, None))
-        out = [(k, codec.encode(m), codec.encoding_of(m)) for k, fn in list(self.host._servers)
-               if key_matches(key, k) and (m := fn()) is not None]
+        out = []
+        for k, fn in list(self.host._servers):
+            if key_matches(key, k):
+                try:
+                    m = fn()
+                    if m is not None:
+                        out.append((k, codec.encode(m), codec.encoding_of(m)))
+                except Exception as exc:  # a reply must never take the asking component down
+                    self.counters.error(f"local reply on {k} failed: {type(exc).__name__}: {exc}", counter=None)
         if out or self.host.session is None:
             return out
         for reply in self.host.session.get(key, target=zenoh.QueryTarget.ALL, timeout=timeout):

@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 #: Exit status of a service or run: infrastructure failure (design: lockstep timeout,
@@ -51,6 +52,39 @@ def open_bus(service: str, run: str, args):
         raise SystemExit(EXIT_USAGE) from None
 
 
+class UsageError(ValueError):
+    """Bad usage of a service's command line: one line per problem (exit status 2)."""
+
+    def __init__(self, lines: list[str]) -> None:
+        super().__init__("\n".join(lines))
+        self.lines = lines
+
+
+@dataclass
+class Hosted:
+    """A component built from a service's command line, with how to host it."""
+
+    component: object
+    run: str
+    args: object
+    """The parsed command line (bus options, ``--log-level``)."""
+    name: str | None = None
+    strict: bool = True
+    linger: float = 0.0
+
+
+def service_main(hosted, argv: list[str] | None = None) -> int:
+    """The ``main`` of a service: ``hosted(argv)`` builds its component from the command line
+    (raising :class:`UsageError`), and it is served alone in this process."""
+    try:
+        h = hosted(argv)
+    except UsageError as exc:
+        for line in exc.lines:
+            print(line, file=sys.stderr)
+        return EXIT_USAGE
+    return serve_component(h.component, h.run, h.args, name=h.name, strict=h.strict, linger=h.linger)
+
+
 def serve_component(component, run: str, args, *, name: str | None = None, strict: bool = True,
                     linger: float = 0.0) -> int:
     """Host one component in this process on the Zenoh network until SIGINT/SIGTERM (or
@@ -71,11 +105,10 @@ def serve_component(component, run: str, args, *, name: str | None = None, stric
     stop = stop_event()
     try:
         host = Host(run, bus_config_from_args(args), strict=strict, stop=stop)
-    except (InvalidIdError, ConfigError) as exc:
-        print(f"{service}: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except Exception as exc:  # zenoh refused the configuration (bad endpoint, unreadable TLS file...)
-        print(f"{service}: cannot open the Zenoh session: {exc}", file=sys.stderr)
+    except Exception as exc:  # a bad id or config; zenoh refused it (bad endpoint, unreadable TLS file...)
+        component.close()
+        what = "" if isinstance(exc, (InvalidIdError, ConfigError)) else "cannot open the Zenoh session: "
+        print(f"{service}: {what}{exc}", file=sys.stderr)
         return EXIT_USAGE
     try:
         try:

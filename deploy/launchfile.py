@@ -38,6 +38,7 @@ autonomy entry names the vessels it pilots with ``vessels = [...]``.
 
 from __future__ import annotations
 
+import json
 import tomllib
 from pathlib import Path
 from typing import Annotated, Literal
@@ -106,6 +107,9 @@ class ServiceSpec(_Strict):
     zenoh_config: str | None = None
     """Its Zenoh json5 file (``--zenoh-config``): on a secure network, a copy of
     ``deploy/zenoh/secure-client.json5`` with this service's identity."""
+    process: Id | None = None
+    """Compose it with the other entries of the same ``process`` in one local process of that
+    name (``process = "sim"``); default: a process of its own."""
 
     @model_validator(mode="after")
     def _one_kind(self):
@@ -119,6 +123,10 @@ class ServiceSpec(_Strict):
             raise ValueError("the clock has no `name`: it is always `clock`")
         if self.service == "autonomy" and not self.vessels:
             raise ValueError("an autonomy entry names the vessels it pilots: vessels = [\"own\"]")
+        if self.process is not None and (self.service is None or self.service == "viewer"):
+            raise ValueError("`process` composes shipsim services (not a `command`, not the viewer)")
+        if self.process is not None and not self.local:
+            raise ValueError("`process` is for local entries (an entry on another host runs there)")
         return self
 
     @property
@@ -152,6 +160,17 @@ class LaunchFile(_Strict):
             raise ValueError(f"service names must be unique (give `name`): {', '.join(dup)}")
         if "router" in names:
             raise ValueError("`router` is the stack's router; configure it under [router]")
+        for process in {s.process for s in self.services if s.process}:
+            group = [s for s in self.services if s.process == process]
+            if process in names and not any(s.label == process for s in group):
+                raise ValueError(f"process {process!r} has the name of another entry")
+            kinds = [s.service for s in group]
+            dup = sorted({k for k in kinds if kinds.count(k) > 1})
+            if dup:
+                raise ValueError(f"process {process!r} holds {', '.join(dup)} twice (one of each per process)")
+            if len({s.zenoh_config for s in group}) > 1:
+                raise ValueError(f"process {process!r}: its entries name different zenoh_config files (one "
+                                 "process joins the network once)")
         return self
 
 
@@ -177,6 +196,24 @@ def argv_of(spec: ServiceSpec, launch: LaunchFile, router: str, python: str) -> 
     if spec.command is not None:
         return list(spec.command) + list(spec.args)
     argv = [python, "-m", SERVICES[spec.service], "--run", launch.run, "--connect", router]
+    if spec.zenoh_config:
+        argv += ["--zenoh-config", spec.zenoh_config]
+    return argv + service_args(spec, launch)
+
+
+def group_argv(process: str, specs: list[ServiceSpec], launch: LaunchFile, router: str, python: str) -> list[str]:
+    """The command line of the process that composes the entries of ``process``."""
+    argv = [python, "-m", "shipsim.deploy.group", "--run", launch.run, "--connect", router]
+    if specs[0].zenoh_config:
+        argv += ["--zenoh-config", specs[0].zenoh_config]
+    for spec in specs:
+        argv += ["--member", json.dumps([spec.service, *service_args(spec, launch)])]
+    return argv
+
+
+def service_args(spec: ServiceSpec, launch: LaunchFile) -> list[str]:
+    """A shipsim service entry's own arguments (without ``--run`` and the Zenoh options)."""
+    argv: list[str] = []
     if spec.name and spec.service not in ("clock",):
         argv += ["--name", spec.name]
     if spec.service in MODED:
@@ -185,6 +222,4 @@ def argv_of(spec: ServiceSpec, launch: LaunchFile, router: str, python: str) -> 
         argv += ["--vessel", vid]
     if spec.service == "dynamics" and "--vessel" not in spec.args:
         argv.append("--from-world")  # the vessels of the world's Fleet
-    if spec.zenoh_config:
-        argv += ["--zenoh-config", spec.zenoh_config]
     return argv + list(spec.args)

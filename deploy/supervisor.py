@@ -63,6 +63,12 @@ class RunOptions:
     """Lockstep: control steps granted per tick (the outputs do not depend on it)."""
     compose: tuple[tuple[str, ...], ...] = ()
     """Groups of services that run composed, one process per group (see deploy.registry)."""
+    autonomous: tuple[str, ...] = ()
+    """The scenario's autonomous vessels (the autonomy pilots them)."""
+    control_dt: float = 0.1
+    """The scenario's control period, s."""
+    time_limit: float = 600.0
+    """The scenario's time limit, s."""
 
     @property
     def viewer(self) -> bool:
@@ -162,19 +168,34 @@ def group_name(group: tuple[str, ...]) -> str:
     return "sim" if set(group) == set(SIM_GROUP) else "-".join(group)
 
 
-def group_args(opts: RunOptions, group: tuple[str, ...], bus_args: list[str]) -> list[str]:
-    """The command line of ``python -m shipsim.deploy.group`` for ``group`` in this run."""
+def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
+    """Every service of the run: name -> (module, its arguments without ``--run`` and the
+    Zenoh options), in start order. The facts it needs (the autonomous vessels, the control
+    period, the time limit) are the scenario's, in ``opts``."""
     run_dir = opts.out / opts.run_id
-    everyone = [n for n in ("recorder", "world", "dynamics", "lidar", "autonomy") if n not in opts.without]
-    everyone += ["clock"] if opts.mode == "lockstep" else []
-    args = ["--run", opts.run_id, "--services", ",".join(n for n in group if n in everyone),
-            "--run-services", ",".join(everyone), "--scenario", opts.scenario, "--mode", opts.mode,
-            "--window", str(opts.window), "--record", str(run_dir / "recording.mcap"),
-            "--clock-summary", str(run_dir / "clock.json"), *bus_args]
+    mode = ["--mode", opts.mode]
+    world = ["--scenario", opts.scenario, *mode]
     for flag, value in (("--vessel-kind", opts.vessel), ("--seed", opts.seed), ("--max-time", opts.max_time)):
-        if value is not None:
-            args += [flag, repr(value) if isinstance(value, float) else str(value)]
-    return args
+        if value is not None:  # with --max-time the world ends the run as a timeout there
+            world += [flag, repr(value) if isinstance(value, float) else str(value)]
+    out = {"recorder": ("shipsim.services.recorder", ["--out", str(run_dir / "recording.mcap")]),
+           "world": ("shipsim.services.world", world),
+           "dynamics": ("shipsim.services.dynamics", ["--from-world", *mode]),
+           "lidar": ("shipsim.services.lidar", mode)}
+    auto = list(opts.autonomous)
+    if auto:
+        out["autonomy"] = ("shipsim.services.autonomy", [*sum((["--vessel", v] for v in auto), []), *mode])
+    for name in opts.without:
+        out.pop(name, None)
+    if opts.mode == "lockstep":
+        limit = min(opts.time_limit, opts.max_time or math.inf)
+        steps = int(math.ceil(limit / opts.control_dt - 1e-9)) + 1  # ticks 0..N: the state at the limit too
+        participants = [n for n in ("world", "dynamics", "lidar", "autonomy") if n in out]
+        out["clock"] = ("shipsim.services.clock", [
+            "--dt", repr(opts.control_dt), "--steps", str(steps), "--window", str(opts.window),
+            "--start-timeout", "90", "--summary", str(run_dir / "clock.json"),
+            *sum((["--participant", p] for p in participants), [])])
+    return out
 
 
 def run(opts: RunOptions, waypoints_total: int) -> int:
@@ -182,29 +203,29 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
     run_dir = opts.out / opts.run_id
     for old in ("clock.json", "recording.mcap", f"{opts.run_id}.rrd"):  # never read a previous run's
         (run_dir / old).unlink(missing_ok=True)
-    mode = ["--mode", opts.mode]
     stop = threading.Event()
     say = (lambda *a: print(*a, file=sys.stderr, flush=True)) if opts.progress else (lambda *a: None)
-    world_args = ["--run", opts.run_id, "--scenario", opts.scenario, *mode]
-    if opts.vessel:
-        world_args += ["--vessel-kind", opts.vessel]
-    if opts.seed is not None:
-        world_args += ["--seed", str(opts.seed)]
     t_start = time.monotonic()
-    group_of = {name: group for group in opts.compose for name in group}
+    services = plan(opts)
+    group_of = {name: group for group in opts.compose for name in group if name in services}
     proc_of = {}  # service -> the process it runs in
 
-    def start(name: str, module: str, *args: str) -> None:
+    def start(name: str) -> None:
         """Start service ``name`` as its own process, or the process of its group (once)."""
+        if name not in services:
+            return
         group = group_of.get(name)
         if group is None:
-            lx.start(ProcessSpec(name, python_module(module, *args)))
+            module, args = services[name]
+            lx.start(ProcessSpec(name, python_module(module, "--run", opts.run_id, *args, *bus_args)))
             proc_of[name] = name
             return
         pname = group_name(group)
         if pname not in lx.procs:
-            lx.start(ProcessSpec(pname, python_module("shipsim.deploy.group", *group_args(opts, group, bus_args))))
-        proc_of.update({n: pname for n in group})
+            members = sum((["--member", json.dumps([n, *services[n][1]])] for n in group if n in services), [])
+            lx.start(ProcessSpec(pname, python_module("shipsim.deploy.group", "--run", opts.run_id, *bus_args,
+                                                      *members)))
+        proc_of.update({n: pname for n in group if n in services})
 
     def proc_for(name: str):
         return lx.procs[proc_of.get(name, name)]
@@ -214,15 +235,11 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             say("shipsim run: the router did not start (see logs/router.log)")
             return EXIT_INFRA
         bus_args = ["--connect", router]
-        world_args += bus_args
-        if opts.max_time is not None:  # the world ends the run as a timeout there
-            world_args += ["--max-time", repr(opts.max_time)]
         with Bus("supervisor", opts.run_id, BusConfig(connect=[router])) as bus:
             alive: set[str] = set()
             bus.watch_liveliness(keys.alive_any(opts.run_id),
                                  lambda k, up: alive.add(keys.service_of_alive_key(k) or "") if up else None)
-            start("recorder", "shipsim.services.recorder", "--run", opts.run_id, "--out",
-                  str(run_dir / "recording.mcap"), *bus_args)
+            start("recorder")
 
             def recorder_alive() -> bool:
                 deadline = time.monotonic() + 30.0
@@ -247,12 +264,11 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     return EXIT_INFRA
                 if url:
                     say(f"shipsim run: live view at {url}")
-            start("world", "shipsim.services.world", *world_args)
+            start("world")
 
             def start_dynamics_and_lidar() -> None:  # both take what they need from the world
-                start("dynamics", "shipsim.services.dynamics", "--run", opts.run_id, "--from-world", *mode, *bus_args)
-                if "lidar" not in opts.without:
-                    start("lidar", "shipsim.services.lidar", "--run", opts.run_id, *mode, *bus_args)
+                start("dynamics")
+                start("lidar")
             if lockstep:
                 start_dynamics_and_lidar()  # their start-up overlaps the world's
             fleet = bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
@@ -265,19 +281,11 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto)
             if not lockstep:  # after the observer: it sees the first state
                 start_dynamics_and_lidar()
-            if auto and "autonomy" not in opts.without:
-                start("autonomy", "shipsim.services.autonomy", "--run", opts.run_id,
-                      *sum((["--vessel", v] for v in auto), []), *mode, *bus_args)
-            limit = min(fleet.time_limit, opts.max_time or math.inf)
+            start("autonomy")
             if lockstep:
                 if not recorder_alive():
                     return EXIT_INFRA
-                steps = int(math.ceil(limit / fleet.control_dt - 1e-9)) + 1  # ticks 0..N: the state at the limit too
-                participants = ["world", "dynamics", "lidar"] + (["autonomy"] if auto else [])
-                start("clock", "shipsim.services.clock", "--run", opts.run_id, "--dt", repr(fleet.control_dt),
-                      "--steps", str(steps), "--window", str(opts.window), "--start-timeout", "90",
-                      "--summary", str(run_dir / "clock.json"), *bus_args,
-                      *sum((["--participant", p] for p in participants), []))
+                start("clock")
             outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
             keeper = None
             if opts.mode == "realtime":  # a crashed service comes back; in lockstep a crash ends the run

@@ -24,7 +24,7 @@ from shipsim.common.exit_status import ExitStatus
 from shipsim.common.zenoh_config import BusConfig
 
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, launch_router
-from .launchfile import LaunchFile, argv_of
+from .launchfile import LaunchFile, argv_of, group_argv
 
 EXIT_OK, EXIT_INFRA = ExitStatus.OK, ExitStatus.INFRA  # the names this module had
 
@@ -62,14 +62,20 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
                     (alive.add if up_ else alive.discard)(name)
             bus.watch_liveliness(keys.alive_any(launch.run), on_alive)
             local = [s for s in launch.services if s.local]
+            env = {"SHIPSIM_RUN": launch.run, "SHIPSIM_CONNECT": connect}
             for spec in local:
-                lx.start(ProcessSpec(spec.label, argv_of(spec, launch, connect, sys.executable),
-                                     env={"SHIPSIM_RUN": launch.run, "SHIPSIM_CONNECT": connect}))
+                if spec.process is None:
+                    lx.start(ProcessSpec(spec.label, argv_of(spec, launch, connect, sys.executable), env=env))
+                elif spec.process not in lx.procs:  # its entries composed in one process
+                    group = [s for s in local if s.process == spec.process]
+                    lx.start(ProcessSpec(spec.process, group_argv(spec.process, group, launch, connect,
+                                                                  sys.executable), env=env))
+            processes = list(dict.fromkeys(s.process or s.label for s in local))
             deadline = time.monotonic() + ready_timeout
             while time.monotonic() < deadline and not stop.is_set():
                 with lock:  # a `command` entry is ready once running: it may have no token
                     missing = [s.label for s in local if s.label not in alive and s.command is None]
-                dead = [s.label for s in local if lx.procs[s.label].poll() is not None]
+                dead = [p for p in processes if lx.procs[p].poll() is not None]
                 if not missing or dead:
                     break
                 time.sleep(0.05)
@@ -86,10 +92,10 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
             for spec in launch.services:
                 if not spec.local:
                     say(f"  waiting for {spec.label} on {spec.host} (not started here)")
-            keeper = Keeper(lx, policy, ["router"] + [s.label for s in local if s.restart],
-                            on_event=lambda text: say(f"shipsim up: {text}"))
+            restarted = [p for p in processes if all(s.restart for s in local if (s.process or s.label) == p)]
+            keeper = Keeper(lx, policy, ["router"] + restarted, on_event=lambda text: say(f"shipsim up: {text}"))
             seen = set(alive)
-            fixed = [s.label for s in local if not s.restart]
+            fixed = [p for p in processes if p not in restarted]
             while not stop.wait(0.05):
                 failed = keeper.poll() | {n for n in fixed if lx.procs[n].poll() is not None}
                 if failed:

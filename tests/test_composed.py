@@ -263,3 +263,14 @@ def test_a_message_delivered_as_it_was_built_is_what_its_decode_gives(model):
     def check(msg):
         assert _same_in_every_way(msg, codec.decode(codec.encode(msg), model))
     check()
+
+
+def test_health_answers_with_details_that_are_not_finite():
+    """The world's minimum clearance is +inf until something is near: its health must still
+    answer (a clock that asks a silent participant names it frozen)."""
+    host = Host("h")
+    io = host.add(_Talker())
+    io.set_details(lambda: {"own.min_clearance": float("inf"), "n": 3})
+    got = io.query(keys.health("h", "talker"), None)
+    host.close()
+    assert got and got[0].details == {"own.min_clearance": "inf", "n": 3}

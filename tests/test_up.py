@@ -11,6 +11,7 @@ import sys
 import time
 
 import pytest
+from pathlib import Path
 
 from conftest import pid_alive, running_stack, wait_until
 from shipsim.deploy import launchfile
@@ -83,6 +84,10 @@ vessels = ["own"]
     ("run = 'r'\n[restart]\nfirst_delay_s = 2.0\n[[services]]\nservice = 'world'\n", "restart.first_delay_s"),
     ("run = 'r'\nservices = []\n", "services:"),
     ("run = 'r'\n[[services]]\ncommand = ['true']\n", "needs a `name`"),
+    ("run = 'r'\n[[services]]\nservice = 'viewer'\nprocess = 'p'\n", "composes shipsim services"),
+    ("run = 'r'\n[[services]]\nservice = 'lidar'\nprocess = 'p'\nhost = 'boat'\n", "for local entries"),
+    ("run = 'r'\n[[services]]\nservice = 'lidar'\nprocess = 'p'\n[[services]]\nservice = 'lidar'\nname = 'l2'\n"
+     "process = 'p'\n", "holds lidar twice"),
 ])
 def test_a_bad_launch_file_is_exit_2_with_one_line_per_problem(tmp_path, body, expected):
     f = tmp_path / "bad.toml"
@@ -142,6 +147,53 @@ def test_up_runs_the_stack_restarts_a_killed_service_and_stops_clean_on_sigint(t
     nobody = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
                              "--timeout", "0.5"], capture_output=True, text=True, timeout=60)
     assert nobody.returncode == 1 and "nothing answered" in nobody.stderr
+
+
+@pytest.mark.integration
+def test_up_composes_the_entries_of_one_process_and_restarts_it_whole(tmp_path):
+    """``process = "sim"``: world, dynamics and LiDAR in one process, the autonomy apart; each
+    service still has its own health and liveliness, the vessel gets under way, and a killed
+    composed process comes back with all of its services."""
+    from shipsim.common import keys
+    from shipsim.common.bus import Bus
+    from shipsim.common.messages import VesselState
+    from shipsim.common.zenoh_config import BusConfig
+
+    port = free_port()
+    f = _launch(tmp_path, port)
+    text = Path(f).read_text()
+    for name in ("world", "dynamics", "lidar"):
+        text = text.replace(f'service = "{name}"', f'service = "{name}"\nprocess = "sim"')
+    Path(f).write_text(text)
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", f], stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        lines: list[str] = []
+        while not any("local services alive" in line for line in lines):
+            line = p.stderr.readline()
+            assert line, "shipsim up ended early:\n" + "".join(lines)
+            lines.append(line)
+        table_file = tmp_path / "runs" / "uptest" / "services.json"
+        table = json.loads(table_file.read_text())
+        assert {"router", "sim", "autonomy"} == set(table)
+        st = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
+                             "--run", "uptest", "--json"], capture_output=True, text=True, timeout=60)
+        alive = {r["service"]: r for r in json.loads(st.stdout)}
+        assert {"world", "dynamics", "lidar", "autonomy"} <= set(alive)
+        assert alive["world"]["pid"] == alive["lidar"]["pid"] == table["sim"]["pid"] != alive["autonomy"]["pid"]
+        with Bus("probe", "uptest", BusConfig(connect=[f"tcp/127.0.0.1:{port}"])) as probe:
+            states = []
+            probe.subscribe(keys.state("uptest", "own"), VesselState, lambda k, m: states.append(m))
+            assert wait_until(lambda: states and states[-1].u > 0.5, 30.0)  # under way, piloted from outside
+            old = table["sim"]["pid"]
+            os.kill(old, signal.SIGKILL)
+            assert wait_until(lambda: json.loads(table_file.read_text())["sim"]["pid"] != old, 10.0)
+            n = len(states)
+            assert wait_until(lambda: len(states) > n + 10, 30.0)  # the restarted simulator goes on
+    finally:
+        os.killpg(p.pid, signal.SIGINT)
+        rest = p.communicate(timeout=60)[1]
+    assert p.returncode == 0, rest
 
 
 @pytest.mark.integration

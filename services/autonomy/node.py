@@ -6,11 +6,10 @@ May touch: the command line, the parameter files it names, the component host.
 from __future__ import annotations
 
 import argparse
-import sys
 
 from shipsim.common import keys
 from shipsim.common.paramfile import ParamsError, parse_overrides
-from shipsim.common.service import EXIT_USAGE, serve_component
+from shipsim.common.service import Hosted, UsageError, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from . import params as ap
@@ -41,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def hosted(argv: list[str] | None = None) -> Hosted:
+    """The autonomy component from its command line (:class:`UsageError` for bad usage)."""
     args = build_parser().parse_args(argv)
     try:
         for vid in args.vessel:
@@ -58,8 +58,11 @@ def main(argv: list[str] | None = None) -> int:
                 if args.params or overrides:
                     raise ValueError(str(exc)) from None
     except (ValueError, ParamsError) as exc:
-        print(f"autonomy: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        raise UsageError([f"autonomy: {exc}"]) from None
     node = Autonomy(args.vessel, args.clock_mode, lidar_rate=args.lidar_rate, rate=args.rate, overrides=overrides,
                     params_file=args.params, planner=args.planner, mission_timeout=args.mission_timeout)
-    return serve_component(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep")
+    return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main(hosted, argv)

@@ -17,6 +17,9 @@ start-up) is named within ``step_timeout`` of its last answer; one that only sta
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 from shipsim.common import keys
 from shipsim.common.component import Component
 from shipsim.common.lockstep import MAX_WINDOW, StepBarrier
@@ -52,7 +55,8 @@ class Clock(Component):
     name = "clock"
 
     def __init__(self, participants: list[str], dt: float, *, steps: int | None = None, window: int = 1,
-                 step_timeout: float = 5.0, start_timeout: float = 30.0, resend: float = 0.5) -> None:
+                 step_timeout: float = 5.0, start_timeout: float = 30.0, resend: float = 0.5,
+                 summary_path=None) -> None:
         if not 1 <= window <= MAX_WINDOW:
             raise ValueError(f"window must be 1 .. {MAX_WINDOW} steps, got {window}")
         self.barrier = StepBarrier(participants)
@@ -62,6 +66,7 @@ class Clock(Component):
         self.step_timeout = step_timeout
         self.start_timeout = start_timeout
         self.resend = resend
+        self.summary_path = summary_path
         self.step = 0  # the first step of the window being waited for
         self.end: Verdict | None = None
         self.outcome = "stopped"
@@ -133,6 +138,10 @@ class Clock(Component):
 
     def _send_window(self) -> None:
         k = self.step
+        if self.steps is not None and k >= self.steps:  # no step at all (--steps 0)
+            self.outcome, self.finished = "completed", self.io.now()
+            self.io.finish(0, "completed")
+            return
         if self.end is not None:
             self._send(self.end.step, self.end.step, final=True)
             return
@@ -229,6 +238,16 @@ class Clock(Component):
         self.outcome, self.error = "error", text
         self.finished = self.io.now()
         self.io.finish(3, text)
+
+    def close(self) -> None:
+        """Log the run's account and write it to ``summary_path`` (when given)."""
+        if not hasattr(self, "io"):
+            return
+        s = self.summary()
+        self.io.log.info("%s after %d steps, %.3f s simulated in %.3f s", s["outcome"], s["steps"], s["sim_time_s"],
+                         s["wall_time_s"])
+        if self.summary_path:
+            Path(self.summary_path).write_text(json.dumps(s, indent=2) + "\n")
 
     def summary(self) -> dict:
         """What the clock knows of the run: outcome, steps, times."""

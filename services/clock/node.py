@@ -10,16 +10,14 @@ misses a step within the step timeout, or dies; the error names it. 2 for bad us
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
 from shipsim.common import keys
-from shipsim.common.host import Host
 from shipsim.common.lockstep import MAX_WINDOW
-from shipsim.common.service import EXIT_USAGE, setup_logging, stop_event
-from shipsim.common.zenoh_config import ConfigError, add_bus_arguments, bus_config_from_args
+from shipsim.common.service import Hosted, UsageError, service_main
+from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import Clock, LockstepFailure  # noqa: F401  (LockstepFailure: part of this module's API)
 
@@ -51,7 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def hosted(argv: list[str] | None = None) -> Hosted:
+    """The clock component from its command line (:class:`UsageError` for bad usage)."""
     args = build_parser().parse_args(argv)
     problems = []
     if not (math.isfinite(args.dt) and args.dt > 0):
@@ -70,32 +69,14 @@ def main(argv: list[str] | None = None) -> int:
         except keys.InvalidIdError as exc:
             problems.append(str(exc))
     if problems:
-        for line in problems:
-            print(f"clock: {line}", file=sys.stderr)
-        return 2
-    log = setup_logging("clock", args.log_level)
-    stop = stop_event()
-    try:
-        host = Host(args.run, bus_config_from_args(args), stop=stop)
-    except (keys.InvalidIdError, ConfigError) as exc:
-        print(f"clock: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except Exception as exc:
-        print(f"clock: cannot open the Zenoh session: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        raise UsageError([f"clock: {line}" for line in problems])
     clock = Clock(args.participant, args.dt, steps=args.steps, window=args.window, step_timeout=args.step_timeout,
-                  start_timeout=args.start_timeout, resend=args.resend)
-    try:
-        host.add(clock)
-        status = host.serve()
-        summary = clock.summary()
-        log.info("%s after %d steps, %.3f s simulated in %.3f s", summary["outcome"], summary["steps"],
-                 summary["sim_time_s"], summary["wall_time_s"])
-        if args.summary:
-            args.summary.write_text(json.dumps(summary, indent=2) + "\n")
-    finally:
-        host.close()
-    return status
+                  start_timeout=args.start_timeout, resend=args.resend, summary_path=args.summary)
+    return Hosted(clock, args.run, args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main(hosted, argv)
 
 
 if __name__ == "__main__":

@@ -7,10 +7,9 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 
 from shipsim.common import keys
-from shipsim.common.service import EXIT_USAGE, serve_component
+from shipsim.common.service import Hosted, UsageError, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import Dynamics
@@ -103,7 +102,8 @@ def build_vessels(args) -> dict[str, Vessel]:
     return vessels
 
 
-def main(argv: list[str] | None = None) -> int:
+def hosted(argv: list[str] | None = None) -> Hosted:
+    """The dynamics component from its command line (:class:`UsageError` for bad usage)."""
     args = build_parser().parse_args(argv)
     try:
         if args.from_world == bool(args.vessel):
@@ -119,8 +119,11 @@ def main(argv: list[str] | None = None) -> int:
         keys.check_id(args.run, "run id")
         keys.check_id(args.name, "--name")
     except (ValueError, ParamsError) as exc:  # InvalidIdError is a ValueError
-        print(f"dynamics: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        raise UsageError([f"dynamics: {exc}"]) from None
     node = Dynamics(vessels or None, args.clock_mode, no_await=args.no_await, cmd_timeout=args.cmd_timeout,
                     rate=args.rate, integrator=args.integrator, dt=args.dt, world_timeout=args.world_timeout)
-    return serve_component(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep")
+    return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main(hosted, argv)

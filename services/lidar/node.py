@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from shipsim.common.service import serve_component
+from shipsim.common.service import Hosted, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import LidarService
@@ -30,10 +30,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def hosted(argv: list[str] | None = None) -> Hosted:
+    """The LiDAR component from its command line."""
     args = build_parser().parse_args(argv)
-    return serve_component(LidarService(args.clock_mode, args.world_timeout), args.run, args, name=args.name,
-                           strict=args.clock_mode == "lockstep")
+    return Hosted(LidarService(args.clock_mode, args.world_timeout), args.run, args, name=args.name,
+                  strict=args.clock_mode == "lockstep")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main(hosted, argv)
 
 
 if __name__ == "__main__":

@@ -99,4 +99,5 @@ class Recorder(Component):
 
     def close(self) -> None:
         self.rec.close()
-        self.io.log.info("%d messages recorded", self.rec.count)
+        if hasattr(self, "io"):
+            self.io.log.info("%d messages recorded", self.rec.count)

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from shipsim.common.mcapfile import Recording
-from shipsim.common.service import EXIT_USAGE, serve_component, unused_path
+from shipsim.common.service import Hosted, UsageError, service_main, unused_path
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import Recorder, ServedOnce  # noqa: F401  (ServedOnce: part of this module's API)
@@ -21,7 +21,7 @@ from .component import Recorder, ServedOnce  # noqa: F401  (ServedOnce: part of 
 SERVICE = Recorder.name
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m shipsim.services.recorder",
                                 description="Record every message of a run into an MCAP file.")
     p.add_argument("--run", required=True, help="run id")
@@ -29,18 +29,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
-    args = p.parse_args(argv)
+    return p
+
+
+def hosted(argv: list[str] | None = None) -> Hosted:
+    """The recorder component from its command line, its file open (closed with it)."""
+    args = build_parser().parse_args(argv)
     out = unused_path(args.out)  # a restart writes beside what the crashed one left
     try:
         rec = Recording(out)
     except OSError as exc:
-        print(f"recorder: cannot write {args.out}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_USAGE
-    recorder = Recorder(rec)
-    try:
-        return serve_component(recorder, args.run, args, name=args.name, strict=False, linger=0.2)
-    finally:
-        rec.close()  # idempotent: also when the component never started
+        raise UsageError([f"recorder: cannot write {args.out}: {exc.strerror or exc}"]) from None
+    return Hosted(Recorder(rec), args.run, args, name=args.name, strict=False, linger=0.2)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main(hosted, argv)
 
 
 if __name__ == "__main__":

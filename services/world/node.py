@@ -7,9 +7,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 
-from shipsim.common.service import EXIT_USAGE, serve_component
+from shipsim.common.service import Hosted, UsageError, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from . import scenario as sc
@@ -37,7 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def hosted(argv: list[str] | None = None) -> Hosted:
+    """The world component from its command line (:class:`UsageError` for bad usage)."""
     args = build_parser().parse_args(argv)
     try:
         scenario = sc.load(args.scenario)
@@ -50,8 +50,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
             raise sc.ScenarioError(["--max-time must be a positive number of seconds"])
     except sc.ScenarioError as exc:
-        for line in exc.problems:
-            print(line, file=sys.stderr)
-        return EXIT_USAGE
-    return serve_component(World(scenario, args.clock_mode, args.max_time), args.run, args, name=args.name,
-                           strict=args.clock_mode == "lockstep")
+        raise UsageError(exc.problems) from None
+    return Hosted(World(scenario, args.clock_mode, args.max_time), args.run, args, name=args.name,
+                  strict=args.clock_mode == "lockstep")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main(hosted, argv)

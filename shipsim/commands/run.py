@@ -98,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
     opts = RunOptions(scenario=str(scenario_arg), vessel=args.vessel, mode=args.mode, seed=args.seed,
                       out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
                       router_port=args.router_port, view=view, serve=args.serve, rrd=not args.no_rrd,
-                      window=window)
+                      window=window, autonomous=tuple(v.id for v in auto), control_dt=1.0 / sc.spec.control_hz,
+                      time_limit=sc.spec.time_limit)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     if args.compose:
         from shipsim.deploy.registry import COMPOSABLE, parse_groups
