@@ -56,6 +56,8 @@ class ArraySpec:
         floating-point arrays.
     max_abs : float or None
         Largest absolute value of an element (finite arrays only), None for no bound.
+    min_elements : int
+        Fewest elements accepted (1: never empty).
     """
 
     dtypes: tuple[str, ...]
@@ -63,6 +65,7 @@ class ArraySpec:
     max_elements: int = DEFAULT_MAX_ELEMENTS
     allow_inf: bool = False
     max_abs: float | None = None
+    min_elements: int = 0
 
     def __post_init__(self) -> None:
         unknown = [d for d in self.dtypes if d not in WIRE_DTYPES]
@@ -83,6 +86,8 @@ class ArraySpec:
         n = shape[0] if len(shape) == 1 else math.prod(shape)
         if n > self.max_elements:
             raise self._fail(f"{n} elements exceed the limit {self.max_elements}")
+        if n < self.min_elements:
+            raise self._fail(f"{n} elements, fewer than {self.min_elements}")
 
     def _check_values(self, arr: np.ndarray) -> None:
         if arr.dtype.kind == "f" and arr.size:
@@ -154,23 +159,30 @@ class ArraySpec:
         self, schema: core_schema.CoreSchema, handler: GetJsonSchemaHandler
     ) -> dict[str, Any]:
         fixed = ", ".join("N" if n is None else str(n) for n in self.shape)
+        values = (("+/-inf allowed, NaN never" if self.allow_inf else "finite values")
+                  + (f" within +/-{self.max_abs:g}" if self.max_abs is not None else ""))
+        fixed_size = math.prod(n for n in self.shape if n is not None)
+        one_free = sum(n is None for n in self.shape) == 1  # then its size alone sets the count
+        least = -(-self.min_elements // fixed_size) if one_free and fixed_size else 0
+        free = {"type": "integer", "minimum": least, "maximum": self.max_elements}
         return {
             "type": "object",
             "description": (
-                f"numeric array, shape [{fixed}], at most {self.max_elements} elements; "
-                f"data is raw little-endian bytes (msgpack bin)"
-                + ("; +/-inf allowed, NaN never" if self.allow_inf else "; finite values")
-                + (f" within +/-{self.max_abs:g}" if self.max_abs is not None else "")
+                f"numeric array, shape [{fixed}], "
+                + (f"at least {self.min_elements} and " if self.min_elements else "")
+                + f"at most {self.max_elements} elements; "
+                f"data is raw little-endian bytes (msgpack bin); {values}"
             ),
             "properties": {
                 "dtype": {"enum": list(self.dtypes)},
-                "shape": {
+                "shape": {  # the fixed sizes as consts (a field's own description replaces the one above)
                     "type": "array",
-                    "items": {"type": "integer", "minimum": 0, "maximum": self.max_elements},
+                    "prefixItems": [free if n is None else {"const": n} for n in self.shape],
+                    "items": False,
                     "minItems": len(self.shape),
                     "maxItems": len(self.shape),
                 },
-                "data": {"x-msgpack": "bin", "description": "raw little-endian bytes"},
+                "data": {"x-msgpack": "bin", "description": f"raw little-endian bytes; {values}"},
             },
             "required": ["dtype", "shape", "data"],
             "additionalProperties": False,
@@ -199,6 +211,8 @@ def ndarray_field(
     max_elements: int = DEFAULT_MAX_ELEMENTS,
     allow_inf: bool = False,
     max_abs: float | None = None,
+    min_elements: int = 0,
 ) -> Any:
     """An annotation for a numpy array message field (see :class:`ArraySpec`)."""
-    return Annotated[np.ndarray, ArraySpec(tuple(dtypes), tuple(shape), max_elements, allow_inf, max_abs)]
+    return Annotated[np.ndarray, ArraySpec(tuple(dtypes), tuple(shape), max_elements, allow_inf, max_abs,
+                                           min_elements)]

@@ -26,10 +26,13 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_seri
 from .arrays import ndarray_field
 from .keys import ID_PATTERN
 
-#: Largest stamp or simulation time, s: MCAP records times as unsigned 64-bit nanoseconds
-#: (MCAP specification, Message record: ``log_time``, ``publish_time`` uint64), so a stamp
-#: must satisfy stamp * 1e9 <= 2^64 - 1 (about 1.84e10 s); rounded down (570 years).
-MAX_STAMP = 1.8e10
+#: Largest stamp or simulation time, s. MCAP records times as unsigned 64-bit nanoseconds
+#: (MCAP specification, Message record: ``log_time``, ``publish_time`` uint64: stamp * 1e9
+#: <= 2^64 - 1, about 1.84e10 s) and Rerun as signed 64-bit nanoseconds (rerun-sdk 0.41
+#: ``set_time(duration=)`` hands ``set_time_duration_nanos`` an i64: a stamp of 1.8e10 s
+#: crashed the viewer with OverflowError in the schema fuzz), so the tighter of the two,
+#: 2^63 - 1 ns, rounded down: 9.2e9 s (290 years).
+MAX_STAMP = 9.2e9
 #: Largest distance from the origin of the run's local NED frame, m (10 000 km: a quarter of
 #: the Earth's circumference; beyond it a flat local frame means nothing).
 MAX_DISTANCE = 1e7
@@ -253,8 +256,9 @@ class LidarScan(Message):
     """Shortest range the sensor reports, m."""
     range_max: float = Field(gt=0.0, le=MAX_DISTANCE)
     """Longest range the sensor reports, m; farther or no return is +inf."""
-    ranges: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000, allow_inf=True)
-    """Range per ray, m; +inf where a ray has no return."""
+    ranges: ndarray_field(("<f4", "<f8"), (None,), min_elements=1, max_elements=100_000, allow_inf=True)
+    """Range per ray, m; +inf where a ray has no return. At least one ray (an empty scan
+    crashed the autonomy's planner in the schema fuzz)."""
 
 
 # --------------------------------------------------------------------------- world
@@ -289,8 +293,9 @@ class PolygonObstacle(_Strict):
     shape: Literal["polygon"] = "polygon"
     id: Id
     """Obstacle id, unique within the world."""
-    vertices: ndarray_field(("<f8",), (None, 2), max_elements=200_000, max_abs=MAX_DISTANCE)
-    """Exterior ring, rows (x north, y east), m, without repeating the first vertex."""
+    vertices: ndarray_field(("<f8",), (None, 2), min_elements=6, max_elements=200_000, max_abs=MAX_DISTANCE)
+    """Exterior ring, rows (x north, y east), m, without repeating the first vertex; at
+    least three vertices."""
 
 
 class CircleObstacle(_Strict):

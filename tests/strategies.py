@@ -50,7 +50,7 @@ def _array(spec: ArraySpec) -> st.SearchStrategy:
     def shapes(draw_sizes):
         return tuple(n if n is not None else s for n, s in zip(spec.shape, draw_sizes))
 
-    sizes = st.tuples(*[st.integers(0, 12) for _ in spec.shape]).map(shapes)
+    sizes = st.tuples(*[st.integers(spec.min_elements, 12) for _ in spec.shape]).map(shapes)
 
     def build(dtype_s: str):
         dtype = WIRE_DTYPES[dtype_s]

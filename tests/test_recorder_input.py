@@ -131,3 +131,30 @@ def test_the_recorder_process_survives_hostile_stamps_on_any_key(tmp_path, route
     rec.send_signal(signal.SIGTERM)
     assert rec.wait(timeout=20) == 0
     assert len([m for m in read(out) if "/svc/" not in m.topic]) == sent
+
+
+def test_the_report_figures_draw_a_recording_that_holds_what_a_stray_client_sent(tmp_path):
+    """The figures of `shipsim run` come from the recording, which keeps every message as
+    sent: a valid state with another actuator kind on the Otter's key (it crashed the
+    report in the schema fuzz), a state of another vessel on its key, extreme positions."""
+    pytest.importorskip("matplotlib")
+    from shipsim.common.messages import RudderShaft, WorldGeometry
+    from shipsim.services.recorder.report import figures, load
+
+    rec = Recording(tmp_path / "recording.mcap")
+    key = keys.state("h", "own")
+    for i in range(5):
+        rec.add(key, codec.encode(_state(float(i))), codec.encoding_of(VesselState), RECEIVED + i)
+    odd = VesselState(stamp=5.0, vessel_id="own", kind="otter", x=1e7, y=-1e7, psi=999.0, u=1e3,
+                      actuators=RudderShaft(rudder_angle=3.0, shaft_speed=-1e4))
+    intruder = VesselState(stamp=6.0, vessel_id="intruder", kind="otter", x=0.0, y=0.0, psi=0.0,
+                           actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+    for msg in (odd, intruder):
+        rec.add(key, codec.encode(msg), codec.encoding_of(VesselState), RECEIVED + 9)
+    geometry = WorldGeometry(stamp=0.0, obstacles=[], x_min=-1e7, x_max=1e7, y_min=-1e7, y_max=1e7)
+    rec.add(keys.geometry("h"), codec.encode(geometry), codec.encoding_of(WorldGeometry), RECEIVED)
+    rec.add("shipsim/h/somewhere/else", codec.encode(_state(7.0)), codec.encoding_of(VesselState), RECEIVED)
+    rec.close()
+    assert set(load(tmp_path)["states"]) == {"own"} and len(load(tmp_path)["states"]["own"]) == 6
+    paths = figures(tmp_path)
+    assert [p.name for p in paths] == ["trajectory.png", "min_distance.png", "heading.png", "actuators.png"]

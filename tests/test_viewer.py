@@ -60,6 +60,15 @@ def test_extruded_concave_wall_is_a_closed_solid_of_the_right_volume():
     assert abs(_volume(verts, tris) - area * draw.FREEBOARD_FRACTION * beam) < 1e-9
 
 
+@pytest.mark.parametrize("outline", [[[0.0, 0.0], [1.0, 1.0]], [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]],
+                                     [[0.0, 0.0]] * 5, [[0, 0], [1, 1], [1, 0], [0, 1]],
+                                     [[0.0, 0.0], [1e7, 0.0], [1e7, 5e-324]]],
+                         ids=["two points", "collinear", "one point", "bow tie", "sliver"])
+def test_an_outline_that_bounds_no_area_has_no_solid_and_no_error(outline):
+    verts, tris = draw.prism(np.asarray(outline, dtype=float), 0.0, 1.5)
+    assert len(tris) == 0 or (len(verts) and tris.max() < len(verts))
+
+
 @pytest.mark.parametrize("psi", [0.0, 0.7, math.pi / 2, -2.5])
 def test_the_hull_bow_points_along_the_heading_in_3d(psi):
     x, y, z, w = draw.yaw_quaternion(psi)

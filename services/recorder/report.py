@@ -9,6 +9,11 @@ May touch: ``RUN/recording.mcap`` (read), ``RUN/report/*.png`` (written), matplo
 - ``heading.png``: desired against actual heading (Figs. 11, 14);
 - ``actuators.png``: rudder and shaft speeds against time.
 North is up and east to the right in the map.
+
+A recording keeps everything that was sent, a stray client's messages too: only messages
+on their own key (a state on ``vessel/<its vessel>/state``, ...) are drawn, vessels whose
+states carry other actuators than their first are drawn with each kind, and a figure the
+data cannot make (extreme values) is skipped with one line, never a traceback.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipsim.common import codec
+from shipsim.common import codec, keys
 from shipsim.common.geometry import scan_hits_world
 from shipsim.common.messages import (CircleObstacle, Clearance, Guidance, LidarScan, Mission, VesselState,
                                      WorldGeometry)
@@ -31,14 +36,27 @@ from shipsim.common.mcapfile import read
 EXIT_USAGE = 2
 
 
+#: The key (after ``shipsim/<run>/``) each message the figures use must come on.
+_TOPIC = {VesselState: "vessel/{}/state", LidarScan: "vessel/{}/scan", Guidance: "vessel/{}/guidance",
+          Clearance: "vessel/{}/clearance", Mission: "mission/{}", WorldGeometry: "world/geometry"}
+
+
+def _on_its_key(topic: str, msg) -> bool:
+    want = _TOPIC.get(type(msg))
+    return want is not None and topic.split("/", 2)[-1] == want.format(getattr(msg, "vessel_id", ""))
+
+
 def load(run_dir: Path) -> dict:
-    """Decode the messages of a recording that the figures need, by vessel."""
+    """Decode the messages of a recording that the figures need, by vessel (those on their
+    own key only)."""
     data: dict = {"geometry": None, "missions": {}, "states": defaultdict(dict), "scans": defaultdict(dict),
                   "guidance": defaultdict(list), "clearance": defaultdict(list)}
     for m in read(run_dir / "recording.mcap"):
         try:
             msg = codec.decode(m.data)
         except codec.DecodeError:
+            continue
+        if not (m.topic.startswith(keys.ROOT + "/") and _on_its_key(m.topic, msg)):
             continue
         if isinstance(msg, WorldGeometry):
             data["geometry"] = msg
@@ -67,7 +85,8 @@ def lidar_map(states: dict, scans: dict, every: int = 5) -> np.ndarray:
 
 
 def figures(run_dir: Path) -> list[Path]:
-    """Write the report figures of a run; returns their paths."""
+    """Write the report figures of a run; returns their paths (a figure the data cannot
+    make is skipped with one line on stderr)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -79,7 +98,18 @@ def figures(run_dir: Path) -> list[Path]:
     paths = []
     vids = sorted(d["states"])
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for name, draw in (("trajectory", _trajectory), ("min_distance", _min_distance), ("heading", _heading),
+                       ("actuators", _actuators)):
+        try:
+            fig = draw(plt, d, vids, colours)
+            paths.append(_save(fig, out / f"{name}.png"))
+        except Exception as exc:  # (the recording holds whatever was sent)
+            plt.close("all")
+            print(f"shipsim report: {name}.png skipped: {type(exc).__name__}: {exc}"[:300], file=sys.stderr)
+    return paths
 
+
+def _trajectory(plt, d: dict, vids: list, colours: list):
     fig, ax = plt.subplots(figsize=(8, 8))
     if d["geometry"] is not None:
         for ob in d["geometry"].obstacles:
@@ -104,8 +134,10 @@ def figures(run_dir: Path) -> list[Path]:
     ax.set(xlabel="east (m)", ylabel="north (m)", title="trajectory over the LiDAR map", aspect="equal")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    paths.append(_save(fig, out / "trajectory.png"))
+    return fig
 
+
+def _min_distance(plt, d: dict, vids: list, colours: list):
     fig, ax = plt.subplots(figsize=(9, 4))
     for i, vid in enumerate(vids):
         c = colours[i % len(colours)]
@@ -119,8 +151,10 @@ def figures(run_dir: Path) -> list[Path]:
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "min_distance.png"))
+    return fig
 
+
+def _heading(plt, d: dict, vids: list, colours: list):
     fig, ax = plt.subplots(figsize=(9, 4))
     for i, vid in enumerate(vids):
         c = colours[i % len(colours)]
@@ -131,24 +165,27 @@ def figures(run_dir: Path) -> list[Path]:
     ax.set(xlabel="time (s)", ylabel="heading (deg)", title="desired and actual heading")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "heading.png"))
+    return fig
 
+
+def _actuators(plt, d: dict, vids: list, colours: list):
     fig, ax = plt.subplots(figsize=(9, 4))
-    for i, vid in enumerate(vids):
+    for vid in vids:
         states = [s for _, s in sorted(d["states"][vid].items())]
-        t = [s.stamp for s in states]
-        a = states[0].actuators if states else None
-        if a is not None and a.kind == "rudder_shaft":
-            ax.plot(t, [math.degrees(s.actuators.rudder_angle) for s in states], label=f"{vid}: rudder (deg)")
-            ax.plot(t, [s.actuators.shaft_speed for s in states], label=f"{vid}: shaft (rad/s)")
-        elif a is not None:
-            ax.plot(t, [s.actuators.shaft_speed_port for s in states], label=f"{vid}: port shaft (rad/s)")
-            ax.plot(t, [s.actuators.shaft_speed_starboard for s in states], label=f"{vid}: starboard shaft (rad/s)")
+        rudder = [s for s in states if s.actuators.kind == "rudder_shaft"]
+        twin = [s for s in states if s.actuators.kind == "twin_shaft"]
+        if rudder:
+            t = [s.stamp for s in rudder]
+            ax.plot(t, [math.degrees(s.actuators.rudder_angle) for s in rudder], label=f"{vid}: rudder (deg)")
+            ax.plot(t, [s.actuators.shaft_speed for s in rudder], label=f"{vid}: shaft (rad/s)")
+        if twin:
+            t = [s.stamp for s in twin]
+            ax.plot(t, [s.actuators.shaft_speed_port for s in twin], label=f"{vid}: port shaft (rad/s)")
+            ax.plot(t, [s.actuators.shaft_speed_starboard for s in twin], label=f"{vid}: starboard shaft (rad/s)")
     ax.set(xlabel="time (s)", title="actuators")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "actuators.png"))
-    return paths
+    return fig
 
 
 def _min_range(scan: LidarScan) -> float:

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 import shapely
+import shapely.errors
 import shapely.geometry.polygon
 from shapely.geometry import Polygon
 
@@ -91,8 +92,23 @@ def prism(outline_xy: np.ndarray, z0: float, z1: float) -> tuple[np.ndarray, np.
     indices, every face wound counter-clockwise seen from outside.
 
     The top and bottom caps come from a constrained Delaunay triangulation, so concave
-    outlines (an L-shaped wall) are filled correctly."""
-    poly = shapely.geometry.polygon.orient(Polygon(outline_xy), sign=1.0)  # counter-clockwise
+    outlines (an L-shaped wall) are filled correctly. An outline that bounds no area (fewer
+    than three distinct points, all in a line, crossing itself: a hostile geometry on the
+    bus, which the schema fuzz sent) has no solid: empty arrays, the 2-D outline is drawn."""
+    outline_xy = np.asarray(outline_xy, dtype=float).reshape(-1, 2)
+    nothing = np.zeros((0, 3)), np.zeros((0, 3), dtype=np.uint32)
+    if len(outline_xy) < 3 or not np.isfinite(outline_xy).all():
+        return nothing
+    poly = Polygon(outline_xy)
+    if not poly.is_valid or not poly.area > 0:
+        return nothing
+    try:
+        return _prism(shapely.geometry.polygon.orient(poly, sign=1.0), z0, z1)  # counter-clockwise
+    except shapely.errors.GEOSException:  # a triangulation GEOS cannot do (extreme coordinates)
+        return nothing
+
+
+def _prism(poly: Polygon, z0: float, z1: float) -> tuple[np.ndarray, np.ndarray]:
     ring = np.asarray(poly.exterior.coords)[:-1]
     n = len(ring)
     verts = [np.column_stack([ring, np.full(n, z0)]), np.column_stack([ring, np.full(n, z1)])]

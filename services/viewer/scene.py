@@ -202,9 +202,10 @@ class Scene:
                 outline = np.asarray(ob.vertices, dtype=float)
             strips.append(draw.to_map(draw.closed(outline)))
             v, t = draw.prism(draw.obstacle_outline_enu(outline), 0.0, draw.OBSTACLE_HEIGHT)
-            verts.append(v)
-            tris.append(t + base)
-            base += len(v)
+            if len(v):  # (an outline that bounds no area has no solid)
+                verts.append(v)
+                tris.append(t + base)
+                base += len(v)
         self.rec.log("map/obstacles", rr.LineStrips2D(strips, colors=(90, 90, 90), radii=0.08), static=True)
         corners = np.array([[g.x_min, g.y_min], [g.x_max, g.y_min], [g.x_max, g.y_max], [g.x_min, g.y_max]])
         self.rec.log("map/bounds", rr.LineStrips2D([draw.to_map(draw.closed(corners))], colors=(200, 200, 200),
