@@ -111,6 +111,17 @@ def test_no_safe_bearing_takes_the_longest_range():
     assert math.degrees(plan.psi_d) == pytest.approx(120, abs=1)
 
 
+@pytest.mark.parametrize("increment", [0.0, 5e-324, -5e-324, 1e-300, 2 * math.pi, -2 * math.pi])
+@pytest.mark.parametrize("n", [1, 2, 360])
+def test_any_valid_scan_geometry_gives_a_plan(increment, n):
+    """What a LidarScan may carry (the schema fuzz sent a zero increment: the spans went to
+    minus infinity as integers and the planner raised): a plan, a finite heading."""
+    bearings = 0.5 + increment * np.arange(n)
+    for r in (np.full(n, 0.5), np.full(n, np.inf), np.linspace(0.1, 50.0, n)):
+        plan = PaperPlanner(P).plan(r, bearings, psi=0.0, psi_goal=1.0)
+        assert math.isfinite(plan.psi_d) and len(plan.zones) == n
+
+
 def test_planner_registry_rejects_unknown_names():
     assert "paper" in planners.PLANNERS
     with pytest.raises(ValueError, match="unknown planner"):

@@ -65,7 +65,12 @@ class PaperPlanner:
             full_turn = abs(step * len(bearings) - 2 * math.pi) < 1e-6
             rr = np.where(np.isfinite(r[obstacle]), np.maximum(r[obstacle], 1e-3), 1e-3)
             widths = np.arctan2(self.half_beam + self.margin, rr)
-            spans = np.ceil(widths / step - 1e-9).astype(int)
+            n = len(bearings)
+            if step > 0:  # (a span beyond every bearing is every bearing: a scan with a zero or
+                with np.errstate(over="ignore"):  # subnormal increment, sent by a stray client)
+                    spans = np.ceil(np.minimum(widths / step, n) - 1e-9).astype(int)
+            else:
+                spans = np.full(len(widths), n)
             zones[_covered(obstacle, spans, len(bearings), full_turn) & (zones == SAFE)] = DANGER
         return zones
 
