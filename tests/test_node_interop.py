@@ -43,6 +43,14 @@ def test_node_decodes_and_validates_python_payloads(tmp_path):
     payloads.mkdir()
     for i, msg in enumerate(_examples()):
         (payloads / f"example{i}-{type(msg).__name__}.msgpack").write_bytes(codec.encode(msg))
+    # The schema fuzz's payloads (tests/helpers/schema_payloads.py), made from the schema
+    # files alone: ajv must find every one valid, so the fuzz sends what the schemas allow.
+    from helpers.schema_payloads import draw_payloads, load_schemas
+
+    for name, schema in load_schemas(schemas).items():
+        if schema["title"] in {m.SCHEMA for m in MESSAGES}:
+            for i, raw in enumerate(draw_payloads(schema, 8, vessel_id="own")):
+                (payloads / f"fuzz{i}-{name.replace('/', '.')}.msgpack").write_bytes(raw)
     ranges = np.array([1.5, np.inf, 0.25, 39.0], dtype="<f4")
     scan = LidarScan(stamp=0.5, vessel_id="onrt", angle_first=math.pi, angle_increment=-math.pi / 2,
                      range_min=0.1, range_max=40.0, ranges=ranges)
