@@ -2,7 +2,7 @@
 services of a realtime run subscribe to, from a separate Zenoh session; prints one JSON
 object.
 
-``python -m benchmarks.fuzz_schemas [--per-key N] [--seed S] [--only TOPIC ...] [--keep DIR]``
+``python -m benchmarks.fuzz_schemas [--per-key N] [--seed S] [--only TOPIC ...] [--stack up] [--keep DIR]``
 
 The CI form is ``tests/test_schema_fuzz.py`` (a bounded, derandomized count); this one
 sends ``--per-key`` payloads (default 2000) per key drawn with ``--seed``, from the files
@@ -11,7 +11,8 @@ scenario1 --vessel otter --mode realtime``. Keys go in two phases: first those w
 messages the supervisor does not end a run on (cmd, scan, clearance, mission, geometry,
 fleet), then state, guidance and contact, of which one valid message can end the run (a
 stamp past the time limit, a contact that begins, a guidance "complete"; issue 25's stamp
-plausibility is another part). The result says, per service: the rejections expected (the
+plausibility is another part); ``--stack up`` sends them to ``shipsim up`` instead (the same
+services, realtime, no supervisor and no scenario end). The result says, per service: the rejections expected (the
 same decoder, key check and service checks, in-process), those it counted, whether its
 pid changed; and how the run ended. A measurement, not a test: nothing here passes or fails.
 """
@@ -35,6 +36,30 @@ from helpers.schema_payloads import (RUN_SERVICES, draw_payloads, expected_rejec
                                      realtime_subscriptions)
 
 RUN, VID = "fuzzbench", "own"
+#: ``--stack up``: the services of ``shipsim run`` (realtime), but no supervisor.
+UP_LAUNCH = """
+run = "{run}"
+mode = "realtime"
+out = "{out}"
+[router]
+listen = "{router}"
+[[services]]
+service = "recorder"
+args = ["--out", "{work}/recording.mcap"]
+[[services]]
+service = "world"
+args = ["--scenario", "scenario1", "--vessel-kind", "otter"]
+[[services]]
+service = "dynamics"
+[[services]]
+service = "lidar"
+[[services]]
+service = "autonomy"
+vessels = ["{vid}"]
+[[services]]
+service = "viewer"
+args = ["--rrd", "{work}/view.rrd"]
+"""
 
 
 def _wait(predicate, timeout: float, interval: float = 0.2) -> bool:
@@ -53,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--only", action="append", default=[], metavar="TOPIC",
                    help="fuzz only these topics (cmd, scan, clearance, mission, geometry, fleet, state, guidance, "
                         "contact; repeatable)")
+    p.add_argument("--stack", choices=("run", "up"), default="run",
+                   help="shipsim run (with its supervisor, default) or shipsim up (no scenario end)")
     p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the run folder in DIR")
     args = p.parse_args(argv)
 
@@ -73,17 +100,23 @@ def main(argv: list[str] | None = None) -> int:
     phases = [[k for k in phase if not args.only or k[0] in args.only] for phase in (phase1, phase2)]
     port = free_port()
     router = f"tcp/127.0.0.1:{port}"
-    proc = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--vessel", "otter", "--mode",
-                             "realtime", "--max-time", "600", "--router-port", str(port), "--run-id", RUN, "--out",
-                             str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    result: dict = {"name": "fuzz_schemas", "per_key": args.per_key, "seed": args.seed, "sent": {},
-                    "expected_rejections": dict.fromkeys(RUN_SERVICES, 0), "phases": []}
+    services = RUN_SERVICES if args.stack == "run" else tuple(s for s in RUN_SERVICES if s != "supervisor")
+    if args.stack == "run":
+        argv = ["run", "scenario1", "--vessel", "otter", "--mode", "realtime", "--max-time", "600", "--router-port",
+                str(port), "--run-id", RUN, "--out", str(out)]
+    else:
+        launch = work / "fuzz.toml"
+        launch.write_text(UP_LAUNCH.format(run=RUN, out=out, router=router, vid=VID, work=work))
+        argv = ["up", str(launch)]
+    proc = subprocess.Popen([sys.executable, "-m", "shipsim", *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    result: dict = {"name": "fuzz_schemas", "stack": args.stack, "per_key": args.per_key, "seed": args.seed,
+                    "sent": {}, "expected_rejections": dict.fromkeys(services, 0), "phases": []}
     t0 = time.monotonic()
     with Bus("stray", RUN, BusConfig(connect=[router])) as bus:
         def health() -> dict:
             return {h.service: h for h in bus.query(keys.health_any(RUN), Health, timeout=1.0)}
-        if not _wait(lambda: set(RUN_SERVICES) <= set(health()), 120.0):
+        if not _wait(lambda: set(services) <= set(health()), 120.0):
             result["error"] = "the stack did not come up"
             return _finish(result, proc, out, t0)
         before = health()
@@ -98,13 +131,14 @@ def main(argv: list[str] | None = None) -> int:
                 for payload in payloads:
                     pub.put(payload)
                     for svc, check in subscribers.items():
-                        expected[svc] += expected_rejection(payload, key, message_type, check)
+                        if svc in expected:
+                            expected[svc] += expected_rejection(payload, key, message_type, check)
                 pub.undeclare()
                 result["sent"][topic] = len(payloads)
 
             def counted() -> dict:
                 h = health()
-                return {s: h[s].rejected - before[s].rejected for s in RUN_SERVICES if s in h}
+                return {s: h[s].rejected - before[s].rejected for s in services if s in h}
             _wait(lambda: proc.poll() is not None or counted() == expected, 120.0)
             now = json.loads((out / RUN / "services.json").read_text())
             going = proc.poll() is None
@@ -113,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
                 "phase": n, "topics": [k[0] for k in phase], "run_still_going": going,
                 "expected_so_far": dict(expected), "counted_rejections": got,
                 "counted_equals_expected": got == expected if going else None,
-                "restarted": sorted(s for s in RUN_SERVICES if s in now and s in pids
+                "restarted": sorted(s for s in services if s in now and s in pids
                                     and now[s]["pid"] != pids[s]["pid"]),
             })
     return _finish(result, proc, out, t0)

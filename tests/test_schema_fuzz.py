@@ -2,7 +2,7 @@
 every key the services subscribe to, from a separate Zenoh session, on a realtime run.
 
 The rule: any payload that decodes is handled (no service crashes: every one keeps its
-pid), and any that is rejected is counted (each service's rejected count grows by exactly
+pid, no log holds a traceback), and any that is rejected is counted (each service's rejected count grows by exactly
 the payloads its own subscriptions refuse, computed here in-process with the same decoder,
 key check and service checks). The payloads come from the files ``shipsim schema --out``
 writes (tests/helpers/schema_payloads.py); ``benchmarks/fuzz_schemas.py`` is the longer run.
@@ -11,6 +11,7 @@ writes (tests/helpers/schema_payloads.py); ``benchmarks/fuzz_schemas.py`` is the
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -26,6 +27,7 @@ from shipsim.common import codec, keys
 from shipsim.common.bus import Bus
 from shipsim.common.messages import Health
 from shipsim.common.zenoh_config import BusConfig
+from shipsim.deploy.launcher import free_port, wait_for_port
 
 RUN = "sfz"
 VID = "own"
@@ -76,65 +78,141 @@ def test_the_generator_makes_schema_valid_payloads_of_every_kind_with_extremes(s
     assert {0, 2**64 - 1} <= seqs
 
 
+class _Fuzzer:
+    """A stray client's session on a running stack: sends the payloads of a phase and
+    reads what each service counted."""
+
+    def __init__(self, bus: Bus, schemas: dict, services: tuple[str, ...]) -> None:
+        self.bus, self.schemas, self.services = bus, schemas, services
+        self.sent: dict[str, int] = {}
+        self.expected = dict.fromkeys(services, 0)
+        self.before: dict[str, Health] = {}
+
+    def health(self) -> dict[str, Health]:
+        return {h.service: h for h in self.bus.query(keys.health_any(self.bus.run), Health, timeout=1.0)}
+
+    def up(self, run_dir) -> dict:
+        """Wait for every service; the pids of services.json."""
+        assert wait_until(lambda: set(self.services) <= set(self.health()), 60.0), "the stack is up"
+        self.before = self.health()
+        return self.pids(run_dir)
+
+    def pids(self, run_dir) -> dict[str, int]:
+        table = json.loads((run_dir / "services.json").read_text())
+        return {s: table[s]["pid"] for s in self.services if s in table}
+
+    def send(self, phase) -> None:
+        """Every key's payloads; the rejections each service must count are added up."""
+        for topic, key, message_type, subscribers in phase:
+            payloads = _payloads(self.schemas[message_type.SCHEMA], PER_KEY)
+            pub = self.bus.session.declare_publisher(key, encoding=zenoh.Encoding(codec.encoding_of(message_type)),
+                                                     congestion_control=zenoh.CongestionControl.BLOCK)
+            for payload in payloads:
+                pub.put(payload)
+                for svc, check in subscribers.items():
+                    if svc in self.expected:
+                        self.expected[svc] += expected_rejection(payload, key, message_type, check)
+            pub.undeclare()
+            self.sent[topic] = len(payloads)
+
+    def counted(self) -> dict[str, int]:
+        h = self.health()
+        return {svc: h[svc].rejected - self.before[svc].rejected for svc in self.services if svc in h}
+
+
+def _no_traceback(run_dir) -> None:
+    for log in (run_dir / "logs").glob("*.log"):
+        assert not re.search(r"Traceback|CRITICAL", log.read_text()), f"{log.name}:\n{log.read_text()[-3000:]}"
+
+
 @pytest.mark.integration
 def test_schema_valid_extremes_on_every_subscribed_key_are_handled_or_counted(schemas, tmp_path):
-    sent: dict[str, int] = {}
+    """``shipsim run`` in realtime (the supervisor is a subscriber too): phase 1, then phase 2."""
     with running_stack(tmp_path, RUN, "scenario1", "--vessel", "otter", "--mode", "realtime",
                        "--max-time", "120") as (p, router):
         run_dir = tmp_path / RUN
         with Bus("stray", RUN, BusConfig(connect=[router])) as bus:
-            def health() -> dict[str, Health]:
-                return {h.service: h for h in bus.query(keys.health_any(RUN), Health, timeout=1.0)}
-            assert wait_until(lambda: set(SERVICES) <= set(health()), 60.0), "the stack is up"
-            pids = json.loads((run_dir / "services.json").read_text())
-            before = health()
-
-            def fuzz(phase) -> dict[str, int]:
-                """Send every key's payloads; the rejections each service must count."""
-                expected = dict.fromkeys(SERVICES, 0)
-                for topic, key, message_type, subscribers in phase:
-                    payloads = _payloads(schemas[message_type.SCHEMA], PER_KEY)
-                    pub = bus.session.declare_publisher(key, encoding=zenoh.Encoding(codec.encoding_of(message_type)),
-                                                        congestion_control=zenoh.CongestionControl.BLOCK)
-                    for payload in payloads:
-                        pub.put(payload)
-                        for svc, check in subscribers.items():
-                            expected[svc] += expected_rejection(payload, key, message_type, check)
-                    pub.undeclare()
-                    sent[topic] = len(payloads)
-                return expected
-
-            def counted() -> dict[str, int]:
-                h = health()
-                return {svc: h[svc].rejected - before[svc].rejected for svc in SERVICES if svc in h}
-
-            expected = fuzz(PHASE1)
-            assert wait_until(lambda: counted() == expected, 30.0), (counted(), expected)
-            h = health()
-            assert h["recorder"].details["unrepresentable_stamps"] == 0  # every schema-valid stamp fits MCAP
-            now = json.loads((run_dir / "services.json").read_text())
-            assert {s: now[s]["pid"] for s in SERVICES if s in now} == {s: pids[s]["pid"] for s in SERVICES
-                                                                         if s in pids}, "no service restarted"
+            fz = _Fuzzer(bus, schemas, SERVICES)
+            pids = fz.up(run_dir)
+            fz.send(PHASE1)
+            assert wait_until(lambda: fz.counted() == fz.expected, 30.0), (fz.counted(), fz.expected)
+            assert fz.health()["recorder"].details["unrepresentable_stamps"] == 0  # schema-valid stamps fit MCAP
+            assert fz.pids(run_dir) == pids, "no service restarted"
             assert p.poll() is None, "phase 1 holds nothing the supervisor ends a run on"
-
-            more = fuzz(PHASE2)
-            expected = {svc: expected[svc] + more[svc] for svc in SERVICES}
-            # NOTE (issue 25, the other engineer's part): the supervisor still trusts state
-            # stamps, so a valid state stamped past the time limit ends the run at once as a
-            # "timeout"; likewise a valid "begin" contact (collision) or "complete" guidance.
-            # Until then only what is in this part's scope is asserted after phase 2: while
-            # the run still goes, every rejection is counted; whatever the end, no service
-            # crashed and nothing failed as infrastructure.
-            if p.poll() is None and wait_until(lambda: p.poll() is not None or counted() == expected, 30.0):
-                if p.poll() is None:
-                    assert counted() == expected
+            fz.send(PHASE2)
+            # NOTE (issue 25, another part): the supervisor still trusts state stamps, so a
+            # valid state stamped past the time limit ends the run at once as a "timeout";
+            # likewise a valid "begin" contact (collision) or "complete" guidance. Only what is
+            # in this part's scope is asserted after phase 2: while the run still goes, every
+            # rejection is counted; whatever the end, no service crashed and nothing failed as
+            # infrastructure. (The next test sends phase 2 to a stack with no such end.)
+            if wait_until(lambda: p.poll() is not None or fz.counted() == fz.expected, 30.0) and p.poll() is None:
+                assert fz.counted() == fz.expected
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
         err = p.communicate(timeout=90)[1]
     outcome = next((line for line in err.splitlines() if re.match(r"(completed|collision|timeout|error): ", line)), "")
-    print(f"\nschema fuzz: sent {sent}; rejections expected {expected}; the run: {outcome}")
+    print(f"\nschema fuzz: sent {fz.sent}; rejections expected {fz.expected}; the run: {outcome}")
     assert p.returncode in (0, 1), err  # completed, or collision/timeout: never 3 (a service died)
     assert "restarted" not in err and "exited with status" not in err, err
     assert "Traceback" not in err, err  # the supervisor, and the report it draws from the recording
-    for log in (run_dir / "logs").glob("*.log"):
-        assert not re.search(r"Traceback|CRITICAL", log.read_text()), f"{log.name}:\n{log.read_text()[-3000:]}"
+    _no_traceback(run_dir)
+
+
+@pytest.mark.integration
+def test_schema_valid_states_guidance_and_contacts_are_handled_or_counted_by_a_stack_that_runs_on(schemas, tmp_path):
+    """Phase 2 on ``shipsim up`` (realtime, no scenario end: nothing ends it early): every
+    service keeps its pid and counts exactly what its subscriptions refuse."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    run = "sfzu"
+    launch = tmp_path / "fuzz.toml"
+    launch.write_text(f"""
+run = "{run}"
+mode = "realtime"
+out = "{tmp_path / 'runs'}"
+[router]
+listen = "{endpoint}"
+[restart]
+limit = 5
+[[services]]
+service = "recorder"
+args = ["--out", "{tmp_path / 'rec.mcap'}"]
+[[services]]
+service = "world"
+args = ["--scenario", "scenario1", "--vessel-kind", "otter"]
+[[services]]
+service = "dynamics"
+[[services]]
+service = "lidar"
+[[services]]
+service = "autonomy"
+vessels = ["{VID}"]
+[[services]]
+service = "viewer"
+args = ["--rrd", "{tmp_path / 'view.rrd'}"]
+""")
+    services = tuple(s for s in SERVICES if s != "supervisor")
+    _, phase2 = realtime_subscriptions(run, VID, actuators="twin_shaft")
+    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", str(launch)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    run_dir = tmp_path / "runs" / run
+    try:
+        assert wait_for_port("127.0.0.1", port, 30), "the router listens"
+        with Bus("stray", run, BusConfig(connect=[endpoint])) as bus:
+            fz = _Fuzzer(bus, schemas, services)
+            pids = fz.up(run_dir)
+            fz.send(phase2)
+            assert wait_until(lambda: fz.counted() == fz.expected, 30.0), (fz.counted(), fz.expected)
+            assert fz.pids(run_dir) == pids, "no service restarted"
+            assert p.poll() is None
+        p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=60)[1]
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+    print(f"\nschema fuzz (up): sent {fz.sent}; rejections counted {fz.expected}")
+    assert p.returncode == 0, err
+    assert "is gone" not in err and "restart" not in err, err
+    _no_traceback(run_dir)

@@ -1,6 +1,6 @@
 """Schema-valid payloads with extreme values, generated from the JSON Schemas alone.
 
-May touch: hypothesis, hypothesis-jsonschema, msgpack. No Zenoh.
+May touch: hypothesis, msgpack. No Zenoh.
 
 ``shipsim schema --out DIR`` writes one JSON Schema per message (:mod:`shipsim.common.schema`);
 :func:`payload_strategy` turns one of them into a hypothesis strategy for msgpack payloads
