@@ -57,23 +57,26 @@ def _header_fields(payload: bytes) -> tuple[object, object, bool]:
     except Exception:
         return None, None, False
     stamp = seq = None
-    for _ in range(n):
-        if payload[u.tell()] not in _STR:
-            u.skip()  # a key that is no string: skip it and its value
-            u.skip()
-            continue
-        key = u.unpack()
-        if key in ("stamp", "seq") and payload[u.tell()] in _SCALAR:
-            value = u.unpack()
-        else:
-            u.skip()
-            value = _PRESENT
-        if key == "stamp":
-            stamp = _PRESENT if value is None else value
-        elif key == "seq":
-            seq = value
-        if stamp is not None and seq is not None:
-            break
+    try:
+        for _ in range(n):
+            if payload[u.tell()] not in _STR:
+                u.skip()  # a key that is no string: skip it and its value
+                u.skip()
+                continue
+            key = u.unpack()
+            if key in ("stamp", "seq") and payload[u.tell()] in _SCALAR:
+                value = u.unpack()
+            else:
+                u.skip()
+                value = _PRESENT
+            if key == "stamp":
+                stamp = _PRESENT if value is None else value
+            elif key == "seq":
+                seq = value
+            if stamp is not None and seq is not None:
+                break
+    except Exception:  # cut short or malformed further on: what was read before holds
+        pass
     return stamp, seq, True
 
 

@@ -70,14 +70,16 @@ def test_a_stamp_mcap_cannot_hold_is_recorded_with_its_receive_time_and_counted(
         rec.add("shipsim/h/vessel/own/state", payload, codec.encoding_of(VesselState), RECEIVED)
     for payload in UNSTAMPED.values():
         rec.add("shipsim/h/anything", payload, "application/octet-stream", RECEIVED)
+    huge = msgpack.packb({"stamp": 1e11, "x": b"\0" * (codec.MAX_PAYLOAD + 1)})  # beyond what decodes
+    rec.add("shipsim/h/anything", huge, "application/octet-stream", RECEIVED)
     good = codec.encode(_state(12.5))
     rec.add("shipsim/h/vessel/own/state", good, codec.encoding_of(VesselState), RECEIVED + 1)
     rec.close()
     got = list(read(tmp_path / "r.mcap"))
-    assert [m.data for m in got] == [*UNREPRESENTABLE.values(), *UNSTAMPED.values(), good]  # all, as sent
+    assert [m.data for m in got] == [*UNREPRESENTABLE.values(), *UNSTAMPED.values(), huge, good]  # all, as sent
     assert all(m.publish_time == m.log_time == RECEIVED for m in got[:-1])
     assert got[-1].publish_time == 12_500_000_000 and got[-1].sequence == 3
-    assert rec.unrepresentable_stamps == len(UNREPRESENTABLE) and rec.unstamped == len(UNSTAMPED)
+    assert rec.unrepresentable_stamps == len(UNREPRESENTABLE) + 1 and rec.unstamped == len(UNSTAMPED)
     assert rec.count == len(got)
 
 

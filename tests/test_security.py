@@ -361,6 +361,7 @@ def test_the_router_logs_what_it_denies_at_a_bounded_rate(certs, tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
             p.wait(timeout=10)
     lines = [line for line in err.splitlines() if "access control denied" in line]
+    print("\n" + "\n".join(lines))
     assert len(lines) == 2, err[-3000:]  # the first denial at once, the rest summed up at exit
     assert "viewer: Liveliness Token (ingress) on shipsim/sec/svc/autonomy/alive" in lines[0]
     assert "viewer: Put (ingress) on shipsim/sec/vessel/own/cmd x" in lines[1]
