@@ -6,7 +6,7 @@ Every payload is a msgpack map with ``schema`` (``shipsim.<Name>/<version>``, wr
 checked by :mod:`.codec`), ``stamp`` (simulation time, s), ``seq`` (per-publisher message
 counter) and the message's own fields. SI units throughout, angles in radians; the world
 frame is NED (x north, y east, z down; heading psi from north, clockwise) and the body frame
-x forward, y starboard, z down (design contract, "Frames and units").
+x forward, y starboard, z down (README "Frames and units").
 
 Models are strict: no string-to-number coercion, no extra fields, no NaN, no Inf unless a
 field says so. Use :data:`REGISTRY` to map a schema name to its model.

@@ -1,4 +1,4 @@
-"""The paper planner, PID, waypoints and allocation, offline on synthetic scans (issue 5)."""
+"""The paper planner, PID, waypoints and allocation, offline on synthetic scans."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Closed loop through the real services (issue 5): ONRT and Otter complete scenario1 and
+"""Closed loop through the real services: ONRT and Otter complete scenario1 and
 scenario2 with zero contacts from the world's judge. Each service is its own process."""
 
 from __future__ import annotations

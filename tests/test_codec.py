@@ -1,4 +1,4 @@
-"""Round trips of every message and rejection of malformed payloads (issue 2)."""
+"""Round trips of every message and rejection of malformed payloads."""
 
 from __future__ import annotations
 

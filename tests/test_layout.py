@@ -1,4 +1,4 @@
-"""The design contract's dependency rules, checked on the source (what may import what)."""
+"""The dependency rules of README "Architecture", checked on the source (what may import what)."""
 
 from __future__ import annotations
 

@@ -52,7 +52,7 @@ def _path_length(rows):
 
 @pytest.mark.parametrize("name", sorted(SCHEDULES))
 def test_agrees_with_fossens_simulator(name):
-    """Acceptance (issue 3): payload 25 kg, forward Euler at 0.02 s, from rest: within 3 % of
+    """Acceptance: payload 25 kg, forward Euler at 0.02 s, from rest: within 3 % of
     the distance travelled and 3 degrees of heading, all along the run."""
     ref, ours = _simulate(name)
     travelled = _path_length(ref)

@@ -3,7 +3,7 @@
 May touch: the planner, PID, waypoint and control modules. Pure: the service feeds it the
 vessel's state and scan and publishes what it returns.
 
-Safety (issue 5): a scan older than ``stale_scan_periods`` LiDAR periods holds the last
+Safety (README "Autonomy", item 4): a scan older than ``stale_scan_periods`` LiDAR periods holds the last
 desired heading at minimum steerage speed (a rudder ship with stopped propellers cannot
 steer); older than ``stale_stop_periods`` the vessel is stopped. Mission complete: stopped.
 """

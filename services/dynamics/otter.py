@@ -13,8 +13,8 @@ tau_X = T_1 + T_2, tau_N = -l_1 T_1 - l_2 T_2.
 
 Facts (equations and numbers) from T. I. Fossen, *Handbook of Marine Craft Hydrodynamics
 and Motion Control*, 2nd ed., Wiley 2021, ch. 3, 4, 6, and the Otter model of Fossen's
-PythonVehicleSimulator (``vehicles/otter.py``, 2024); see ``data/otter.toml`` and
-``shared/reference/vessels.md``. The code is ours.
+PythonVehicleSimulator (``vehicles/otter.py``, 2024); the numbers and where each comes from
+are in ``data/otter.toml``. The code is ours.
 
 State: ``x = [eta(6), nu(6), n_port, n_starboard]``; input ``u = [n_port_cmd, n_starboard_cmd]``
 (rad/s). The model's port propeller is Fossen's propeller 1 (lever arm l1 = -0.395 m).

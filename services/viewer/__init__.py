@@ -1,4 +1,4 @@
-"""The Rerun view of a run, fed from Zenoh like any other subscriber (issue 7).
+"""The Rerun view of a run, fed from Zenoh like any other subscriber.
 
 :mod:`.draw` (pure geometry of the views), :mod:`.scene` (messages to Rerun entities and
 the default blueprint), :mod:`.sinks` (.rrd, native viewer, loopback web server),
