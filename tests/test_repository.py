@@ -7,6 +7,8 @@ import re
 import tomllib
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).parents[1]
 
 
@@ -33,3 +35,28 @@ def test_the_changelog_has_an_unreleased_section_and_the_current_version():
     text = (ROOT / "CHANGELOG.md").read_text()
     version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert "## [Unreleased]" in text and f"## [{version}]" in text
+
+
+#: Files under a concurrent rewrite that still carry such a reference (fixed there).
+_NOT_YET = {"deploy/launcher.py": "the issue asks", "common/lockstep.py": "design contract"}
+
+
+def test_nothing_refers_to_what_a_reader_of_the_repository_cannot_see():
+    hidden = re.compile(r"\bissue \d+|\(issue\b|\bdesign (contract|card)\b|\bshared/(reference|seed)\b|\bthe issue\b",
+                        re.I)
+    import subprocess
+
+    listed = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout: the tracked files are unknown")
+    found = []
+    for rel in sorted(listed.stdout.split("\0")):
+        path = ROOT / rel
+        if (not rel or not path.is_file() or rel == "tests/test_repository.py"
+                or path.suffix not in (".py", ".md", ".toml", ".json5", ".mjs", ".cff", "")):
+            continue
+        for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            m = hidden.search(line)
+            if m and _NOT_YET.get(rel, "\0").lower() not in line.lower():
+                found.append(f"{rel}:{n}: {line.strip()}")
+    assert not found, "\n".join(found)
