@@ -56,10 +56,11 @@ class Target:
 
     def bus_config(self) -> BusConfig:
         """The session's configuration (the file's own mode when there is a file)."""
-        endpoints = self.endpoints()
-        if self.config_file and not self.connect and endpoints != [DEFAULT_ROUTER_ENDPOINT]:
+        if self.connect:
+            return BusConfig.joining(self.connect, self.config_file)
+        if self.config_file and file_endpoints(self.config_file):
             return BusConfig.joining(None, self.config_file)  # the file's endpoints, as written
-        return BusConfig.joining(endpoints[0], self.config_file)
+        return BusConfig.joining(DEFAULT_ROUTER_ENDPOINT, self.config_file)
 
     def __str__(self) -> str:
         try:

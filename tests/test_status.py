@@ -35,6 +35,8 @@ def test_a_target_takes_the_endpoints_of_its_config_file(tmp_path):
     assert Target().endpoints() == ["tcp/127.0.0.1:7447"]
     config = Target(None, str(path)).bus_config()
     assert config.connect == [] and config.config_file == str(path) and config.mode is None  # the file's, as written
+    assert json.loads(config.build().get_json("connect/endpoints")) == ["tcp/127.0.0.1:7999"]
+    assert json.loads(config.build().get_json("mode")) == "client"
 
 
 @pytest.mark.integration
