@@ -11,9 +11,11 @@ another simulator, on the bus (in any language: nothing here is Python-specific)
 2. answers each ``shipsim/<run>/vessel/<vid>/state`` (``shipsim.VesselState/1``) with a
    ``shipsim/<run>/vessel/<vid>/scan`` (``shipsim.LidarScan/1``) cast against that world:
    ray k at bearing fov/2 - k R from the bow, positive to starboard; +inf for no return
-   within range_max, -inf nearer than range_min; stamped with the state's stamp.
+   within range_max, -inf nearer than range_min; ranges as float32 (as a ROS LaserScan has
+   them), stamped with the state's stamp.
 
 Other vessels are not seen (enough for a world with one vessel, such as scenario1).
+``--buoy X,Y,R`` adds a round obstacle that only this sensor sees.
 
     python examples/scan_publisher.py --run demo --vessel own --connect tcp/127.0.0.1:7450 &
     shipsim run scenario1 --mode realtime --without lidar --router-port 7450 --run-id demo
@@ -85,7 +87,17 @@ class Sensor:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = arguments(__doc__.splitlines()[0]).parse_args(argv)
+    p = arguments(__doc__.splitlines()[0])
+    p.add_argument("--buoy", action="append", default=[], metavar="X,Y,R",
+                   help="one more round obstacle only this sensor sees (north, east, radius, m), repeatable: "
+                        "to try the autonomy on what the world does not have")
+    args = p.parse_args(argv)
+    try:
+        buoys = [tuple(float(v) for v in b.split(",")) for b in args.buoy]
+        if any(len(b) != 3 or not b[2] > 0 for b in buoys):
+            raise ValueError
+    except ValueError:
+        p.error("--buoy takes X,Y,R in metres, R > 0")
     stop = stop_on_signals()
     session = open_session(args.connect, stop)
     if session is None:
@@ -99,7 +111,9 @@ def main(argv: list[str] | None = None) -> int:
         mine = [v["lidar"] for v in fleet["vessels"] if v["vessel_id"] == args.vessel]
         sensor = Sensor(mine[0] if mine else None)
         edges, circles = world_of(geometry)
-        print(f"scan_publisher: {len(geometry['obstacles'])} obstacles, {len(sensor.bearings)} rays, "
+        circles = np.vstack([circles, np.array(buoys, dtype=float).reshape(-1, 3)])
+        print(f"scan_publisher: {len(geometry['obstacles'])} obstacles (+{len(buoys)} buoys), "
+              f"{len(sensor.bearings)} rays, "
               f"range {sensor.range_min:g}..{sensor.range_max:g} m", file=sys.stderr, flush=True)
         states = Latest(session, f"{base}/vessel/{args.vessel}/state")
         pub = session.declare_publisher(f"{base}/vessel/{args.vessel}/scan", encoding=encoding("shipsim.LidarScan/1"))
@@ -108,12 +122,12 @@ def main(argv: list[str] | None = None) -> int:
             state = states.wait(0.5)  # scan in this thread, not in Zenoh's
             if state is None:
                 continue
-            ranges = sensor.scan(edges, circles, state["x"], state["y"], state["psi"]).astype("<f8")
+            ranges = sensor.scan(edges, circles, state["x"], state["y"], state["psi"]).astype("<f4")
             pub.put(encode({
                 "schema": "shipsim.LidarScan/1", "stamp": state["stamp"], "seq": seq, "vessel_id": args.vessel,
                 "angle_first": sensor.fov / 2, "angle_increment": -sensor.resolution,
                 "range_min": sensor.range_min, "range_max": sensor.range_max,
-                "ranges": {"dtype": "<f8", "shape": [len(ranges)], "data": ranges.tobytes()},
+                "ranges": {"dtype": "<f4", "shape": [len(ranges)], "data": ranges.tobytes()},
             }))
             seq += 1
             stop.wait(1.0 / sensor.rate)  # at most the sensor's rate
