@@ -176,8 +176,6 @@ def service_of_done_key(key: str) -> str | None:
     return None
 
 
-VESSEL_TOPICS = ("state", "cmd", "scan", "guidance", "clearance", "contact")
-
 
 # --------------------------------------------------------------------------- the table of keys
 
@@ -251,6 +249,9 @@ KEYS: tuple[KeySpec, ...] = (
             "declared once the service is ready"),
 )
 """Every key of shipsim, in the order the README shows them."""
+
+VESSEL_TOPICS: tuple[str, ...] = tuple(s.pattern.split("/")[2] for s in KEYS if s.pattern.startswith("vessel/"))
+"""The topics under ``vessel/<vid>/``: state, cmd, scan, guidance, clearance, contact."""
 
 
 def table(run: str | None = None, vid: str | None = None, svc: str | None = None) -> list[tuple[str, str]]:
