@@ -254,6 +254,20 @@ VESSEL_TOPICS: tuple[str, ...] = tuple(s.pattern.split("/")[2] for s in KEYS if 
 """The topics under ``vessel/<vid>/``: state, cmd, scan, guidance, clearance, contact."""
 
 
+def spec_of(key: str) -> KeySpec | None:
+    """The entry of :data:`KEYS` that a concrete key (``shipsim/r1/vessel/v1/state``) is an
+    instance of, or None: which message travels on it, who puts it."""
+    parts = key.split("/")
+    if len(parts) < 3 or parts[0] != ROOT or not _ID_RE.fullmatch(parts[1]):
+        return None
+    for spec in KEYS:
+        pattern = spec.pattern.split("/")
+        if len(pattern) == len(parts) - 2 and all(
+                p == c or (p in ("{vid}", "{svc}") and _ID_RE.fullmatch(c)) for p, c in zip(pattern, parts[2:])):
+            return spec
+    return None
+
+
 def table(run: str | None = None, vid: str | None = None, svc: str | None = None) -> list[tuple[str, str]]:
     """``(key, description)`` for every key of :data:`KEYS`, filled in with the ids given
     (``<run>``, ``<vid>``, ``<svc>`` where not); the rows of ``shipsim keys``.

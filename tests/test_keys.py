@@ -91,3 +91,12 @@ def test_shipsim_keys_prints_the_registry_filled_in():
     assert ("shipsim/r7/svc/lidar/alive", keys.KEYS[-1].description) in rows
     with pytest.raises(keys.InvalidIdError):
         keys.table("", None, None)  # an empty id is invalid, never "not given"
+
+
+def test_a_concrete_key_is_found_in_the_registry():
+    for spec in keys.KEYS:
+        assert keys.spec_of(spec.key("r1", vid="v1", svc="s1")) is spec
+    assert keys.spec_of("shipsim/r1/vessel/v1/state").message == "VesselState"
+    for other in ("shipsim/r1/vessel/v1/nope", "shipsim/r*/world/geometry", "other/r1/clock/tick",
+                  "shipsim/r1/vessel/v*/state", "shipsim/r1/clock/tick/extra", "shipsim"):
+        assert keys.spec_of(other) is None, other
