@@ -30,6 +30,7 @@ import zenoh
 from . import codec, keys
 from .messages import Health, Message
 from .ratelimit import RateLimitedLog
+from .stamps import TIME_SERIES
 from .zenoh_config import BusConfig
 
 M = TypeVar("M", bound=Message)
@@ -252,12 +253,16 @@ class Bus:
         return pub
 
     def _decoder(self, message_type: type[M] | None, check: Callable[[str, M], str | None] | None,
-                 deliver: Callable[[str, M], None]) -> Callable[[zenoh.Sample], None]:
+                 deliver: Callable[[str, M], None], guard=None) -> Callable[[zenoh.Sample], None]:
+        lock = threading.Lock()  # a guard is shared by callbacks on several Zenoh threads
         def on_sample(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
             try:
                 msg = codec.decode(sample.payload.to_bytes(), message_type)
                 reason = key_mismatch(key, msg) or (check(key, msg) if check else None)
+                if reason is None and guard is not None and isinstance(msg, TIME_SERIES):
+                    with lock:
+                        reason = guard.check(key, msg.stamp, time.monotonic())
                 if reason:
                     raise codec.DecodeError(reason, msg.SCHEMA)
             except codec.DecodeError as err:
@@ -273,16 +278,17 @@ class Bus:
         return on_sample
 
     def subscribe(self, key: str, message_type: type[M] | None, handler: Callable[[str, M], None], *,
-                  check: Callable[[str, M], str | None] | None = None):
+                  check: Callable[[str, M], str | None] | None = None, guard=None):
         """Call ``handler(key, message)`` for every valid message on ``key``.
 
         The handler runs on a Zenoh thread: it must be quick and must not call the Zenoh
         API (hand work to a queue, or use :meth:`subscribe_queue`). ``check`` may return a
         reason to reject an otherwise valid message (e.g. the wrong vessel id).
         ``message_type`` None accepts any registered message; ``check(key, message)`` runs
-        after validation.
+        after validation. ``guard``: a :class:`~.stamps.StampGuard` (realtime) that rejects
+        a message whose stamp is implausible (shared by the subscriptions given it).
         """
-        sub = self.session.declare_subscriber(key, self._decoder(message_type, check, handler))
+        sub = self.session.declare_subscriber(key, self._decoder(message_type, check, handler, guard))
         self._declared.append(sub)
         return sub
 

@@ -97,6 +97,24 @@ class LockstepDriver:
         """Time of step k, s: the clock's own formula (k * dt), so stamps agree exactly."""
         return k * self.dt
 
+    def admit(self, key: str, msg: Message) -> bool:
+        """Whether an input may count for a step: its stamp must be a step time (k * dt) no
+        later than one step past the window granted (the dynamics publishes state_{k+1} as
+        it finishes step k) nor the final step. One that is not is rejected and counted; one
+        for a step done already (a repeat) is dropped."""
+        if self.dt is None:
+            return True  # before the first tick: nothing to judge it by
+        k = round(msg.stamp / self.dt)
+        if self.t(k) != msg.stamp:
+            reason = f"stamp {msg.stamp!r} is no step time (k * {self.dt!r} s)"
+        elif k > (self.granted + 1 if self.final is None else min(self.granted + 1, self.final)):
+            reason = f"stamp {msg.stamp!r} is of step {k}, beyond the steps granted (through {self.granted})"
+        else:
+            return k >= self.next_step
+        self.io.counters.error(f"{key}: {reason}")
+        self.io.reject_log(f"rejected input on {key}: {reason}")
+        return False
+
     def _on_tick(self, key: str, tick: Tick) -> None:
         self.dt = tick.dt
         if tick.final:

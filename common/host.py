@@ -42,6 +42,7 @@ from .bus import Counters, _init_zenoh_log, _open_buses, key_mismatch
 from .component import Component, Port
 from .messages import REGISTRY, Health, Message
 from .ratelimit import RateLimitedLog
+from .stamps import TIME_SERIES, StampGuard
 from .zenoh_config import BusConfig
 
 
@@ -182,6 +183,8 @@ class ComponentIO:
         self.reject_log = RateLimitedLog(self.log, log_interval)
         self.sim_time = 0.0
         self.ports: list[Port] = []
+        #: Realtime: the stamps of what it receives must be plausible (see :mod:`.stamps`).
+        self.guard = StampGuard() if host.realtime else None
         self._state = "starting"
         self._details: Callable[[], dict] = dict
         self._started = time.monotonic()
@@ -278,6 +281,8 @@ class ComponentIO:
         try:
             msg = decoded if decoded is not None else codec.decode(payload, sub.message_type)
             reason = key_mismatch(key, msg) or (sub.check(key, msg) if sub.check else None)
+            if reason is None and self.guard is not None and isinstance(msg, TIME_SERIES):
+                reason = self.guard.check(key, msg.stamp, time.monotonic())
             if reason:
                 raise codec.DecodeError(reason, msg.SCHEMA)
         except codec.DecodeError as err:
@@ -415,16 +420,20 @@ class Host:
         Join the Zenoh network with this configuration; None: the process is on its own.
     strict : bool
         A component that raises ends the run (lockstep); else it is counted (realtime).
+    realtime : bool
+        Reject received messages whose stamps are implausible for a run paced by the wall
+        clock (:mod:`.stamps`): going backward for their key, or far ahead of the run.
     log_interval : float
         Minimum time between two logged rejections per component, s.
     """
 
     def __init__(self, run: str, zenoh: BusConfig | None = None, *, strict: bool = True,
-                 log_interval: float = 5.0, stop: threading.Event | None = None) -> None:
+                 log_interval: float = 5.0, stop: threading.Event | None = None, realtime: bool = False) -> None:
         self.run = keys.check_id(run, "run id")
         #: Set (by a signal, say) to stop :meth:`serve` and any wait at start.
         self.stop = stop or threading.Event()
         self.strict = strict
+        self.realtime = realtime
         self.log_interval = log_interval
         self.components: dict[str, ComponentIO] = {}
         self.failure: ComponentFailure | None = None

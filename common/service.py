@@ -71,6 +71,8 @@ class Hosted:
     name: str | None = None
     strict: bool = True
     linger: float = 0.0
+    realtime: bool = False
+    """Paced by the wall clock: implausible stamps are rejected (:mod:`.stamps`)."""
 
 
 def service_main(hosted, argv: list[str] | None = None) -> int:
@@ -82,11 +84,12 @@ def service_main(hosted, argv: list[str] | None = None) -> int:
         for line in exc.lines:
             print(line, file=sys.stderr)
         return EXIT_USAGE
-    return serve_component(h.component, h.run, h.args, name=h.name, strict=h.strict, linger=h.linger)
+    return serve_component(h.component, h.run, h.args, name=h.name, strict=h.strict, linger=h.linger,
+                           realtime=h.realtime)
 
 
 def serve_component(component, run: str, args, *, name: str | None = None, strict: bool = True,
-                    linger: float = 0.0) -> int:
+                    linger: float = 0.0, realtime: bool = False) -> int:
     """Host one component in this process on the Zenoh network until SIGINT/SIGTERM (or
     until it finishes, like the lockstep clock): the body of every service's ``main``.
 
@@ -104,7 +107,7 @@ def serve_component(component, run: str, args, *, name: str | None = None, stric
     log = setup_logging(service, getattr(args, "log_level", "INFO"))
     stop = stop_event()
     try:
-        host = Host(run, bus_config_from_args(args), strict=strict, stop=stop)
+        host = Host(run, bus_config_from_args(args), strict=strict, stop=stop, realtime=realtime)
     except Exception as exc:  # a bad id or config; zenoh refused it (bad endpoint, unreadable TLS file...)
         component.close()
         what = "" if isinstance(exc, (InvalidIdError, ConfigError)) else "cannot open the Zenoh session: "

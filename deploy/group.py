@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     log = setup_logging("+".join(h.name or h.component.name for h in built), args.log_level)
     stop = stop_event()
     try:
-        host = Host(args.run, bus_config_from_args(args), strict=any(h.strict for h in built), stop=stop)
+        host = Host(args.run, bus_config_from_args(args), strict=any(h.strict for h in built), stop=stop,
+                    realtime=any(h.realtime for h in built))
     except Exception as exc:
         for h in built:
             h.component.close()

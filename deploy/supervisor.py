@@ -28,6 +28,7 @@ from shipsim.common.bus import Bus
 from shipsim.common.lockstep import DEFAULT_WINDOW
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict, VesselState
 from shipsim.common.ports import web_viewer_url
+from shipsim.common.stamps import StampGuard
 from shipsim.common.zenoh_config import BusConfig
 
 from .registry import COMPOSABLE, SIM_GROUP
@@ -80,18 +81,19 @@ class Observer:
     """Collects what the supervisor needs from the bus (in Zenoh callbacks: store only):
     the run's statistics, and the latest guidance and clearance for the progress line."""
 
-    def __init__(self, bus: Bus, vids: list[str], auto: list[str]) -> None:
+    def __init__(self, bus: Bus, vids: list[str], auto: list[str], realtime: bool = False) -> None:
         self.lock = threading.Lock()
+        guard = StampGuard() if realtime else None  # one lying stamp never ends a run
         self.stats = RunStats(vids, auto)
         self.first_state: float | None = None  # monotonic time of the first state seen
         self.guidance: dict[str, Guidance] = {}
         self.clearance: dict[str, Clearance] = {}
         run = bus.run
-        bus.subscribe(keys.verdict(run), Verdict, self._store)
+        bus.subscribe(keys.verdict(run), Verdict, self._store, guard=guard)
         for vid in vids:
             for key, typ in ((keys.guidance(run, vid), Guidance), (keys.state(run, vid), VesselState),
                              (keys.clearance(run, vid), Clearance), (keys.contact(run, vid), Contact)):
-                bus.subscribe(key, typ, self._store)
+                bus.subscribe(key, typ, self._store, guard=guard)
 
     def _store(self, key, msg) -> None:
         with self.lock:
@@ -278,7 +280,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     f"{proc_of['world']}.log)")
                 return EXIT_USAGE if code == 2 else EXIT_INFRA
             auto = [v.vessel_id for v in fleet.vessels if v.autonomous]
-            obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto)
+            obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto, realtime=not lockstep)
             if not lockstep:  # after the observer: it sees the first state
                 start_dynamics_and_lidar()
             start("autonomy")

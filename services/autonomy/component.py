@@ -82,11 +82,15 @@ class Autonomy(Component):
                                              for vid, m in self.missions.items()))
 
     def _on_state(self, key: str, msg: VesselState) -> None:
+        if self.driver is not None and not self.driver.admit(key, msg):
+            return
         self.states.put(msg.vessel_id, msg.stamp, msg)
         if self.driver is not None:
             self.driver.poll()
 
     def _on_scan(self, key: str, msg: LidarScan) -> None:
+        if self.driver is not None and not self.driver.admit(key, msg):
+            return
         self.scans.put(msg.vessel_id, msg.stamp, msg)
         self.scan_seen[msg.vessel_id] = self.io.now()
         if self.driver is not None:

@@ -61,7 +61,8 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         raise UsageError([f"autonomy: {exc}"]) from None
     node = Autonomy(args.vessel, args.clock_mode, lidar_rate=args.lidar_rate, rate=args.rate, overrides=overrides,
                     params_file=args.params, planner=args.planner, mission_timeout=args.mission_timeout)
-    return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep")
+    return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep",
+                  realtime=args.clock_mode == "realtime")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -219,10 +219,14 @@ class Dynamics(Component):
         if self.driver.dt is not None and cmd.stamp < self.driver.t(self.driver.next_step) - 1e-9:
             self.stale += 1  # a command for a step integrated already: never applied
             return
+        if not self.driver.admit(key, cmd):
+            return
         self._cmds.put(cmd.vessel_id, cmd.stamp, cmd)
         self.driver.poll()
 
     def _on_verdict(self, key: str, v: Verdict) -> None:
+        if not self.driver.admit(key, v):
+            return
         self._verdicts[v.stamp] = v
         self.driver.poll()
 

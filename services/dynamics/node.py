@@ -122,7 +122,8 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         raise UsageError([f"dynamics: {exc}"]) from None
     node = Dynamics(vessels or None, args.clock_mode, no_await=args.no_await, cmd_timeout=args.cmd_timeout,
                     rate=args.rate, integrator=args.integrator, dt=args.dt, world_timeout=args.world_timeout)
-    return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep")
+    return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep",
+                  realtime=args.clock_mode == "realtime")
 
 
 def main(argv: list[str] | None = None) -> int:

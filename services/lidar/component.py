@@ -66,6 +66,8 @@ class LidarService(Component):
                     self.grid.nx, self.grid.ny, self.grid.cell)
 
     def _on_state(self, key: str, msg: VesselState) -> None:
+        if self.driver is not None and not self.driver.admit(key, msg):
+            return
         self.inbox.put(msg.vessel_id, msg.stamp, msg)
         if self.driver is not None:
             self.driver.poll()

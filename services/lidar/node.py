@@ -34,7 +34,8 @@ def hosted(argv: list[str] | None = None) -> Hosted:
     """The LiDAR component from its command line."""
     args = build_parser().parse_args(argv)
     return Hosted(LidarService(args.clock_mode, args.world_timeout), args.run, args, name=args.name,
-                  strict=args.clock_mode == "lockstep")
+                  strict=args.clock_mode == "lockstep",
+                  realtime=args.clock_mode == "realtime")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -77,6 +77,8 @@ class World(Component):
                     ", ".join(self.vids))
 
     def _on_state(self, key: str, msg: VesselState) -> None:
+        if self.driver is not None and not self.driver.admit(key, msg):
+            return
         self.last_state[msg.vessel_id] = msg
         if self.driver is not None:
             self.inbox.put(msg.vessel_id, msg.stamp, msg)

@@ -52,7 +52,8 @@ def hosted(argv: list[str] | None = None) -> Hosted:
     except sc.ScenarioError as exc:
         raise UsageError(exc.problems) from None
     return Hosted(World(scenario, args.clock_mode, args.max_time), args.run, args, name=args.name,
-                  strict=args.clock_mode == "lockstep")
+                  strict=args.clock_mode == "lockstep",
+                  realtime=args.clock_mode == "realtime")
 
 
 def main(argv: list[str] | None = None) -> int:
