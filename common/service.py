@@ -17,11 +17,13 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
-#: Exit status of a service or run: infrastructure failure (design: lockstep timeout,
-#: a service died for good).
-EXIT_INFRA = 3
+from .exit_status import ExitStatus
+
+#: Exit status of a service or run: infrastructure failure (a lockstep timeout, a service
+#: died for good).
+EXIT_INFRA = ExitStatus.INFRA
 #: Exit status for bad usage or a bad input file.
-EXIT_USAGE = 2
+EXIT_USAGE = ExitStatus.USAGE
 
 
 def setup_logging(service: str, level: str = "INFO") -> logging.Logger:

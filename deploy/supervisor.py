@@ -25,6 +25,7 @@ from pathlib import Path
 
 from shipsim.common import keys
 from shipsim.common.bus import Bus
+from shipsim.common.exit_status import ExitStatus
 from shipsim.common.lockstep import DEFAULT_WINDOW
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict, VesselState
 from shipsim.common.ports import web_viewer_url
@@ -35,7 +36,8 @@ from .registry import COMPOSABLE, SIM_GROUP
 from .runstats import RunStats
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port, python_module, start_router
 
-EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = 0, 1, 2, 3
+EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = (ExitStatus.OK, ExitStatus.GOAL_NOT_MET, ExitStatus.USAGE,
+                                              ExitStatus.INFRA)
 
 
 @dataclass

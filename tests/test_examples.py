@@ -63,7 +63,7 @@ def test_the_outside_lidar_sees_what_the_builtin_lidar_sees(scenario_name):
     shipsim's own LiDAR (to 1e-9 m; the same rays with and without a return)."""
     import scan_publisher
 
-    from shipsim.services.lidar.node import primitives
+    from shipsim.common.geometry import primitives
     from shipsim.services.lidar.raycast import Grid
     from shipsim.services.lidar.sensor import Lidar
     from shipsim.services.world import scenario

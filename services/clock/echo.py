@@ -11,6 +11,7 @@ processes on one host).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -30,6 +31,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     args = p.parse_args(argv)
+    if not args.name:
+        print("echo: --name must not be empty", file=sys.stderr)
+        return 2
     setup_logging(args.name, args.log_level)
     stop = stop_event()
     journal = args.journal.open("a", buffering=1) if args.journal else None
