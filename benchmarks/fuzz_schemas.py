@@ -9,9 +9,9 @@ sends ``--per-key`` payloads (default 2000) per key drawn with ``--seed``, from 
 ``shipsim schema --out`` writes (``tests/helpers/schema_payloads.py``), to ``shipsim run
 scenario1 --vessel otter --mode realtime``. Keys go in two phases: first those whose valid
 messages the supervisor does not end a run on (cmd, scan, clearance, mission, geometry,
-fleet), then state, guidance and contact, of which one valid message can end the run (a
-stamp past the time limit, a contact that begins, a guidance "complete"; issue 25's stamp
-plausibility is another part); ``--stack up`` sends them to ``shipsim up`` instead (the same
+fleet), then state, guidance and contact, which could end the run if their stamps were
+believed (every guarded subscriber rejects a stamp far from the run's clock; only such are
+sent); ``--stack up`` sends them to ``shipsim up`` instead (the same
 services, realtime, no supervisor and no scenario end). The result says, per service: the rejections expected (the
 same decoder, key check and service checks, in-process), those it counted, whether its
 pid changed; and how the run ended. A measurement, not a test: nothing here passes or fails.
@@ -32,8 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the generator lives with the tests (it needs the test extra)
 
-from helpers.schema_payloads import (RUN_SERVICES, draw_payloads, expected_rejection, load_schemas,  # noqa: E402
-                                     realtime_subscriptions)
+from helpers.schema_payloads import (RUN_SERVICES, draw_payloads, expected_in_realtime, load_schemas,  # noqa: E402
+                                     realtime_subscriptions, sendable)
 
 RUN, VID = "fuzzbench", "own"
 #: ``--stack up``: the services of ``shipsim run`` (realtime), but no supervisor.
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from shipsim.common import codec, keys
     from shipsim.common.bus import Bus
-    from shipsim.common.messages import Health
+    from shipsim.common.messages import Health, Verdict
     from shipsim.common.zenoh_config import BusConfig
     from shipsim.deploy.launcher import free_port
 
@@ -114,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
                     "sent": {}, "expected_rejections": dict.fromkeys(services, 0), "phases": []}
     t0 = time.monotonic()
     with Bus("stray", RUN, BusConfig(connect=[router])) as bus:
+        verdicts: list = []  # the world's: the run's clock
+        bus.subscribe(keys.verdict(RUN), Verdict, lambda k, m: verdicts.append(m))
+
         def health() -> dict:
             return {h.service: h for h in bus.query(keys.health_any(RUN), Health, timeout=1.0)}
         if not _wait(lambda: set(services) <= set(health()), 120.0):
@@ -124,15 +127,17 @@ def main(argv: list[str] | None = None) -> int:
         expected = result["expected_rejections"]
         for n, phase in enumerate(phases, 1):
             for topic, key, message_type, subscribers in phase:
-                payloads = draw_payloads(schemas[message_type.SCHEMA], args.per_key, vessel_id=VID,
-                                         service="world", seed=args.seed)
+                clock = verdicts[-1].stamp if verdicts else 0.0
+                payloads = [p for p in draw_payloads(schemas[message_type.SCHEMA], args.per_key, vessel_id=VID,
+                                                     service="world", seed=args.seed)
+                            if sendable(p, message_type, clock)]
                 pub = bus.session.declare_publisher(key, encoding=zenoh.Encoding(codec.encoding_of(message_type)),
                                                     congestion_control=zenoh.CongestionControl.BLOCK)
                 for payload in payloads:
                     pub.put(payload)
                     for svc, check in subscribers.items():
                         if svc in expected:
-                            expected[svc] += expected_rejection(payload, key, message_type, check)
+                            expected[svc] += expected_in_realtime(payload, key, message_type, check, svc)
                 pub.undeclare()
                 result["sent"][topic] = len(payloads)
 

@@ -262,7 +262,7 @@ class Bus:
                 reason = key_mismatch(key, msg) or (check(key, msg) if check else None)
                 if reason is None and guard is not None and isinstance(msg, TIME_SERIES):
                     with lock:
-                        reason = guard.check(key, msg.stamp, time.monotonic())
+                        reason = guard.check(key, msg.stamp, time.time())
                 if reason:
                     raise codec.DecodeError(reason, msg.SCHEMA)
             except codec.DecodeError as err:

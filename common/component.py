@@ -98,16 +98,21 @@ class LockstepDriver:
         return k * self.dt
 
     def admit(self, key: str, msg: Message) -> bool:
-        """Whether an input may count for a step: its stamp must be a step time (k * dt) no
-        later than one step past the window granted (the dynamics publishes state_{k+1} as
-        it finishes step k) nor the final step. One that is not is rejected and counted; one
-        for a step done already (a repeat) is dropped."""
+        """Whether an input may count for a step: its stamp must be a step time (k * dt), not
+        past the final step, and for a gated component (the dynamics) no later than one step
+        past the window granted to it (its inputs answer states it published, the last of
+        them state_{k+1} as it finished step k). The others follow the dynamics, whose ticks
+        may reach it before theirs reach them: their inputs are bounded by the final step
+        only. One that is not is rejected and counted; one for a step done already (a repeat)
+        is dropped."""
         if self.dt is None:
             return True  # before the first tick: nothing to judge it by
         k = round(msg.stamp / self.dt)
         if self.t(k) != msg.stamp:
             reason = f"stamp {msg.stamp!r} is no step time (k * {self.dt!r} s)"
-        elif k > (self.granted + 1 if self.final is None else min(self.granted + 1, self.final)):
+        elif self.final is not None and k > self.final:
+            reason = f"stamp {msg.stamp!r} is of step {k}, past the run's final step {self.final}"
+        elif self.gated and k > self.granted + 1:
             reason = f"stamp {msg.stamp!r} is of step {k}, beyond the steps granted (through {self.granted})"
         else:
             return k >= self.next_step

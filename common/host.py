@@ -42,7 +42,7 @@ from .bus import Counters, _init_zenoh_log, _open_buses, key_mismatch
 from .component import Component, Port
 from .messages import REGISTRY, Health, Message
 from .ratelimit import RateLimitedLog
-from .stamps import TIME_SERIES, StampGuard
+from .stamps import TIME_SERIES, StampGuard, run_origin
 from .zenoh_config import BusConfig
 
 
@@ -184,7 +184,7 @@ class ComponentIO:
         self.sim_time = 0.0
         self.ports: list[Port] = []
         #: Realtime: the stamps of what it receives must be plausible (see :mod:`.stamps`).
-        self.guard = StampGuard() if host.realtime else None
+        self.guard = StampGuard(origin=run_origin()) if host.realtime else None
         self._state = "starting"
         self._details: Callable[[], dict] = dict
         self._started = time.monotonic()
@@ -282,7 +282,7 @@ class ComponentIO:
             msg = decoded if decoded is not None else codec.decode(payload, sub.message_type)
             reason = key_mismatch(key, msg) or (sub.check(key, msg) if sub.check else None)
             if reason is None and self.guard is not None and isinstance(msg, TIME_SERIES):
-                reason = self.guard.check(key, msg.stamp, time.monotonic())
+                reason = self.guard.check(key, msg.stamp, time.time())
             if reason:
                 raise codec.DecodeError(reason, msg.SCHEMA)
         except codec.DecodeError as err:

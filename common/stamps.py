@@ -4,22 +4,26 @@ May touch: the message types (pure; the wall clock is handed in).
 
 In realtime every stamp derives from the dynamics' simulation time, which runs with the
 wall clock. A subscriber keeps, per key (one publisher per key), the last stamp it
-accepted, and an estimate of the run's clock: the newest accepted stamp plus the wall time
-since it came. A message is rejected when its stamp
+accepted, and the run's clock: the wall time since the run began where the launcher says
+when that was (``SHIPSIM_RUN_ORIGIN``, the epoch seconds every process of a realtime run is
+given; every stamp is at most that), else the newest accepted stamp plus the wall time since
+it came. A message is rejected when its stamp
 
 - goes backward for its key by more than :data:`BACKWARD_S`, or
 - lies ahead of the run's clock by more than :data:`AHEAD_S`.
 
 One hostile message can then neither end a run (a state stamped 1e6 s is not the time
-limit) nor hold its key: the first message of a key sets where it starts, so a key whose
-every message is rejected as going backward for :data:`RECOVER_S` of wall time starts again
-from the next one (a lie that came first, or a publisher that restarted from an earlier
-time without resuming), and says so.
+limit) nor hold its key: with the run's origin known a stamp ahead of the run cannot even be
+the first of its key; without it the first message of a key sets where it starts, and a key
+whose every message is rejected as going backward for :data:`RECOVER_S` of wall time starts
+again from the next one (a lie that came first, or a publisher that restarted from an
+earlier time without resuming), and says so.
 """
 
 from __future__ import annotations
 
 import math
+import os
 
 from .messages import ActuatorCommand, Clearance, Contact, Guidance, LidarScan, Verdict, VesselState
 
@@ -35,11 +39,28 @@ BACKWARD_S = 1e-6
 RECOVER_S = 5.0
 
 
+#: The environment variable a launcher gives every process of a realtime run: the epoch
+#: seconds at which the run began.
+ORIGIN_ENV = "SHIPSIM_RUN_ORIGIN"
+
+
+def run_origin() -> float | None:
+    """The run's origin from :data:`ORIGIN_ENV`, or None (not started by a launcher)."""
+    try:
+        value = float(os.environ.get(ORIGIN_ENV, ""))
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
 class StampGuard:
     """Per-key stamp plausibility of one subscriber (see the module docstring)."""
 
-    def __init__(self, ahead: float = AHEAD_S, backward: float = BACKWARD_S, recover: float = RECOVER_S) -> None:
+    def __init__(self, ahead: float = AHEAD_S, backward: float = BACKWARD_S, recover: float = RECOVER_S,
+                 origin: float | None = None) -> None:
         self.ahead, self.backward, self.recover = ahead, backward, recover
+        #: Wall time (epoch s) at which the run began, when known: its clock is then wall - origin.
+        self.origin = origin
         self._last: dict[str, float] = {}
         self._refused_since: dict[str, float] = {}
         self._clock: tuple[float, float] | None = None  # (newest accepted stamp, wall time it came)
@@ -48,14 +69,16 @@ class StampGuard:
 
     def now(self, wall: float) -> float | None:
         """The run's clock as this subscriber sees it, s (None before any stamp)."""
+        if self.origin is not None:
+            return wall - self.origin
         if self._clock is None:
             return None
         stamp, at = self._clock
         return stamp + max(0.0, wall - at)
 
     def check(self, key: str, stamp: float, wall: float) -> str | None:
-        """None if ``stamp`` (s) on ``key`` is plausible at wall time ``wall`` (s; accepted and
-        remembered), else the reason it is rejected."""
+        """None if ``stamp`` (s) on ``key`` is plausible at wall time ``wall`` (epoch s;
+        accepted and remembered), else the reason it is rejected."""
         if not math.isfinite(stamp):
             return f"stamp {stamp!r} is not finite"
         clock = self.now(wall)

@@ -137,8 +137,9 @@ class Launcher:
         Time between SIGTERM and SIGKILL when stopping, s.
     """
 
-    def __init__(self, run_dir: Path, grace: float = 5.0) -> None:
+    def __init__(self, run_dir: Path, grace: float = 5.0, env: dict[str, str] | None = None) -> None:
         self.run_dir = Path(run_dir)
+        self.env = dict(env or {})  # given to every process it starts
         self.log_dir = self.run_dir / "logs"
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.grace = grace
@@ -164,7 +165,7 @@ class Launcher:
     def _spawn(self, spec: ProcessSpec) -> subprocess.Popen:
         log = open(self.log_dir / f"{spec.name}.log", "ab")
         self._logs.append(log)
-        env = {**os.environ, **spec.env, "PYTHONUNBUFFERED": "1",
+        env = {**os.environ, **self.env, **spec.env, "PYTHONUNBUFFERED": "1",
                PARENT_ENV: str(os.getpid())}  # a service outlives no launcher, even one killed -9
         proc = subprocess.Popen(spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 env=env, start_new_session=True)

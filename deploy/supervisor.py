@@ -29,7 +29,7 @@ from shipsim.common.exit_status import ExitStatus
 from shipsim.common.lockstep import DEFAULT_WINDOW
 from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict, VesselState
 from shipsim.common.ports import web_viewer_url
-from shipsim.common.stamps import StampGuard
+from shipsim.common.stamps import ORIGIN_ENV, StampGuard
 from shipsim.common.zenoh_config import BusConfig
 
 from .registry import COMPOSABLE, SIM_GROUP
@@ -83,9 +83,9 @@ class Observer:
     """Collects what the supervisor needs from the bus (in Zenoh callbacks: store only):
     the run's statistics, and the latest guidance and clearance for the progress line."""
 
-    def __init__(self, bus: Bus, vids: list[str], auto: list[str], realtime: bool = False) -> None:
+    def __init__(self, bus: Bus, vids: list[str], auto: list[str], origin: float | None = None) -> None:
         self.lock = threading.Lock()
-        guard = StampGuard() if realtime else None  # one lying stamp never ends a run
+        guard = StampGuard(origin=origin) if origin is not None else None  # realtime: one lie never ends a run
         self.stats = RunStats(vids, auto)
         self.first_state: float | None = None  # monotonic time of the first state seen
         self.guidance: dict[str, Guidance] = {}
@@ -233,7 +233,8 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
 
     def proc_for(name: str):
         return lx.procs[proc_of.get(name, name)]
-    with Launcher(run_dir, grace=3.0) as lx:
+    origin = time.time()  # realtime: every stamp is at most the wall time since then
+    with Launcher(run_dir, grace=3.0, env={ORIGIN_ENV: repr(origin)} if opts.mode == "realtime" else None) as lx:
         router = start_router(lx, opts.run_id, opts.router_port)
         if router is None:
             say("shipsim run: the router did not start (see logs/router.log)")
@@ -282,7 +283,7 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                     f"{proc_of['world']}.log)")
                 return EXIT_USAGE if code == 2 else EXIT_INFRA
             auto = [v.vessel_id for v in fleet.vessels if v.autonomous]
-            obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto, realtime=not lockstep)
+            obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto, origin=None if lockstep else origin)
             if not lockstep:  # after the observer: it sees the first state
                 start_dynamics_and_lidar()
             start("autonomy")

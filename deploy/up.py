@@ -21,6 +21,7 @@ from pathlib import Path
 from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.exit_status import ExitStatus
+from shipsim.common.stamps import ORIGIN_ENV
 from shipsim.common.zenoh_config import BusConfig
 
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, launch_router
@@ -47,7 +48,8 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
     r = launch.restart
     policy = RestartPolicy(first_delay=r.first_delay_s, factor=r.backoff, max_delay=r.max_delay_s, limit=r.limit)
     connect = connect_endpoint(launch.router.listen)
-    with Launcher(run_dir, grace=5.0) as lx:
+    env = {ORIGIN_ENV: repr(time.time())} if launch.mode == "realtime" else None  # see common.stamps
+    with Launcher(run_dir, grace=5.0, env=env) as lx:
         if not launch_router(lx, launch.run, launch.router.listen, timeout=15.0,
                              zenoh_config=launch.router.zenoh_config):
             say(f"shipsim up: the router did not start on {launch.router.listen} (see {run_dir}/logs/router.log)")

@@ -100,7 +100,11 @@ def test_malformed_ticks_and_step_reports_in_lockstep_are_counted_and_the_clock_
 
     run = "fzl"
     participants = ("world", "dynamics", "lidar", "autonomy")
-    with running_stack(tmp_path, run, "scenario2", "--no-rrd") as (p, router):
+    far = tmp_path / "far.toml"  # a goal the vessel does not reach while the fuzz goes on
+    far.write_text('name = "far"\ntime_limit = 36000.0\n[[obstacles]]\nkind = "circle"\nid = "buoy"\n'
+                   'center = [3000, 3000]\nradius = 1\n[[vessels]]\nid = "own"\nkind = "otter"\nstart = [0, 0]\n'
+                   'heading_deg = 0\n[vessels.mission]\ngoal = [5000, 0]\n')
+    with running_stack(tmp_path, run, str(far), "--no-rrd", "--no-report") as (p, router):
         with Bus("stray", run, BusConfig(connect=[router])) as bus:
             def health() -> dict[str, Health]:
                 return {h.service: h for h in bus.query(keys.health_any(run), Health, timeout=1.0)}

@@ -21,11 +21,11 @@ import pytest
 import zenoh
 
 from conftest import running_stack, wait_until
-from helpers.schema_payloads import (RUN_SERVICES, draw_payloads, expected_rejection, load_schemas,
-                                     realtime_subscriptions)
+from helpers.schema_payloads import (RUN_SERVICES, draw_payloads, expected_in_realtime, expected_rejection,
+                                     load_schemas, realtime_subscriptions, sendable)
 from shipsim.common import codec, keys
 from shipsim.common.bus import Bus
-from shipsim.common.messages import Health
+from shipsim.common.messages import Health, Verdict
 from shipsim.common.zenoh_config import BusConfig
 from shipsim.deploy.launcher import free_port, wait_for_port
 
@@ -34,11 +34,10 @@ VID = "own"
 PER_KEY = 60  # CI: bounded (the whole test stays well under a minute); the benchmark sends more
 
 
-#: Phase 1: keys whose valid messages the supervisor does not end a run on. Phase 2: a valid
-#: state stamped past the time limit, a contact that begins, a guidance that says
-#: "complete" end a realtime run in the supervisor (it trusts stamps and the world's and
-#: autonomy's keys; the stamp plausibility is issue 25's other part, and under the secure
-#: config only those services may publish there).
+#: Phase 1: keys whose valid messages cannot end a run. Phase 2: states, guidance and
+#: contacts, which could if their stamps were believed (a state stamped past the time limit,
+#: a contact that begins, a guidance that says "complete"): in realtime every guarded
+#: subscriber rejects a stamp far from the run's clock (common/stamps.py), so none ends it.
 PHASE1, PHASE2 = realtime_subscriptions(RUN, VID, actuators="twin_shaft")  # the Otter's
 SERVICES = RUN_SERVICES
 
@@ -84,16 +83,25 @@ class _Fuzzer:
 
     def __init__(self, bus: Bus, schemas: dict, services: tuple[str, ...]) -> None:
         self.bus, self.schemas, self.services = bus, schemas, services
+        self.verdicts: list[Verdict] = []  # the world's: the run's clock (nobody here sends one)
+        bus.subscribe(keys.verdict(bus.run), Verdict, lambda k, m: self.verdicts.append(m))
         self.sent: dict[str, int] = {}
         self.expected = dict.fromkeys(services, 0)
         self.before: dict[str, Health] = {}
+
+    def clock(self) -> float:
+        """The run's simulation time as the world last judged it, s."""
+        return self.verdicts[-1].stamp if self.verdicts else 0.0
 
     def health(self) -> dict[str, Health]:
         return {h.service: h for h in self.bus.query(keys.health_any(self.bus.run), Health, timeout=1.0)}
 
     def up(self, run_dir) -> dict:
         """Wait for every service; the pids of services.json."""
-        assert wait_until(lambda: set(self.services) <= set(self.health()), 60.0), "the stack is up"
+        def ready() -> bool:  # answering health while still starting is not having subscribed yet
+            h = self.health()
+            return all(svc in h and (h[svc].state != "starting" or svc == "supervisor") for svc in self.services)
+        assert wait_until(ready, 60.0), "the stack is up"
         self.before = self.health()
         return self.pids(run_dir)
 
@@ -102,16 +110,20 @@ class _Fuzzer:
         return {s: table[s]["pid"] for s in self.services if s in table}
 
     def send(self, phase) -> None:
-        """Every key's payloads; the rejections each service must count are added up."""
+        """Every key's payloads; the rejections each service must count are added up. A
+        message whose stamp runs with the simulation is rejected by every guarded subscriber
+        whatever else it holds, as long as its stamp is far from the run's clock (a stamp near
+        it would depend on the guard's state: those few are not sent)."""
         for topic, key, message_type, subscribers in phase:
-            payloads = _payloads(self.schemas[message_type.SCHEMA], PER_KEY)
+            payloads = [p for p in _payloads(self.schemas[message_type.SCHEMA], PER_KEY)
+                        if sendable(p, message_type, self.clock())]
             pub = self.bus.session.declare_publisher(key, encoding=zenoh.Encoding(codec.encoding_of(message_type)),
                                                      congestion_control=zenoh.CongestionControl.BLOCK)
             for payload in payloads:
                 pub.put(payload)
                 for svc, check in subscribers.items():
                     if svc in self.expected:
-                        self.expected[svc] += expected_rejection(payload, key, message_type, check)
+                        self.expected[svc] += expected_in_realtime(payload, key, message_type, check, svc)
             pub.undeclare()
             self.sent[topic] = len(payloads)
 
@@ -140,20 +152,14 @@ def test_schema_valid_extremes_on_every_subscribed_key_are_handled_or_counted(sc
             assert fz.pids(run_dir) == pids, "no service restarted"
             assert p.poll() is None, "phase 1 holds nothing the supervisor ends a run on"
             fz.send(PHASE2)
-            # NOTE (issue 25, another part): the supervisor still trusts state stamps, so a
-            # valid state stamped past the time limit ends the run at once as a "timeout";
-            # likewise a valid "begin" contact (collision) or "complete" guidance. Only what is
-            # in this part's scope is asserted after phase 2: while the run still goes, every
-            # rejection is counted; whatever the end, no service crashed and nothing failed as
-            # infrastructure. (The next test sends phase 2 to a stack with no such end.)
-            if wait_until(lambda: p.poll() is not None or fz.counted() == fz.expected, 30.0) and p.poll() is None:
-                assert fz.counted() == fz.expected
+            assert wait_until(lambda: fz.counted() == fz.expected, 30.0), (fz.counted(), fz.expected)
+            assert p.poll() is None, "no lying stamp, contact or guidance ended the run"
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
         err = p.communicate(timeout=90)[1]
     outcome = next((line for line in err.splitlines() if re.match(r"(completed|collision|timeout|error): ", line)), "")
     print(f"\nschema fuzz: sent {fz.sent}; rejections expected {fz.expected}; the run: {outcome}")
-    assert p.returncode in (0, 1), err  # completed, or collision/timeout: never 3 (a service died)
+    assert p.returncode == 130 and "interrupted" in err, err  # still going when stopped: never 3 (a service died)
     assert "restarted" not in err and "exited with status" not in err, err
     assert "Traceback" not in err, err  # the supervisor, and the report it draws from the recording
     _no_traceback(run_dir)

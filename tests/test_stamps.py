@@ -43,6 +43,14 @@ def test_a_lie_that_came_first_holds_its_key_only_for_a_while():
     assert g.check("state", 5.3, wall=5.3) is None
 
 
+def test_with_the_run_origin_known_a_lie_cannot_even_come_first():
+    g = StampGuard(origin=1000.0)  # the run began at wall time 1000 s
+    assert "ahead" in g.check("cmd", 1e9, wall=1002.0)  # the very first message of its key
+    assert g.check("cmd", 1.5, wall=1002.0) is None  # the real stream (its publisher started late)
+    assert g.check("cmd", 6.9, wall=1002.0) is None  # at most AHEAD_S past the origin's clock
+    assert "ahead" in g.check("cmd", 7.1, wall=1002.0)
+
+
 def test_a_stamp_that_is_not_finite_is_rejected():
     assert StampGuard().check("state", math.inf, wall=0.0)
 

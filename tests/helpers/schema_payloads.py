@@ -278,11 +278,41 @@ def expected_rejection(payload: bytes, key: str, message_type, check=None) -> bo
     return bool(key_mismatch(key, msg) or (check and check(key, msg)))
 
 
+#: The subscribers of a realtime run that check stamps (common/stamps.py; the viewer draws
+#: whatever decodes).
+GUARDED = ("world", "dynamics", "lidar", "autonomy", "supervisor")
+#: How far from the run's clock a stamp is sent (nearer ones would depend on the guard's state).
+CLEAR_OF_THE_CLOCK_S = 100.0
+
+
+def sendable(payload: bytes, message_type, clock: float) -> bool:
+    """Whether to send ``payload`` while the run is at ``clock`` (s): a message whose stamp
+    runs with the simulation only with a stamp far ahead of it, so every guarded subscriber
+    rejects it whatever its state."""
+    import msgpack
+
+    from shipsim.common.stamps import TIME_SERIES
+
+    return message_type not in TIME_SERIES or msgpack.unpackb(payload, raw=False)["stamp"] > clock + \
+        CLEAR_OF_THE_CLOCK_S
+
+
+def expected_in_realtime(payload: bytes, key: str, message_type, check, service: str) -> bool:
+    """Whether ``service``'s subscription rejects a :func:`sendable` payload in realtime: a
+    guarded subscriber any message of a timed type (its stamp is far ahead), the others as
+    :func:`expected_rejection` says."""
+    from shipsim.common.stamps import TIME_SERIES
+
+    return (message_type in TIME_SERIES and service in GUARDED) or expected_rejection(payload, key, message_type,
+                                                                                      check)
+
+
 def realtime_subscriptions(run: str, vid: str, actuators: str = "twin_shaft") -> tuple[list, list]:
     """What the services of a realtime ``shipsim run`` subscribe to, as two phases of
     ``(topic, key, message type, {service: its own check beyond the key's owner})``: phase 1
-    the keys whose valid messages the supervisor does not end a run on, phase 2 the others
-    (a state stamped past the time limit, a contact that begins, a guidance "complete").
+    the keys whose valid messages cannot end a run, phase 2 those that could if their stamps
+    were believed (a state stamped past the time limit, a contact that begins, a guidance
+    "complete").
     ``actuators``: the kind the vessel's dynamics takes (the Otter: twin_shaft)."""
     from shipsim.common import keys
     from shipsim.common.messages import (ActuatorCommand, Clearance, Contact, Fleet, Guidance, LidarScan, Mission,
