@@ -102,9 +102,9 @@ def test_every_malformed_payload_of_every_kind_is_counted_rejected_once_without_
         handled = []
         for key, template in cases:
             b.subscribe(key, type(template), lambda k, m: handled.append(m))
-        probe = cmd(vid="v1")
-        pub = a.publisher(keys.cmd("r1", "v1"), ActuatorCommand)
-        assert wait_until(lambda: (pub.put(probe), b.counters.received > 0)[1], 5.0)  # matched
+        probe = StepDone(stamp=1.0, service="w1", step=0)  # on the last key subscribed: all are matched
+        pub = a.publisher(keys.done("r1", "w1"), StepDone)
+        assert wait_until(lambda: (pub.put(probe), b.counters.received > 0)[1], 5.0)
         time.sleep(0.2)
         base_received, base_rejected, handled[:] = b.counters.received, b.counters.rejected, []
         for i, (key, template) in enumerate(cases):

@@ -11,6 +11,7 @@ import sys
 import msgpack
 import numpy as np
 import pytest
+import zenoh
 
 from conftest import wait_until
 from shipsim.common import codec, keys
@@ -118,11 +119,14 @@ def test_the_recorder_process_survives_hostile_stamps_on_any_key(tmp_path, route
         def health() -> Health | None:
             got = probe.query(keys.health("h", "recorder"), Health, timeout=0.5)
             return got[0] if got else None
-        assert wait_until(lambda: health() is not None, 30.0), "the recorder is up"
+        alive = []  # its token comes after its subscription: then nothing sent is missed
+        probe.watch_liveliness(keys.alive("h", "recorder"), lambda key, up: alive.append(up))
+        assert wait_until(lambda: True in alive, 30.0), "the recorder is up"
         sent = 0
+        pubs = {k: probe.session.declare_publisher(k, congestion_control=zenoh.CongestionControl.BLOCK)
+                for k in (keys.state("h", "own"), keys.cmd("h", "own"), "shipsim/h/anything/at/all")}
         for i, payload in enumerate([*UNREPRESENTABLE.values(), *UNSTAMPED.values(), codec.encode(scan)]):
-            key = [keys.state("h", "own"), keys.cmd("h", "own"), "shipsim/h/anything/at/all"][i % 3]
-            probe.session.put(key, payload)
+            list(pubs.values())[i % 3].put(payload)
             sent += 1
         assert wait_until(lambda: (h := health()) is not None and h.details.get("recorded", 0) >= sent, 30.0)
         h = health()

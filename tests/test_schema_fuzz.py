@@ -92,8 +92,13 @@ class _Fuzzer:
         return {h.service: h for h in self.bus.query(keys.health_any(self.bus.run), Health, timeout=1.0)}
 
     def up(self, run_dir) -> dict:
-        """Wait for every service; the pids of services.json."""
-        assert wait_until(lambda: set(self.services) <= set(self.health()), 60.0), "the stack is up"
+        """Wait for every service (its liveliness token: it comes after its subscriptions;
+        the supervisor has none, and subscribes before it starts the autonomy); the pids."""
+        alive: set[str] = set()
+        self.bus.watch_liveliness(keys.alive_any(self.bus.run),
+                                  lambda key, up: up and alive.add(keys.service_of_alive_key(key) or ""))
+        assert wait_until(lambda: set(self.services) - {"supervisor"} <= alive, 60.0), "the stack is up"
+        assert wait_until(lambda: set(self.services) <= set(self.health()), 30.0), "every service answers"
         self.before = self.health()
         return self.pids(run_dir)
 
