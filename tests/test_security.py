@@ -434,6 +434,8 @@ zenoh_config = "{router}"
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 0, err
     assert "4 local services alive" in err
+    router_log = (tmp_path / "runs" / "sec-stack" / "logs" / "router.log").read_text()
+    assert "access control denied" not in router_log, router_log  # the rules fit the stack: no false alarm
 
 
 def test_no_eval_pickle_or_shell_anywhere_in_the_code():
