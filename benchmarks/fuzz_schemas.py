@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -45,7 +46,7 @@ out = "{out}"
 listen = "{router}"
 [[services]]
 service = "recorder"
-args = ["--out", "{work}/recording.mcap"]
+args = ["--out", "{out}/{run}/recording.mcap"]
 [[services]]
 service = "world"
 args = ["--scenario", "scenario1", "--vessel-kind", "otter"]
@@ -58,7 +59,7 @@ service = "autonomy"
 vessels = ["{vid}"]
 [[services]]
 service = "viewer"
-args = ["--rrd", "{work}/view.rrd"]
+args = ["--rrd", "{out}/{run}/view.rrd"]
 """
 
 
@@ -80,9 +81,17 @@ def main(argv: list[str] | None = None) -> int:
                         "contact; repeatable)")
     p.add_argument("--stack", choices=("run", "up"), default="run",
                    help="shipsim run (with its supervisor, default) or shipsim up (no scenario end)")
-    p.add_argument("--keep", type=Path, default=None, metavar="DIR", help="keep the run folder in DIR")
+    p.add_argument("--keep", type=Path, default=None, metavar="DIR",
+                   help="write the run folder into DIR and keep it (default: a temporary folder, removed)")
     args = p.parse_args(argv)
+    work = Path(tempfile.mkdtemp(prefix="fuzz-schemas-"))
+    try:
+        return _fuzz(args, work, args.keep or work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
+
+def _fuzz(args, work: Path, out: Path) -> int:
     import zenoh
 
     from shipsim.common import codec, keys
@@ -91,8 +100,6 @@ def main(argv: list[str] | None = None) -> int:
     from shipsim.common.zenoh_config import BusConfig
     from shipsim.deploy.launcher import free_port
 
-    work = Path(tempfile.mkdtemp(prefix="fuzz-schemas-"))
-    out = args.keep or work
     subprocess.run([sys.executable, "-m", "shipsim", "schema", "--out", str(work / "schemas")], check=True,
                    capture_output=True)
     schemas = load_schemas(work / "schemas")
@@ -106,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
                 str(port), "--run-id", RUN, "--out", str(out)]
     else:
         launch = work / "fuzz.toml"
-        launch.write_text(UP_LAUNCH.format(run=RUN, out=out, router=router, vid=VID, work=work))
+        launch.write_text(UP_LAUNCH.format(run=RUN, out=out, router=router, vid=VID))
         argv = ["up", str(launch)]
     proc = subprocess.Popen([sys.executable, "-m", "shipsim", *argv], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
