@@ -314,7 +314,9 @@ class ComponentIO:
 
     def query_raw(self, key: str, timeout: float = 2.0) -> list[tuple[str, bytes, str]]:
         """Replies to a query on ``key``, undecoded ``(key, payload, encoding)``: from the
-        components of this process, else (with a session) from the network."""
+        components of this process, and (with a session) from the network: for a concrete key
+        only when no component here answered it, for a key expression with wildcards always
+        (keys answered here are not asked twice)."""
         self.ports.append(Port("query", key, None))
         out = []
         for k, fn in list(self.host._servers):
@@ -325,10 +327,11 @@ class ComponentIO:
                         out.append((k, codec.encode(m), codec.encoding_of(m)))
                 except Exception as exc:  # a reply must never take the asking component down
                     self.counters.error(f"local reply on {k} failed: {type(exc).__name__}: {exc}", counter=None)
-        if out or self.host.session is None:
+        if self.host.session is None or (out and "*" not in key):
             return out
+        here = {k for k, _, _ in out}
         for reply in self.host.session.get(key, target=zenoh.QueryTarget.ALL, timeout=timeout):
-            if reply.ok is not None:
+            if reply.ok is not None and str(reply.ok.key_expr) not in here:
                 out.append((str(reply.ok.key_expr), reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
         return out
 

@@ -26,3 +26,34 @@ def test_a_frozen_lockstep_participant_ends_the_run_with_exit_3_naming_it(tmp_pa
     assert named.split(" within")[0].strip() == victim, line  # the message names the frozen service
     assert took < 5.0 + 15.0  # the step timeout (5 s) and the stack's stop, never a hang
     assert not orphans(tmp_path / "stall"), "no orphan, the frozen one included"
+
+
+@pytest.mark.integration
+def test_a_participant_frozen_while_starting_is_named_within_the_step_timeout(tmp_path, router, procs):
+    """One that answered its health while starting and then froze is named a few seconds
+    after its last answer (step timeout 2 s), not after the start timeout (60 s); one that
+    keeps answering "starting" is waited for."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    run = "frz"
+    helper = str(Path(__file__).parent / "helpers" / "slow_starter.py")
+    starter = procs([sys.executable, helper, run, "slowpoke", router], stdout=subprocess.PIPE, text=True)
+    assert starter.stdout.readline().strip() == "starting"
+    t0 = time.monotonic()
+    clock = procs([sys.executable, "-m", "shipsim.services.clock", "--run", run, "--connect", router,
+                   "--participant", "slowpoke", "--steps", "5", "--step-timeout", "2", "--start-timeout", "60"],
+                  stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    assert clock.poll() is None, "a participant that still answers while starting is waited for"
+    os.kill(starter.pid, signal.SIGSTOP)  # now it freezes
+    try:
+        clock.wait(timeout=30)
+        named_after = time.monotonic() - t0
+    finally:
+        os.kill(starter.pid, signal.SIGCONT)
+    err = clock.stderr.read()
+    assert clock.returncode == 3, err
+    assert "slowpoke stopped answering health queries while starting" in err
+    assert named_after < 20.0  # a few seconds after it froze, far from the 60 s start timeout
