@@ -48,12 +48,11 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from shipsim.common.keys import ID_PATTERN
 from shipsim.common.paramfile import validation_problems
 
+from .registry import SERVICES as REGISTRY
+
 Id = Annotated[str, Field(pattern=ID_PATTERN)]
-#: The shipsim services a launch file can name, with their entry points.
-SERVICES = {"world": "shipsim.services.world", "dynamics": "shipsim.services.dynamics",
-            "lidar": "shipsim.services.lidar", "autonomy": "shipsim.services.autonomy",
-            "recorder": "shipsim.services.recorder", "viewer": "shipsim.services.viewer",
-            "clock": "shipsim.services.clock"}
+#: The shipsim services a launch file can name, with their entry points (the registry's).
+SERVICES = {name: service.module for name, service in REGISTRY.items()}
 #: Services that take ``--mode``.
 MODED = ("world", "dynamics", "lidar", "autonomy")
 LOCAL_HOSTS = ("local", "localhost", "127.0.0.1")
@@ -90,7 +89,7 @@ class RestartSpec(_Strict):
 
 
 class ServiceSpec(_Strict):
-    service: Literal["world", "dynamics", "lidar", "autonomy", "recorder", "viewer", "clock"] | None = None
+    service: Literal[tuple(REGISTRY)] | None = None  # type: ignore[valid-type]  (the registry's names)
     """A shipsim service by name."""
     command: list[str] | None = Field(default=None, min_length=1)
     """Any program instead of a shipsim service (argv)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import datetime
 import os
 import signal
 import time
@@ -17,7 +18,7 @@ pytestmark = pytest.mark.integration
 def test_a_frozen_lockstep_participant_ends_the_run_with_exit_3_naming_it(tmp_path, victim):
     with lockstep_stack(tmp_path, "stall", "--no-rrd") as (p, pid_of):
         os.kill(pid_of(victim), signal.SIGSTOP)
-        t_stop = time.monotonic()
+        t_stop, frozen_at = time.monotonic(), time.time()
         _, err = p.communicate(timeout=60)
         took = time.monotonic() - t_stop
     assert p.returncode == 3, err
@@ -25,6 +26,12 @@ def test_a_frozen_lockstep_participant_ends_the_run_with_exit_3_naming_it(tmp_pa
     named = line.split("frozen or hung): ")[-1] if "frozen or hung" in line else line.split("no StepDone from ")[1]
     assert named.split(" within")[0].strip() == victim, line  # the message names the frozen service
     assert took < 5.0 + 15.0  # the step timeout (5 s) and the stack's stop, never a hang
+    # what the README says: the clock names it within the step timeout and its one health
+    # query (5 s + 1 s), measured from the freeze to the clock's own error line
+    clock_log = (tmp_path / "stall" / "logs" / "clock.log").read_text().splitlines()
+    stamp = next(line for line in clock_log if " ERROR " in line and "lockstep timeout" in line)[:23]
+    named_at = datetime.datetime.strptime(stamp, "%Y-%m-%d %H:%M:%S,%f").timestamp()
+    assert named_at - frozen_at < 5.0 + 1.0 + 1.5  # (1.5 s for a loaded machine's scheduling)
     assert not orphans(tmp_path / "stall"), "no orphan, the frozen one included"
 
 

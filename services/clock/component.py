@@ -213,11 +213,10 @@ class Clock(Component):
     def _health(self, names: list[str]) -> dict[str, Health | None]:
         """The health of each of ``names`` (None: no answer: frozen or hung; a participant
         that only waits for another's output still answers)."""
-        out = {}
-        for name in names:
-            replies = self.io.query(keys.health(self.io.run, name), Health, timeout=1.0)
-            out[name] = replies[0] if replies else None
-        return out
+        if not names:
+            return {}
+        answered = {h.service: h for h in self.io.query(keys.health_any(self.io.run), Health, timeout=1.0)}
+        return {name: answered.get(name) for name in names}  # one query of 1 s, whoever is missing
 
     def _timeout(self, tick: Tick, waited: float, health: dict[str, Health | None]) -> LockstepFailure:
         k, last, missing = tick.step, tick.last, list(health)
