@@ -1,7 +1,14 @@
 """``shipsim batch``: many lockstep runs in parallel processes, and a table of their results.
 
-May touch: subprocesses (each run is a ``shipsim run`` of its own, with its own run id,
-router port and folder), the batch folder (``batch.csv``, ``batch.json``), stderr.
+May touch: worker processes, subprocesses, the batch folder (``batch.csv``, ``batch.json``,
+a folder per run), stderr.
+
+Composed (the default): ``workers`` long-lived worker processes, each running one scenario
+after another with every component in the worker itself (:func:`shipsim.sim.run`: no
+router, no Zenoh); the code and compiled kernels stay loaded and every run builds its world
+afresh, so nothing carries over from run to run (tested message by message). With
+``processes=True`` each run is a ``shipsim run`` of its own (a router and a process per
+service), as before. Both write the same rows.
 """
 
 from __future__ import annotations
@@ -15,7 +22,8 @@ import subprocess
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 #: Longest wall time of one run before the batch gives up on it, s.
@@ -24,6 +32,42 @@ RUN_TIMEOUT = 3600.0
 COLUMNS = ("run_id", "scenario", "vessel", "outcome", "exit_status", "waypoints_reached", "waypoints_total",
            "contacts", "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
            "mean_abs_heading_error_deg")
+
+
+def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
+                  views: bool = False) -> dict:
+    """One run in this (worker) process, every component composed; its row."""
+    from shipsim import sim
+
+    run_dir = out / run_id
+    row = {"run_id": run_id, "scenario": scenario}
+    try:
+        summary = sim.run(scenario, vessel=vessel, max_time=max_time, run_id=run_id, out=run_dir)
+    except Exception as exc:  # a bad scenario, a component that cannot start: this run's error
+        (out / f"{run_id}.stderr.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+        row.update(outcome="error", exit_status=3)
+        return row
+    row.update({k: v for k, v in summary.items() if k in COLUMNS})
+    row["exit_status"] = {"completed": 0, "error": 3}.get(summary["outcome"], 1)
+    if views:
+        _draw(run_dir, run_id)
+    return row
+
+
+def _draw(run_dir: Path, run_id: str) -> None:
+    """The .rrd and report figures of a run, from its recording."""
+    import argparse
+
+    from shipsim.services.viewer import replay
+
+    replay.main(argparse.Namespace(run_dir=run_dir, view=False, serve=False, bind="127.0.0.1", web_port=0,
+                                   grpc_port=0, rrd=run_dir / f"{run_id}.rrd"))
+    try:
+        from shipsim.services.recorder.report import figures
+
+        figures(run_dir)
+    except ImportError:  # matplotlib is the report extra's
+        pass
 
 
 def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
@@ -82,15 +126,22 @@ def aggregate(rows: list[dict]) -> dict:
 
 
 def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel: str | None = None,
-              max_time: float | None = None, progress=print, views: bool = False) -> tuple[list[dict], dict]:
+              max_time: float | None = None, progress=print, views: bool = False,
+              processes: bool = False) -> tuple[list[dict], dict]:
     """Run ``(scenario, run_id)`` pairs with ``workers`` in parallel; write the tables.
-    ``views``: each run also writes its ``.rrd`` and report figures."""
+    ``views``: each run also writes its ``.rrd`` and report figures. ``processes``: each run
+    a ``shipsim run`` of its own, not composed in a worker."""
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
     lock = threading.Lock()
     t0 = time.monotonic()
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_one, sc, rid, out, vessel, max_time, views) for sc, rid in scenarios]
+    if processes:
+        pool, one = ThreadPoolExecutor(max_workers=workers), _one
+    else:  # spawn: a fresh interpreter per worker (nothing inherited by fork)
+        pool, one = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), \
+            _composed_one
+    with pool:
+        futures = [pool.submit(one, sc, rid, out, vessel, max_time, views) for sc, rid in scenarios]
         for fut in as_completed(futures):
             row = fut.result()
             with lock:

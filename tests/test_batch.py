@@ -34,6 +34,42 @@ def test_random_batch_in_parallel_writes_every_run_and_an_aggregate(tmp_path):
     assert "[" in p.stderr and "3/3" in p.stderr  # the progress bar
 
 
+#: Columns that depend on the machine, not on the run.
+WALL = ("wall_time_s", "real_time_factor")
+
+
+def _batch(tmp_path, *args) -> list[dict]:
+    p = subprocess.run([sys.executable, "-m", "shipsim", "batch", "--random", "3", "--seed", "11", "--workers", "2",
+                        "--max-time", "15", "--vessel", "otter", "--out", str(tmp_path), *args],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    (batch,) = [d for d in tmp_path.iterdir() if d.name.startswith("batch-")]
+    return [{k: v for k, v in r.items() if k not in WALL} for r in csv.DictReader((batch / "batch.csv").open())]
+
+
+def test_a_composed_batch_writes_the_rows_of_a_batch_of_process_stacks(tmp_path):
+    composed = _batch(tmp_path / "composed")
+    processes = _batch(tmp_path / "processes", "--processes")
+    assert composed == processes and len(composed) == 3
+    assert {r["outcome"] for r in composed} <= {"completed", "collision", "timeout"}
+
+
+def test_a_run_after_another_in_the_same_worker_equals_it_in_a_fresh_process(tmp_path):
+    """Nothing carries over from run to run in a worker: scenario2 after scenario1 in one
+    interpreter gives, message by message, what scenario2 gives in a fresh one."""
+    from test_composed import per_key
+
+    from shipsim import sim
+
+    sim.run("scenario1", vessel="otter", max_time=20.0, run_id="w", record=tmp_path / "first.mcap")
+    sim.run("scenario2", vessel="otter", max_time=20.0, run_id="w", record=tmp_path / "second.mcap")
+    fresh = tmp_path / "fresh.mcap"
+    code = ("from shipsim import sim; import sys; "
+            f"sim.run('scenario2', vessel='otter', max_time=20.0, run_id='w', record={str(fresh)!r})")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
+    assert per_key(tmp_path / "second.mcap") == per_key(fresh)
+
+
 def test_bad_inputs_are_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("name = 1\n")

@@ -13,7 +13,8 @@ from ._util import error, new_run_id, problems
 
 HELP = "many lockstep runs in parallel, with a table of results"
 DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in parallel "
-               "processes, each in its own run namespace; write batch.csv and batch.json "
+               "worker processes (every service composed in the worker; --processes: a stack of "
+               "processes per run), each in its own run namespace; write batch.csv and batch.json "
                "with every run and an aggregate (success rate, collisions, clearance "
                "percentiles, time and path length).")
 
@@ -28,6 +29,10 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--views", action="store_true",
                    help="also write each run's Rerun .rrd and report figures (slower; by default a run keeps its "
                         "summary, recording and logs: `shipsim replay` and `shipsim report` draw any of them later)")
+    s.add_argument("--processes", action="store_true",
+                   help="run each scenario as a `shipsim run` of its own (a router and a process per service) "
+                        "instead of composed in long-lived worker processes (the default, many times faster; the "
+                        "same rows)")
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
 
 
@@ -67,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         return jobs
     print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
     rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
-                          progress=lambda line: print(line, file=sys.stderr, flush=True))
+                          progress=lambda line: print(line, file=sys.stderr, flush=True), processes=args.processes)
     print(json.dumps(agg, indent=2))
     print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
     return ExitStatus.INFRA if any(r.get("outcome") == "error" for r in rows) else ExitStatus.OK
