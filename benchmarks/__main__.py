@@ -31,6 +31,8 @@ SUITE = [
     ("bench_lidar", True),
     ("bench_latency", True),
     ("bench_stack", True),
+    ("bench_compose", True),
+    ("bench_gym", True),
     ("bench_batch", True),
     ("bench_scale", True),
 ]
