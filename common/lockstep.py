@@ -1,4 +1,4 @@
-"""The lockstep clock protocol (design contract, "Time").
+"""The lockstep clock protocol (README "Clock modes"): the barrier, and the blocking participant for outside code.
 
 May touch: the bus (for :class:`Participant`); :class:`StepBarrier` is pure.
 
@@ -33,7 +33,7 @@ from .messages import StepDone, Tick
 
 
 #: Most steps one tick may grant. A participant off the chain (the world) may lag a window
-#: behind the dynamics, so a :class:`StampedInbox` keeps more stamps than this.
+#: behind the dynamics, so a component's :class:`~.component.Stamped` keeps more stamps than this.
 MAX_WINDOW = 50
 #: Steps per tick of ``shipsim run``: one tick and one StepDone per participant per simulated
 #: second at 10 Hz (benchmarks/bench_stack.py measures a window of 1 beside it).
@@ -171,64 +171,3 @@ class Participant:
             self.bus.log.info("%d steps: CPU %.0f us per step in the main thread, %.0f us in the process; "
                               "wall %.0f us per step", n, 1e6 * (time.thread_time() - start[1]) / n,
                               1e6 * (time.process_time() - start[2]) / n, 1e6 * (time.monotonic() - start[3]) / n)
-
-
-class StampedInbox:
-    """The latest few messages of each vessel, by stamp, for a participant to wait on.
-
-    A lockstep participant needs "state_k of every vessel" (or scan_k): samples can arrive
-    before the tick that asks for them, so they are kept by stamp. :meth:`put` may be called
-    from a Zenoh callback (it only stores and notifies).
-
-    Parameters
-    ----------
-    keep : int
-        Stamps kept per vessel (older ones are dropped).
-    """
-
-    def __init__(self, keep: int = MAX_WINDOW + 4) -> None:
-        self.keep = keep
-        self._cond = threading.Condition()
-        self._by_vessel: dict[str, dict[float, object]] = {}
-
-    def put(self, vessel_id: str, stamp: float, message) -> None:
-        with self._cond:
-            slot = self._by_vessel.setdefault(vessel_id, {})
-            slot[stamp] = message
-            while len(slot) > self.keep:
-                del slot[min(slot)]
-            self._cond.notify_all()
-
-    def latest(self, vessel_id: str):
-        """The newest message of a vessel, or None."""
-        with self._cond:
-            slot = self._by_vessel.get(vessel_id)
-            return slot[max(slot)] if slot else None
-
-    def wait(self, vessel_ids, stamp: float, stop: threading.Event, poll: float = 0.1,
-             timeout: float | None = None) -> dict | None:
-        """Messages stamped ``stamp`` of every vessel in ``vessel_ids``; None if stopped or
-        ``timeout`` seconds pass first."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        with self._cond:
-            while True:
-                got = {v: self._by_vessel.get(v, {}).get(stamp) for v in vessel_ids}
-                if all(m is not None for m in got.values()):
-                    return got
-                if stop.is_set() or (deadline is not None and time.monotonic() > deadline):
-                    return None
-                self._cond.wait(poll)
-
-
-def serve_mode(bus: Bus, mode: str, on_tick: Callable[[Tick], None], realtime: Callable[[], None],
-               stop: threading.Event, prepare: Callable[[float], bool] | None = None) -> None:
-    """A service's main loop: in ``lockstep`` answer every Tick with ``on_tick`` and report
-    done; in ``realtime`` run ``realtime()`` until it returns. Announces the service first
-    (after its subscriptions exist). ``prepare``: see :class:`Participant`."""
-    if mode == "lockstep":
-        part = Participant(bus, on_tick, prepare)
-        bus.announce()
-        part.serve(stop)
-    else:
-        bus.announce()
-        realtime()
