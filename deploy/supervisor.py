@@ -32,7 +32,7 @@ from shipsim.common.ports import web_viewer_url
 from shipsim.common.stamps import ORIGIN_ENV, StampGuard
 from shipsim.common.zenoh_config import BusConfig
 
-from .registry import COMPOSABLE, SIM_GROUP
+from .registry import COMPOSABLE, SERVICES, SIM_GROUP
 from .runstats import RunStats
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port, python_module, start_router
 
@@ -182,20 +182,20 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
     for flag, value in (("--vessel-kind", opts.vessel), ("--seed", opts.seed), ("--max-time", opts.max_time)):
         if value is not None:  # with --max-time the world ends the run as a timeout there
             world += [flag, repr(value) if isinstance(value, float) else str(value)]
-    out = {"recorder": ("shipsim.services.recorder", ["--out", str(run_dir / "recording.mcap")]),
-           "world": ("shipsim.services.world", world),
-           "dynamics": ("shipsim.services.dynamics", ["--from-world", *mode]),
-           "lidar": ("shipsim.services.lidar", mode)}
+    out = {"recorder": (SERVICES["recorder"].module, ["--out", str(run_dir / "recording.mcap")]),
+           "world": (SERVICES["world"].module, world),
+           "dynamics": (SERVICES["dynamics"].module, ["--from-world", *mode]),
+           "lidar": (SERVICES["lidar"].module, mode)}
     auto = list(opts.autonomous)
     if auto:
-        out["autonomy"] = ("shipsim.services.autonomy", [*sum((["--vessel", v] for v in auto), []), *mode])
+        out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode])
     for name in opts.without:
         out.pop(name, None)
     if opts.mode == "lockstep":
         limit = min(opts.time_limit, opts.max_time or math.inf)
         steps = int(math.ceil(limit / opts.control_dt - 1e-9)) + 1  # ticks 0..N: the state at the limit too
         participants = [n for n in ("world", "dynamics", "lidar", "autonomy") if n in out]
-        out["clock"] = ("shipsim.services.clock", [
+        out["clock"] = (SERVICES["clock"].module, [
             "--dt", repr(opts.control_dt), "--steps", str(steps), "--window", str(opts.window),
             "--start-timeout", "90", "--summary", str(run_dir / "clock.json"),
             *sum((["--participant", p] for p in participants), [])])
