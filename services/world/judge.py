@@ -72,12 +72,13 @@ class Judge:
         self.tree = STRtree(polys) if polys else None
         self.circle_ids = [c[0] for c in circles]
         self.circles = np.array([c[1:] for c in circles], dtype=float).reshape(-1, 3)
+        self._centres = shapely.points(self.circles[:, :2])  # built once, not at every step
         self.contacts: dict[str, set[str]] = {vid: set() for vid in self.dimensions}
         self.contact_counts: dict[str, int] = {vid: 0 for vid in self.dimensions}
 
     def footprint(self, vid: str, x: float, y: float, psi: float) -> Polygon:
         length, beam = self.dimensions[vid]
-        return Polygon(hull_footprint(x, y, psi, length, beam))
+        return shapely.polygons(hull_footprint(x, y, psi, length, beam))  # (the fast constructor)
 
     def _one(self, vid: str, hull: Polygon, hulls: dict[str, Polygon]) -> Assessment:
         best, best_id = np.inf, ""
@@ -105,8 +106,7 @@ class Judge:
                 else:
                     consider(self.poly_ids[i], "obstacle", d, (0.0, 0.0), 0.0)
         if len(self.circles):
-            centres = shapely.points(self.circles[:, :2])
-            dist = shapely.distance(hull, centres) - self.circles[:, 2]
+            dist = shapely.distance(hull, self._centres) - self.circles[:, 2]
             for k in np.argsort(dist)[: max(1, int(np.sum(dist <= 0)))]:
                 d = float(dist[k])
                 cx, cy, r = self.circles[k]
