@@ -25,6 +25,7 @@ from pathlib import Path
 from shipsim.common import keys
 from shipsim.common.bus import vessel_of_the_key
 from shipsim.common.messages import SERVED_MESSAGES, Clearance, Contact, Guidance, LidarScan, VesselState
+from shipsim.common.stamps import StampGuard, run_origin
 from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event, unused_path
 from shipsim.common.zenoh_config import add_bus_arguments
 
@@ -111,8 +112,11 @@ def main(argv: list[str] | None = None) -> int:
         raise
     try:
         put = lambda key, msg: inbox.put(msg)  # noqa: E731  (a Zenoh callback: store only)
+        origin = run_origin()  # a realtime run's: stamps far from its clock are not drawn
+        guard = StampGuard(origin=origin) if origin is not None else None
         for topic, message_type in TOPICS.items():  # the right type on each key, of the key's vessel
-            bus.subscribe(keys.any_vessel(args.run, topic), message_type, put, check=vessel_of_the_key)
+            bus.subscribe(keys.any_vessel(args.run, topic), message_type, put, check=vessel_of_the_key,
+                          guard=guard)
         for key, message_type in zip(keys.served_any(args.run), SERVED_MESSAGES):
             bus.subscribe(key, message_type, put)
         bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())

@@ -278,9 +278,9 @@ def expected_rejection(payload: bytes, key: str, message_type, check=None) -> bo
     return bool(key_mismatch(key, msg) or (check and check(key, msg)))
 
 
-#: The subscribers of a realtime run that check stamps (common/stamps.py; the viewer draws
-#: whatever decodes).
-GUARDED = ("world", "dynamics", "lidar", "autonomy", "supervisor")
+#: The subscribers of a realtime run that check stamps (common/stamps.py; the viewer where a
+#: launcher gave it the run's origin, as `shipsim run` and `shipsim up` do).
+GUARDED = ("world", "dynamics", "lidar", "autonomy", "supervisor", "viewer")
 #: How far from the run's clock a stamp is sent (nearer ones would depend on the guard's state).
 CLEAR_OF_THE_CLOCK_S = 100.0
 
