@@ -122,6 +122,44 @@ def key_mismatch(key: str, msg: Message) -> str | None:
     return f"message of {what} {got!r} on the key of {name!r}"
 
 
+class HealthReporter:
+    """The health of one service or component (its state, counters, service details) and
+    the reply to its health queryable; shared by :class:`Bus` and the host's
+    ``ComponentIO``. Needs ``service``, ``counters`` and ``sim_time``; call
+    :meth:`_init_health` first."""
+
+    def _init_health(self, run: str) -> None:
+        self._state = "starting"
+        self._details: Callable[[], dict] = dict
+        self._started = time.monotonic()
+        #: ``svc/<name>/health``: the key of its health queryable.
+        self.health_key = keys.health(run, self.service)
+
+    def set_state(self, state: str) -> None:
+        """Set the state reported by health (``ok``, ``degraded``, ``failsafe``, ...)."""
+        self._state = state
+
+    def set_details(self, details: Callable[[], dict]) -> None:
+        """A function returning service-specific counters and flags for health."""
+        self._details = details
+
+    def health(self) -> Health:
+        """The current health message (a float detail that is not finite, such as a clearance
+        of +inf with nothing around, goes as its text: Health carries no inf)."""
+        c = self.counters.snapshot()
+        details = {str(k)[:100]: (str(v) if isinstance(v, float) and not math.isfinite(v) else v)
+                   for k, v in list(self._details().items())[:4096]}
+        return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
+                      uptime=time.monotonic() - self._started, details=details, **c)
+
+    def _on_health_query(self, query: zenoh.Query) -> None:
+        try:
+            query.reply(self.health_key, codec.encode(self.health()),
+                        encoding=zenoh.Encoding(codec.encoding_of(Health)))
+        except Exception as exc:  # a health reply must never take the service down
+            self.counters.error(f"health reply failed: {exc}", counter=None)
+
+
 class Publisher(Generic[M]):
     """Publishes messages of one type on one key, with the message's encoding declared."""
 
@@ -177,7 +215,7 @@ class MessageQueue(Generic[M]):
         return self._q.qsize()
 
 
-class Bus:
+class Bus(HealthReporter):
     """A service's connection to the shipsim network.
 
     Parameters
@@ -199,44 +237,18 @@ class Bus:
         self.counters = Counters()
         self.log = logging.getLogger(f"shipsim.{service}")
         self._reject_log = RateLimitedLog(self.log, log_interval)
-        self._state = "starting"
         #: Simulation time the service is at, s (the stamp of its health replies).
         self.sim_time = 0.0
-        self._details: Callable[[], dict] = dict
-        self._started = time.monotonic()
+        self._init_health(run)
         self._declared: list = []
         self._token = None
         self._closed = False
         _init_zenoh_log()
         self.session = zenoh.open((config or BusConfig()).build())
         _open_buses.add(self)
-        self._health_key = keys.health(run, service)
-        self._declared.append(self.session.declare_queryable(self._health_key, self._on_health_query))
+        self._declared.append(self.session.declare_queryable(self.health_key, self._on_health_query))
 
-    # -- state and health ----------------------------------------------------------------
-    def set_state(self, state: str) -> None:
-        """Set the state reported by health (``ok``, ``degraded``, ``failsafe``, ...)."""
-        self._state = state
-
-    def set_details(self, details: Callable[[], dict]) -> None:
-        """A function returning service-specific counters and flags for health."""
-        self._details = details
-
-    def health(self) -> Health:
-        """The current health message of this service."""
-        c = self.counters.snapshot()
-        details = {str(k)[:100]: (str(v) if isinstance(v, float) and not math.isfinite(v) else v)
-                   for k, v in list(self._details().items())[:4096]}
-        return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
-                      uptime=time.monotonic() - self._started, details=details, **c)
-
-    def _on_health_query(self, query: zenoh.Query) -> None:
-        try:
-            query.reply(self._health_key, codec.encode(self.health()),
-                        encoding=zenoh.Encoding(codec.encoding_of(Health)))
-        except Exception as exc:  # a health reply must never take the service down
-            self.counters.error(f"health reply failed: {exc}", counter=None)
-
+    # -- liveliness (state and health: HealthReporter) ------------------------------------
     def announce(self) -> None:
         """Declare the liveliness token ``svc/<name>/alive``: the service is ready."""
         if self._token is None:

@@ -25,8 +25,6 @@ from __future__ import annotations
 import heapq
 import itertools
 import logging
-import math
-import os
 import queue
 import threading
 import time
@@ -38,9 +36,9 @@ import zenoh
 from pydantic import BaseModel
 
 from . import codec, keys
-from .bus import Counters, _init_zenoh_log, _open_buses, key_mismatch
+from .bus import Counters, HealthReporter, _init_zenoh_log, _open_buses, key_mismatch
 from .component import Component, Port
-from .messages import REGISTRY, Health, Message
+from .messages import REGISTRY, Message
 from .ratelimit import RateLimitedLog
 from .stamps import TIME_SERIES, StampGuard, run_origin
 from .zenoh_config import BusConfig
@@ -74,14 +72,6 @@ def _holds_mutable(model: type[Message]) -> bool:
 
 
 _PER_SUBSCRIBER = {m: _holds_mutable(m) for m in REGISTRY.values()}
-
-
-def _detail(value):
-    """A health detail as Health can carry it: a float that is not finite (a clearance with
-    nothing around: inf) as its text."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
 
 
 class StartFailure(RuntimeError):
@@ -158,7 +148,7 @@ class Publisher:
             self._zenoh.undeclare()
 
 
-class ComponentIO:
+class ComponentIO(HealthReporter):
     """A component's whole view of the network: what :class:`~.component.Component` may call.
 
     Attributes
@@ -183,41 +173,16 @@ class ComponentIO:
         self.reject_log = RateLimitedLog(self.log, log_interval)
         self.sim_time = 0.0
         self.ports: list[Port] = []
+        self._init_health(self.run)
         #: Realtime: the stamps of what it receives must be plausible (see :mod:`.stamps`).
         self.guard = StampGuard(origin=run_origin()) if host.realtime else None
-        self._state = "starting"
-        self._details: Callable[[], dict] = dict
-        self._started = time.monotonic()
         self._declared: list = []
         self._token = None
-        self.health_key = keys.health(self.run, self.service)
         host._servers.append((self.health_key, self.health))
         if host.session is not None:
             self._declared.append(host.session.declare_queryable(self.health_key, self._on_health_query))
 
-    # -- state and health ----------------------------------------------------------------
-    def set_state(self, state: str) -> None:
-        """Set the state reported by health (``ok``, ``degraded``, ``failsafe``, ...)."""
-        self._state = state
-
-    def set_details(self, details: Callable[[], dict]) -> None:
-        """A function returning service-specific counters and flags for health."""
-        self._details = details
-
-    def health(self) -> Health:
-        """The current health message of this component."""
-        c = self.counters.snapshot()
-        details = {str(k)[:100]: _detail(v) for k, v in list(self._details().items())[:4096]}
-        return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
-                      uptime=time.monotonic() - self._started, details=details, **c)
-
-    def _on_health_query(self, query: zenoh.Query) -> None:
-        try:
-            query.reply(self.health_key, codec.encode(self.health()),
-                        encoding=zenoh.Encoding(codec.encoding_of(Health)))
-        except Exception as exc:  # a health reply must never take the service down
-            self.counters.error(f"health reply failed: {exc}", counter=None)
-
+    # -- liveliness (state and health: HealthReporter) ------------------------------------
     def announce(self) -> None:
         """The component is ready: its liveliness token ``svc/<name>/alive``."""
         if self._token is not None:
