@@ -4,7 +4,7 @@
 
 Episodes of scenario1 and of random worlds with a steady set-point action (straight on at
 the cruise shaft speed) until they end; the value is wall seconds per step, the baseline
-the issue's target of 2 000 steps per second (ratio > 1: faster). Full: 5 episodes of each;
+a target of 2 000 steps per second (ratio > 1: faster). Full: 5 episodes of each;
 ``--quick``: 1.
 """
 

@@ -50,24 +50,8 @@ def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max
     row.update({k: v for k, v in summary.items() if k in COLUMNS})
     row["exit_status"] = {"completed": 0, "error": 3}.get(summary["outcome"], 1)
     if views:
-        _draw(run_dir, run_id)
+        sim.draw_views(run_dir, run_id)
     return row
-
-
-def _draw(run_dir: Path, run_id: str) -> None:
-    """The .rrd and report figures of a run, from its recording."""
-    import argparse
-
-    from shipsim.services.viewer import replay
-
-    replay.main(argparse.Namespace(run_dir=run_dir, view=False, serve=False, bind="127.0.0.1", web_port=0,
-                                   grpc_port=0, rrd=run_dir / f"{run_id}.rrd"))
-    try:
-        from shipsim.services.recorder.report import figures
-
-        figures(run_dir)
-    except ImportError:  # matplotlib is the report extra's
-        pass
 
 
 def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,

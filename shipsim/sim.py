@@ -21,6 +21,27 @@ from shipsim.deploy.composed import RunSettings, run_composed
 from shipsim.deploy.supervisor import SUMMARY_FIELDS
 
 
+def draw_views(run_dir: Path, run_id: str, report: bool = True) -> list[Path]:
+    """Draw a run's ``<run_id>.rrd`` (the Rerun view) and, with ``report``, its report
+    figures, from its recording alone; the files written (the figures need the ``report``
+    extra: without matplotlib they are skipped)."""
+    import argparse
+
+    from shipsim.services.viewer import replay
+
+    rrd = Path(run_dir) / f"{run_id}.rrd"
+    replay.main(argparse.Namespace(run_dir=Path(run_dir), view=False, serve=False, bind="127.0.0.1", web_port=0,
+                                   grpc_port=0, rrd=rrd))
+    paths = [rrd]
+    if report:
+        try:
+            from shipsim.services.recorder.report import figures
+        except ImportError:  # matplotlib is the report extra's
+            return paths
+        paths += figures(Path(run_dir))
+    return paths
+
+
 def load_scenario(scenario, vessel: str | None = None, seed: int | None = None):
     """A scenario from a built-in name, a file path, a TOML text's Scenario, with every
     autonomous vessel of kind ``vessel`` and the run seed ``seed`` when given."""

@@ -151,10 +151,6 @@ def _composed(args: argparse.Namespace, opts, run_dir: Path) -> int:
     if summary.get("error"):
         error("run", summary["error"])
     if opts.rrd:
-        from shipsim.services.viewer import replay
-
-        rrd = run_dir / f"{opts.run_id}.rrd"
-        replay.main(argparse.Namespace(run_dir=run_dir, view=False, serve=False, bind="127.0.0.1", web_port=0,
-                                       grpc_port=0, rrd=rrd))
+        sim.draw_views(run_dir, opts.run_id, report=False)  # the report comes after, as for every run
     print(json.dumps(summary, indent=2))
     return {"completed": ExitStatus.OK, "error": ExitStatus.INFRA}.get(summary["outcome"], ExitStatus.GOAL_NOT_MET)
