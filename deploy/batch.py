@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import signal
 import statistics
 import subprocess
@@ -25,6 +24,8 @@ import time
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from pathlib import Path
+
+import numpy as np
 
 #: Longest wall time of one run before the batch gives up on it, s.
 RUN_TIMEOUT = 3600.0
@@ -82,12 +83,8 @@ def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: fl
 
 
 def _percentile(values: list[float], q: float) -> float | None:
-    if not values:
-        return None
-    v = sorted(values)
-    k = (len(v) - 1) * q
-    lo, hi = math.floor(k), math.ceil(k)
-    return v[lo] + (v[hi] - v[lo]) * (k - lo)
+    """The ``q`` quantile (0..1) of ``values`` with linear interpolation (numpy's default), or None."""
+    return float(np.quantile(values, q)) if values else None
 
 
 def aggregate(rows: list[dict]) -> dict:
