@@ -160,6 +160,25 @@ class HealthReporter:
             self.counters.error(f"health reply failed: {exc}", counter=None)
 
 
+class Querying:
+    """Typed queries over a ``query_raw(key, timeout)`` (shared by :class:`Bus` and the host's
+    ``ComponentIO``; needs ``counters``)."""
+
+    def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
+        """Query ``key``: the valid replies (invalid ones are counted as rejected)."""
+        out: list[M] = []
+        for reply_key, payload, _ in self.query_raw(key, timeout):
+            try:
+                msg = codec.decode(payload, message_type)
+                reason = key_mismatch(reply_key, msg)
+                if reason:
+                    raise codec.DecodeError(reason, msg.SCHEMA)
+                out.append(msg)
+            except codec.DecodeError as err:
+                self.counters.error(f"reply on {key}: {err.reason}")
+        return out
+
+
 class Publisher(Generic[M]):
     """Publishes messages of one type on one key, with the message's encoding declared."""
 
@@ -215,7 +234,7 @@ class MessageQueue(Generic[M]):
         return self._q.qsize()
 
 
-class Bus(HealthReporter):
+class Bus(HealthReporter, Querying):
     """A service's connection to the shipsim network.
 
     Parameters
@@ -367,20 +386,6 @@ class Bus(HealthReporter):
                 self.counters.error(f"reply on {key} failed: {exc}", counter=None)
 
         self._declared.append(self.session.declare_queryable(key, reply))
-
-    def query(self, key: str, message_type: type[M] | None, timeout: float = 2.0) -> list[M]:
-        """Query ``key`` and return the valid replies (invalid ones are counted as rejected)."""
-        out: list[M] = []
-        for reply_key, payload, _ in self.query_raw(key, timeout):
-            try:
-                msg = codec.decode(payload, message_type)
-                reason = key_mismatch(reply_key, msg)
-                if reason:
-                    raise codec.DecodeError(reason, msg.SCHEMA)
-                out.append(msg)
-            except codec.DecodeError as err:
-                self.counters.error(f"reply on {key}: {err.reason}")
-        return out
 
     def query_raw(self, key: str, timeout: float = 2.0) -> list[tuple[str, bytes, str]]:
         """Query ``key`` and return the replies undecoded as ``(key, payload, encoding)``."""

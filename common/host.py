@@ -36,7 +36,7 @@ import zenoh
 from pydantic import BaseModel
 
 from . import codec, keys
-from .bus import Counters, HealthReporter, _init_zenoh_log, _open_buses, key_mismatch
+from .bus import Counters, HealthReporter, Querying, _init_zenoh_log, _open_buses, key_mismatch
 from .component import Component, Port
 from .messages import REGISTRY, Message
 from .ratelimit import RateLimitedLog
@@ -148,7 +148,7 @@ class Publisher:
             self._zenoh.undeclare()
 
 
-class ComponentIO(HealthReporter):
+class ComponentIO(HealthReporter, Querying):
     """A component's whole view of the network: what :class:`~.component.Component` may call.
 
     Attributes
@@ -298,20 +298,6 @@ class ComponentIO(HealthReporter):
         for reply in self.host.session.get(key, target=zenoh.QueryTarget.ALL, timeout=timeout):
             if reply.ok is not None and str(reply.ok.key_expr) not in here:
                 out.append((str(reply.ok.key_expr), reply.ok.payload.to_bytes(), str(reply.ok.encoding)))
-        return out
-
-    def query(self, key: str, message_type: type[Message] | None, timeout: float = 2.0) -> list[Message]:
-        """Valid replies to a query on ``key`` (invalid ones are counted as rejected)."""
-        out = []
-        for reply_key, payload, _ in self.query_raw(key, timeout):
-            try:
-                msg = codec.decode(payload, message_type)
-                reason = key_mismatch(reply_key, msg)
-                if reason:
-                    raise codec.DecodeError(reason, msg.SCHEMA)
-                out.append(msg)
-            except codec.DecodeError as err:
-                self.counters.error(f"reply on {key}: {err.reason}")
         return out
 
     def query_until(self, key: str, message_type: type[Message], timeout: float, stop: threading.Event | None = None):
