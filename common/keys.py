@@ -262,7 +262,7 @@ KEYS: tuple[KeySpec, ...] = (
     KeySpec("fleet", "world/fleet", "Fleet", "world", "all",
             "vessels, start states, sensors; queryable (and published once)"),
     KeySpec("verdict", "world/verdict", "Verdict", "world", "dynamics, clock, supervisor, all",
-            "one per step: the run goes on or ends here (collision, completed, timeout)"),
+            "one per step: the run goes on or ends here (collision, completed, stuck, timeout)"),
     KeySpec("mission", "mission/{vid}", "Mission", "world", "autonomy", "queryable (and published once)"),
     KeySpec("tick", "clock/tick", "Tick", "clock", "lockstep participants"),
     KeySpec("done", "clock/done/{svc}", "StepDone", "participant", "clock"),

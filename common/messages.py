@@ -442,9 +442,11 @@ class Verdict(Message):
     SCHEMA: ClassVar[str] = "shipsim.Verdict/1"
     step: Count | None = None
     """Lockstep step index k (None in realtime)."""
-    outcome: Literal["running", "completed", "collision", "timeout"]
+    outcome: Literal["running", "completed", "collision", "stuck", "timeout"]
     """running: the run goes on; completed: every autonomous vessel's mission is done;
-    collision: a contact began; timeout: the time limit is reached."""
+    collision: a contact began; stuck: an autonomous vessel made no progress toward its
+    active target for the scenario's stuck window (added within version 1: every payload
+    written before still decodes); timeout: the time limit is reached."""
     decided_by: Annotated[str, StringConstraints(max_length=64)] = ""
     """The vessel whose contact or arrival decided it, empty otherwise."""
     reason: ShortText = ""

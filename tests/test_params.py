@@ -88,3 +88,21 @@ def test_footprint_dimensions_match_the_models(kind):
 
     p = load_params(kind).values
     assert DIMENSIONS[kind] == (p.length, p.beam)
+
+
+@pytest.mark.parametrize("kind", ["onrt", "otter"])
+def test_the_autonomys_nominal_speed_is_the_models_steady_speed_at_cruise_shaft_speed(kind):
+    """cruise_speed (the benchmark's nominal speed) is physics, not a guess: the vessel model
+    driven straight at cruise_shaft_speed from rest settles at it."""
+    from shipsim.services.autonomy import params as autonomy_params
+
+    a = autonomy_params.load(kind)
+    v = Vessel(kind, load_params(kind))
+    n = a.cruise_shaft_speed
+    v.command({"shaft_speed_port": n, "shaft_speed_starboard": n} if kind == "otter"
+              else {"rudder_angle": 0.0, "shaft_speed": n})
+    v.step(150.0)
+    u1 = v.state()["u"]
+    v.step(50.0)
+    assert v.state()["u"] == pytest.approx(u1, rel=1e-3)  # settled
+    assert a.cruise_speed == pytest.approx(u1, rel=0.005)

@@ -45,6 +45,10 @@ class AutonomyParams(ParamsBase):
     """Largest integral contribution, same unit as the output."""
     cruise_shaft_speed: float = Field(gt=0)
     """Shaft speed while under way, rad/s (ONRT: 538 rpm = 56.34; Otter: each propeller's base)."""
+    cruise_speed: float = Field(gt=0)
+    """Nominal speed: the steady straight-ahead surge speed at ``cruise_shaft_speed``, m/s
+    (the benchmark's optimal time OT = shortest path / this; checked against the dynamics
+    model in tests/test_params.py)."""
     steerage_shaft_speed: float = Field(gt=0)
     """Shaft speed for minimum steerage while the scan is stale, rad/s."""
     thrust_k_pos: float = Field(default=0.01108, gt=0)

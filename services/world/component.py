@@ -24,7 +24,7 @@ from shipsim.common.messages import Clearance, Contact, Guidance, Point2, Vessel
 
 from . import scenario as sc
 from .judge import Judge
-from .referee import Referee
+from .referee import Referee, StuckRule
 
 
 class World(Component):
@@ -43,7 +43,9 @@ class World(Component):
         self.time_limit = min(self.fleet.time_limit, max_time or math.inf)
         self.judge = Judge(self.geometry, {v.vessel_id: (v.length, v.beam) for v in self.fleet.vessels})
         auto = {v.vessel_id for v in self.fleet.vessels if v.autonomous}
-        self.referee = Referee({vid: m for vid, m in self.missions.items() if vid in auto}, self.time_limit)
+        st = scenario.spec.stuck
+        self.referee = Referee({vid: m for vid, m in self.missions.items() if vid in auto}, self.time_limit,
+                               StuckRule(improvement=st.improvement, window=st.window, enabled=st.enabled))
         self.inbox = Stamped()
         self.min_clearance = {vid: math.inf for vid in self.vids}
         self.last_state: dict[str, VesselState] = {}

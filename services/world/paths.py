@@ -185,3 +185,22 @@ def route_ratio(obstacles: list, points: list, margin: float) -> tuple[float, fl
     """(shortest collision-free length, straight-line length) through ``points`` in order."""
     straight = sum(math.dist(a, b) for a, b in zip(points[:-1], points[1:]))
     return route_length(obstacles, points, margin), straight
+
+
+#: Margin of the benchmark's shortest paths beyond the hull's half-beam, m.
+BENCHMARK_MARGIN = 2.0
+
+
+def scenario_routes(scenario, kind: str | None = None, margin: float = BENCHMARK_MARGIN) -> dict[str, float]:
+    """Shortest collision-free route length (m) of every autonomous vessel of a scenario:
+    start, waypoints, goal, keeping the hull's half-beam plus ``margin`` (m) from every
+    obstacle; ``kind`` overrides the vessels' kind (``--vessel``). Inf where there is none."""
+    from shipsim.common.vessels import DIMENSIONS
+
+    geoms = geometries(scenario)
+    out = {}
+    for v in scenario.spec.vessels:
+        if v.autonomous:
+            half_beam = DIMENSIONS[kind or v.kind][1] / 2
+            out[v.id] = route_length(geoms, [v.start, *v.mission.waypoints, v.mission.goal], half_beam + margin)
+    return out

@@ -7,18 +7,22 @@ A run ends at the first step in which, in this order of precedence:
 2. every autonomous vessel has completed its mission (``completed``; the targets are
    reached as :class:`~shipsim.common.mission.MissionProgress` says, the rule the autonomy
    steers by);
-3. the simulated time reaches the time limit (``timeout``).
+3. an autonomous vessel is stuck (``stuck``, see :class:`Stuck`): its best distance to its
+   active target has not come down by ``improvement`` metres within ``window`` seconds
+   (a vessel that sits still, pushes against a wall or orbits its target);
+4. the simulated time reaches the time limit (``timeout``).
 Once ended, the verdict stays what it was.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from shipsim.common.messages import Mission
 from shipsim.common.mission import MissionProgress
 
-#: Tolerance of the time-limit test, s (step times are k * dt in floating point).
+#: Tolerance of the time tests, s (step times are k * dt in floating point).
 TIME_EPS = 1e-9
 
 
@@ -34,13 +38,59 @@ class Call:
 RUNNING = Call("running")
 
 
-class Referee:
-    """Parameters: the missions of the autonomous vessels (vessel id -> Mission) and the
-    time limit, s."""
+@dataclass(frozen=True)
+class StuckRule:
+    """When a vessel counts as stuck (the scenario's ``[stuck]`` table).
 
-    def __init__(self, missions: dict[str, Mission], time_limit: float) -> None:
+    Parameters
+    ----------
+    improvement : float
+        Progress that counts: the best distance to the active target must shrink by this, m.
+    window : float
+        Within this much simulated time, s.
+    enabled : bool
+        False: no run ends as stuck.
+    """
+
+    improvement: float = 5.0
+    window: float = 60.0
+    enabled: bool = True
+
+
+class Stuck:
+    """Progress of one vessel toward its active target.
+
+    The reference is the distance at the last progress (at the start, and whenever a target
+    is reached, the distance then); a distance ``improvement`` below the reference is
+    progress (it becomes the reference, with its time). Stuck: ``window`` seconds since the
+    reference's time without progress.
+    """
+
+    def __init__(self, rule: StuckRule) -> None:
+        self.rule = rule
+        self.index = -1
+        self.ref = math.inf
+        self.t_ref = 0.0
+
+    def update(self, t: float, index: int, distance: float) -> bool:
+        """Take the vessel's active target ``index`` and its ``distance`` (m) to it at time
+        ``t`` (s); whether it is stuck now."""
+        if index != self.index:
+            self.index, self.ref, self.t_ref = index, distance, t
+        elif distance <= self.ref - self.rule.improvement:
+            self.ref, self.t_ref = distance, t
+        return self.rule.enabled and t - self.t_ref >= self.rule.window - TIME_EPS
+
+
+class Referee:
+    """Parameters: the missions of the autonomous vessels (vessel id -> Mission), the time
+    limit, s, and the stuck rule (default :class:`StuckRule`)."""
+
+    def __init__(self, missions: dict[str, Mission], time_limit: float, stuck: StuckRule | None = None) -> None:
         self.progress = {vid: MissionProgress.of(m) for vid, m in missions.items()}
         self.time_limit = float(time_limit)
+        self.stuck_rule = stuck or StuckRule()
+        self.stuck = {vid: Stuck(self.stuck_rule) for vid in missions}
         self.call = RUNNING
 
     @property
@@ -52,9 +102,13 @@ class Referee:
         """The verdict after the step at time ``t`` (s) with these vessel positions (vessel
         id -> (x, y), m; in realtime only the vessel just judged) and the contacts that
         began in it (vessel id, what it touched)."""
+        stuck = []
         for vid, (x, y) in positions.items():
             if vid in self.progress:
-                self.progress[vid].update(x, y)
+                p = self.progress[vid]
+                target = p.update(x, y)
+                if target is not None and self.stuck[vid].update(t, p.index, math.dist((x, y), target)):
+                    stuck.append(vid)
         if self.call.outcome != "running":
             return self.call
         if contacts:
@@ -63,6 +117,11 @@ class Referee:
         elif self.progress and all(p.complete for p in self.progress.values()):
             only = next(iter(self.progress)) if len(self.progress) == 1 else ""
             self.call = Call("completed", only, f"t = {t:.2f} s: every mission complete")
+        elif stuck:
+            vid, r = stuck[0], self.stuck_rule
+            s = self.stuck[vid]
+            self.call = Call("stuck", vid, f"t = {t:.2f} s: {vid} came no {r.improvement:g} m closer to target "
+                                           f"{s.index + 1} in {r.window:g} s (best {s.ref:.1f} m)")
         elif t >= self.time_limit - TIME_EPS:
             self.call = Call("timeout", "", f"time limit {self.time_limit:g} s reached")
         return self.call

@@ -205,6 +205,19 @@ class AreaSpec(_Model):
     """East bound, m."""
 
 
+class StuckSpec(_Model):
+    """When the referee ends a run as ``stuck``: the best distance of an autonomous vessel to
+    its active target has not come down by ``improvement`` within ``window``."""
+
+    enabled: bool = True
+    """Whether a run can end as ``stuck`` (false: it runs on to its time limit)."""
+    improvement: float = Field(default=5.0, gt=0)
+    """Progress that counts: the best distance to the active target must shrink by this, m."""
+    window: float = Field(default=60.0, gt=0)
+    """Within this much simulated time (from the last such progress, or from the start or
+    the last target reached), s."""
+
+
 class ScenarioFile(_Model):
     """A whole scenario file."""
 
@@ -220,6 +233,8 @@ class ScenarioFile(_Model):
     """Control (and lockstep tick) rate, Hz."""
     area: AreaSpec | None = None
     """Area of operation."""
+    stuck: StuckSpec = Field(default_factory=StuckSpec)
+    """When a run ends as ``stuck`` (defaults: 5 m of progress within 60 s)."""
     obstacles: list[ObstacleSpec] = Field(default_factory=list, max_length=100_000)
     """Obstacles."""
     vessels: list[VesselSpec] = Field(min_length=1, max_length=1000)

@@ -26,10 +26,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     s = sub.add_parser("validate", help="check a scenario file", description="Validate a scenario file: "
                        "prints a summary, or one line per problem (file, field, what was expected) and exits 2.")
     s.add_argument("file", metavar="FILE", help="the scenario file (TOML) to check")
-    s = sub.add_parser("random", help="write a random scenario", description="Write a random scenario: seeded "
-                       "(the same seed gives the same file), mixed shapes, free start and goal.")
+    s = sub.add_parser("random", help="write a random scenario or a benchmark world",
+                       description="Write a random scenario: seeded (the same seed gives the same file), mixed "
+                       "shapes, free start and goal. With --level, a benchmark world of that level instead: a "
+                       "160 m x 70 m basin, the goal 160 m ahead, the direct line blocked, a collision-free path "
+                       "at the hull's half-beam + 2 m; trap: a U-shaped bay across the line, open toward the start.")
     s.add_argument("--seed", type=int, required=True, help="seed (>= 0)")
-    s.add_argument("--density", type=float, default=5.0, help="obstacles per hectare (default %(default)s)")
+    s.add_argument("--density", type=float, default=None,
+                   help="obstacles per hectare (default 5; not with --level)")
+    s.add_argument("--level", choices=generate.LEVELS, default=None,
+                   help="a benchmark world of this level (parameters: services/world/data/levels.toml)")
     s.add_argument("--vessel", choices=("onrt", "otter", "kvlcc2"), default="onrt", help="vessel kind")
     s.add_argument("--out", type=Path, required=True, metavar="FILE", help="where to write it")
 
@@ -60,10 +66,16 @@ def run(args: argparse.Namespace) -> int:
         else:
             if args.seed < 0:
                 raise scenario.ScenarioError(["--seed must be >= 0"])
-            try:
-                text = generate.random_scenario(args.seed, args.density, args.vessel)
-            except ValueError as exc:
-                raise scenario.ScenarioError([f"--density: {exc}"]) from None
+            if args.level is not None:
+                if args.density is not None:
+                    raise scenario.ScenarioError(["--density does not apply to a --level world"])
+                text = generate.level_scenario(args.seed, args.level, args.vessel)
+            else:
+                try:
+                    text = generate.random_scenario(args.seed, 5.0 if args.density is None else args.density,
+                                                    args.vessel)
+                except ValueError as exc:
+                    raise scenario.ScenarioError([f"--density: {exc}"]) from None
             scenario.parse(text, str(args.out))  # what we write must be valid
             args.out.write_text(text)
             print(f"wrote {args.out}: " + summary(scenario.parse(text, str(args.out))).splitlines()[1].strip())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -15,14 +16,19 @@ HELP = "many lockstep runs in parallel, with a table of results"
 DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in parallel "
                "worker processes (every service composed in the worker; --processes: a stack of "
                "processes per run), each in its own run namespace; write batch.csv and batch.json "
-               "with every run and an aggregate (success rate, collisions, clearance "
-               "percentiles, time and path length).")
+               "with every run and an aggregate (success rate, collisions, stuck runs, clearance "
+               "percentiles, time and path length, path ratio, BARN score). --level makes the random "
+               "worlds benchmark worlds of that level (see `shipsim scenario random --help`). Every "
+               "run is scored against its world's shortest collision-free path at the hull's "
+               "half-beam + 2 m (cached in DIR/shortest_paths.json).")
 
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("files", nargs="*", metavar="FILE", help="scenario files or built-in names")
     s.add_argument("--random", type=int, default=None, metavar="N", help="N random scenarios")
     s.add_argument("--seed", type=int, default=0, help="seed of the first random scenario (default 0)")
+    s.add_argument("--level", choices=("easy", "medium", "hard", "trap"), default=None,
+                   help="with --random: benchmark worlds of this level instead of today's random worlds")
     s.add_argument("--vessel", choices=("onrt", "otter"), default=None, help="kind of every autonomous vessel")
     s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
@@ -45,9 +51,11 @@ def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitSt
     if args.random is not None:
         (out / "scenarios").mkdir(parents=True, exist_ok=True)
         for i in range(args.random):
-            path = out / "scenarios" / f"random-{args.seed + i}.toml"
-            path.write_text(generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
-            jobs.append((str(path), f"random-{args.seed + i}"))
+            name = f"{args.level or 'random'}-{args.seed + i}"
+            path = out / "scenarios" / f"{name}.toml"
+            path.write_text(generate.level_scenario(args.seed + i, args.level, args.vessel or "onrt") if args.level
+                            else generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
+            jobs.append((str(path), name))
         return jobs
     for i, f in enumerate(args.files):
         try:
@@ -58,11 +66,53 @@ def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitSt
     return jobs
 
 
+def _scores(jobs: list[tuple[str, str]], vessel: str | None, cache_file: Path) -> dict[str, tuple[float, float]]:
+    """Run id -> (shortest collision-free route, m; optimal time OT, s) of every job's world:
+    the route of each autonomous vessel at its half-beam + 2 m (summed), OT the longest of
+    route / nominal speed (the autonomy's ``cruise_speed``). Cached by a hash of the world
+    geometry, the route and the clearance in ``cache_file``."""
+    from shipsim.common.vessels import DIMENSIONS
+    from shipsim.services.autonomy import params as autonomy_params
+    from shipsim.services.world import paths, scenario
+
+    try:
+        cache = json.loads(cache_file.read_text())
+    except (OSError, ValueError):
+        cache = {}
+    cache = cache if isinstance(cache, dict) else {}
+    out = {}
+    for path, run_id in jobs:
+        sc = scenario.load(path)
+        geoms = paths.geometries(sc)
+        total, ot = 0.0, 0.0
+        for v in sc.spec.vessels:
+            if not v.autonomous:
+                continue
+            kind = vessel or v.kind
+            points = [v.start, *v.mission.waypoints, v.mission.goal]
+            clearance = DIMENSIONS[kind][1] / 2 + paths.BENCHMARK_MARGIN
+            key = paths.world_key(geoms, points, clearance)
+            if not isinstance(cache.get(key), (int, float)):
+                length = paths.route_length(geoms, points, clearance)
+                cache[key] = length if math.isfinite(length) else -1.0
+            length = cache[key] if cache[key] >= 0 else math.inf
+            total += length
+            ot = max(ot, length / autonomy_params.load(kind).cruise_speed)
+        out[run_id] = (total, ot)
+    try:
+        cache_file.write_text(json.dumps(cache, indent=0) + "\n")
+    except OSError:
+        pass  # a cache only
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     from shipsim.deploy.batch import run_batch
 
     if (args.random is None) == (not args.files):
         return error("batch", "give --random N (with --seed S) or scenario FILES")
+    if args.level is not None and args.random is None:
+        return error("batch", "--level needs --random N")
     if args.workers < 1 or (args.random is not None and args.random < 1) or args.seed < 0:
         return error("batch", "--workers and --random must be >= 1, --seed >= 0")
     batch_id = new_run_id("batch")
@@ -70,9 +120,11 @@ def run(args: argparse.Namespace) -> int:
     jobs = _jobs(args, out)
     if isinstance(jobs, ExitStatus):
         return jobs
+    scores = _scores(jobs, args.vessel, args.out / "shortest_paths.json")
     print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
     rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
-                          progress=lambda line: print(line, file=sys.stderr, flush=True), processes=args.processes)
+                          progress=lambda line: print(line, file=sys.stderr, flush=True), processes=args.processes,
+                          scores=scores)
     print(json.dumps(agg, indent=2))
     print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
     return ExitStatus.INFRA if any(r.get("outcome") == "error" for r in rows) else ExitStatus.OK
