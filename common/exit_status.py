@@ -5,7 +5,7 @@ May touch: nothing.
 The values are the process exit codes users and scripts see (README "Exit status"):
 
 - ``OK`` (0): done; a run that completed its mission without contact;
-- ``GOAL_NOT_MET`` (1): a run that ended in a collision or at its time limit, or a query
+- ``GOAL_NOT_MET`` (1): a run that ended in a collision, stuck or at its time limit, or a query
   that nothing answered;
 - ``USAGE`` (2): bad usage or a bad input file (one line per problem, no traceback);
 - ``INFRA`` (3): an infrastructure failure: a process died, a lockstep timeout, a network

@@ -109,7 +109,7 @@ class Statistics(Component):
 @dataclass
 class ComposedResult:
     status: int
-    """0 completed, 1 collision or timeout, 3 a component failed."""
+    """0 completed, 1 collision, stuck or timeout, 3 a component failed."""
     summary: dict
     clock: dict
     error: str = ""

@@ -5,7 +5,8 @@ May touch: shapely, scipy, numpy, hashlib. Pure (a bounded in-memory cache of re
 
 Method. Every obstacle is grown by the clearance (for a vessel: its half-beam plus a
 margin) with shapely buffers of ``quad_segs`` segments per quarter circle, *circumscribed*:
-the buffer distance is ``clearance / cos(pi / (4 quad_segs))``, so every edge of a grown
+the buffer distance is ``clearance / cos(pi / (4 quad_segs))`` (and 1 % more for polygons,
+whose offset curves GEOS simplifies within 1 % of the distance), so every edge of a grown
 round corner lies at least ``clearance`` from the obstacle and a path around the grown
 polygons is truly collision-free at that clearance. Circles (scenario tuples
 ``("circle", x, y, r)``) are grown analytically (radius ``r + clearance``), never from a
@@ -18,7 +19,7 @@ the shortest route.
 
 Accuracy. The result is never shorter than the true shortest path at the clearance, and
 longer by at most the factor ``tan(a/2) / (a/2)`` (a = pi / (2 quad_segs)) on the arcs it
-wraps plus ``clearance * (1 / cos(a/2) - 1)`` of offset on straight runs: with the
+wraps plus ``clearance * (1.01 / cos(a/2) - 1)`` of offset on straight runs: with the
 default ``quad_segs = 8``, 0.32 % on arcs (``tests/test_paths.py`` checks the tangent-arc
 length round one disc analytically).
 """
@@ -71,12 +72,13 @@ def grow(obstacles: list, clearance: float, quad_segs: int = QUAD_SEGS) -> list:
     """The obstacles grown by ``clearance`` (m), circumscribed (see the module docstring):
     shapely polygons, merged where they overlap."""
     stretch = 1.0 / math.cos(math.pi / (4 * quad_segs))
+    slack = 1.01  # GEOS simplifies offset curves within 1 % of the buffer distance
     grown = []
     for ob in obstacles:
         if isinstance(ob, tuple):  # ("circle", x, y, r)
             grown.append(Point(ob[1], ob[2]).buffer((ob[3] + clearance) * stretch, quad_segs=quad_segs))
         elif clearance > 0:
-            grown.append(ob.buffer(clearance * stretch, quad_segs=quad_segs))
+            grown.append(ob.buffer(clearance * stretch * slack, quad_segs=quad_segs))
         else:
             grown.append(ob)
     if not grown:

@@ -16,7 +16,7 @@ HELP = "run a scenario: the whole stack as processes, to mission complete, conta
 DESCRIPTION = ("Run a scenario with the whole stack (router, recorder, viewer, world, dynamics, LiDAR, "
                "autonomy, clock), each its own process; show progress; write runs/<run-id>/summary.json, "
                "recording.mcap, <run-id>.rrd, report/, logs/ and services.json. Exit 0 completed without contact, "
-               "1 collision or timeout, 2 bad usage or scenario, 3 a service failed.")
+               "1 collision, stuck or timeout, 2 bad usage or scenario, 3 a service failed.")
 
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
