@@ -35,6 +35,7 @@ SUITE = [
     ("bench_gym", True),
     ("bench_batch", True),
     ("bench_scale", True),
+    ("bench_planners", True),
 ]
 #: Optional modules and the package each needs.
 OPTIONAL = {"compare_kvlcc2_shipmmg": "shipmmg"}

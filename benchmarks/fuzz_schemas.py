@@ -177,7 +177,7 @@ def _finish(result: dict, proc: subprocess.Popen, out: Path, t0: float) -> int:
     result.update(
         exit_status=proc.returncode,
         outcome=next((line for line in err.splitlines() if line.split(":")[0] in
-                      ("completed", "collision", "timeout", "error")), None),
+                      ("completed", "collision", "stuck", "timeout", "error")), None),
         tracebacks={f.stem: f.read_text().count("Traceback") for f in sorted(logs.glob("*.log"))
                     if "Traceback" in f.read_text()} if logs.exists() else {},
         supervisor_traceback="Traceback" in err,

@@ -27,7 +27,9 @@ Otter: port and starboard shaft speeds rad/s).
 
 Reward per step: the progress toward the active target (m its distance shrank), minus 0.01
 (time), plus 100 when the mission completes, minus 100 at a contact. ``terminated`` at
-mission complete or contact (the world's verdict), ``truncated`` at the time limit.
+mission complete or contact (the world's verdict), ``truncated`` at the time limit or when
+the world calls the vessel stuck (no progress toward its target within the scenario's
+stuck window: the episode is cut, not ended by the task).
 ``reset(seed=...)`` is deterministic: the same seed gives the same world, noise and states.
 No recorder and no viewer unless ``record=FILE.mcap``.
 """
@@ -225,7 +227,8 @@ class NavigateEnv(gym.Env):
             reward += CONTACT_REWARD
         info = {"outcome": outcome, "t": self.agent.last[0].stamp if self.agent.last else 0.0,
                 "waypoint": self.agent.progress.index}
-        return self._observation(), float(reward), outcome in ("completed", "collision"), outcome == "timeout", info
+        return self._observation(), float(reward), outcome in ("completed", "collision"), \
+            outcome in ("timeout", "stuck"), info
 
     def _pump(self) -> None:
         host = self._host

@@ -98,6 +98,9 @@ def test_shortest_path_round_one_disc_is_the_tangent_arc_tangent_length(radius, 
     assert LineString(route).distance(Point(0, 0)) >= rho - 1e-9  # truly clear of the grown disc
     coarse, _ = paths.shortest_path([("circle", 0.0, 0.0, radius)], (-half, 0.0), (half, 0.0), clearance, quad_segs=2)
     assert coarse >= length  # coarser corners: longer, never shorter
+    # a mission ends at the goal's acceptance circle: 3 m short of it on the last, straight leg
+    assert paths.mission_length([("circle", 0.0, 0.0, radius)], [(-half, 0.0), (half, 0.0)], 3.0,
+                                clearance) == pytest.approx(length - 3.0)
 
 
 def test_shortest_path_is_straight_in_open_water_and_none_when_walled_in():
@@ -259,7 +262,7 @@ def test_a_level_batch_reports_scores_per_run_and_in_the_aggregate(tmp_path):
     for r in rows:
         assert {"scenario", "outcome", "contacts", "sim_time_s", "path_length_m"} <= set(r)
         assert r["outcome"] in ("completed", "collision", "timeout", "stuck", "error")
-        assert 160.0 < r["shortest_path_m"] < 200.0
+        assert 157.0 < r["shortest_path_m"] < 200.0  # to the goal's 3 m acceptance circle
         assert r["path_ratio"] == pytest.approx(r["path_length_m"] / r["shortest_path_m"], rel=1e-3)
         ot = r["shortest_path_m"] / 1.414
         expect = ot / min(max(r["sim_time_s"], 2 * ot), 8 * ot) if r["outcome"] == "completed" else 0.0

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 from pydantic import BaseModel, ConfigDict, Field
-from shapely.geometry import LineString, MultiPoint, Point
+from shapely.geometry import LineString, MultiPoint, Point, Polygon
 
 from shipsim.common.vessels import DIMENSIONS
 
@@ -213,14 +213,15 @@ def _level_shape(rng: np.random.Generator, cx: float, cy: float, size: tuple[flo
             "points": [[cx - s * math.cos(h), cy - s * math.sin(h)], [cx + s * math.cos(h), cy + s * math.sin(h)]]}
 
 
-def _shape_of(spec: dict, kind: str):
-    """The shapely geometry of one obstacle spec (as the scenario parser builds it), or None."""
-    try:
-        s = sc.parse(to_toml({"name": "probe", "obstacles": [spec], "vessels": [
-            {"id": "v", "kind": kind, "start": [-1e4, -1e4], "mission": {"goal": [-1e4, -1e4]}}]}))
-    except sc.ScenarioError:
-        return None
-    return s.shapes(quad_segs=16)[0]
+def _shape_of(spec: dict, kind: str = ""):
+    """The shapely geometry of one obstacle spec as the scenario parser builds it (circles as
+    64-gons), or None for one it would refuse."""
+    if spec["kind"] == "circle":
+        return Point(spec["center"]).buffer(spec["radius"], quad_segs=16)
+    if spec["kind"] == "rectangle":
+        return sc._rectangle(sc.RectangleSpec(**spec))
+    shape = Polygon(spec["vertices"]) if spec["kind"] == "polygon" else sc._thicken(spec["points"], spec["thickness"])
+    return shape if shape.is_valid and shape.area > 0 and shape.geom_type == "Polygon" else None
 
 
 def level_scenario(seed: int, level: str, kind: str = "onrt", params: LevelsFile | None = None) -> str:
@@ -272,10 +273,12 @@ def level_scenario(seed: int, level: str, kind: str = "onrt", params: LevelsFile
     placed: list = []
     slack = 0.05  # m: the file rounds coordinates to mm
 
-    def fits(shape, gap: float) -> bool:
-        return (shape is not None and water.buffer(-gap).contains(shape)
-                and not any(shape.intersects(z) for z in keep_out)
-                and all(shape.distance(q) >= gap for q in placed))
+    inside = water.buffer(-(lv.min_gap + slack), join_style="mitre")
+    ends = shapely.union_all(keep_out)
+
+    def fits(shape) -> bool:
+        return (shape is not None and inside.contains(shape) and not shape.intersects(ends)
+                and bool(np.all(shapely.distance(shape, np.array(placed, dtype=object)) >= lv.min_gap + slack)))
 
     if lv.bay_width is not None:  # the trap: a U across the line, open toward the start
         bw, depth = float(rng.uniform(*lv.bay_width)), float(rng.uniform(*lv.bay_depth))
@@ -295,7 +298,7 @@ def level_scenario(seed: int, level: str, kind: str = "onrt", params: LevelsFile
         spec = _level_shape(rng, cx, float(rng.uniform(-1.5, 1.5)), lv.size, f"block-{n}", across=True)
         spec["id"] = f"block-{n}-{spec['kind']}"
         shape = _shape_of(spec, kind)
-        if fits(shape, lv.min_gap + slack) and shape.intersects(line):
+        if fits(shape) and shape.intersects(line):
             placed.append(shape)
             obstacles.append(spec)
     target = int(rng.integers(lv.obstacles[0], lv.obstacles[1] + 1))
@@ -305,7 +308,7 @@ def level_scenario(seed: int, level: str, kind: str = "onrt", params: LevelsFile
         cx, cy = float(rng.uniform(x_lo, x_hi)), float(rng.uniform(-half_w, half_w))
         spec = _level_shape(rng, cx, cy, lv.size, str(extra))
         shape = _shape_of(spec, kind)
-        if fits(shape, lv.min_gap + slack):
+        if fits(shape):
             placed.append(shape)
             obstacles.append(spec)
             extra += 1

@@ -193,16 +193,13 @@ def route_ratio(obstacles: list, points: list, margin: float) -> tuple[float, fl
 BENCHMARK_MARGIN = 2.0
 
 
-def scenario_routes(scenario, kind: str | None = None, margin: float = BENCHMARK_MARGIN) -> dict[str, float]:
-    """Shortest collision-free route length (m) of every autonomous vessel of a scenario:
-    start, waypoints, goal, keeping the hull's half-beam plus ``margin`` (m) from every
-    obstacle; ``kind`` overrides the vessels' kind (``--vessel``). Inf where there is none."""
-    from shipsim.common.vessels import DIMENSIONS
-
-    geoms = geometries(scenario)
-    out = {}
-    for v in scenario.spec.vessels:
-        if v.autonomous:
-            half_beam = DIMENSIONS[kind or v.kind][1] / 2
-            out[v.id] = route_length(geoms, [v.start, *v.mission.waypoints, v.mission.goal], half_beam + margin)
-    return out
+def mission_length(obstacles: list, points: list, acceptance_radius: float, clearance: float,
+                   quad_segs: int = QUAD_SEGS) -> float:
+    """Shortest collision-free length (m) of a mission: from the start through the waypoints
+    (``points``: start, waypoints, goal) to the goal's acceptance circle, keeping
+    ``clearance`` (m). The last leg ends ``acceptance_radius`` (m) short of the goal (exact
+    where the circle is open water, as the shortest distance to a point is 1-Lipschitz);
+    waypoints count as points (an upper bound of the route through their circles). Inf
+    where there is no path."""
+    length = route_length(obstacles, points, clearance, quad_segs)
+    return max(length - acceptance_radius, 0.0) if math.isfinite(length) else math.inf

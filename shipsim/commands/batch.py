@@ -67,8 +67,9 @@ def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitSt
 
 
 def _scores(jobs: list[tuple[str, str]], vessel: str | None, cache_file: Path) -> dict[str, tuple[float, float]]:
-    """Run id -> (shortest collision-free route, m; optimal time OT, s) of every job's world:
-    the route of each autonomous vessel at its half-beam + 2 m (summed), OT the longest of
+    """Run id -> (shortest collision-free mission length, m; optimal time OT, s) of every
+    job's world: each autonomous vessel's route through its waypoints to its goal's
+    acceptance circle at its half-beam + 2 m (summed over the vessels), OT the longest of
     route / nominal speed (the autonomy's ``cruise_speed``). Cached by a hash of the world
     geometry, the route and the clearance in ``cache_file``."""
     from shipsim.common.vessels import DIMENSIONS
@@ -91,15 +92,17 @@ def _scores(jobs: list[tuple[str, str]], vessel: str | None, cache_file: Path) -
             kind = vessel or v.kind
             points = [v.start, *v.mission.waypoints, v.mission.goal]
             clearance = DIMENSIONS[kind][1] / 2 + paths.BENCHMARK_MARGIN
-            key = paths.world_key(geoms, points, clearance)
+            radius = v.mission.acceptance_radius
+            key = f"{paths.world_key(geoms, points, clearance)}-{radius!r}"
             if not isinstance(cache.get(key), (int, float)):
-                length = paths.route_length(geoms, points, clearance)
+                length = paths.mission_length(geoms, points, radius, clearance)
                 cache[key] = length if math.isfinite(length) else -1.0
             length = cache[key] if cache[key] >= 0 else math.inf
             total += length
             ot = max(ot, length / autonomy_params.load(kind).cruise_speed)
         out[run_id] = (total, ot)
     try:
+        cache_file.parent.mkdir(parents=True, exist_ok=True)
         cache_file.write_text(json.dumps(cache, indent=0) + "\n")
     except OSError:
         pass  # a cache only

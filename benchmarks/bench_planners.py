@@ -1,0 +1,92 @@
+"""The paper planner on the benchmark worlds: outcomes, path ratio and BARN score per level
+and vessel; and the cost of a world's shortest path.
+
+``python -m benchmarks.bench_planners [--quick] [--n N] [--seed S] [--vessels onrt,otter]
+[--levels easy,medium,hard,trap] [--workers K]``
+
+For every level and vessel one ``shipsim batch --random N --level L --vessel V --seed S``
+(composed workers): one JSON line per level and vessel (value: success rate; params: the
+counts of completed, collision, stuck, timeout and error runs, the mean path ratio of the
+completed runs, the mean BARN score; the layers on: planner ``paper``, the paper's PID, the
+referee's default stuck rule). Seeds from 1000 by default, so the worlds are not those of
+the unit tests. Then ``shortest_path_ms``: the solver on one world per level with circles
+grown analytically, against the same solver on circles drawn as 256-gon polygons
+(``Scenario.shapes()``, the scenario's drawing resolution) as the baseline. Full: 10 worlds
+per level and vessel; ``--quick``: 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.common import emit, machine
+
+
+def batch(level: str, vessel: str, n: int, seed: int, workers: int) -> dict:
+    """The aggregate and rows of one level batch."""
+    with tempfile.TemporaryDirectory() as tmp:
+        p = subprocess.run([sys.executable, "-m", "shipsim", "batch", "--random", str(n), "--seed", str(seed),
+                            "--level", level, "--vessel", vessel, "--workers", str(workers), "--out", tmp],
+                           capture_output=True, text=True, timeout=7200)
+        if p.returncode != 0:
+            raise RuntimeError(f"shipsim batch failed ({p.returncode}): {p.stderr[-500:]}")
+        (folder,) = Path(tmp).glob("batch-*")
+        return json.loads((folder / "batch.json").read_text())
+
+
+def path_cost(level: str, seed: int) -> tuple[float, float]:
+    """Milliseconds of one shortest path on a level world: analytic circles, fine polygons."""
+    from shipsim.services.world import generate, paths, scenario
+
+    sc = scenario.parse(generate.level_scenario(seed, level))
+    clearance = generate.HALF_BEAM + 2.0
+    out = []
+    for geoms in (paths.geometries(sc), sc.shapes()):
+        paths._CACHE.clear()
+        t0 = time.perf_counter()
+        paths.shortest_path(geoms, (0.0, 0.0), (160.0, 0.0), clearance)
+        out.append((time.perf_counter() - t0) * 1e3)
+    return out[0], out[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.bench_planners", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="2 worlds per level and vessel instead of 10")
+    ap.add_argument("--n", type=int, default=None, help="worlds per level and vessel (overrides --quick)")
+    ap.add_argument("--seed", type=int, default=1000, help="seed of the first world (default %(default)s)")
+    ap.add_argument("--vessels", default="onrt,otter", help="comma-separated vessel kinds")
+    ap.add_argument("--levels", default="easy,medium,hard,trap", help="comma-separated levels")
+    ap.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
+    args = ap.parse_args(argv)
+    n = args.n or (2 if args.quick else 10)
+    if n < 1 or args.workers < 1 or args.seed < 0:
+        ap.error("--n and --workers must be >= 1, --seed >= 0")
+    levels, vessels = args.levels.split(","), args.vessels.split(",")
+    layers = {"planner": "paper", "controller": "paper PID (eqs. 17-18)", "stuck_rule": "default (5 m in 60 s)"}
+    for level in levels:
+        for vessel in vessels:
+            doc = batch(level, vessel, n, args.seed, args.workers)
+            agg, rows = doc["aggregate"], doc["runs"]
+            counts = {k: sum(r.get("outcome") == k for r in rows)
+                      for k in ("completed", "collision", "stuck", "timeout", "error")}
+            ratio = agg["path_ratio"]["mean"] if agg.get("path_ratio") else None
+            emit("planners", f"success_rate_{level}_{vessel}", agg["success_rate"], "fraction",
+                 params={"level": level, "vessel": vessel, "worlds": n, "first_seed": args.seed, **counts,
+                         "path_ratio_mean": None if ratio is None else round(ratio, 3),
+                         "barn_score": None if agg["barn_score"] is None else round(agg["barn_score"], 4),
+                         **layers, **machine()})
+    for level in levels:
+        fast, fine = path_cost(level, args.seed)
+        emit("planners", f"shortest_path_ms_{level}", fast, "ms", baseline=fine,
+             params={"level": level, "seed": args.seed, "baseline": "circles as 256-gons", **machine()})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
