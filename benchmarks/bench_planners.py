@@ -40,19 +40,22 @@ def batch(level: str, vessel: str, n: int, seed: int, workers: int) -> dict:
         return json.loads((folder / "batch.json").read_text())
 
 
-def path_cost(level: str, seed: int) -> tuple[float, float]:
-    """Milliseconds of one shortest path on a level world: analytic circles, fine polygons."""
+def path_cost(level: str, seed: int) -> tuple[float, float, float, float]:
+    """One shortest path on a level world: (ms, length m) of shipsim's solver (circles grown
+    analytically, 8 segments per quarter) and of the former all-pairs solver on the
+    obstacles drawn with 4 segments per quarter circle."""
+    from benchmarks import paths_allpairs_baseline as former
     from shipsim.services.world import generate, paths, scenario
 
     sc = scenario.parse(generate.level_scenario(seed, level))
     clearance = generate.HALF_BEAM + 2.0
-    out = []
-    for geoms in (paths.geometries(sc), sc.shapes()):
-        paths._CACHE.clear()
-        t0 = time.perf_counter()
-        paths.shortest_path(geoms, (0.0, 0.0), (160.0, 0.0), clearance)
-        out.append((time.perf_counter() - t0) * 1e3)
-    return out[0], out[1]
+    paths._CACHE.clear()
+    t0 = time.perf_counter()
+    length, _ = paths.shortest_path(paths.geometries(sc), (0.0, 0.0), (160.0, 0.0), clearance)
+    t1 = time.perf_counter()
+    old, _ = former.shortest_path(sc.shapes(quad_segs=4), (0.0, 0.0), (160.0, 0.0), clearance)
+    t2 = time.perf_counter()
+    return (t1 - t0) * 1e3, length, (t2 - t1) * 1e3, old
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,9 +85,11 @@ def main(argv: list[str] | None = None) -> int:
                          "barn_score": None if agg["barn_score"] is None else round(agg["barn_score"], 4),
                          **layers, **machine()})
     for level in levels:
-        fast, fine = path_cost(level, args.seed)
-        emit("planners", f"shortest_path_ms_{level}", fast, "ms", baseline=fine,
-             params={"level": level, "seed": args.seed, "baseline": "circles as 256-gons", **machine()})
+        fast, length, former, former_length = path_cost(level, args.seed)
+        emit("planners", f"shortest_path_ms_{level}", fast, "ms", baseline=former,
+             params={"level": level, "seed": args.seed, "length_m": round(length, 3),
+                     "baseline": "former all-pairs solver, obstacles drawn with 4 segments per quarter circle",
+                     "baseline_length_m": round(former_length, 3), **machine()})
     return 0
 
 

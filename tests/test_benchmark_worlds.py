@@ -224,13 +224,26 @@ def test_a_composed_run_that_cannot_move_ends_stuck_at_its_window(tmp_path):
     assert json.loads((tmp_path / "a" / "summary.json").read_text())["outcome"] == "stuck"
 
 
-def test_a_stuck_run_exits_1_and_a_bad_stuck_table_exits_2(tmp_path):
+@pytest.mark.integration
+@pytest.mark.parametrize("compose", [["--compose", "all"], []], ids=["composed", "processes"])
+def test_a_stuck_run_exits_1_at_the_step_of_its_window(tmp_path, compose):
+    from shipsim.common import codec
+    from shipsim.common.mcapfile import read
+
     f = _immobile(tmp_path, 10.0)
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", str(f), "--compose", "all", "--out",
-                        str(tmp_path / "runs"), "--run-id", "r", "--no-rrd", "--no-report"],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run([sys.executable, "-m", "shipsim", "run", str(f), *compose, "--out", str(tmp_path / "runs"),
+                        "--run-id", "r", "--no-rrd", "--no-report"], capture_output=True, text=True, timeout=180)
     assert p.returncode == 1, p.stderr
-    assert json.loads((tmp_path / "runs" / "r" / "summary.json").read_text())["outcome"] == "stuck"
+    s = json.loads((tmp_path / "runs" / "r" / "summary.json").read_text())
+    assert s["outcome"] == "stuck" and s["sim_time_s"] == 10.0 and s["contacts"] == 0
+    msgs = [codec.decode(m.data) for m in read(tmp_path / "runs" / "r" / "recording.mcap") if "/svc/" not in m.topic]
+    verdicts = [m for m in msgs if type(m).__name__ == "Verdict"]
+    assert [v.outcome for v in verdicts][-2:] == ["running", "stuck"] and verdicts[-1].step == 100
+    assert verdicts[-1].decided_by == "own" and max(m.stamp for m in msgs) == 10.0
+
+
+def test_a_bad_stuck_table_is_refused_with_its_field(tmp_path):
+    f = _immobile(tmp_path, 10.0)
     bad = tmp_path / "bad.toml"
     bad.write_text(f.read_text().replace("window = 10.0", "window = -1.0"))
     with pytest.raises(scenario.ScenarioError) as info:

@@ -107,6 +107,30 @@ def _convex_nodes(polys: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate(pts), np.concatenate(prev), np.concatenate(nxt)
 
 
+def _tangent_pairs(pts: np.ndarray, to_prev: np.ndarray, to_next: np.ndarray,
+                   block: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i < j) of nodes mutually tangent: at each end both ring neighbours lie on
+    one side of the line (or on it). Rows in blocks, so memory stays O(block * n)."""
+    def side_ok(rows: slice, cols: slice) -> np.ndarray:  # [u, v]: at u, the line u->v is tangent
+        dx = pts[cols, 0][None, :] - pts[rows, 0][:, None]
+        dy = pts[cols, 1][None, :] - pts[rows, 1][:, None]
+        s1 = dx * to_prev[rows, 1][:, None] - dy * to_prev[rows, 0][:, None]
+        s2 = dx * to_next[rows, 1][:, None] - dy * to_next[rows, 0][:, None]
+        return s1 * s2 >= -1e-9
+
+    n = len(pts)
+    out_i, out_j = [], []
+    for r0 in range(0, n, block):
+        rows = slice(r0, min(r0 + block, n))
+        ok = side_ok(rows, slice(0, n)) & side_ok(slice(0, n), rows).T
+        i, j = np.nonzero(ok)
+        i = i + r0
+        keep = j > i
+        out_i.append(i[keep])
+        out_j.append(j[keep])
+    return np.concatenate(out_i), np.concatenate(out_j)
+
+
 def shortest_path(obstacles: list, start, goal, margin: float, quad_segs: int = QUAD_SEGS) -> tuple[float, list]:
     """Length (m) and vertices of the shortest path from ``start`` to ``goal`` that keeps
     ``margin`` (m) from every obstacle; ``(inf, [])`` if there is none.
@@ -152,14 +176,7 @@ def _solve(obstacles: list, start, goal, margin: float, quad_segs: int) -> tuple
     prev = np.concatenate([ends, a])
     nxt = np.concatenate([ends, b])
     n = len(pts)
-    ii, jj = np.triu_indices(n, k=1)
-    ok = np.ones(len(ii), dtype=bool)
-    for u, v in ((ii, jj), (jj, ii)):  # tangent at both ends: the neighbours of u lie on one side of u-v
-        d = pts[v] - pts[u]
-        s1 = d[:, 0] * (prev[u, 1] - pts[u, 1]) - d[:, 1] * (prev[u, 0] - pts[u, 0])
-        s2 = d[:, 0] * (nxt[u, 1] - pts[u, 1]) - d[:, 1] * (nxt[u, 0] - pts[u, 0])
-        ok &= s1 * s2 >= -1e-9
-    ii, jj = ii[ok], jj[ok]
+    ii, jj = _tangent_pairs(pts, prev - pts, nxt - pts)
     segs = shapely.linestrings(np.stack([pts[ii], pts[jj]], axis=1))
     blocked = np.zeros(len(segs), dtype=bool)
     hits = tree.query(segs, predicate="intersects")
