@@ -8,6 +8,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 from shapely.geometry import LineString
 
@@ -207,6 +208,72 @@ def test_vessels_judge_each_other():
     assert a["a"].in_contact and a["b"].in_contact
     assert {(e.vessel_id, e.other_id, e.other_kind, e.event) for e in ev} == {
         ("a", "b", "vessel", "begin"), ("b", "a", "vessel", "begin")}
+
+
+def _random_obstacles(rng):
+    """Convex polygons (rings, counter-clockwise) and circles scattered over 40 m x 40 m."""
+    import shapely
+    rings = []
+    for _ in range(rng.integers(1, 5)):
+        pts = rng.uniform(-20, 20, 2) + rng.uniform(-5, 5, (rng.integers(3, 9), 2))
+        poly = shapely.convex_hull(shapely.multipoints(pts))
+        if poly.geom_type == "Polygon":
+            rings.append(np.asarray(shapely.geometry.polygon.orient(poly).exterior.coords)[:-1])
+    circles = np.column_stack([rng.uniform(-20, 20, (3, 2)), rng.uniform(0.5, 4, 3)])
+    return rings, circles
+
+
+def test_compiled_clearances_equal_shapely_to_the_last_bit():
+    """The judge's compiled distances against shapely's (GEOS) on 2 000 random worlds with
+    the hull anywhere, overlapping obstacles included: every distance equal, bit for bit."""
+    import shapely
+    from shapely.geometry import Point, Polygon
+
+    from shipsim.common.geometry import hull_footprint
+    from shipsim.services.world.clearance import clearances
+
+    rng = np.random.default_rng(7)
+    overlaps = 0
+    for _ in range(2000):
+        rings, circ = _random_obstacles(rng)
+        hull = hull_footprint(*rng.uniform(-20, 20, 2), rng.uniform(-4, 4), 3.0, 1.0)
+        starts = np.concatenate([[0], np.cumsum([len(r) for r in rings])]).astype(np.int64)
+        boxes = np.vstack([np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()]
+                                     for r in rings]).reshape(-1, 4),
+                           np.column_stack([circ[:, :2] - circ[:, 2:], circ[:, :2] + circ[:, 2:]])])
+        out = np.empty(len(boxes))
+        clearances(hull, np.vstack(rings), starts, boxes, circ, np.inf, out)  # every one measured
+        h = shapely.polygons(hull)
+        ref = [h.distance(Polygon(r)) for r in rings] + [h.distance(Point(c[0], c[1])) - c[2] for c in circ]
+        assert out.tolist() == ref
+        overlaps += sum(d <= 0 for d in ref)
+    assert overlaps > 100  # contact cases were among them
+
+
+def test_the_judge_measures_only_what_can_be_nearest_and_agrees_with_measuring_all():
+    """Pruned by bounding boxes, the judge's nearest obstacle and clearance are those of the
+    full set of distances."""
+    from shapely.geometry import Point, Polygon
+
+    from shipsim.common.messages import PolygonObstacle, WorldGeometry
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        rings, circ = _random_obstacles(rng)
+        obs = [PolygonObstacle(id=f"p{i}", vertices=r) for i, r in enumerate(rings)]
+        obs += [CircleObstacle(id=f"c{i}", center={"x": c[0], "y": c[1]}, radius=c[2]) for i, c in enumerate(circ)]
+        geom = WorldGeometry(stamp=0.0, x_min=-40, x_max=40, y_min=-40, y_max=40, obstacles=obs)
+        j = Judge(geom, {"a": (3.0, 1.0)})
+        pose = (*rng.uniform(-25, 25, 2), rng.uniform(-4, 4))
+        a = j.assess({"a": pose})[0]["a"]
+        h = j.footprint("a", *pose)
+        dist = {f"p{i}": h.distance(Polygon(r)) for i, r in enumerate(rings)}
+        dist |= {f"c{i}": h.distance(Point(c[0], c[1])) - c[2] for i, c in enumerate(circ)}
+        nearest = min(dist, key=dist.get)
+        assert a.min_clearance == max(0.0, dist[nearest])
+        assert a.in_contact == (dist[nearest] <= 0) and set(a.touching) == {k for k, d in dist.items() if d <= 0}
+        if not a.in_contact:
+            assert a.nearest_id == nearest
 
 
 def test_alone_in_open_water_is_infinitely_clear():

@@ -1,6 +1,7 @@
 """The ground-truth judge: hull footprints against obstacles and each other.
 
-May touch: shapely, numpy, the message models. Pure: no Zenoh, no clock.
+May touch: shapely, numpy, the compiled distances of :mod:`.clearance`, the message
+models. Pure: no Zenoh, no clock.
 
 For each vessel state the judge builds the hull footprint (a polygon from L and B, see
 :func:`shipsim.common.geometry.hull_footprint`) and measures the minimum clearance to every
@@ -16,11 +17,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely import STRtree
 from shapely.geometry import Point, Polygon
 
 from shipsim.common.geometry import hull_footprint
 from shipsim.common.messages import CircleObstacle, WorldGeometry
+
+from .clearance import clearances
+
+#: Within this distance of an obstacle (m) the judge measures again with shapely's exact
+#: predicates, which also give the contact point and depth; farther away the compiled
+#: distances of :mod:`.clearance` stand.
+NEAR = 1e-6
 
 
 @dataclass
@@ -61,26 +68,36 @@ class Judge:
 
     def __init__(self, geometry: WorldGeometry, dimensions: dict[str, tuple[float, float]]) -> None:
         self.dimensions = dict(dimensions)
-        self.poly_ids, polys, circles = [], [], []
+        self.poly_ids, polys, circles, rings = [], [], [], []
         for ob in geometry.obstacles:
             if isinstance(ob, CircleObstacle):
                 circles.append((ob.id, ob.center.x, ob.center.y, ob.radius))
             else:
                 self.poly_ids.append(ob.id)
                 polys.append(Polygon(ob.vertices))
+                rings.append(np.asarray(ob.vertices, dtype=float).reshape(-1, 2))
         self.polys = polys
-        self.tree = STRtree(polys) if polys else None
         self.circle_ids = [c[0] for c in circles]
-        self.circles = np.array([c[1:] for c in circles], dtype=float).reshape(-1, 3)
-        self._centres = shapely.points(self.circles[:, :2])  # built once, not at every step
+        self.circles = np.ascontiguousarray(np.array([c[1:] for c in circles], dtype=float).reshape(-1, 3))
+        self._rings = np.ascontiguousarray(np.vstack(rings) if rings else np.zeros((0, 2)))
+        self._starts = np.concatenate([[0], np.cumsum([len(r) for r in rings])]).astype(np.int64)
+        c = self.circles
+        self._boxes = np.ascontiguousarray(np.vstack(
+            [np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()] for r in rings]).reshape(-1, 4),
+             np.column_stack([c[:, 0] - c[:, 2], c[:, 1] - c[:, 2], c[:, 0] + c[:, 2], c[:, 1] + c[:, 2]])]))
+        self._out = np.empty(len(self._boxes))
         self.contacts: dict[str, set[str]] = {vid: set() for vid in self.dimensions}
         self.contact_counts: dict[str, int] = {vid: 0 for vid in self.dimensions}
 
-    def footprint(self, vid: str, x: float, y: float, psi: float) -> Polygon:
+    def outline(self, vid: str, x: float, y: float, psi: float) -> np.ndarray:
+        """The footprint's vertices (rows x, y), m."""
         length, beam = self.dimensions[vid]
-        return shapely.polygons(hull_footprint(x, y, psi, length, beam))  # (the fast constructor)
+        return hull_footprint(x, y, psi, length, beam)
 
-    def _one(self, vid: str, hull: Polygon, hulls: dict[str, Polygon]) -> Assessment:
+    def footprint(self, vid: str, x: float, y: float, psi: float) -> Polygon:
+        return shapely.polygons(self.outline(vid, x, y, psi))  # (the fast constructor)
+
+    def _one(self, vid: str, outline: np.ndarray, hulls: _Hulls) -> Assessment:
         best, best_id = np.inf, ""
         touching: dict[str, tuple[str, float, float, float]] = {}
 
@@ -91,35 +108,42 @@ class Judge:
             if dist <= 0.0:
                 touching[oid] = (kind, contact_point[0], contact_point[1], depth)
 
-        if self.tree is not None:
-            idx = self.tree.query_nearest(hull, all_matches=True)
-            near = set(int(i) for i in np.atleast_1d(idx))
-            near |= set(int(i) for i in self.tree.query(hull, predicate="intersects"))
-            for i in near:
-                poly = self.polys[i]
-                d = hull.distance(poly)
-                if d <= 0.0:
-                    inter = hull.intersection(poly)
-                    c = inter.centroid if not inter.is_empty else Point(shapely.shortest_line(hull, poly).coords[0])
-                    depth = _depth(hull, poly)
-                    consider(self.poly_ids[i], "obstacle", 0.0, (c.x, c.y), depth)
-                else:
-                    consider(self.poly_ids[i], "obstacle", d, (0.0, 0.0), 0.0)
-        if len(self.circles):
-            dist = shapely.distance(hull, self._centres) - self.circles[:, 2]
-            for k in np.argsort(dist)[: max(1, int(np.sum(dist <= 0)))]:
-                d = float(dist[k])
-                cx, cy, r = self.circles[k]
-                if d <= 0.0:
-                    p = shapely.shortest_line(hull.exterior, Point(cx, cy)).coords[0]
-                    inside = hull.contains(Point(cx, cy))
-                    depth = r + (hull.exterior.distance(Point(cx, cy)) if inside else -hull.distance(Point(cx, cy)))
-                    consider(self.circle_ids[k], "obstacle", 0.0, p, max(0.0, depth))
-                else:
-                    consider(self.circle_ids[k], "obstacle", d, (0.0, 0.0), 0.0)
-        for other, oh in hulls.items():
+        # Clear water from the compiled kernel; within NEAR of anything, shapely decides.
+        dist = self._out
+        clearances(outline, self._rings, self._starts, self._boxes, self.circles, NEAR, dist)
+        n_poly = len(self.polys)
+        for i in range(n_poly):
+            d = float(dist[i])
+            if d > NEAR:
+                consider(self.poly_ids[i], "obstacle", d, (0.0, 0.0), 0.0)
+                continue
+            hull, poly = hulls[vid], self.polys[i]
+            d = hull.distance(poly)
+            if d <= 0.0:
+                inter = hull.intersection(poly)
+                c = inter.centroid if not inter.is_empty else Point(shapely.shortest_line(hull, poly).coords[0])
+                consider(self.poly_ids[i], "obstacle", 0.0, (c.x, c.y), _depth(hull, poly))
+            else:
+                consider(self.poly_ids[i], "obstacle", d, (0.0, 0.0), 0.0)
+        for k in range(len(self.circles)):
+            d = float(dist[n_poly + k])
+            if d > NEAR:
+                consider(self.circle_ids[k], "obstacle", d, (0.0, 0.0), 0.0)
+                continue
+            hull = hulls[vid]
+            cx, cy, r = self.circles[k]
+            d = hull.distance(Point(cx, cy)) - r
+            if d <= 0.0:
+                p = shapely.shortest_line(hull.exterior, Point(cx, cy)).coords[0]
+                inside = hull.contains(Point(cx, cy))
+                depth = r + (hull.exterior.distance(Point(cx, cy)) if inside else -hull.distance(Point(cx, cy)))
+                consider(self.circle_ids[k], "obstacle", 0.0, p, max(0.0, depth))
+            else:
+                consider(self.circle_ids[k], "obstacle", d, (0.0, 0.0), 0.0)
+        for other in hulls.ids:
             if other == vid:
                 continue
+            hull, oh = hulls[vid], hulls[other]
             d = hull.distance(oh)
             if d <= 0.0:
                 inter = hull.intersection(oh)
@@ -132,10 +156,11 @@ class Judge:
     def assess(self, poses: dict[str, tuple[float, float, float]]) -> tuple[dict[str, Assessment], list[ContactEvent]]:
         """Judge every vessel at its pose (x, y, psi); returns the assessments and the
         contact events (begin/end) since the previous call."""
-        hulls = {vid: self.footprint(vid, *pose) for vid, pose in poses.items()}
+        outlines = {vid: self.outline(vid, *pose) for vid, pose in poses.items()}
+        hulls = _Hulls(outlines)
         out, events = {}, []
-        for vid, hull in hulls.items():
-            a = self._one(vid, hull, hulls)
+        for vid, outline in outlines.items():
+            a = self._one(vid, outline, hulls)
             out[vid] = a
             before = self.contacts.setdefault(vid, set())
             now = set(a.touching)
@@ -144,11 +169,26 @@ class Judge:
                 events.append(ContactEvent(vid, oid, kind, "begin", x, y, depth))
                 self.contact_counts[vid] = self.contact_counts.get(vid, 0) + 1
             for oid in sorted(before - now):
-                c = hull.centroid
-                kind = "vessel" if oid in hulls else "obstacle"
+                c = hulls[vid].centroid
+                kind = "vessel" if oid in outlines else "obstacle"
                 events.append(ContactEvent(vid, oid, kind, "end", c.x, c.y, 0.0))
             self.contacts[vid] = now
         return out, events
+
+
+class _Hulls:
+    """The footprints of one instant as shapely polygons, built only when asked for."""
+
+    def __init__(self, outlines: dict[str, np.ndarray]) -> None:
+        self.outlines = outlines
+        self.ids = list(outlines)
+        self._polygons: dict[str, Polygon] = {}
+
+    def __getitem__(self, vid: str) -> Polygon:
+        p = self._polygons.get(vid)
+        if p is None:
+            p = self._polygons[vid] = shapely.polygons(self.outlines[vid])
+        return p
 
 
 def _depth(a: Polygon, b: Polygon) -> float:
