@@ -248,3 +248,63 @@ def test_vectorised_danger_zones_equal_the_ray_by_ray_marking(fan_deg):
         planner = PaperPlanner(SimpleNamespace(r_avoid=float(rng.uniform(2, 20)), half_beam=float(rng.uniform(0.1, 2)),
                                                margin=float(rng.uniform(0, 2))))
         np.testing.assert_array_equal(planner.zones(ranges, bearings), _zones_by_loop(planner, ranges, bearings))
+
+
+def _plan_by_numpy(planner, ranges, bearings, psi, psi_goal):
+    """Eqs. (14)-(16) and the choice in whole-array numpy, as first written: the oracle for
+    the compiled loop of PaperPlanner.plan."""
+    zones = _zones_by_loop(planner, ranges, bearings)
+    r = np.asarray(ranges, dtype=float)
+    e_psi = np.degrees(np.abs(wrap(psi + bearings - psi_goal)))
+    c_psi = np.where(e_psi <= 10.0, e_psi, 10.0 * e_psi)
+    c_r = np.where(r < planner.r_avoid, planner.r_avoid - r, planner.r_avoid)
+    costs = np.where(zones == SAFE, c_r + c_psi, np.inf)
+    goal_rel = float(wrap(psi_goal - psi))
+    offsets = np.abs(wrap(bearings - goal_rel))
+    nearest = int(np.argmin(offsets))
+    step = abs(float(bearings[1] - bearings[0])) if len(bearings) > 1 else math.pi
+    if zones[nearest] == SAFE and offsets[nearest] <= step / 2 + 1e-9:
+        return float(wrap(psi_goal)), "goal", zones, costs
+    k = int(np.argmin(costs)) if np.isfinite(costs).any() else int(np.argmax(np.where(np.isnan(r), -np.inf, r)))
+    return float(wrap(psi + bearings[k])), "avoid", zones, costs
+
+
+@pytest.mark.parametrize("fan_deg", [360, 270, 90])
+def test_compiled_plan_equals_the_whole_array_numpy_plan_bit_for_bit(fan_deg):
+    """Every output of the planner (zones, costs, psi_d, mode) equal to the numpy oracle on
+    random scans, headings and goals (some ranges on a coarse
+    grid and headings on bearing multiples)."""
+    rng = np.random.default_rng(np.random.SeedSequence(20261215))
+    modes = set()
+    for trial in range(600):
+        n = int(rng.integers(1, 721))
+        inc = math.radians(fan_deg) / n
+        bearings = math.radians(fan_deg) / 2 - np.arange(n) * inc
+        if trial % 4 == 0:  # whole degrees, the goal straight ahead and blocked
+            n, inc = fan_deg, math.radians(1)
+            bearings = np.radians(fan_deg // 2 - np.arange(n, dtype=float))
+        ranges = rng.uniform(0.0, 30.0, n) if trial % 2 else np.round(rng.uniform(0.0, 30.0, n))
+        ranges[rng.random(n) < rng.uniform(0.3, 1.0)] = np.inf
+        ranges[rng.random(n) < 0.02] = 0.0
+        ranges[rng.random(n) < 0.02] = np.nan
+        ranges[rng.random(n) < 0.02] = -np.inf
+        psi = float(rng.uniform(-4, 4)) if trial % 3 else float(rng.integers(-20, 20) * inc)
+        psi_goal = float(rng.uniform(-4, 4)) if trial % 5 else psi
+        if trial % 4 == 0:
+            psi = psi_goal = 0.0
+            ranges[np.abs(bearings) < math.radians(rng.integers(1, 30))] = 1.0  # the goal blocked
+
+        planner = PaperPlanner(SimpleNamespace(r_avoid=float(rng.uniform(2, 20)), half_beam=float(rng.uniform(0.1, 2)),
+                                               margin=float(rng.uniform(0, 2))))
+        plan = planner.plan(ranges, bearings, psi, psi_goal)
+        psi_d, mode, zones, costs = _plan_by_numpy(planner, ranges, bearings, psi, psi_goal)
+        np.testing.assert_array_equal(plan.zones, zones)
+        assert plan.costs.tobytes() == costs.tobytes()
+        assert (plan.psi_d, plan.mode) == (psi_d, mode)
+        modes.add(mode)
+    assert modes == {"goal", "avoid"}
+
+
+def test_a_scan_whose_ranges_and_bearings_differ_in_length_is_refused():
+    with pytest.raises(ValueError, match="one bearing per range"):
+        PaperPlanner(P).plan(np.ones(10), BEARINGS, 0.0, 0.0)
