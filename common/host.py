@@ -502,6 +502,8 @@ class Host:
         local, inbox, stop = self._local, self._inbox, self.stop
         while self.status is None:
             if local:
+                if stop.is_set():  # a composed lockstep run always has work in hand: look at each call
+                    break
                 self._call(local.popleft())
                 continue
             try:

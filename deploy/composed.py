@@ -116,9 +116,10 @@ class ComposedResult:
 
 
 def run_composed(settings: RunSettings, run_id: str, names=None, *, publish: BusConfig | None = None,
-                 stop=None) -> ComposedResult:
+                 stop=None, extra=()) -> ComposedResult:
     """Run ``names`` (default: every composable service the run needs) in this process,
-    lockstep, to the run's end; the clock's account and the run's statistics."""
+    lockstep, to the run's end; the clock's account and the run's statistics. ``extra``:
+    more components (observers), started first."""
     auto = settings.autonomous
     if names is None:
         names = [n for n in ("recorder", "world", "dynamics", "lidar", "autonomy", "clock")
@@ -130,6 +131,8 @@ def run_composed(settings: RunSettings, run_id: str, names=None, *, publish: Bus
     clock = None
     try:
         host.add(stats)
+        for component in extra:
+            host.add(component)
         for name in names:  # the recorder first (it sees everything), the clock last
             component = build(name, settings, names)
             host.add(component)
@@ -147,6 +150,8 @@ def run_composed(settings: RunSettings, run_id: str, names=None, *, publish: Bus
     elif stats.stats.end is not None:
         outcome = stats.stats.end.outcome
         code = 0 if outcome == "completed" else 1
+    elif stop is not None and stop.is_set():
+        outcome, code = "stopped", 130
     else:
         outcome, code = ("timeout", 1) if status == 0 else ("stopped", 130)
     summary = {"scenario": fleet.scenario, "vessel": ",".join(sorted({v.kind for v in fleet.vessels

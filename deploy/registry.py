@@ -27,6 +27,8 @@ class Service:
     """A lockstep participant (the clock waits for its StepDone)."""
     summary: str
     """What it does, in one line."""
+    on_request: bool = False
+    """Started only when a run asks for it (``shipsim run --foxglove``), never by ``all``."""
 
     def load(self) -> type:
         """The component class."""
@@ -52,10 +54,12 @@ SERVICES: dict[str, Service] = {s.name: s for s in (
             "the lockstep clock"),
     Service("viewer", f"{_S}.viewer", None, False,
             "the Rerun view (its own process)"),
+    Service("foxglove", f"{_S}.foxglove", f"{_S}.foxglove.component:FoxgloveServer", False,
+            "the run live on a Foxglove WebSocket server (foxglove extra)", on_request=True),
 )}
 
 #: Services that can be composed into one process (``--compose``).
-COMPOSABLE = tuple(name for name, s in SERVICES.items() if s.component is not None)
+COMPOSABLE = tuple(name for name, s in SERVICES.items() if s.component is not None and not s.on_request)
 #: ``--compose sim``: the simulator side, leaving the autonomy under test apart.
 SIM_GROUP = ("recorder", "world", "dynamics", "lidar", "clock")
 

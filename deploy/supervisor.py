@@ -72,6 +72,8 @@ class RunOptions:
     """The scenario's control period, s."""
     time_limit: float = 600.0
     """The scenario's time limit, s."""
+    foxglove_port: int | None = None
+    """Serve the run live on a Foxglove WebSocket server on 127.0.0.1 at this port."""
 
     @property
     def viewer(self) -> bool:
@@ -189,6 +191,8 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
     auto = list(opts.autonomous)
     if auto:
         out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode])
+    if opts.foxglove_port is not None:
+        out["foxglove"] = (SERVICES["foxglove"].module, ["--port", str(opts.foxglove_port)])
     for name in opts.without:
         out.pop(name, None)
     if opts.mode == "lockstep":
@@ -245,6 +249,10 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             bus.watch_liveliness(keys.alive_any(opts.run_id),
                                  lambda k, up: alive.add(keys.service_of_alive_key(k) or "") if up else None)
             start("recorder")
+            if "foxglove" in services:
+                start("foxglove")
+                say(f"shipsim run: Foxglove live at ws://127.0.0.1:{opts.foxglove_port} (Foxglove: Open connection, "
+                    "Foxglove WebSocket)")
 
             def recorder_alive() -> bool:
                 deadline = time.monotonic() + 30.0

@@ -57,7 +57,8 @@ def load_scenario(scenario, vessel: str | None = None, seed: int | None = None):
 
 def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner: str | None = None,
         record: str | Path | None = None, out: str | Path | None = None, max_time: float | None = None,
-        window: int = DEFAULT_WINDOW, run_id: str = "sim", stop: threading.Event | None = None) -> dict:
+        window: int = DEFAULT_WINDOW, run_id: str = "sim", stop: threading.Event | None = None,
+        components=()) -> dict:
     """Run ``scenario`` composed in this process (lockstep) and return its summary.
 
     Parameters
@@ -82,6 +83,9 @@ def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner
         The run's id (its key namespace).
     stop : threading.Event, optional
         Set it to stop the run early (outcome ``stopped``).
+    components : sequence of Component
+        More components hosted with the run's, started before them: observers such as
+        :class:`shipsim.services.foxglove.component.FoxgloveServer` (they see every message).
 
     Returns
     -------
@@ -100,7 +104,7 @@ def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner
         record = record or run_dir / "recording.mcap"
     settings = RunSettings(scenario=s, max_time=max_time, planner=planner, window=window,
                            record=Path(record) if record else None)
-    result = run_composed(settings, run_id, stop=stop)
+    result = run_composed(settings, run_id, stop=stop, extra=components)
     summary = dict(result.summary)
     auto = [v for v in s.spec.vessels if v.autonomous]
     summary["waypoints_total"] = sum(len(v.mission.waypoints) + 1 for v in auto)

@@ -274,3 +274,25 @@ def test_health_answers_with_details_that_are_not_finite():
     got = io.query(keys.health("h", "talker"), None)
     host.close()
     assert got and got[0].details == {"own.min_clearance": "inf", "n": 3}
+
+
+def test_a_composed_run_stops_when_asked_mid_run():
+    """``stop`` set while the run is busy (a composed lockstep run always is) ends it at
+    once, as ``stopped``, not at the time limit."""
+    import threading
+
+    from shipsim import sim
+    from shipsim.common import keys
+    from shipsim.common.component import Component
+    from shipsim.common.messages import VesselState
+
+    stop = threading.Event()
+
+    class StopAt(Component):
+        name = "stopper"
+
+        def start(self, io) -> None:
+            io.subscribe(keys.state(io.run, "own"), VesselState, lambda k, m: m.stamp >= 2.0 and stop.set())
+
+    summary = sim.run("scenario1", vessel="otter", stop=stop, components=[StopAt()])
+    assert summary["outcome"] == "stopped" and summary["sim_time_s"] < 3.0

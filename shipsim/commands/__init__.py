@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "batch": "batch",
     "report": "report",
     "replay": "replay",
+    "export": "export",
     "scenario": "scenario",
     "maneuver": "maneuver",
     "lockstep-check": "lockstep_check",

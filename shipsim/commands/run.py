@@ -50,6 +50,11 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                    help="do not write runs/<id>/<id>.rrd (without --view or --serve: no viewer service at all)")
     s.add_argument("--no-report", action="store_true",
                    help="do not draw runs/<id>/report/*.png at the end (`shipsim report RUN` draws them later)")
+    s.add_argument("--foxglove", action="store_true",
+                   help="serve the run live on a Foxglove WebSocket server on 127.0.0.1 and print the address to "
+                        "open in Foxglove (needs the foxglove extra); `shipsim export foxglove RUN` writes a file")
+    s.add_argument("--foxglove-port", type=int, default=8765, metavar="P",
+                   help="port of the Foxglove server (default %(default)s; 0: a free one)")
     s.add_argument("--compose", action="append", default=[], metavar="GROUP",
                    help="run services composed, one process per group (repeatable): 'all' (every service in one "
                         "process; without a network option or --publish no router and no Zenoh at all: the "
@@ -78,6 +83,17 @@ def run(args: argparse.Namespace) -> int:
         return error("run", "--without needs --mode realtime (in lockstep every participant must answer)")
     if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
         return error("run", "--seed must be >= 0 and --max-time > 0")
+    foxglove_port = None
+    if args.foxglove:
+        import importlib.util
+
+        if not 0 <= args.foxglove_port <= 65535:
+            return error("run", f"--foxglove-port must be 0 .. 65535, got {args.foxglove_port}")
+        if importlib.util.find_spec("foxglove") is None:
+            return error("run", "--foxglove needs the foxglove extra (pip install 'shipsim[foxglove]')")
+        from shipsim.deploy.launcher import free_port
+
+        foxglove_port = args.foxglove_port or free_port()
     window = DEFAULT_WINDOW if args.window is None else args.window
     if not 1 <= window <= MAX_WINDOW:
         return error("run", f"--window must be 1 .. {MAX_WINDOW} steps")
@@ -99,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
                       out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
                       router_port=args.router_port, view=view, serve=args.serve, rrd=not args.no_rrd,
                       window=window, autonomous=tuple(v.id for v in auto), control_dt=1.0 / sc.spec.control_hz,
-                      time_limit=sc.spec.time_limit)
+                      time_limit=sc.spec.time_limit, foxglove_port=foxglove_port)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     if args.compose:
         from shipsim.deploy.registry import COMPOSABLE, parse_groups
@@ -143,8 +159,15 @@ def _composed(args: argparse.Namespace, opts, run_dir: Path) -> int:
 
     for old in ("recording.mcap", f"{opts.run_id}.rrd"):  # never read a previous run's
         (run_dir / old).unlink(missing_ok=True)
+    extra = []
+    if opts.foxglove_port is not None:
+        from shipsim.services.foxglove.component import FoxgloveServer
+
+        extra.append(FoxgloveServer("127.0.0.1", opts.foxglove_port))
+        print(f"shipsim run: Foxglove live at ws://127.0.0.1:{opts.foxglove_port} (Foxglove: Open connection, "
+              "Foxglove WebSocket)", file=sys.stderr, flush=True)
     summary = sim.run(opts.scenario, vessel=opts.vessel, seed=opts.seed, out=run_dir, max_time=opts.max_time,
-                      window=opts.window, run_id=opts.run_id)
+                      window=opts.window, run_id=opts.run_id, components=extra)
     print(f"{summary['outcome']}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.2f} s "
           f"({summary['real_time_factor']}x, composed), min clearance {summary['min_clearance_m']} m, "
           f"{summary['contacts']} contacts; {run_dir}/summary.json", file=sys.stderr)
