@@ -1,20 +1,25 @@
 """``shipsim batch``: many lockstep runs in parallel processes, and a table of their results.
 
 May touch: worker processes, subprocesses, the batch folder (``batch.csv``, ``batch.json``,
-a folder per run), stderr.
+``batch-settings.json``, a folder per run), stderr.
 
 Composed (the default): ``workers`` long-lived worker processes, each running one scenario
 after another with every component in the worker itself (:func:`shipsim.sim.run`: no
 router, no Zenoh); the code and compiled kernels stay loaded and every run builds its world
 afresh, so nothing carries over from run to run (tested message by message). With
 ``processes=True`` each run is a ``shipsim run`` of its own (a router and a process per
-service), as before. Both write the same rows.
+service), as before. Both write the same rows. A ``runner`` (:mod:`shipsim.deploy.dask_batch`)
+runs them elsewhere instead and hands back the same rows.
+
+``batch.csv`` grows a row as each run ends (flushed), so an interrupted batch keeps what it
+did; ``resume=True`` skips the runs already in it.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
 import statistics
 import subprocess
@@ -32,7 +37,28 @@ RUN_TIMEOUT = 3600.0
 
 COLUMNS = ("run_id", "scenario", "vessel", "outcome", "exit_status", "waypoints_reached", "waypoints_total",
            "contacts", "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
-           "mean_abs_heading_error_deg")
+           "mean_abs_heading_error_deg", "error")
+
+#: Columns that hold text; every other one is a number (or empty).
+TEXT_COLUMNS = ("run_id", "scenario", "vessel", "outcome", "error")
+
+
+class ResumeError(ValueError):
+    """A folder that cannot be resumed as the batch asked for (one line)."""
+
+
+def summary_row(run_id: str, scenario: str, summary: dict) -> dict:
+    """A run's row from its summary (``summary["error"]``: a component that failed)."""
+    row = {"run_id": run_id, "scenario": scenario}
+    row.update({k: v for k, v in summary.items() if k in COLUMNS})
+    row["exit_status"] = {"completed": 0, "error": 3}.get(summary["outcome"], 1)
+    return row
+
+
+def error_row(run_id: str, scenario: str, message: str) -> dict:
+    """The row of a run that raised (or could not be run): outcome ``error`` and why."""
+    return {"run_id": run_id, "scenario": scenario, "outcome": "error", "exit_status": 3,
+            "error": " ".join(message.split())[:500]}
 
 
 def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
@@ -41,15 +67,12 @@ def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max
     from shipsim import sim
 
     run_dir = out / run_id
-    row = {"run_id": run_id, "scenario": scenario}
     try:
         summary = sim.run(scenario, vessel=vessel, max_time=max_time, run_id=run_id, out=run_dir)
     except Exception as exc:  # a bad scenario, a component that cannot start: this run's error
         (out / f"{run_id}.stderr.txt").write_text(f"{type(exc).__name__}: {exc}\n")
-        row.update(outcome="error", exit_status=3)
-        return row
-    row.update({k: v for k, v in summary.items() if k in COLUMNS})
-    row["exit_status"] = {"completed": 0, "error": 3}.get(summary["outcome"], 1)
+        return error_row(run_id, scenario, f"{type(exc).__name__}: {exc}")
+    row = summary_row(run_id, scenario, summary)
     if views:
         sim.draw_views(run_dir, run_id)
     return row
@@ -77,8 +100,9 @@ def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: fl
     if summary_path.exists():
         row.update({k: v for k, v in json.loads(summary_path.read_text()).items() if k in COLUMNS})
     else:
-        row["outcome"] = "error"
-        (out / f"{run_id}.stderr.txt").write_text(stderr if isinstance(stderr, str) else str(stderr))
+        text = stderr if isinstance(stderr, str) else str(stderr)
+        (out / f"{run_id}.stderr.txt").write_text(text)
+        row.update(outcome="error", error=(text.strip().splitlines() or [f"exit status {status}"])[-1][:500])
     return row
 
 
@@ -106,31 +130,148 @@ def aggregate(rows: list[dict]) -> dict:
             "sim_time_s": stats("sim_time_s"), "path_length_m": stats("path_length_m")}
 
 
+def _typed(column: str, text: str | None):
+    """A batch.csv cell as the row had it: text, an int, a float or None (empty)."""
+    if text is None or text == "":
+        return None
+    if column in TEXT_COLUMNS:
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
+
+
+def read_rows(out: Path) -> list[dict]:
+    """The complete rows of ``out/batch.csv`` (a line cut short by an interruption is left
+    out), typed as they were written; the last row of a run id wins."""
+    path = out / "batch.csv"
+    if not path.exists():
+        return []
+    rows: dict[str, dict] = {}
+    with path.open(newline="") as f:
+        for raw in csv.DictReader(f):
+            if None in raw or any(raw.get(c) is None for c in COLUMNS) or not raw.get("run_id") or not raw["outcome"]:
+                continue  # a short (cut) line
+            try:
+                rows[raw["run_id"]] = {c: v for c in COLUMNS if (v := _typed(c, raw[c])) is not None}
+            except ValueError:
+                continue
+    return list(rows.values())
+
+
+def _check_settings(out: Path, settings: dict, resume: bool) -> None:
+    """Write ``batch-settings.json`` (the runs and what decides their outcomes) or, resuming,
+    check that the folder was the same batch."""
+    path = out / "batch-settings.json"
+    if resume:
+        if not path.exists():
+            raise ResumeError(f"{out}: not a batch folder (no batch-settings.json)")
+        try:
+            before = json.loads(path.read_text())
+        except ValueError as exc:
+            raise ResumeError(f"{path}: not readable ({exc})") from None
+        for key in settings:
+            if before.get(key) != settings[key]:
+                raise ResumeError(f"{out} was a batch of other {key.replace('_', ' ')} ({before.get(key)!r:.80}); "
+                                  "repeat its command line with --resume")
+        return
+    path.write_text(json.dumps(settings, indent=1) + "\n")
+
+
+class _Table:
+    """batch.csv as it grows: a header, the rows already done, then each row as it comes."""
+
+    def __init__(self, out: Path, done: list[dict]) -> None:
+        self.file = (out / "batch.csv").open("w", newline="")
+        self.writer = csv.DictWriter(self.file, fieldnames=COLUMNS, extrasaction="ignore")
+        self.writer.writeheader()
+        self.writer.writerows(done)
+        self.file.flush()
+
+    def add(self, row: dict) -> None:
+        self.writer.writerow(row)
+        self.file.flush()
+        os.fsync(self.file.fileno())
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def _local_runner(workers: int, processes: bool):
+    """Run ``todo`` in ``workers`` local processes (composed, or a ``shipsim run`` each)."""
+    def runner(todo, out, vessel, max_time, views, on_row):
+        if processes:
+            pool, one = ThreadPoolExecutor(max_workers=workers), _one
+        else:  # spawn: a fresh interpreter per worker (nothing inherited by fork)
+            pool, one = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), \
+                _composed_one
+        with pool:
+            futures = [pool.submit(one, sc, rid, out, vessel, max_time, views) for sc, rid in todo]
+            for fut in as_completed(futures):
+                on_row(fut.result())
+    return runner
+
+
 def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel: str | None = None,
               max_time: float | None = None, progress=print, views: bool = False,
-              processes: bool = False) -> tuple[list[dict], dict]:
+              processes: bool = False, resume: bool = False, runner=None) -> tuple[list[dict], dict]:
     """Run ``(scenario, run_id)`` pairs with ``workers`` in parallel; write the tables.
-    ``views``: each run also writes its ``.rrd`` and report figures. ``processes``: each run
-    a ``shipsim run`` of its own, not composed in a worker."""
+
+    Parameters
+    ----------
+    scenarios : list of (str, str)
+        Scenario (file or built-in name) and run id of every run.
+    out : Path
+        The batch folder.
+    workers : int
+        Runs at a time (local runners).
+    vessel, max_time
+        Kind of every autonomous vessel, simulated time limit of each run (s).
+    progress : callable
+        Called with one progress line per finished run.
+    views : bool
+        Each run also writes its ``.rrd`` and report figures.
+    processes : bool
+        Each run a ``shipsim run`` of its own, not composed in a worker.
+    resume : bool
+        ``out`` holds this batch already: skip the runs in its ``batch.csv``.
+    runner : callable, optional
+        ``runner(todo, out, vessel, max_time, views, on_row)`` runs ``todo`` elsewhere (a Dask
+        cluster) and calls ``on_row(row)`` once per run; default: local worker processes.
+
+    Raises
+    ------
+    ResumeError
+        ``resume`` and ``out`` is not this batch's folder.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    rows: list[dict] = []
+    _check_settings(out, {"runs": [rid for _, rid in scenarios], "vessel": vessel, "max_time": max_time}, resume)
+    ids = {rid for _, rid in scenarios}
+    rows: list[dict] = [r for r in read_rows(out) if r["run_id"] in ids] if resume else []
+    skip = {r["run_id"] for r in rows}
+    todo = [(sc, rid) for sc, rid in scenarios if rid not in skip]
+    total = len(rows) + len(todo)
     lock = threading.Lock()
     t0 = time.monotonic()
-    if processes:
-        pool, one = ThreadPoolExecutor(max_workers=workers), _one
-    else:  # spawn: a fresh interpreter per worker (nothing inherited by fork)
-        pool, one = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), \
-            _composed_one
-    with pool:
-        futures = [pool.submit(one, sc, rid, out, vessel, max_time, views) for sc, rid in scenarios]
-        for fut in as_completed(futures):
-            row = fut.result()
-            with lock:
-                rows.append(row)
-                done = len(rows)
-            bar = "#" * int(30 * done / len(futures))
-            progress(f"[{bar:<30}] {done}/{len(futures)} {row['run_id']}: {row.get('outcome')} "
-                     f"({time.monotonic() - t0:.0f} s)")
+    table = _Table(out, rows)
+    if skip:
+        progress(f"resuming: {len(skip)} of {total} runs already in {out / 'batch.csv'}")
+
+    def on_row(row: dict) -> None:
+        with lock:
+            rows.append(row)
+            table.add(row)
+            done = len(rows)
+        bar = "#" * int(30 * done / total)
+        progress(f"[{bar:<30}] {done}/{total} {row['run_id']}: {row.get('outcome')} "
+                 f"({time.monotonic() - t0:.0f} s)")
+
+    try:
+        if todo:
+            (runner or _local_runner(workers, processes))(todo, out, vessel, max_time, views, on_row)
+    finally:
+        table.close()
     rows.sort(key=lambda r: r["run_id"])
     agg = aggregate(rows)
     with (out / "batch.csv").open("w", newline="") as f:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -326,10 +327,11 @@ def _thicken(points, thickness: float) -> Polygon:
     return LineString(points).buffer(thickness / 2, cap_style="flat", join_style="mitre", mitre_limit=4.0)
 
 
-def _import_geojson(o: GeoJsonSpec, base: Path, where: str, problems: list[str]) -> list[tuple[str, object]]:
+def _import_geojson(o: GeoJsonSpec, base: Path, where: str, problems: list[str],
+                    files: Mapping[str, str] | None = None) -> list[tuple[str, object]]:
     path = (base / o.file)
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(files[o.file] if files is not None and o.file in files else path.read_text())
     except FileNotFoundError:
         problems.append(f"{where}.file: {path} does not exist")
         return []
@@ -358,7 +360,8 @@ def _import_geojson(o: GeoJsonSpec, base: Path, where: str, problems: list[str])
     return out
 
 
-def _build(spec: ScenarioFile, base: Path) -> tuple[list[tuple[str, object]], list[str]]:
+def _build(spec: ScenarioFile, base: Path,
+           files: Mapping[str, str] | None = None) -> tuple[list[tuple[str, object]], list[str]]:
     problems: list[str] = []
     obstacles: list[tuple[str, object]] = []
     for i, o in enumerate(spec.obstacles):
@@ -367,7 +370,7 @@ def _build(spec: ScenarioFile, base: Path) -> tuple[list[tuple[str, object]], li
             obstacles.append((o.id, ("circle", o.center[0], o.center[1], o.radius)))
             continue
         if isinstance(o, GeoJsonSpec):
-            obstacles.extend(_import_geojson(o, base, where, problems))
+            obstacles.extend(_import_geojson(o, base, where, problems, files))
             continue
         if isinstance(o, PolygonSpec):
             poly = Polygon(o.vertices)
@@ -410,8 +413,10 @@ def _format(err: ValidationError, path: str) -> list[str]:
             for line in validation_problems(err, path)]
 
 
-def parse(text: str, path: str = "<scenario>", base: Path | None = None) -> Scenario:
-    """Validate scenario TOML text; ``base`` is where relative file names resolve."""
+def parse(text: str, path: str = "<scenario>", base: Path | None = None,
+          files: Mapping[str, str] | None = None) -> Scenario:
+    """Validate scenario TOML text; ``base`` is where relative file names resolve, ``files``
+    the text of files it names (``{name as written: text}``), used instead of reading them."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -420,7 +425,7 @@ def parse(text: str, path: str = "<scenario>", base: Path | None = None) -> Scen
         spec = ScenarioFile.model_validate(doc)
     except ValidationError as err:
         raise ScenarioError(_format(err, path)) from None
-    obstacles, problems = _build(spec, base or Path("."))
+    obstacles, problems = _build(spec, base or Path("."), files)
     if problems:
         raise ScenarioError([p if p.startswith(path) else f"{path}: {p}" for p in problems])
     return Scenario(spec, obstacles, path)

@@ -16,7 +16,8 @@ DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in paral
                "worker processes (every service composed in the worker; --processes: a stack of "
                "processes per run), each in its own run namespace; write batch.csv and batch.json "
                "with every run and an aggregate (success rate, collisions, clearance "
-               "percentiles, time and path length).")
+               "percentiles, time and path length). --dask runs every run as a task on a Dask "
+               "cluster instead (the cluster extra); --resume carries on an interrupted batch.")
 
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
@@ -33,6 +34,13 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                    help="run each scenario as a `shipsim run` of its own (a router and a process per service) "
                         "instead of composed in long-lived worker processes (the default, many times faster; the "
                         "same rows)")
+    s.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run every run as a task on the Dask scheduler at tcp://HOST:PORT (`dask scheduler`, with "
+                        "`dask worker` on each host; needs the cluster extra), or on a local cluster of N "
+                        "single-threaded workers (local:N); the client writes each run's files and the tables")
+    s.add_argument("--resume", type=Path, default=None, metavar="BATCH_DIR",
+                   help="carry on the batch in BATCH_DIR (give its runs as before: the same --random/--seed or "
+                        "FILES, --vessel and --max-time): the runs already in its batch.csv are skipped")
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
 
 
@@ -59,20 +67,45 @@ def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitSt
 
 
 def run(args: argparse.Namespace) -> int:
-    from shipsim.deploy.batch import run_batch
+    from contextlib import nullcontext
+
+    from shipsim.deploy.batch import ResumeError, run_batch
 
     if (args.random is None) == (not args.files):
         return error("batch", "give --random N (with --seed S) or scenario FILES")
     if args.workers < 1 or (args.random is not None and args.random < 1) or args.seed < 0:
         return error("batch", "--workers and --random must be >= 1, --seed >= 0")
-    batch_id = new_run_id("batch")
-    out = args.out / batch_id
-    jobs = _jobs(args, out)
-    if isinstance(jobs, ExitStatus):
-        return jobs
-    print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
-    rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
-                          progress=lambda line: print(line, file=sys.stderr, flush=True), processes=args.processes)
+    if args.dask is not None and args.processes:
+        return error("batch", "--dask runs composed tasks: leave out --processes")
+    if args.resume is not None and not (args.resume / "batch-settings.json").is_file():
+        return error("batch", f"--resume {args.resume}: not a batch folder (no batch-settings.json)")
+    if args.dask is not None:
+        from shipsim.deploy import dask_batch
+
+        try:
+            dask_batch.parse_address(args.dask)
+        except dask_batch.AddressError as exc:
+            return error("batch", str(exc))
+        cluster = dask_batch.connect(args.dask)
+    else:
+        cluster = nullcontext()
+    out = args.resume if args.resume is not None else args.out / new_run_id("batch")
+    try:
+        with cluster as runner:
+            jobs = _jobs(args, out)
+            if isinstance(jobs, ExitStatus):
+                return jobs
+            where = f"on the Dask cluster {args.dask}" if runner else f"{args.workers} workers"
+            print(f"batch {out.name}: {len(jobs)} runs, {where}, in {out}", file=sys.stderr)
+            rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
+                                  progress=lambda line: print(line, file=sys.stderr, flush=True),
+                                  processes=args.processes, resume=args.resume is not None, runner=runner)
+    except ResumeError as exc:
+        return error("batch", f"--resume: {exc}")
+    except Exception as exc:
+        if args.dask is not None and isinstance(exc, (dask_batch.ClusterError, OSError)):
+            return error("batch", f"--dask: {exc}", ExitStatus.INFRA)
+        raise
     print(json.dumps(agg, indent=2))
     print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
     return ExitStatus.INFRA if any(r.get("outcome") == "error" for r in rows) else ExitStatus.OK
