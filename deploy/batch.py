@@ -160,9 +160,10 @@ def read_rows(out: Path) -> list[dict]:
     return list(rows.values())
 
 
-def _check_settings(out: Path, settings: dict, resume: bool) -> None:
+def check_settings(out: Path, runs: list[str], vessel: str | None, max_time: float | None, resume: bool) -> None:
     """Write ``batch-settings.json`` (the runs and what decides their outcomes) or, resuming,
-    check that the folder was the same batch."""
+    check that the folder was the same batch (:class:`ResumeError` if not)."""
+    settings = {"runs": runs, "vessel": vessel, "max_time": max_time}
     path = out / "batch-settings.json"
     if resume:
         if not path.exists():
@@ -246,7 +247,7 @@ def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel:
         ``resume`` and ``out`` is not this batch's folder.
     """
     out.mkdir(parents=True, exist_ok=True)
-    _check_settings(out, {"runs": [rid for _, rid in scenarios], "vessel": vessel, "max_time": max_time}, resume)
+    check_settings(out, [rid for _, rid in scenarios], vessel, max_time, resume)
     ids = {rid for _, rid in scenarios}
     rows: list[dict] = [r for r in read_rows(out) if r["run_id"] in ids] if resume else []
     skip = {r["run_id"] for r in rows}

@@ -44,17 +44,20 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
 
 
-def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitStatus:
-    """(scenario file, run id) of every run: random scenarios written into ``out/scenarios``,
-    or the files given (each checked first: a bad one is exit 2 before anything runs)."""
+def _jobs(args: argparse.Namespace, out: Path, write: bool = True) -> list[tuple[str, str]] | ExitStatus:
+    """(scenario file, run id) of every run: random scenarios written into ``out/scenarios``
+    (with ``write``), or the files given (each checked first: a bad one is exit 2 before
+    anything runs)."""
     from shipsim.services.world import generate, scenario
 
     jobs = []
     if args.random is not None:
-        (out / "scenarios").mkdir(parents=True, exist_ok=True)
+        if write:
+            (out / "scenarios").mkdir(parents=True, exist_ok=True)
         for i in range(args.random):
             path = out / "scenarios" / f"random-{args.seed + i}.toml"
-            path.write_text(generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
+            if write:
+                path.write_text(generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
             jobs.append((str(path), f"random-{args.seed + i}"))
         return jobs
     for i, f in enumerate(args.files):
@@ -69,7 +72,7 @@ def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitSt
 def run(args: argparse.Namespace) -> int:
     from contextlib import nullcontext
 
-    from shipsim.deploy.batch import ResumeError, run_batch
+    from shipsim.deploy.batch import ResumeError, check_settings, run_batch
 
     if (args.random is None) == (not args.files):
         return error("batch", "give --random N (with --seed S) or scenario FILES")
@@ -77,8 +80,14 @@ def run(args: argparse.Namespace) -> int:
         return error("batch", "--workers and --random must be >= 1, --seed >= 0")
     if args.dask is not None and args.processes:
         return error("batch", "--dask runs composed tasks: leave out --processes")
-    if args.resume is not None and not (args.resume / "batch-settings.json").is_file():
-        return error("batch", f"--resume {args.resume}: not a batch folder (no batch-settings.json)")
+    if args.resume is not None:  # the same batch, checked before anything is written into it
+        jobs = _jobs(args, args.resume, write=False)
+        if isinstance(jobs, ExitStatus):
+            return jobs
+        try:
+            check_settings(args.resume, [rid for _, rid in jobs], args.vessel, args.max_time, resume=True)
+        except ResumeError as exc:
+            return error("batch", f"--resume: {exc}")
     if args.dask is not None:
         from shipsim.deploy import dask_batch
 
