@@ -245,6 +245,29 @@ class Cluster:
                 on_row(row)
 
 
+def _client_within(Client, address: str, timeout: float):
+    """A Client of the scheduler at ``address`` or :class:`ClusterError` after ``timeout`` s.
+    The Client's own timeout covers the connection, not a peer that accepts it and never
+    speaks, so the Client is made in a (daemon) thread that is left behind past the deadline."""
+    import threading
+
+    box: dict = {}
+
+    def make() -> None:
+        try:
+            box["client"] = Client(address, timeout=timeout, set_as_default=True)
+        except Exception as exc:  # handed to the caller
+            box["error"] = exc
+
+    t = threading.Thread(target=make, name="dask-connect", daemon=True)
+    t.start()
+    t.join(timeout + 2.0)
+    if "client" in box:
+        return box["client"]
+    why = type(box["error"]).__name__ if "error" in box else "no handshake"
+    raise ClusterError(f"no Dask scheduler answers at {address} within {timeout:g} s ({why})")
+
+
 @contextmanager
 def connect(address: str, connect_timeout: float = CONNECT_TIMEOUT):
     """A :class:`Cluster` for ``address`` (``local:N`` starts N single-threaded worker
@@ -268,11 +291,7 @@ def connect(address: str, connect_timeout: float = CONNECT_TIMEOUT):
                              scheduler_port=0, dashboard_address=None, worker_dashboard_address=None)
         client = Client(local, set_as_default=True)
     else:
-        try:
-            client = Client(where, timeout=connect_timeout, set_as_default=True)
-        except (OSError, TimeoutError) as exc:
-            raise ClusterError(f"no Dask scheduler answers at {where} within {connect_timeout:g} s "
-                               f"({type(exc).__name__})") from None
+        client = _client_within(Client, where, connect_timeout)
     try:
         yield Cluster(client)
     finally:
