@@ -36,10 +36,10 @@ SUITE = [
     ("bench_batch", True),
     ("bench_scale", True),
 ]
-#: Optional modules and the package each needs.
-OPTIONAL = {"compare_kvlcc2_shipmmg": "shipmmg"}
+#: Optional modules: the package each needs, and whether it takes ``--quick``.
+OPTIONAL = {"compare_kvlcc2_shipmmg": ("shipmmg", False), "bench_dask": ("distributed", True)}
 PACKAGES = ("shipsim", "eclipse-zenoh", "rerun-sdk", "numpy", "scipy", "numba", "msgpack", "pydantic", "shapely",
-            "embreex", "shipmmg")
+            "embreex", "shipmmg", "dask", "distributed")
 
 
 def versions() -> dict:
@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     names = [m for m, _ in SUITE] + list(OPTIONAL)
     ap.add_argument("--only", nargs="+", choices=names, metavar="NAME", help=f"run only these ({', '.join(names)})")
     args = ap.parse_args(argv)
-    plan = [(m, q) for m, q in SUITE] + [(m, False) for m, pkg in OPTIONAL.items()
+    plan = [(m, q) for m, q in SUITE] + [(m, q) for m, (pkg, q) in OPTIONAL.items()
                                           if importlib.util.find_spec(pkg.replace("-", "_")) is not None]
     if args.only:
         plan = [(m, q) for m, q in plan if m in args.only]

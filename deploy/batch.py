@@ -180,15 +180,25 @@ def check_settings(out: Path, runs: list[str], vessel: str | None, max_time: flo
     path.write_text(json.dumps(settings, indent=1) + "\n")
 
 
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    """``rows`` into ``path`` with a header, by an atomic rename of a file written beside it."""
+    tmp = path.with_suffix(".csv.part")
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
 class _Table:
     """batch.csv as it grows: a header, the rows already done, then each row as it comes."""
 
     def __init__(self, out: Path, done: list[dict]) -> None:
-        self.file = (out / "batch.csv").open("w", newline="")
+        _write_csv(out / "batch.csv", done)  # whole or not at all: the rows done are never at risk
+        self.file = (out / "batch.csv").open("a", newline="")
         self.writer = csv.DictWriter(self.file, fieldnames=COLUMNS, extrasaction="ignore")
-        self.writer.writeheader()
-        self.writer.writerows(done)
-        self.file.flush()
 
     def add(self, row: dict) -> None:
         self.writer.writerow(row)
@@ -275,9 +285,6 @@ def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel:
         table.close()
     rows.sort(key=lambda r: r["run_id"])
     agg = aggregate(rows)
-    with (out / "batch.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+    _write_csv(out / "batch.csv", rows)
     (out / "batch.json").write_text(json.dumps({"runs": rows, "aggregate": agg}, indent=2) + "\n")
     return rows, agg

@@ -112,20 +112,17 @@ class RunTask:
 
 def make_task(scenario: str, run_id: str, vessel: str | None, max_time: float | None) -> RunTask:
     """The task of one run: the scenario file (or built-in) read here, on the client."""
-    from shipsim.services.world import scenario as sc
+    from shipsim import sim
 
-    loaded = sc.load(scenario)
-    base = Path(loaded.path).parent
-    files = {o.file: (base / o.file).read_text() for o in loaded.spec.obstacles if isinstance(o, sc.GeoJsonSpec)}
-    return RunTask(run_id=run_id, scenario=scenario, text=Path(loaded.path).read_text(), files=files,
-                   vessel=vessel, max_time=max_time, version=version())
+    text, files = sim.scenario_source(scenario)
+    return RunTask(run_id=run_id, scenario=scenario, text=text, files=files, vessel=vessel, max_time=max_time,
+                   version=version())
 
 
 def run_task(task: RunTask) -> dict:
     """Run ``task`` here (on a worker): ``{"row": ..., "files": {relative path: bytes}}``.
     A run that raises is its ``error`` row; so is a task for another shipsim version."""
     from shipsim import sim
-    from shipsim.services.world import scenario as sc
 
     if task.version != version():
         return {"row": error_row(task.run_id, task.scenario, f"worker has shipsim {version()}, the client "
@@ -133,7 +130,7 @@ def run_task(task: RunTask) -> dict:
     with tempfile.TemporaryDirectory(prefix="shipsim-task-") as tmp:
         run_dir = Path(tmp) / task.run_id
         try:
-            loaded = sc.parse(task.text, task.scenario, files=task.files)
+            loaded = sim.parse_scenario(task.text, task.scenario, task.files)
             summary = sim.run(loaded, vessel=task.vessel, max_time=task.max_time, run_id=task.run_id, out=run_dir)
         except Exception as exc:  # this run's error, the batch goes on
             return {"row": error_row(task.run_id, task.scenario, f"{type(exc).__name__}: {exc}"), "files": {}}
@@ -166,7 +163,7 @@ class Cluster:
     def allowed(self) -> list[str]:
         """The workers connected now that have the client's shipsim version (each new one is
         asked its version once; a refused one is named in one line)."""
-        workers = set(self.client.scheduler_info(n_workers=-1)["workers"])
+        workers = set(self.client.nthreads())
         new = sorted(workers - set(self.versions))
         if new:
             answers = self.client.run(version, workers=new, on_error="return")
@@ -217,7 +214,7 @@ class Cluster:
                     del pending[fut]
                     fut.cancel()
                     submit(task, allowed)
-            width = 2 * max(1, sum(self.client.nthreads(allowed).values())) if allowed else 0
+            width = 2 * max(1, sum(self.client.nthreads(allowed).values())) if allowed else 0  # runs in flight
             while queue and len(pending) < width:
                 submit(queue.pop(), allowed)
             if not pending:

@@ -55,6 +55,31 @@ def load_scenario(scenario, vessel: str | None = None, seed: int | None = None):
     return s
 
 
+def scenario_source(scenario: str | Path) -> tuple[str, dict[str, str]]:
+    """A scenario's TOML text (a built-in name or a file) and the text of every file it
+    names (GeoJSON, by the name written in it): all another machine needs to load it
+    (:func:`parse_scenario`).
+
+    Raises
+    ------
+    shipsim.services.world.scenario.ScenarioError
+        For a scenario that cannot be loaded.
+    """
+    from shipsim.services.world import scenario as sc
+
+    loaded = sc.load(scenario)
+    base = Path(loaded.path).parent
+    files = {o.file: (base / o.file).read_text() for o in loaded.spec.obstacles if isinstance(o, sc.GeoJsonSpec)}
+    return Path(loaded.path).read_text(), files
+
+
+def parse_scenario(text: str, name: str = "<scenario>", files: dict[str, str] | None = None):
+    """The Scenario of :func:`scenario_source`'s text and files, read from no file."""
+    from shipsim.services.world import scenario as sc
+
+    return sc.parse(text, name, files=files or {})
+
+
 def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner: str | None = None,
         record: str | Path | None = None, out: str | Path | None = None, max_time: float | None = None,
         window: int = DEFAULT_WINDOW, run_id: str = "sim", stop: threading.Event | None = None) -> dict:
