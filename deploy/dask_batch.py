@@ -189,8 +189,7 @@ class Cluster:
 
     def __call__(self, todo, out: Path, vessel, max_time, views: bool, on_row) -> None:
         """Run ``todo`` (``(scenario, run_id)`` pairs) on the cluster; ``on_row`` per run."""
-        from distributed import wait
-        from distributed.utils import TimeoutError as DaskTimeout
+        import threading
 
         from shipsim import sim
 
@@ -198,6 +197,7 @@ class Cluster:
         queue = [make_task(sc, rid, vessel, max_time) for sc, rid in reversed(todo)]
         pending: dict = {}  # future -> (task, the workers it may run on)
         attempt = 0
+        woken = threading.Event()  # set by each future that ends
 
         def submit(task: RunTask, workers: list[str]) -> None:
             nonlocal attempt
@@ -205,6 +205,7 @@ class Cluster:
             fut = self.client.submit(run_task, task, key=f"shipsim-run-{task.run_id}-{attempt}-{id(self):x}",
                                      workers=workers, allow_other_workers=False, pure=False)
             pending[fut] = (task, frozenset(workers))
+            fut.add_done_callback(lambda _: woken.set())
 
         while queue or pending:
             allowed = self.allowed()
@@ -220,11 +221,9 @@ class Cluster:
             if not pending:
                 time.sleep(POLL)
                 continue
-            try:
-                done, _ = wait(list(pending), timeout=POLL, return_when="FIRST_COMPLETED")
-            except DaskTimeout:
-                continue
-            for fut in done:
+            woken.wait(POLL)
+            woken.clear()
+            for fut in [f for f in pending if f.done()]:
                 task, _ = pending.pop(fut)
                 if fut.status == "finished":
                     result = fut.result()
