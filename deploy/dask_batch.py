@@ -194,7 +194,12 @@ class Cluster:
         from shipsim import sim
 
         allowed = self.wait_for_workers()
-        queue = [make_task(sc, rid, vessel, max_time) for sc, rid in reversed(todo)]
+        queue = []
+        for sc, rid in reversed(todo):
+            try:
+                queue.append(make_task(sc, rid, vessel, max_time))
+            except (ValueError, OSError) as exc:  # a file gone since the batch checked it: this run's error
+                on_row(error_row(rid, sc, f"{type(exc).__name__}: {exc}"))
         pending: dict = {}  # future -> (task, the workers it may run on)
         attempt = 0
         woken = threading.Event()  # set by each future that ends
