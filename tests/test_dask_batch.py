@@ -70,8 +70,9 @@ def scheduler(procs, tmp_path):
 
     def worker(name: str, *extra: str, env: dict | None = None) -> subprocess.Popen:
         wlog = (tmp_path / f"worker-{name}.log").open("w")
+        nanny = [] if "--nanny" in extra else ["--no-nanny"]  # by default the worker is the process itself
         return procs([sys.executable, "-m", "distributed.cli.dask_worker", address, "--name", name, "--nthreads", "1",
-                      "--no-nanny", "--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "60", *extra],
+                      *nanny, "--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "60", *extra],
                      stdout=subprocess.DEVNULL, stderr=wlog, env=env or {})
 
     yield address, worker
@@ -237,6 +238,29 @@ def test_a_worker_killed_while_it_holds_a_task_loses_nothing(procs, tmp_path, sc
     assert sorted(r["run_id"] for r in rows) == ["random-11", "random-12", "random-13"]  # each exactly once
     assert held in {r["run_id"] for r in rows}
     assert rows == _rows(local_batch)  # the run retried on the survivor, the same outcome as locally
+
+
+@pytest.mark.timeout(300)
+def test_runs_held_by_the_only_worker_go_to_its_restarted_successor(procs, tmp_path, scheduler, local_batch):
+    """`dask worker` with its nanny: the worker process is killed while it holds a run, the
+    nanny starts a new one (a new address); the tasks meant for the old address are sent to
+    the new worker and every run appears once."""
+    address, worker = scheduler
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    worker("only", "--nanny", "--preload", str(HELPERS / "dask_hold.py"),
+           env={"SHIPSIM_TEST_MARKERS": str(markers), "SHIPSIM_TEST_HOLD_ONCE": "1"})
+    first = _wait_for_workers(address, {"only"})["only"]
+    p = procs([sys.executable, "-m", "shipsim", "batch", *WORLDS, "--dask", address, "--out", str(tmp_path / "out")],
+              text=True)
+    assert wait_until(lambda: any(markers.iterdir()), 120, 0.1), "the worker never got a task"
+    (marker,) = list(markers.iterdir())
+    os.kill(int(marker.name.rsplit(".", 1)[1]), signal.SIGKILL)  # the worker process, not its nanny
+    _, stderr = p.communicate(timeout=180)
+    assert p.returncode == 0, stderr
+    assert _wait_for_workers(address, {"only"})["only"] != first  # its successor ran them
+    (folder,) = (tmp_path / "out").glob("batch-*")
+    assert _rows(folder) == _rows(local_batch)
 
 
 # --- resume ----------------------------------------------------------------------------------
