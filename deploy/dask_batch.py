@@ -272,7 +272,9 @@ def _client_within(Client, address: str, timeout: float):
 @contextmanager
 def connect(address: str, connect_timeout: float = CONNECT_TIMEOUT):
     """A :class:`Cluster` for ``address`` (``local:N`` starts N single-threaded worker
-    processes on 127.0.0.1, stopped on leaving); everything is closed on leaving.
+    processes on 127.0.0.1, stopped on leaving); everything is closed on leaving. The local
+    workers are spawned interpreters: a script that calls this needs the usual
+    ``if __name__ == "__main__":`` guard.
 
     Raises
     ------
