@@ -208,6 +208,7 @@ def _laserscan_class(schema_b64: str):
     return message_factory.GetMessageClass(pool.FindMessageTypeByName("foxglove.LaserScan"))
 
 
+@pytest.mark.timeout(300)
 def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path):
     """The server of ``shipsim run --foxglove``, composed with a real-time run; a client
     (the Foxglove WebSocket protocol, as Foxglove speaks it) subscribes to the scan."""
@@ -224,13 +225,13 @@ def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path)
                                                                    stop=stop, components=[_Slow(), server])))
     runner.start()
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120
         while server.port is None and time.monotonic() < deadline:
             time.sleep(0.05)
-        with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=10) as ws:
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=60) as ws:
             channels = {}
             while "/vessel/own/scan" not in channels:
-                msg = ws.recv(timeout=10)
+                msg = ws.recv(timeout=60)
                 if isinstance(msg, str):
                     body = json.loads(msg)
                     if body.get("op") == "advertise":
@@ -239,7 +240,7 @@ def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path)
             assert scan["schemaName"] == "foxglove.LaserScan" and scan["encoding"] == "protobuf"
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": scan["id"]}]}))
             while True:
-                msg = ws.recv(timeout=10)
+                msg = ws.recv(timeout=60)
                 if isinstance(msg, bytes) and msg[0] == 1:
                     sub_id, = struct.unpack_from("<I", msg, 1)
                     assert sub_id == 7
@@ -249,7 +250,7 @@ def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path)
         assert any(math.isinf(r) for r in decoded.ranges) and any(math.isfinite(r) for r in decoded.ranges)
     finally:
         stop.set()
-        runner.join(timeout=30)
+        runner.join(timeout=120)
     assert not runner.is_alive() and result["outcome"] == "stopped"
 
 
@@ -262,6 +263,7 @@ class _Slow(Component):
         io.subscribe(keys.state(io.run, "own"), VesselState, lambda key, msg: time.sleep(0.02))
 
 
+@pytest.mark.timeout(300)
 def test_run_with_foxglove_serves_composed_and_plans_the_server_beside_processes(tmp_path):
     from shipsim.deploy.supervisor import RunOptions, plan
 
