@@ -39,14 +39,16 @@ from shipsim.common.messages import (
     VesselState,
     WorldGeometry,
 )
+from shipsim.common.palette import PALETTE as RGB_PALETTE
+from shipsim.common.palette import color01
 
 from . import frames
 
 WORLD = "world"
 #: Height of the drawn obstacles, m (the world is 2-D).
 OBSTACLE_HEIGHT = 1.5
-#: Vessel colours (RGBA 0..1), by order of appearance; the same order as the Rerun view's.
-PALETTE = ((0.86, 0.16, 0.16), (0.13, 0.47, 0.71), (0.17, 0.63, 0.17), (0.58, 0.40, 0.74), (1.0, 0.50, 0.05))
+#: Vessel colours (RGB 0..1), in fleet order: the Rerun view's (:mod:`shipsim.common.palette`).
+PALETTE = tuple(color01(i) for i in range(len(RGB_PALETTE)))
 
 
 def timestamp(stamp: float) -> fm.Timestamp:
@@ -202,7 +204,8 @@ class Scene:
         self._last: dict[str, float] = {}
 
     def color(self, vid: str):
-        """The vessel's colour (a new vessel takes the next one of :data:`PALETTE`)."""
+        """The vessel's colour: its place in the Fleet (as in the Rerun view), else, for a vessel
+        seen before any Fleet, the next one of :data:`PALETTE`."""
         if vid not in self.colors:
             self.colors[vid] = PALETTE[len(self.colors) % len(PALETTE)]
         return self.colors[vid]
@@ -218,7 +221,8 @@ class Scene:
             return [("/world/obstacles", obstacles(message))]
         if isinstance(message, Fleet):
             out = []
-            for v in message.vessels:
+            for i, v in enumerate(message.vessels):
+                self.colors.setdefault(v.vessel_id, PALETTE[i % len(PALETTE)])
                 self.mounts[v.vessel_id] = (v.lidar.mount_x, v.lidar.mount_y)
                 if v.vessel_id not in self._sized:
                     self._sized.add(v.vessel_id)

@@ -24,20 +24,15 @@ import shapely.geometry.polygon
 from shapely.geometry import Polygon
 
 from shipsim.common.geometry import hull_outline
+from shipsim.common.palette import PALETTE, color_of, tint
 
-#: Vessel colours (RGB), in fleet order; the palette repeats past its end.
-PALETTE = ((230, 85, 60), (40, 120, 220), (50, 165, 90), (205, 150, 30), (150, 80, 200), (20, 170, 180))
+__all__ = ["PALETTE", "color_of", "tint"]  # (the vessel colours are shared with the Foxglove export)
 #: Colours of the planner's zones (paper §3.1): 0 safe, 1 obstacle, 2 extra danger (ez+/ez-).
 ZONE_COLORS = np.array([(70, 190, 90), (220, 50, 50), (245, 150, 30)], dtype=np.uint8)
 #: Height of extruded obstacles in the 3-D view, m.
 OBSTACLE_HEIGHT = 1.5
 #: Freeboard of the hull body in the 3-D view, as a fraction of the beam.
 FREEBOARD_FRACTION = 0.5
-
-
-def color_of(index: int) -> tuple[int, int, int]:
-    """The colour of the ``index``-th vessel of the fleet."""
-    return PALETTE[index % len(PALETTE)]
 
 
 def to_map(points_ne: np.ndarray) -> np.ndarray:
@@ -161,3 +156,112 @@ def new_cells(points_ne: np.ndarray, seen: set, cell: float) -> np.ndarray:
     k = np.asarray(fresh, dtype=np.int64)
     cells = np.column_stack([k >> 32, (k & 0xFFFFFFFF).astype(np.int32)])  # column back to signed
     return (cells.astype(float) + 0.5) * cell
+
+
+def shade(color: tuple[int, int, int], amount: float) -> tuple[int, int, int]:
+    """``color`` blended toward black by ``amount`` (0: unchanged, 1: black)."""
+    return tuple(int(round(c * (1.0 - amount))) for c in color)
+
+
+def nice_step(extent: float, lines: int = 8) -> float:
+    """A round grid spacing (1, 2 or 5 times a power of ten, m) giving about ``lines``
+    lines over ``extent`` m."""
+    raw = max(float(extent), 1e-9) / max(lines, 1)
+    power = 10.0 ** math.floor(math.log10(raw))
+    return next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw)
+
+
+def grid_lines(x_min: float, x_max: float, y_min: float, y_max: float,
+               step: float) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
+    """A metric grid over the world box (x north, y east, m) in map-view axes: the lines
+    (one strip each, at every multiple of ``step``), and label anchors with their texts
+    (``N <x> m`` along the west edge, ``E <y> m`` along the south edge)."""
+    strips, anchors, texts = [], [], []
+    for x in np.arange(math.ceil(x_min / step) * step, x_max + 1e-9, step):
+        strips.append(to_map([[x, y_min], [x, y_max]]))
+        anchors.append(to_map([[x, y_min]])[0])
+        texts.append(f"N {x:g} m")
+    for y in np.arange(math.ceil(y_min / step) * step, y_max + 1e-9, step):
+        strips.append(to_map([[x_min, y], [x_max, y]]))
+        anchors.append(to_map([[x_min, y]])[0])
+        texts.append(f"E {y:g} m")
+    return strips, np.asarray(anchors, dtype=float).reshape(-1, 2), texts
+
+
+def map_bounds(x_min: float, x_max: float, y_min: float, y_max: float,
+               margin: float = 0.04) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The map-view ranges (u, v) that fit the world box with a ``margin`` (fraction of
+    the larger side) around it."""
+    pad = margin * max(x_max - x_min, y_max - y_min)
+    return (y_min - pad, y_max + pad), (-x_max - pad, -x_min + pad)
+
+
+def label_offset(anchor_ne: np.ndarray, away_from_ne: np.ndarray, distance: float) -> np.ndarray:
+    """Where to put the label of a point (rows north, east): ``distance`` m from it, on the
+    side away from ``away_from_ne`` (the route's previous point, so that a vessel arriving
+    along the route is not covered by the label); north-east when the two coincide."""
+    a = np.asarray(anchor_ne, dtype=float).reshape(-1, 2)
+    d = a - np.asarray(away_from_ne, dtype=float).reshape(-1, 2)
+    n = np.hypot(d[:, 0], d[:, 1])[:, None]
+    unit = np.where(n > 1e-9, d / np.where(n > 1e-9, n, 1.0), np.array([[math.sqrt(0.5), math.sqrt(0.5)]]))
+    # beside the approach: turned 90 deg to starboard of the arrival direction, then a little ahead
+    side = np.column_stack([-unit[:, 1], unit[:, 0]])
+    return a + distance * (0.8 * side + 0.6 * unit)
+
+
+def bearing_ticks(radius: float, every_deg: float = 30.0,
+                  tick: float = 0.06) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
+    """Bearing ticks round the polar view's range circle (0 = bow, positive to starboard):
+    one short strip per tick outside ``radius``, label anchors beyond them and the labels
+    (degrees, ``0`` at the bow, ``180`` astern, negative to port)."""
+    degs = np.arange(0.0, 360.0, every_deg)
+    b = np.radians(degs)
+    inner = polar_points(b, np.full(len(b), radius))
+    outer = polar_points(b, np.full(len(b), radius * (1 + tick)))
+    anchors = polar_points(b, np.full(len(b), radius * (1 + 2.6 * tick)))
+    texts = [f"{(d + 180.0) % 360.0 - 180.0:+.0f}".replace("+0", "0").replace("-180", "180") for d in degs]
+    return [np.vstack([i, o]) for i, o in zip(inner, outer)], anchors, texts
+
+
+def range_rings(range_max: float, rings: int = 4) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
+    """Range rings of the polar view at round distances up to ``range_max`` m: the circles,
+    label anchors (on the ring, at bearing 15 deg: clear of the bow ray and of the ticks)
+    and the labels (``10 m`` ...)."""
+    step = nice_step(range_max, rings)
+    radii = np.arange(step, range_max + 1e-9, step)
+    circles = [circle(np.zeros(2), r) for r in radii]
+    anchors = polar_points(np.full(len(radii), math.radians(15.0)), radii)
+    return circles, anchors, [f"{r:g} m" for r in radii]
+
+
+def flat_shaded(verts: np.ndarray, tris: np.ndarray, color: tuple[int, int, int],
+                sun: tuple[float, float, float] = (-0.4, -0.6, 0.7)) -> tuple[np.ndarray, np.ndarray,
+                                                                             np.ndarray, np.ndarray]:
+    """A mesh split into separate triangles (no shared vertices), each with its face normal
+    and a colour lit by a fixed ``sun`` (direction toward it, 3-D view axes; Lambert, with
+    40 % ambient): walls facing away are darker than roofs, so extruded shapes read as
+    solids even where the renderer does not light them. Returns vertex positions, normals,
+    colours (rows RGB) and triangle indices."""
+    tris = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+    if len(tris) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3), dtype=np.uint8), np.zeros((0, 3), np.uint32)
+    p = np.asarray(verts, dtype=float)[tris]  # (n, 3 corners, xyz)
+    nrm = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    s = np.asarray(sun, dtype=float) / np.linalg.norm(sun)
+    light = 0.4 + 0.6 * np.clip(nrm @ s, 0.0, 1.0)
+    rgb = np.clip(np.asarray(color, dtype=float)[None, :] * light[:, None], 0, 255).astype(np.uint8)
+    n = len(tris)
+    return (p.reshape(-1, 3), np.repeat(nrm, 3, axis=0), np.repeat(rgb, 3, axis=0),
+            np.arange(3 * n, dtype=np.uint32).reshape(-1, 3))
+
+
+def water_plane(x_min: float, x_max: float, y_min: float, y_max: float,
+                margin: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """A rectangle at height 0 covering the world box (x north, y east) with a ``margin``
+    (fraction of the larger side) beyond it, in 3-D view axes: vertices and two triangles
+    facing up."""
+    pad = margin * max(x_max - x_min, y_max - y_min)
+    e0, e1, n0, n1 = y_min - pad, y_max + pad, x_min - pad, x_max + pad
+    verts = np.array([[e0, n0, 0.0], [e1, n0, 0.0], [e1, n1, 0.0], [e0, n1, 0.0]])
+    return verts, np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)

@@ -20,6 +20,7 @@ import queue
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from shipsim.common import keys
@@ -38,6 +39,21 @@ SERVICE = "viewer"
 DEFAULT_NICE = 10
 #: Vessel topics the view draws, with their message types (ticks, done and health are left out).
 TOPICS = {"state": VesselState, "scan": LidarScan, "guidance": Guidance, "clearance": Clearance, "contact": Contact}
+
+
+@dataclass(frozen=True)
+class _Liveliness:
+    """A service's liveliness token came (``alive``) or went: shown as an event."""
+
+    service: str
+    alive: bool
+
+
+def _draw(scene: Scene, item) -> None:
+    if isinstance(item, _Liveliness):
+        scene.service_liveliness(item.service, item.alive)
+    else:
+        scene.handle(item)
 
 
 def lower_priority(n: int) -> None:
@@ -119,7 +135,12 @@ def main(argv: list[str] | None = None) -> int:
                           guard=guard)
         for key, message_type in zip(keys.served_any(args.run), SERVED_MESSAGES):
             bus.subscribe(key, message_type, put)
-        bus.watch_liveliness(keys.alive_any(args.run), lambda key, alive: alive and catch_up.set())
+        def liveliness(key: str, alive: bool) -> None:  # a Zenoh callback: store only
+            inbox.put(_Liveliness(str(key).rsplit("/", 2)[-2], alive))
+            if alive:
+                catch_up.set()
+
+        bus.watch_liveliness(keys.alive_any(args.run), liveliness)
         bus.set_details(lambda: {"logged": scene.logged, "queued": inbox.qsize(), "vessels": len(scene.vessels)})
         bus.announce()
         while not stop.is_set():
@@ -133,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
             except queue.Empty:
                 scene.flush()  # nothing new: draw what is batched (a paused or ended run)
                 continue
-            scene.handle(msg)
+            _draw(scene, msg)
     finally:
         bus.close()
         t_stop = time.monotonic()
@@ -146,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
             except queue.Empty:
                 break
             if time.monotonic() < deadline:
-                scene.handle(msg)
+                _draw(scene, msg)
             else:
                 left += 1
         if left:

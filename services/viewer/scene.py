@@ -4,19 +4,34 @@ May touch: a Rerun recording stream it is given, the message models, :mod:`.draw
 No Zenoh, no files: the live service (:mod:`.node`) and ``shipsim replay`` (:mod:`.replay`)
 feed it the same messages, from the bus or from a recording.
 
-Entity tree (``<vid>`` per vessel, one colour each), timeline ``sim`` (simulation time):
+Entity tree (``<vid>`` per vessel, one colour each: :mod:`shipsim.common.palette`, the same
+as the Foxglove export's), timeline ``sim`` (simulation time):
 
-- ``map/...`` (north up, east right): ``obstacles``, ``<vid>/route`` and ``<vid>/goal``,
-  ``<vid>/lidar_map/<k>`` (the LiDAR map: hits accumulated in the world frame, logged in
-  batches of new grid cells), ``<vid>/scan`` (current rays and the range circle),
-  ``<vid>/track/<k>`` (the past track, in batches), ``<vid>/hull``, ``<vid>/heading``,
-  ``<vid>/contacts``;
+- ``map/...`` (north up, east right): ``grid/{lines,labels}`` (metres), ``obstacles``,
+  ``bounds``, ``<vid>/route``, ``<vid>/waypoints`` and ``<vid>/goal`` (labels beside the
+  points, not on them: ``<vid>/labels``), ``<vid>/lidar_map/<k>`` (the LiDAR map: hits
+  accumulated in the world frame, logged in batches of new grid cells, a darker shade of the
+  vessel's colour), ``<vid>/scan`` (current rays, a light tint, and the range circle),
+  ``<vid>/track/<k>`` (the past track, the vessel's colour, in batches), ``<vid>/hull`` (to
+  scale), ``<vid>/marker`` (a dot of constant screen size), ``<vid>/heading`` and
+  ``<vid>/psi_d`` (arrows, lines of constant screen width), ``<vid>/contacts``;
 - ``polar/<vid>/...`` (body frame, bow up): ``rays`` coloured by zone (safe / obstacle /
-  extra danger), ``circles`` (range, r_avoid, hull), ``arrows`` (heading, goal, psi_d);
-- ``world3d/...``: ``obstacles`` extruded, ``<vid>`` (transform) with ``<vid>/hull`` (3-D body);
+  extra danger), ``circles`` (range, r_avoid, hull), ``rings`` and ``ring_labels`` (numbered
+  range rings), ``ticks`` and ``tick_labels`` (bearings every 30 deg, 0 = bow), ``legend``
+  (the zone colours and arrows, once), ``arrows`` (heading, goal, psi_d) and
+  ``arrow_labels`` (at the tips, at three different lengths so that they stay apart);
+- ``world3d/...`` (east, north, up): ``water``, ``obstacles`` extruded and shaded,
+  ``goals/<vid>`` (a post), ``lidar/<vid>`` (the current hits), ``<vid>`` (transform) with
+  ``<vid>/hull`` (3-D body) and ``<vid>/bow`` (a pinhole camera at the bow, looking ahead:
+  the bow view tracks it);
 - ``ts/min_distance/<vid>/{ground_truth,lidar}`` (m), ``ts/heading/<vid>/{psi,psi_d}`` (deg),
   ``ts/actuators/<vid>/...`` (rudder deg, shaft speeds rpm), ``ts/speed/<vid>`` (m/s);
-- ``events/<vid>``: planner mode changes and contacts as text.
+- ``status/<vid>``: a Markdown panel (planner, mode, waypoint of total and distance, speed,
+  minimum clearance so far, contacts, the governor's limit when there is one), every
+  :data:`STATUS_SECONDS` of simulation time;
+- ``events/<vid>``, ``events/services``: mode changes, waypoints reached, contacts, the
+  governor's interventions (Guidance/2; a Guidance/1 stream has none), restarts (a
+  publisher's ``seq`` starting again; a service's liveliness coming back).
 
 Cost: each log call costs ~0.1 ms of Python, so rays are drawn as one zig-zag strip per
 colour, things that rarely change are logged when they change, and everything drawn per
@@ -37,7 +52,7 @@ import rerun.blueprint as rrb
 
 from shipsim.common.geometry import hull_footprint, hull_outline, scan_hits_world
 from shipsim.common.messages import (CircleObstacle, Clearance, Contact, Fleet, Guidance, LidarScan, Message,
-                                     Mission, RudderShaft, VesselState, WorldGeometry)
+                                     Mission, RudderShaft, VesselInfo, VesselState, WorldGeometry)
 
 from . import draw
 
@@ -50,6 +65,30 @@ MAP_CELL = 0.25
 RAD_S_TO_RPM = 60.0 / (2 * math.pi)
 #: Messages kept while no Fleet has come yet (drawn once it does).
 EARLY_LIMIT = 20_000
+#: Seconds of simulation time between two rows of a vessel's status panel.
+STATUS_SECONDS = 0.5
+#: Screen size of the vessel marker (radius) and width of the map's arrows, UI points
+#: (Rerun: a negative radius is in UI points, so it keeps its size at any zoom).
+MARKER_UI = 5.0
+ARROW_UI = 1.5
+#: Length of the map's heading arrows: this fraction of the world's larger side, and at
+#: least three hull lengths, m.
+ARROW_FRACTION = 0.06
+#: Height of the bow camera above the deck, m, and its vertical field of view, deg.
+BOW_EYE_HEIGHT = 0.6
+BOW_FOV_DEG = 60.0
+#: Height of the drawn LiDAR hits above the water in the 3-D view, m.
+HITS_HEIGHT = 0.3
+#: Colours of the map grid, water, obstacles and the polar view's fixed lines (RGB).
+GRID_RGB = (215, 215, 215)
+WATER_RGB = (70, 120, 160)
+OBSTACLE_RGB = (150, 140, 125)
+R_AVOID_RGB = (190, 60, 190)
+GOAL_RGB = (110, 110, 110)
+PSI_D_RGB = (20, 20, 20)
+#: The whole run, whatever the cursor (the time series' default range).
+WHOLE_RUN = rrb.VisibleTimeRange("sim", start=rrb.TimeRangeBoundary.infinite(),
+                                 end=rrb.TimeRangeBoundary.infinite())
 
 
 @dataclass
@@ -73,6 +112,14 @@ class _Vessel:
     map_t0: float = 0.0
     contacts: list = field(default_factory=list)
     polar_static: tuple = ()
+    kind: str = ""
+    waypoints: int = 0
+    guidance: Guidance | None = None
+    clearance_min: float = math.inf
+    contact_count: int = 0
+    status_t: float = -math.inf
+    limiting: str | None = None
+    seq: dict = field(default_factory=dict)
 
 
 def rgba(color: tuple[int, ...], alpha: int = 255) -> int:
@@ -96,25 +143,61 @@ class _Rows:
     fields: dict = field(default_factory=dict)
 
 
-def blueprint(vessel_ids: list[str]) -> rrb.Blueprint:
-    """The default layout: map and 3-D chase view on the left; polar view (a tab per
-    vessel) and the time series on the right."""
+def blueprint(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
+              starts: dict[str, tuple[float, float, float, float]] | None = None) -> rrb.Blueprint:
+    """The default layout.
+
+    Top: the map (north up, fitted to ``bounds`` = (x_min, x_max, y_min, y_max) of the
+    world, m, when known); the bow camera over the chase camera (3-D, both following the
+    first vessel: the bow view tracks its ``world3d/<vid>/bow`` pinhole, the chase view
+    orbits ``world3d/<vid>``); the polar view (a tab per vessel). Bottom: the four time
+    series in a 2 x 2 grid, each showing the whole run; the status panels (a tab per
+    vessel) over the events log. ``starts`` (vid -> x, y, psi, length; m, rad) places the
+    chase camera behind and above the vessel's start."""
     first = vessel_ids[0] if vessel_ids else ""
-    chase = rrb.Spatial3DView(origin="world3d", name="Chase view",
+    bow = [rrb.Spatial3DView(origin="world3d", name=f"Bow camera {vid}", line_grid=rrb.LineGrid3D(visible=False),
+                             background=(190, 215, 235),
+                             eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson,
+                                                            tracking_entity=f"world3d/{vid}/bow"))
+           for vid in vessel_ids[:1]]
+    eye = {}
+    if first and starts and first in starts:
+        x, y, psi, length = starts[first]
+        back = 5.0 * max(length, 1.0)
+        eye = {"position": (y - back * math.sin(psi), x - back * math.cos(psi), 0.5 * back),
+               "look_target": (y, x, 0.0), "eye_up": (0.0, 0.0, 1.0)}
+    chase = rrb.Spatial3DView(origin="world3d", name=f"Chase camera {first}".strip(),
+                              line_grid=rrb.LineGrid3D(visible=False), background=(190, 215, 235),
                               eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital,
-                                                             tracking_entity=f"world3d/{first}" if first else None))
-    polar = [rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid}") for vid in vessel_ids]
+                                                             tracking_entity=f"world3d/{first}" if first else None,
+                                                             **eye))
+    fit = {}
+    if bounds is not None:
+        u, v = draw.map_bounds(*bounds)
+        fit = {"visual_bounds": rrb.VisualBounds2D(x_range=u, y_range=v)}
+    map_view = rrb.Spatial2DView(origin="map", name="Map (north up, east right; grid in m)", **fit)
+    polar = [rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid} (bow up, body frame)") for vid in vessel_ids]
+    status = [rrb.TextDocumentView(origin=f"status/{vid}", name=f"Status {vid}") for vid in vessel_ids]
+    events = rrb.TextLogView(origin="events", name="Events")
+    series = [rrb.TimeSeriesView(origin=f"ts/{topic}", name=name, time_ranges=[WHOLE_RUN],
+                                 plot_legend=rrb.PlotLegend(corner=corner, visible=True))
+              for topic, name, corner in (("min_distance", "Minimum distance (m)", rrb.Corner2D.RightTop),
+                                          ("heading", "Heading psi and desired psi_d (deg)", rrb.Corner2D.RightBottom),
+                                          ("actuators", "Actuators (rudder deg, shafts rpm)", rrb.Corner2D.RightBottom),
+                                          ("speed", "Speed over ground (m/s)", rrb.Corner2D.RightBottom))]
+
+    def tabs(views: list):
+        return views[0] if len(views) == 1 else rrb.Tabs(*views)
+
+    top = [map_view, rrb.Vertical(*bow, chase, row_shares=[1, 1]) if bow else chase]
+    if polar:
+        top.append(tabs(polar))
+    side = rrb.Vertical(tabs(status), events, row_shares=[1, 1]) if status else events
     return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(rrb.Spatial2DView(origin="map", name="Map (north up)"), chase, row_shares=[3, 2]),
-            rrb.Vertical(rrb.Tabs(*polar) if len(polar) > 1 else (polar[0] if polar else rrb.TextLogView(
-                origin="events", name="Events")),
-                         rrb.TimeSeriesView(origin="ts/min_distance", name="Min distance (m)"),
-                         rrb.TimeSeriesView(origin="ts/heading", name="Heading psi_d vs psi (deg)"),
-                         rrb.TimeSeriesView(origin="ts/actuators", name="Actuators"),
-                         rrb.TimeSeriesView(origin="ts/speed", name="Speed over ground (m/s)"),
-                         row_shares=[3, 1, 1, 1, 1]),
-            column_shares=[3, 2]),
+        rrb.Vertical(
+            rrb.Horizontal(*top, column_shares=[4, 3, 3][:len(top)]),
+            rrb.Horizontal(rrb.Grid(*series, grid_columns=2), side, column_shares=[3, 1]),
+            row_shares=[3, 2]),
         collapse_panels=True)
 
 
@@ -137,6 +220,10 @@ class Scene:
         self._now = 0.0
         self._fleet_seen = False
         self._early: list[Message] = []
+        self._bounds: tuple[float, float, float, float] | None = None
+        self._starts: dict[str, tuple[float, float, float, float]] = {}
+        self._arrow = 0.0
+        self._services: dict[str, bool] = {}
         self._handlers = {WorldGeometry: self._geometry, Fleet: self._fleet, Mission: self._mission,
                           VesselState: self._state, LidarScan: self._scan, Guidance: self._guidance,
                           Clearance: self._clearance, Contact: self._contact}
@@ -189,6 +276,9 @@ class Scene:
                 v.pending = []
             self._flush_track(vid, v)
             self._flush_map(vid, v)
+            if v.guidance is not None and v.status_t < self._now:  # the panel as the run ended
+                v.status_t = self._now
+                self._row(f"status/{vid}", self._now, rr.TextDocument, text=[self._status_text(vid, v)])
         self.flush()
 
     # -- static ------------------------------------------------------------------------
@@ -206,14 +296,29 @@ class Scene:
                 verts.append(v)
                 tris.append(t + base)
                 base += len(v)
-        self.rec.log("map/obstacles", rr.LineStrips2D(strips, colors=(90, 90, 90), radii=0.08), static=True)
+        box = (g.x_min, g.x_max, g.y_min, g.y_max)
+        step = draw.nice_step(max(g.x_max - g.x_min, g.y_max - g.y_min))
+        lines, anchors, texts = draw.grid_lines(*box, step)
+        self.rec.log("map/grid/lines", rr.LineStrips2D(lines, colors=GRID_RGB, radii=-0.75), static=True)
+        self.rec.log("map/grid/labels", rr.Points2D(anchors, colors=(120, 120, 120), radii=-1.0, labels=texts,
+                                                    show_labels=True), static=True)
+        self.rec.log("map/obstacles", rr.LineStrips2D(strips, colors=(90, 90, 90), radii=-1.5), static=True)
         corners = np.array([[g.x_min, g.y_min], [g.x_max, g.y_min], [g.x_max, g.y_max], [g.x_min, g.y_max]])
-        self.rec.log("map/bounds", rr.LineStrips2D([draw.to_map(draw.closed(corners))], colors=(200, 200, 200),
-                                                   radii=0.05), static=True)
+        self.rec.log("map/bounds", rr.LineStrips2D([draw.to_map(draw.closed(corners))], colors=(160, 160, 160),
+                                                   radii=-1.0), static=True)
+        wv, wt = draw.water_plane(*box)
+        self.rec.log("world3d/water", rr.Mesh3D(vertex_positions=wv, triangle_indices=wt,
+                                                vertex_normals=[(0, 0, 1)] * 4, albedo_factor=(*WATER_RGB, 255)),
+                     static=True)
         if verts:
-            self.rec.log("world3d/obstacles", rr.Mesh3D(vertex_positions=np.vstack(verts),
-                                                        triangle_indices=np.vstack(tris),
-                                                        albedo_factor=(130, 130, 130, 255)), static=True)
+            pos, nrm, rgb, idx = draw.flat_shaded(np.vstack(verts), np.vstack(tris), OBSTACLE_RGB)
+            self.rec.log("world3d/obstacles", rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb,
+                                                        triangle_indices=idx), static=True)
+        self._arrow = ARROW_FRACTION * max(g.x_max - g.x_min, g.y_max - g.y_min)
+        known = self._bounds is not None
+        self._bounds = box
+        if self.vessels and not known:  # the layout went out without the map's fit: again, fitted
+            self._send_blueprint()
 
     def _fleet(self, f: Fleet) -> None:
         self._fleet_seen = True
@@ -222,33 +327,73 @@ class Scene:
             if info.vessel_id in self.vessels:
                 continue
             v = _Vessel(index=i, color=draw.color_of(i), length=info.length, beam=info.beam,
-                        mount=(info.lidar.mount_x, info.lidar.mount_y))
+                        mount=(info.lidar.mount_x, info.lidar.mount_y), kind=info.kind)
             self.vessels[info.vessel_id] = v
-            vid = info.vessel_id
-            verts, tris = draw.hull_body(info.length, info.beam)
-            self.rec.log(f"world3d/{vid}/hull", rr.Mesh3D(vertex_positions=verts, triangle_indices=tris,
-                                                         albedo_factor=(*v.color, 255)), static=True)
-            for path, name in ((f"ts/min_distance/{vid}/ground_truth", f"{vid} ground truth"),
-                               (f"ts/min_distance/{vid}/lidar", f"{vid} LiDAR"),
-                               (f"ts/heading/{vid}/psi", f"{vid} psi"), (f"ts/heading/{vid}/psi_d", f"{vid} psi_d"),
-                               (f"ts/speed/{vid}", f"{vid} SOG")):
-                dim = path.endswith(("lidar", "psi_d"))
-                color = tuple(int(c * 0.6) for c in v.color) if dim else v.color
-                self.rec.log(path, rr.SeriesLines(colors=color, names=name), static=True)
+            self._starts[info.vessel_id] = (info.x, info.y, info.psi, info.length)
+            self._static_vessel(info.vessel_id, v, info)
         if len(self.vessels) != known:  # a Fleet seen again must not reset the user's layout
-            self.rec.send_blueprint(blueprint(list(self.vessels)))
+            self._send_blueprint()
+
+    def _send_blueprint(self) -> None:
+        self.rec.send_blueprint(blueprint(list(self.vessels), self._bounds, self._starts))
+
+    def _static_vessel(self, vid: str, v: _Vessel, info: VesselInfo) -> None:
+        """What a vessel draws once: its 3-D body and bow camera, the style of its lines."""
+        verts, tris = draw.hull_body(info.length, info.beam)
+        pos, nrm, rgb, idx = draw.flat_shaded(verts, tris, v.color)
+        self.rec.log(f"world3d/{vid}/hull", rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb,
+                                                     triangle_indices=idx), static=True)
+        deck = draw.FREEBOARD_FRACTION * info.beam
+        self.rec.log(f"world3d/{vid}/bow", rr.Transform3D(translation=(0.5 * info.length, 0.0,
+                                                                     deck + BOW_EYE_HEIGHT)), static=True)
+        self.rec.log(f"world3d/{vid}/bow", rr.Pinhole(fov_y=math.radians(BOW_FOV_DEG), aspect_ratio=16 / 9,
+                                                      camera_xyz=rr.ViewCoordinates.FLU, image_plane_distance=0.3,
+                                                      color=(*v.color, 255)), static=True)
+        self.rec.log(f"world3d/lidar/{vid}", rr.Points3D.from_fields(colors=[draw.shade(v.color, 0.35)],
+                                                                     radii=[-2.0]), static=True)
+        self.rec.log(f"map/{vid}/marker", rr.Points2D.from_fields(colors=[v.color], radii=[-MARKER_UI]), static=True)
+        self.rec.log(f"polar/{vid}/arrow_labels", rr.Points2D.from_fields(
+            colors=[v.color, GOAL_RGB, PSI_D_RGB], radii=[-2.5], show_labels=True), static=True)
+        self.rec.log(f"status/{vid}", rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN), static=True)
+        light = draw.tint(v.color, 0.55)
+        for path, name, color, width in ((f"ts/min_distance/{vid}/ground_truth", f"{vid} ground truth", v.color, 2.0),
+                                         (f"ts/min_distance/{vid}/lidar", f"{vid} LiDAR minimum", light, 1.5),
+                                         (f"ts/heading/{vid}/psi", f"{vid} psi", v.color, 2.0),
+                                         (f"ts/heading/{vid}/psi_d", f"{vid} psi_d", light, 1.5),
+                                         (f"ts/speed/{vid}", f"{vid} SOG", v.color, 2.0)):
+            self.rec.log(path, rr.SeriesLines(colors=color, names=name, widths=width), static=True)
+        if info.kind == "onrt":
+            lines = ((f"ts/actuators/{vid}/rudder_deg", f"{vid} rudder (deg)", v.color),
+                     (f"ts/actuators/{vid}/shaft_rpm", f"{vid} shaft (rpm)", light))
+        else:
+            lines = ((f"ts/actuators/{vid}/port_rpm", f"{vid} port shaft (rpm)", v.color),
+                     (f"ts/actuators/{vid}/starboard_rpm", f"{vid} starboard shaft (rpm)", light))
+        for path, name, color in lines:
+            self.rec.log(path, rr.SeriesLines(colors=color, names=name, widths=1.5), static=True)
 
     def _mission(self, m: Mission) -> None:
         v = self.vessels[m.vessel_id]
         pts = np.asarray(m.waypoints, dtype=float).reshape(-1, 2)
+        v.waypoints = len(pts) + 1  # the goal counts
         route = np.vstack([pts, [[m.goal.x, m.goal.y]]])
         base = f"map/{m.vessel_id}"
-        self.rec.log(f"{base}/route", rr.LineStrips2D([draw.to_map(route)], colors=(*v.color, 110), radii=0.04),
+        self.rec.log(f"{base}/route", rr.LineStrips2D([draw.to_map(route)], colors=(*v.color, 110), radii=-1.0),
                      static=True)
-        self.rec.log(f"{base}/waypoints", rr.Points2D(draw.to_map(pts), colors=v.color, radii=0.35,
-                                                      labels=[f"WP{i + 1}" for i in range(len(pts))]), static=True)
-        self.rec.log(f"{base}/goal", rr.Points2D(draw.to_map([[m.goal.x, m.goal.y]]), colors=v.color, radii=0.7,
-                                                 labels=["goal"]), static=True)
+        self.rec.log(f"{base}/waypoints", rr.Points2D(draw.to_map(pts), colors=v.color, radii=-4.0), static=True)
+        self.rec.log(f"{base}/goal", rr.Points2D(draw.to_map([[m.goal.x, m.goal.y]]), colors=v.color, radii=-7.0),
+                     static=True)
+        start = self._starts.get(m.vessel_id)
+        before = np.vstack([[start[:2]] if start else route[:1], route[:-1]])  # where each point is reached from
+        at = draw.label_offset(route, before, 1.5 * m.acceptance_radius)
+        names = [f"WP{i + 1}" for i in range(len(pts))] + [f"goal {m.vessel_id}"]
+        self.rec.log(f"{base}/labels", rr.Points2D(draw.to_map(at), colors=draw.shade(v.color, 0.3), radii=-0.5,
+                                                   labels=names, show_labels=True), static=True)
+        post = draw.to_enu([[m.goal.x, m.goal.y]])[0]
+        self.rec.log(f"world3d/goals/{m.vessel_id}", rr.LineStrips3D([[post, post + (0.0, 0.0, 4.0)]],
+                                                                     colors=v.color, radii=-3.0), static=True)
+        self.rec.log(f"world3d/goals/{m.vessel_id}/top", rr.Points3D([post + (0.0, 0.0, 4.0)], colors=v.color,
+                                                                     radii=-8.0, labels=[f"goal {m.vessel_id}"]),
+                     static=True)
         self.rec.log(f"{base}/acceptance", rr.LineStrips2D(
             [draw.to_map(draw.circle(p, m.acceptance_radius, 36)) for p in route], colors=(*v.color, 90),
             radii=0.02), static=True)
@@ -260,12 +405,16 @@ class Scene:
         v.recent[s.stamp] = s
         if len(v.recent) > 64:
             del v.recent[min(v.recent)]
+        self._restarted(vid, v, "state", "dynamics", s.seq)
         base = f"map/{vid}"
+        here = draw.to_map([[s.x, s.y]])
         self._row(f"{base}/hull", s.stamp, rr.LineStrips2D,
                   strips=[draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))],
-                  colors=[rgba(v.color)], radii=[0.05])
-        self._row(f"{base}/heading", s.stamp, rr.Arrows2D, origins=draw.to_map([[s.x, s.y]]),
-                  vectors=[draw.heading_vector_map(s.psi, v.length)], colors=[rgba(v.color)], radii=[0.04])
+                  colors=[rgba(v.color)], radii=[-1.5])
+        self._row(f"{base}/marker", s.stamp, rr.Points2D, positions=here)
+        self._row(f"{base}/heading", s.stamp, rr.Arrows2D, origins=here,
+                  vectors=[draw.heading_vector_map(s.psi, self._arrow_length(v))], colors=[rgba(v.color)],
+                  radii=[-ARROW_UI])
         if not v.track:
             v.track_t0 = s.stamp
         v.track.append((s.x, s.y))
@@ -308,7 +457,9 @@ class Scene:
         h_map = draw.to_map(hits)
         self._row(f"map/{vid}/scan", sc.stamp, rr.LineStrips2D,
                   strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
-                  colors=[rgba(v.color, 60), rgba(v.color, 80)], radii=[0.01, 0.02])
+                  colors=[rgba(draw.tint(v.color, 0.6), 110), rgba(draw.shade(v.color, 0.2), 150)],
+                  radii=[-0.5, -1.0])
+        self._row(f"world3d/lidar/{vid}", sc.stamp, rr.Points3D, positions=draw.to_enu(hits, HITS_HEIGHT))
         if not v.cells_new and not v.cells:
             v.map_t0 = sc.stamp
         fresh = draw.new_cells(hits, v.cells, MAP_CELL)
@@ -324,9 +475,15 @@ class Scene:
         vid, v = g.vessel_id, self.vessels[g.vessel_id]
         self._scalar(f"ts/heading/{vid}/psi", math.degrees(g.psi))
         self._scalar(f"ts/heading/{vid}/psi_d", math.degrees(g.psi_d))
-        if g.mode != v.mode:
-            self.rec.log(f"events/{vid}", rr.TextLog(f"{vid}: mode {v.mode or '-'} -> {g.mode}", level="INFO"))
-            v.mode = g.mode
+        self._guidance_events(vid, v, g)
+        v.guidance = g
+        if v.state is not None:
+            self._row(f"map/{vid}/psi_d", g.stamp, rr.Arrows2D, origins=draw.to_map([[v.state.x, v.state.y]]),
+                      vectors=[draw.heading_vector_map(g.psi_d, self._arrow_length(v))],
+                      colors=[rgba(PSI_D_RGB, 200)], radii=[-ARROW_UI])
+        if g.stamp - v.status_t >= STATUS_SECONDS:
+            v.status_t = g.stamp
+            self._row(f"status/{vid}", g.stamp, rr.TextDocument, text=[self._status_text(vid, v)])
         base = f"polar/{vid}"
         bearings = np.asarray(g.bearings, dtype=float)
         sc = v.scan
@@ -339,29 +496,125 @@ class Scene:
             static = (sc.range_max, g.r_avoid)
             if static != v.polar_static:  # circles and hull change only with the sensor or r_avoid
                 v.polar_static = static
-                self.rec.log(f"{base}/circles", rr.LineStrips2D(
-                    [draw.circle(np.zeros(2), sc.range_max), draw.circle(np.zeros(2), g.r_avoid),
-                     draw.polar_points(*_polar_of_outline(v.length, v.beam))],
-                    colors=[(160, 160, 160), (220, 50, 50), v.color], radii=[0.02, 0.04, 0.03],
-                    labels=["range", "r_avoid", ""]))
-        reach = g.r_avoid * 1.2
-        self._row(f"{base}/arrows", g.stamp, rr.Arrows2D, origins=np.zeros((3, 2)),
-                  vectors=draw.polar_points([0.0, g.psi_goal - g.psi, g.psi_d - g.psi], [reach] * 3),
-                  colors=[rgba(v.color), rgba((40, 40, 40)), rgba((30, 90, 230))], radii=[0.06] * 3,
+                self._polar_static(base, v, sc.range_max, g.r_avoid)
+        reach = g.r_avoid * np.array([1.25, 0.8, 1.0])  # three lengths: their tip labels stay apart
+        tips = draw.polar_points([0.0, g.psi_goal - g.psi, g.psi_d - g.psi], reach)
+        self._row(f"{base}/arrows", g.stamp, rr.Arrows2D, origins=np.zeros((3, 2)), vectors=tips,
+                  colors=[rgba(v.color), rgba(GOAL_RGB), rgba(PSI_D_RGB)], radii=[-2.0] * 3)
+        self._row(f"{base}/arrow_labels", g.stamp, rr.Points2D, positions=tips * 1.06,
                   labels=["heading", "goal", "psi_d"])
 
     def _clearance(self, c: Clearance) -> None:
         if math.isfinite(c.min_clearance):
             self._scalar(f"ts/min_distance/{c.vessel_id}/ground_truth", c.min_clearance)
+            v = self.vessels[c.vessel_id]
+            v.clearance_min = min(v.clearance_min, c.min_clearance)
 
     def _contact(self, c: Contact) -> None:
         v = self.vessels[c.vessel_id]
         text = f"{c.vessel_id}: contact {c.event} with {c.other_kind} {c.other_id}, depth {c.depth:.2f} m"
         self.rec.log(f"events/{c.vessel_id}", rr.TextLog(text, level="WARN" if c.event == "begin" else "INFO"))
         if c.event == "begin":
+            v.contact_count += 1
             v.contacts.append((c.point.x, c.point.y))
             self.rec.log(f"map/{c.vessel_id}/contacts", rr.Points2D(draw.to_map(np.array(v.contacts)),
                                                                     colors=(255, 0, 0), radii=0.4))
+
+    def service_liveliness(self, service: str, alive: bool) -> None:
+        """A service's liveliness token came or went (the live service passes them on): a
+        service that comes back after it went is a restart, logged to ``events/services``."""
+        before = self._services.get(service)
+        self._services[service] = alive
+        if alive and before is False:
+            self.rec.log("events/services", rr.TextLog(f"{service}: restarted (alive again)", level="WARN"))
+        elif not alive and before:
+            self.rec.log("events/services", rr.TextLog(f"{service}: gone", level="WARN"))
+
+    # -- status and events -------------------------------------------------------------
+    def _arrow_length(self, v: _Vessel) -> float:
+        return max(self._arrow, 3.0 * v.length)
+
+    def _event(self, vid: str, text: str, level: str = "INFO") -> None:
+        self.rec.log(f"events/{vid}", rr.TextLog(f"{vid}: {text}", level=level))
+
+    def _restarted(self, vid: str, v: _Vessel, topic: str, service: str, seq: int) -> None:
+        """A publisher's counter that starts again (lower than the last one) is a restart."""
+        last = v.seq.get(topic)
+        v.seq[topic] = seq
+        if last is not None and seq < last:
+            self._event(vid, f"{service} restarted ({topic} seq {last} -> {seq})", "WARN")
+
+    def _guidance_events(self, vid: str, v: _Vessel, g: Guidance) -> None:
+        self._restarted(vid, v, "guidance", "autonomy", g.seq)
+        if g.mode != v.mode:
+            self._event(vid, f"mode {v.mode or '-'} -> {g.mode}")
+            v.mode = g.mode
+        last = v.guidance
+        if last is not None and g.active_waypoint > last.active_waypoint:
+            for k in range(last.active_waypoint, g.active_waypoint):
+                self._event(vid, f"waypoint {k + 1} of {v.waypoints or '?'} reached"
+                            if k + 1 < (v.waypoints or math.inf) else "goal reached")
+        reason = getattr(g, "limit_reason", None)  # Guidance/2 (the governor); None in version 1
+        limiting = reason if reason not in (None, "clear") else None
+        if limiting != v.limiting:
+            if limiting is not None:
+                free = getattr(g, "free_range", None)
+                limit = getattr(g, "speed_limit", None)
+                self._event(vid, f"governor: speed limit {_num(limit, 'm/s')} ({limiting.replace('_', ' ')}"
+                            + (f", free range {free:.1f} m)" if free is not None else ")"), "WARN")
+            else:
+                self._event(vid, "governor: clear (cruise speed)")
+            v.limiting = limiting
+
+    def _status_text(self, vid: str, v: _Vessel) -> str:
+        """The status panel of one vessel (Markdown)."""
+        g, s = v.guidance, v.state
+        wp = "-"
+        if g is not None:
+            total = v.waypoints or "?"
+            wp = ("goal" if v.waypoints and g.active_waypoint + 1 >= v.waypoints else f"WP{g.active_waypoint + 1}")
+            wp = f"{wp} ({g.active_waypoint + 1} of {total}), {g.distance_to_waypoint:.1f} m"
+        rows = [("time", f"{self._now:.1f} s"),
+                ("planner", g.planner if g is not None else "-"),
+                ("mode", f"**{g.mode}**" if g is not None else "-"),
+                ("active waypoint", wp),
+                ("speed", f"{math.hypot(s.u, s.v):.2f} m/s" if s is not None else "-"),
+                ("min clearance so far", _num(v.clearance_min, "m") if math.isfinite(v.clearance_min) else "-"),
+                ("contacts", str(v.contact_count))]
+        if g is not None and getattr(g, "governor", None):
+            reason = getattr(g, "limit_reason", None) or "-"
+            rows.append(("governor", f"{_num(getattr(g, 'speed_limit', None), 'm/s')} ({reason.replace('_', ' ')})"))
+        head = f"### {vid} ({v.kind})" if v.kind else f"### {vid}"
+        return "\n".join([head, "", "| | |", "|---|---|", *[f"| {k} | {val} |" for k, val in rows]])
+
+    def _polar_static(self, base: str, v: _Vessel, range_max: float, r_avoid: float) -> None:
+        """The polar view's fixed drawing: range, r_avoid and hull, numbered rings, bearing
+        ticks every 30 deg and one legend (it changes only with the sensor or r_avoid)."""
+        self.rec.log(f"{base}/circles", rr.LineStrips2D(
+            [draw.circle(np.zeros(2), range_max), draw.circle(np.zeros(2), r_avoid),
+             draw.polar_points(*_polar_of_outline(v.length, v.beam))],
+            colors=[(120, 120, 120), R_AVOID_RGB, v.color], radii=[-1.5, -2.0, -1.5]))
+        rings, anchors, texts = draw.range_rings(range_max)
+        self.rec.log(f"{base}/rings", rr.LineStrips2D(rings, colors=(205, 205, 205), radii=-0.75))
+        self.rec.log(f"{base}/ring_labels", rr.Points2D(anchors, colors=(110, 110, 110), radii=-1.0, labels=texts,
+                                                        show_labels=True))
+        ticks, anchors, texts = draw.bearing_ticks(range_max)
+        self.rec.log(f"{base}/ticks", rr.LineStrips2D(ticks, colors=(90, 90, 90), radii=-1.0))
+        self.rec.log(f"{base}/tick_labels", rr.Points2D(anchors, colors=(60, 60, 60), radii=-0.5,
+                                                        labels=[f"{t} deg" if t == "0" else t for t in texts],
+                                                        show_labels=True))
+        r_avoid_at = draw.polar_points([math.radians(-135.0)], [r_avoid])
+        keys = [("safe", tuple(draw.ZONE_COLORS[0])), ("obstacle", tuple(draw.ZONE_COLORS[1])),
+                ("extra danger (ez+/ez-)", tuple(draw.ZONE_COLORS[2])), ("r_avoid", R_AVOID_RGB),
+                ("heading", v.color), ("goal bearing", GOAL_RGB), ("psi_d", PSI_D_RGB)]
+        step = 0.09 * range_max
+        corner = np.array([-1.45 * range_max, -1.3 * range_max])  # the top-left corner, outside the circle
+        self.rec.log(f"{base}/legend", rr.Points2D(corner + np.column_stack([np.zeros(len(keys)),
+                                                                              step * np.arange(len(keys))]),
+                                                    colors=[c for _, c in keys], radii=-5.0,
+                                                    labels=[k for k, _ in keys], show_labels=True))
+        self.rec.log(f"{base}/r_avoid_label", rr.Points2D(r_avoid_at, colors=R_AVOID_RGB, radii=-2.0,
+                                                          labels=[f"r_avoid {r_avoid:g} m"], show_labels=True))
 
     # -- batches -----------------------------------------------------------------------
     def _row(self, path: str, t: float, archetype: type, **fields) -> None:
@@ -398,6 +651,10 @@ class Scene:
                                                                        colors=(*v.color, 200), radii=0.1))
         v.map_batch += 1
         v.cells_new = []
+
+
+def _num(value: float | None, unit: str) -> str:
+    return "-" if value is None else f"{value:.2f} {unit}"
 
 
 def _polar_of_outline(length: float, beam: float) -> tuple[np.ndarray, np.ndarray]:
