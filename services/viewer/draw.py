@@ -171,29 +171,30 @@ def nice_step(extent: float, lines: int = 8) -> float:
     return next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw)
 
 
-def grid_lines(x_min: float, x_max: float, y_min: float, y_max: float,
-               step: float) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
+def grid_lines(x_min: float, x_max: float, y_min: float, y_max: float, step: float,
+               label_gap: float = 0.0) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
     """A metric grid over the world box (x north, y east, m) in map-view axes: the lines
     (one strip each, at every multiple of ``step``), and label anchors with their texts
-    (``N <x> m`` along the west edge, ``E <y> m`` along the south edge)."""
+    (``N <x> m`` west of the west edge, ``E <y> m`` south of the south edge, both
+    ``label_gap`` m outside the box so that the two rows do not meet at the corner)."""
     strips, anchors, texts = [], [], []
     for x in np.arange(math.ceil(x_min / step) * step, x_max + 1e-9, step):
         strips.append(to_map([[x, y_min], [x, y_max]]))
-        anchors.append(to_map([[x, y_min]])[0])
+        anchors.append(to_map([[x, y_min - 1.6 * label_gap]])[0])
         texts.append(f"N {x:g} m")
     for y in np.arange(math.ceil(y_min / step) * step, y_max + 1e-9, step):
         strips.append(to_map([[x_min, y], [x_max, y]]))
-        anchors.append(to_map([[x_min, y]])[0])
+        anchors.append(to_map([[x_min - label_gap, y]])[0])
         texts.append(f"E {y:g} m")
     return strips, np.asarray(anchors, dtype=float).reshape(-1, 2), texts
 
 
 def map_bounds(x_min: float, x_max: float, y_min: float, y_max: float,
-               margin: float = 0.04) -> tuple[tuple[float, float], tuple[float, float]]:
+               margin: float = 0.05) -> tuple[tuple[float, float], tuple[float, float]]:
     """The map-view ranges (u, v) that fit the world box with a ``margin`` (fraction of
-    the larger side) around it."""
+    the larger side) around it, wider west and south where the grid labels are."""
     pad = margin * max(x_max - x_min, y_max - y_min)
-    return (y_min - pad, y_max + pad), (-x_max - pad, -x_min + pad)
+    return (y_min - 2.5 * pad, y_max + pad), (-x_max - pad, -x_min + 2 * pad)  # room for the grid labels
 
 
 def label_offset(anchor_ne: np.ndarray, away_from_ne: np.ndarray, distance: float) -> np.ndarray:

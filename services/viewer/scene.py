@@ -143,62 +143,82 @@ class _Rows:
     fields: dict = field(default_factory=dict)
 
 
-def blueprint(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
-              starts: dict[str, tuple[float, float, float, float]] | None = None) -> rrb.Blueprint:
-    """The default layout.
+def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
+          starts: dict[str, tuple[float, float, float, float]] | None = None) -> dict[str, object]:
+    """The views of the default layout by name: ``map``, ``bow``, ``chase``, ``polar`` (tabs
+    when several vessels), ``status`` (the status panels over the events log) and ``series``
+    (the four time series in a 2 x 2 grid).
 
-    Top: the map (north up, fitted to ``bounds`` = (x_min, x_max, y_min, y_max) of the
-    world, m, when known); the bow camera over the chase camera (3-D, both following the
-    first vessel: the bow view tracks its ``world3d/<vid>/bow`` pinhole, the chase view
-    orbits ``world3d/<vid>``); the polar view (a tab per vessel). Bottom: the four time
-    series in a 2 x 2 grid, each showing the whole run; the status panels (a tab per
-    vessel) over the events log. ``starts`` (vid -> x, y, psi, length; m, rad) places the
-    chase camera behind and above the vessel's start."""
+    The map is fitted to ``bounds`` = (x_min, x_max, y_min, y_max) of the world, m, when
+    known. Both 3-D views follow the first vessel: the bow view tracks its
+    ``world3d/<vid>/bow`` pinhole (the eye is the camera at the bow), the chase view orbits
+    ``world3d/<vid>``, starting behind and above the vessel's start (``starts``: vid -> x, y,
+    psi, length; m, rad). The time series show the whole run, whatever the time cursor."""
     first = vessel_ids[0] if vessel_ids else ""
-    bow = [rrb.Spatial3DView(origin="world3d", name=f"Bow camera {vid}", line_grid=rrb.LineGrid3D(visible=False),
-                             background=(190, 215, 235),
-                             eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson,
-                                                            tracking_entity=f"world3d/{vid}/bow"))
-           for vid in vessel_ids[:1]]
+    sky = (190, 215, 235)
+    out: dict[str, object] = {}
+    if first:
+        out["bow"] = rrb.Spatial3DView(origin="world3d", name=f"Bow camera {first}",
+                                       line_grid=rrb.LineGrid3D(visible=False), background=sky,
+                                       eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson,
+                                                                      tracking_entity=f"world3d/{first}/bow"))
     eye = {}
     if first and starts and first in starts:
         x, y, psi, length = starts[first]
         back = 5.0 * max(length, 1.0)
         eye = {"position": (y - back * math.sin(psi), x - back * math.cos(psi), 0.5 * back),
                "look_target": (y, x, 0.0), "eye_up": (0.0, 0.0, 1.0)}
-    chase = rrb.Spatial3DView(origin="world3d", name=f"Chase camera {first}".strip(),
-                              line_grid=rrb.LineGrid3D(visible=False), background=(190, 215, 235),
-                              eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital,
-                                                             tracking_entity=f"world3d/{first}" if first else None,
-                                                             **eye))
+    track = f"world3d/{first}" if first else None
+    out["chase"] = rrb.Spatial3DView(origin="world3d", name=f"Chase camera {first}".strip(),
+                                     line_grid=rrb.LineGrid3D(visible=False), background=sky,
+                                     eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital,
+                                                                    tracking_entity=track, **eye))
     fit = {}
     if bounds is not None:
         u, v = draw.map_bounds(*bounds)
         fit = {"visual_bounds": rrb.VisualBounds2D(x_range=u, y_range=v)}
-    map_view = rrb.Spatial2DView(origin="map", name="Map (north up, east right; grid in m)", **fit)
-    polar = [rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid} (bow up, body frame)") for vid in vessel_ids]
-    status = [rrb.TextDocumentView(origin=f"status/{vid}", name=f"Status {vid}") for vid in vessel_ids]
+    out["map"] = rrb.Spatial2DView(origin="map", name="Map (north up, east right; grid in m)", **fit)
+
+    def tabs(items: list):
+        return items[0] if len(items) == 1 else rrb.Tabs(*items)
+
+    if vessel_ids:
+        out["polar"] = tabs([rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid} (bow up, body frame)")
+                             for vid in vessel_ids])
     events = rrb.TextLogView(origin="events", name="Events")
-    series = [rrb.TimeSeriesView(origin=f"ts/{topic}", name=name, time_ranges=[WHOLE_RUN],
-                                 plot_legend=rrb.PlotLegend(corner=corner, visible=True))
-              for topic, name, corner in (("min_distance", "Minimum distance (m)", rrb.Corner2D.RightTop),
-                                          ("heading", "Heading psi and desired psi_d (deg)", rrb.Corner2D.RightBottom),
-                                          ("actuators", "Actuators (rudder deg, shafts rpm)", rrb.Corner2D.RightBottom),
-                                          ("speed", "Speed over ground (m/s)", rrb.Corner2D.RightBottom))]
+    out["status"] = rrb.Vertical(tabs([rrb.TextDocumentView(origin=f"status/{vid}", name=f"Status {vid}")
+                                       for vid in vessel_ids]), events, row_shares=[3, 2]) if vessel_ids else events
+    out["series"] = rrb.Grid(*[rrb.TimeSeriesView(origin=f"ts/{topic}", name=name, time_ranges=[WHOLE_RUN],
+                                                  plot_legend=rrb.PlotLegend(corner=corner, visible=True))
+                               for topic, name, corner in (
+                                   ("min_distance", "Minimum distance (m)", rrb.Corner2D.RightTop),
+                                   ("heading", "Heading psi and desired psi_d (deg)", rrb.Corner2D.RightBottom),
+                                   ("actuators", "Actuators (rudder deg, shafts rpm)", rrb.Corner2D.RightBottom),
+                                   ("speed", "Speed over ground (m/s)", rrb.Corner2D.RightBottom))],
+                             grid_columns=2)
+    return out
 
-    def tabs(views: list):
-        return views[0] if len(views) == 1 else rrb.Tabs(*views)
 
-    top = [map_view, rrb.Vertical(*bow, chase, row_shares=[1, 1]) if bow else chase]
-    if polar:
-        top.append(tabs(polar))
-    side = rrb.Vertical(tabs(status), events, row_shares=[1, 1]) if status else events
+def time_panel() -> rrb.TimePanel:
+    """The time panel: timeline ``sim``, following the newest data (a live run as it goes, a
+    finished one at its end)."""
+    return rrb.TimePanel(timeline="sim", play_state="following", state="collapsed")
+
+
+def blueprint(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
+              starts: dict[str, tuple[float, float, float, float]] | None = None) -> rrb.Blueprint:
+    """The default layout of :func:`views`: top, the map, the bow camera over the chase
+    camera and the polar view; bottom, the time series and the status panels with the
+    events log."""
+    v = views(vessel_ids, bounds, starts)
+    cameras = rrb.Vertical(v["bow"], v["chase"], row_shares=[1, 1]) if "bow" in v else v["chase"]
+    top = [v["map"], cameras] + ([v["polar"]] if "polar" in v else [])
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(*top, column_shares=[4, 3, 3][:len(top)]),
-            rrb.Horizontal(rrb.Grid(*series, grid_columns=2), side, column_shares=[3, 1]),
+            rrb.Horizontal(v["series"], v["status"], column_shares=[5, 2]),
             row_shares=[3, 2]),
-        collapse_panels=True)
+        time_panel(), collapse_panels=True)
 
 
 class Scene:
@@ -298,7 +318,8 @@ class Scene:
                 base += len(v)
         box = (g.x_min, g.x_max, g.y_min, g.y_max)
         step = draw.nice_step(max(g.x_max - g.x_min, g.y_max - g.y_min))
-        lines, anchors, texts = draw.grid_lines(*box, step)
+        lines, anchors, texts = draw.grid_lines(*box, step, label_gap=0.035 * max(g.x_max - g.x_min,
+                                                                                 g.y_max - g.y_min))
         self.rec.log("map/grid/lines", rr.LineStrips2D(lines, colors=GRID_RGB, radii=-0.75), static=True)
         self.rec.log("map/grid/labels", rr.Points2D(anchors, colors=(120, 120, 120), radii=-1.0, labels=texts,
                                                     show_labels=True), static=True)
@@ -345,10 +366,13 @@ class Scene:
                                                      triangle_indices=idx), static=True)
         deck = draw.FREEBOARD_FRACTION * info.beam
         self.rec.log(f"world3d/{vid}/bow", rr.Transform3D(translation=(0.5 * info.length, 0.0,
-                                                                     deck + BOW_EYE_HEIGHT)), static=True)
+                                                                     deck + BOW_EYE_HEIGHT)),
+                     rr.TransformAxes3D(0.0), static=True)
+        # the camera's frustum is not drawn (fully transparent): the bow view looks through it
         self.rec.log(f"world3d/{vid}/bow", rr.Pinhole(fov_y=math.radians(BOW_FOV_DEG), aspect_ratio=16 / 9,
-                                                      camera_xyz=rr.ViewCoordinates.FLU, image_plane_distance=0.3,
-                                                      color=(*v.color, 255)), static=True)
+                                                      camera_xyz=rr.ViewCoordinates.FLU, image_plane_distance=0.05,
+                                                      color=(*v.color, 0), line_width=0.0), static=True)
+        self.rec.log(f"world3d/{vid}", rr.TransformAxes3D(0.0), static=True)
         self.rec.log(f"world3d/lidar/{vid}", rr.Points3D.from_fields(colors=[draw.shade(v.color, 0.35)],
                                                                      radii=[-2.0]), static=True)
         self.rec.log(f"map/{vid}/marker", rr.Points2D.from_fields(colors=[v.color], radii=[-MARKER_UI]), static=True)
@@ -584,7 +608,7 @@ class Scene:
         if g is not None and getattr(g, "governor", None):
             reason = getattr(g, "limit_reason", None) or "-"
             rows.append(("governor", f"{_num(getattr(g, 'speed_limit', None), 'm/s')} ({reason.replace('_', ' ')})"))
-        head = f"### {vid} ({v.kind})" if v.kind else f"### {vid}"
+        head = f"**{vid}** ({v.kind})" if v.kind else f"**{vid}**"
         return "\n".join([head, "", "| | |", "|---|---|", *[f"| {k} | {val} |" for k, val in rows]])
 
     def _polar_static(self, base: str, v: _Vessel, range_max: float, r_avoid: float) -> None:
@@ -607,8 +631,8 @@ class Scene:
         keys = [("safe", tuple(draw.ZONE_COLORS[0])), ("obstacle", tuple(draw.ZONE_COLORS[1])),
                 ("extra danger (ez+/ez-)", tuple(draw.ZONE_COLORS[2])), ("r_avoid", R_AVOID_RGB),
                 ("heading", v.color), ("goal bearing", GOAL_RGB), ("psi_d", PSI_D_RGB)]
-        step = 0.09 * range_max
-        corner = np.array([-1.45 * range_max, -1.3 * range_max])  # the top-left corner, outside the circle
+        step = 0.13 * range_max
+        corner = np.array([-1.75 * range_max, -1.15 * range_max])  # left of the circle, from its top
         self.rec.log(f"{base}/legend", rr.Points2D(corner + np.column_stack([np.zeros(len(keys)),
                                                                               step * np.arange(len(keys))]),
                                                     colors=[c for _, c in keys], radii=-5.0,
@@ -639,7 +663,7 @@ class Scene:
         if len(v.track) < 2:
             return
         self.rec.log(f"map/{vid}/track/{v.track_batch}", rr.LineStrips2D([draw.to_map(np.array(v.track))],
-                                                                         colors=v.color, radii=0.05))
+                                                                         colors=v.color, radii=-2.0))
         v.track_batch += 1
         v.track = v.track[-1:]  # the next batch starts where this one ended
         v.track_t0 = v.state.stamp if v.state is not None else v.track_t0
@@ -648,7 +672,8 @@ class Scene:
         if not v.cells_new:
             return
         self.rec.log(f"map/{vid}/lidar_map/{v.map_batch}", rr.Points2D(draw.to_map(np.vstack(v.cells_new)),
-                                                                       colors=(*v.color, 200), radii=0.1))
+                                                                       colors=draw.shade(v.color, 0.55),
+                                                                       radii=-1.5))
         v.map_batch += 1
         v.cells_new = []
 
