@@ -70,9 +70,9 @@ def blueprints(run_dir: Path, out: Path) -> dict[str, Path]:
             break
     ids = [v.vessel_id for v in fleet.vessels] if fleet else []
     bounds = (geometry.x_min, geometry.x_max, geometry.y_min, geometry.y_max) if geometry else None
-    starts = {v.vessel_id: (v.x, v.y, v.psi, v.length) for v in fleet.vessels} if fleet else {}
-    v = scene.views(ids, bounds, starts)
-    layouts = {"layout": scene.blueprint(ids, bounds, starts)}
+    ranges = {v.vessel_id: v.lidar.range_max for v in fleet.vessels} if fleet else {}
+    v = scene.views(ids, bounds, ranges)
+    layouts = {"layout": scene.blueprint(ids, bounds, ranges)}
     for name in ("map", "polar", "bow", "status"):
         if name in v:
             layouts[name] = rrb.Blueprint(v[name], scene.time_panel(), collapse_panels=True)
@@ -128,7 +128,7 @@ def shoot(page, url: str, path: Path, timeout: float, settle: float) -> float:
     last = None
     time.sleep(settle)
     while True:
-        png = page.screenshot()
+        png = page.screenshot(timeout=timeout * 1000)
         digest = hashlib.sha256(png).hexdigest()
         if digest == last or time.monotonic() - t0 > timeout:
             break
@@ -164,11 +164,13 @@ def main(argv: list[str] | None = None) -> int:
               "or give --chromium PATH", file=sys.stderr)
         return EXIT_USAGE
     try:
+        from playwright.sync_api import Error as PlaywrightError
         from playwright.sync_api import sync_playwright
     except ImportError:
         print("screenshot-view: Playwright is missing: pip install -e '.[screenshots]'", file=sys.stderr)
         return EXIT_USAGE
     args.out_dir.mkdir(parents=True, exist_ok=True)
+    failed: list[str] = []
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
         layouts = blueprints(args.run_dir, Path(tmp))
         rrd = optimized(rrd, Path(tmp) / "view.rrd")
@@ -182,12 +184,16 @@ def main(argv: list[str] | None = None) -> int:
                     page = browser.new_page(viewport={"width": args.width, "height": args.height})
                     took = shoot(page, url, args.out_dir / f"{name}.png", args.timeout, args.settle)
                     page.close()
+                except PlaywrightError as exc:
+                    failed.append(name)
+                    print(f"screenshot-view: {name}.png not taken: {str(exc).splitlines()[0]}", file=sys.stderr)
+                    continue
                 finally:
                     stop(proc)
                 print(f"screenshot-view: {args.out_dir / (name + '.png')} ({took:.0f} s)", file=sys.stderr)
         finally:
             browser.close()
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -16,12 +16,14 @@ from collections import Counter
 import numpy as np
 import pytest
 import rerun as rr
+import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
 from shipsim.common.geometry import hull_outline
 from shipsim.common.messages import (Clearance, Fleet, Guidance, LidarConfig, LidarScan, Mission, Point2,
                                      PolygonObstacle, TwinShaft, VesselInfo, VesselState, WorldGeometry)
 from shipsim.services.viewer import draw
+from shipsim.services.viewer import scene as scene_module
 from shipsim.services.viewer.scene import Scene
 
 
@@ -286,3 +288,205 @@ def test_the_viewer_lowers_the_priority_of_every_thread_it_has():
 
 def _ints(text: str) -> list[int]:
     return [int(x) for x in text.strip().strip("[]").split(",")]
+
+
+# --------------------------------------------------------------------------- the layout and the panels
+
+
+def _walk(node):
+    """Every view of a blueprint container tree."""
+    if isinstance(node, rrb.Blueprint):
+        yield from _walk(node.root_container)
+    elif hasattr(node, "origin"):
+        yield node
+    else:
+        for child in node.contents:
+            yield from _walk(child)
+
+
+def _views(bp) -> dict[str, object]:
+    return {str(v.name): v for v in _walk(bp)}
+
+
+def test_the_default_layout_has_every_view_with_its_contents():
+    bp = scene_module.blueprint(["own", "two"], (0.0, 130.0, -30.0, 30.0), {"own": 40.0, "two": 40.0})
+    views = _views(bp)
+    kinds = Counter(type(v).__name__ for v in views.values())
+    assert kinds == {"Spatial2DView": 3, "Spatial3DView": 2, "TimeSeriesView": 4, "TextDocumentView": 2,
+                     "TextLogView": 1}, kinds
+    origins = {str(v.origin) for v in views.values()}
+    assert {"map", "world3d", "polar/own", "polar/two", "status/own", "status/two", "events", "ts/min_distance",
+            "ts/heading", "ts/actuators", "ts/speed"} <= origins
+    assert any("bow up" in name for name in views if name.startswith("Polar own"))
+    assert any("north up" in name for name in views)
+    for name, v in views.items():  # units in every time-series title
+        if type(v).__name__ == "TimeSeriesView":
+            assert re.search(r"\((m|deg|m/s|rudder deg, shafts rpm)\)$", name), name
+
+
+def test_bow_and_chase_cameras_track_the_first_vessel():
+    views = scene_module.views(["own", "two"], None, {"own": 40.0})
+    for name, entity in (("bow", "world3d/own/bow"), ("chase", "world3d/own/chase")):
+        eye = views[name].properties["EyeControls3D"]
+        assert eye.tracking_entity.as_arrow_array().to_pylist() == [entity]  # a pinhole riding on the vessel
+        assert eye.kind.as_arrow_array().to_pylist() == [int(rrb.Eye3DKind.FirstPerson.value)]  # its eye
+        assert str(views[name].origin) == "world3d"
+
+
+def test_time_series_show_the_whole_run_and_the_map_is_fitted():
+    views = scene_module.views(["own"], (-10.0, 120.0, -30.0, 40.0), {})
+    series = list(_walk(rrb.Blueprint(views["series"])))
+    assert len(series) == 4
+    for v in series:
+        ranges = v.properties["VisibleTimeRanges"].ranges.as_arrow_array()
+        assert ranges.to_pylist()[0]["timeline"] == "sim" and len(ranges) == 1
+        for side in ("start", "end"):  # a union: its type code names the boundary's kind
+            union = ranges.field("range").field(side)
+            names = [union.type.field(i).name for i in range(union.type.num_fields)]
+            assert names[union.type_codes[0].as_py()] == "Infinite", (v.name, side)
+    (box,) = views["map"].properties["VisualBounds2D"].range.as_arrow_array().to_pylist()
+    (u0, u1), (v0, v1) = box["x_range"], box["y_range"]
+    assert u0 < -30.0 and u1 > 40.0 and v0 < -120.0 and v1 > 10.0  # the whole world box, east right, north up
+    assert (u1 - u0) < 70.0 + 0.3 * 130.0 and (v1 - v0) < 1.3 * 130.0  # and not much more (margins: 5 % of 130 m)
+
+
+def test_the_tracked_entities_are_drawn_and_the_bow_camera_looks_ahead(tmp_path):
+    rrd = tmp_path / "s.rrd"
+    stream = rr.RecordingStream("shipsim", recording_id="cams")
+    stream.save(str(rrd))
+    scene = Scene(stream)
+    for msg in _messages(12):
+        scene.handle(msg)
+    scene.finish()
+    stream.flush()
+    stream.disconnect()
+    found = {}
+    for chunk in RrdReader(rrd).stream():
+        path = str(chunk.entity_path)
+        for col in chunk.to_record_batch().schema.names:
+            found.setdefault(path, set()).add(col)
+    for cam in ("bow", "chase"):  # what the 3-D views track: cameras riding on the vessel
+        assert any("Pinhole" in c for c in found[f"/world3d/a/{cam}"]), cam
+        assert any("Transform3D:translation" in c for c in found[f"/world3d/a/{cam}"]), cam
+    assert any("Transform3D" in c for c in found["/world3d/a"])  # the vessel they ride on: moves each step
+    for path in ("/world3d/water", "/world3d/obstacles", "/world3d/goals/a", "/world3d/lidar/a", "/map/grid/lines",
+                 "/map/a/marker", "/map/a/psi_d", "/map/a/labels", "/polar/a/ticks", "/polar/a/rings",
+                 "/polar/a/legend", "/polar/a/arrow_labels", "/status/a"):
+        assert path in found, path
+    assert any("vertex_normals" in c for c in found["/world3d/obstacles"])  # shaded
+
+
+def _scene() -> tuple[Scene, list]:
+    stream = rr.RecordingStream("shipsim", recording_id="panels")
+    stream.memory_recording()
+    logged = []
+    scene = Scene(stream)
+    real = stream.log
+    stream.log = lambda path, *a, **k: (logged.append((path, a)), real(path, *a, **k))[1]
+    return scene, logged
+
+
+def _texts(logged, path) -> list[str]:
+    return [a[0].text.as_arrow_array().to_pylist()[0] for p, a in logged if p == path and isinstance(a[0], rr.TextLog)]
+
+
+def test_events_log_waypoints_governor_interventions_and_restarts():
+    scene, logged = _scene()
+    msgs = list(_messages(4))
+    for m in msgs:
+        scene.handle(m)
+    last = [m for m in msgs if isinstance(m, Guidance) and m.vessel_id == "a"][-1]
+    step = lambda t, seq, **kw: last.model_copy(update={"stamp": t, "seq": seq, **kw})  # noqa: E731
+    scene.handle(step(0.5, 5, active_waypoint=1))
+    scene.handle(step(0.6, 6, active_waypoint=1, governor=True, speed_limit=0.4, limit_reason="range_ahead",
+                      free_range=6.5))
+    scene.handle(step(0.7, 7, active_waypoint=1, governor=True, speed_limit=0.4, limit_reason="range_ahead",
+                      free_range=6.0))
+    scene.handle(step(0.8, 8, active_waypoint=1, governor=True, speed_limit=1.5, limit_reason="clear"))
+    scene.handle(step(0.9, 0, active_waypoint=1))  # a new autonomy: its counter starts again
+    scene.handle(step(1.0, 1, active_waypoint=2, mode="complete"))
+    events = _texts(logged, "events/a")
+    assert "a: waypoint 1 of 2 reached" in events and "a: goal reached" in events
+    governor = [e for e in events if "governor" in e]
+    assert governor == ["a: governor: speed limit 0.40 m/s (range ahead, free range 6.5 m)",
+                        "a: governor: clear (cruise speed)"]  # once per intervention, not per step
+    assert any("autonomy restarted" in e for e in events)
+    assert events.index("a: mode avoid -> complete") > events.index("a: waypoint 1 of 2 reached")
+    scene.service_liveliness("autonomy", True)
+    scene.service_liveliness("autonomy", False)
+    scene.service_liveliness("autonomy", True)
+    assert _texts(logged, "events/services") == ["autonomy: gone", "autonomy: restarted (alive again)"]
+
+
+def test_the_status_panel_says_where_the_vessel_is_in_its_mission():
+    scene, _ = _scene()
+    for m in _messages(10):
+        scene.handle(m)
+    text = scene._status_text("a", scene.vessels["a"])
+    assert "| planner | paper |" in text and "| mode | **avoid** |" in text
+    assert "| active waypoint | WP1 (1 of 2), 9.1 m |" in text  # 10 m - 0.9 m travelled
+    assert "| speed | 1.00 m/s |" in text and "| contacts | 0 |" in text
+    assert "| min clearance so far | 18.10 m |" in text  # the smallest of 19 - t so far
+    assert "governor" not in text  # a Guidance/1 stream: no governor row
+
+
+# --------------------------------------------------------------------------- drawing aids
+
+
+def test_bearing_ticks_every_30_degrees_start_at_the_bow_and_sit_outside_the_range_circle():
+    strips, anchors, texts = draw.bearing_ticks(40.0)
+    assert len(strips) == 12 and texts[:4] == ["0", "+30", "+60", "+90"] and texts[6] == "180" and texts[-1] == "-30"
+    assert np.allclose(anchors[0] / np.linalg.norm(anchors[0]), [0.0, -1.0])  # 0 is straight up: the bow
+    assert np.allclose(anchors[3] / np.linalg.norm(anchors[3]), [1.0, 0.0])  # +90 to starboard (right)
+    assert all(np.linalg.norm(s, axis=1).min() >= 40.0 - 1e-9 for s in strips)
+    circles, ring_at, ring_texts = draw.range_rings(40.0)
+    assert ring_texts == ["10 m", "20 m", "30 m", "40 m"]
+    assert np.allclose(np.linalg.norm(ring_at, axis=1), [10, 20, 30, 40])
+    assert [draw.nice_step(e) for e in (130.0, 40.0, 7.0)] == [20.0, 5.0, 1.0]
+
+
+def test_labels_of_waypoints_are_beside_the_point_not_on_the_approach():
+    goal, before = np.array([[100.0, 0.0]]), np.array([[50.0, 0.0]])  # reached heading north
+    at = draw.label_offset(goal, before, 6.0)[0]
+    assert abs(np.hypot(*(at - goal[0])) - 6.0) < 1e-9
+    assert abs(at[1]) > 4.0  # beside: a vessel on the approach (east 0) is not under it
+
+
+def test_flat_shading_keeps_the_solid_and_lights_walls_by_their_facing():
+    verts, tris = draw.prism(np.array([[0, 0], [4, 0], [4, 2], [0, 2]], dtype=float), 0.0, 1.5)
+    pos, nrm, rgb, idx = draw.flat_shaded(verts, tris, (200, 200, 200), sun=(0.0, -1.0, 1.0))
+    assert abs(_volume(pos, idx) - 4 * 2 * 1.5) < 1e-9  # the same closed solid, faces outward
+    centre = pos.mean(axis=0)
+    faces = pos[idx].mean(axis=1)
+    assert (np.einsum("ij,ij->i", nrm[idx[:, 0]], faces - centre) > 0).all()  # normals point out
+    south = rgb[idx[:, 0]][np.isclose(nrm[idx[:, 0], 1], -1.0)]
+    north = rgb[idx[:, 0]][np.isclose(nrm[idx[:, 0], 1], 1.0)]
+    assert south.min() > north.max()  # the wall facing the sun is brighter than the one facing away
+
+
+def test_grid_and_fit_cover_the_world_with_labels_outside_it():
+    strips, anchors, texts = draw.grid_lines(-10.0, 120.0, -30.0, 40.0, 20.0, label_gap=4.0)
+    assert "N 0 m" in texts and "N 120 m" in texts and "E -20 m" in texts and "E 40 m" in texts
+    u = anchors[:, 0]
+    v = anchors[:, 1]
+    north_labels = np.array([t.startswith("N") for t in texts])
+    assert (u[north_labels] < -30.0).all() and (v[~north_labels] > 10.0).all()  # west of and below the box
+    (u0, u1), (v0, v1) = draw.map_bounds(-10.0, 120.0, -30.0, 40.0)
+    assert u0 < u.min() and v1 > v.max()  # the fitted view holds the labels too
+
+
+def test_one_colour_per_vessel_in_both_viewers():
+    from shipsim.common import palette
+
+    fox = pytest.importorskip("shipsim.services.foxglove.scene")
+    assert [draw.color_of(i) for i in range(8)] == [palette.color_of(i) for i in range(8)]
+    fs = fox.Scene()
+    fleet = next(m for m in _messages(1) if isinstance(m, Fleet))
+    fs.add(fleet)
+    for i, info in enumerate(fleet.vessels):
+        assert np.allclose(np.array(fs.color(info.vessel_id)) * 255, palette.color_of(i), atol=0.6)
+    scene, _ = _scene()
+    scene.handle(fleet)
+    assert [scene.vessels[info.vessel_id].color for info in fleet.vessels] == [palette.color_of(0),
+                                                                               palette.color_of(1)]
+    assert len(set(palette.PALETTE)) == len(palette.PALETTE)

@@ -86,9 +86,14 @@ OBSTACLE_RGB = (150, 140, 125)
 R_AVOID_RGB = (190, 60, 190)
 GOAL_RGB = (110, 110, 110)
 PSI_D_RGB = (20, 20, 20)
-#: The whole run, whatever the cursor (the time series' default range).
-WHOLE_RUN = rrb.VisibleTimeRange("sim", start=rrb.TimeRangeBoundary.infinite(),
-                                 end=rrb.TimeRangeBoundary.infinite())
+#: The whole run, whatever the cursor: the time series' data and their x axis.
+WHOLE_RANGE = rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+WHOLE_RUN = rrb.VisibleTimeRange("sim", range=WHOLE_RANGE)
+#: The chase camera: this many hull lengths behind the vessel, at this height (hull
+#: lengths), looking down by this angle, deg.
+CHASE_BACK = 6.0
+CHASE_UP = 2.5
+CHASE_PITCH_DEG = 20.0
 
 
 @dataclass
@@ -144,16 +149,17 @@ class _Rows:
 
 
 def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
-          starts: dict[str, tuple[float, float, float, float]] | None = None) -> dict[str, object]:
+          ranges: dict[str, float] | None = None) -> dict[str, object]:
     """The views of the default layout by name: ``map``, ``bow``, ``chase``, ``polar`` (tabs
     when several vessels), ``status`` (the status panels over the events log) and ``series``
     (the four time series in a 2 x 2 grid).
 
     The map is fitted to ``bounds`` = (x_min, x_max, y_min, y_max) of the world, m, when
-    known. Both 3-D views follow the first vessel: the bow view tracks its
-    ``world3d/<vid>/bow`` pinhole (the eye is the camera at the bow), the chase view orbits
-    ``world3d/<vid>``, starting behind and above the vessel's start (``starts``: vid -> x, y,
-    psi, length; m, rad). The time series show the whole run, whatever the time cursor."""
+    known. Both 3-D views follow the first vessel, each tracking a pinhole camera that rides
+    on it (the eye is the camera): ``world3d/<vid>/bow`` at the bow looking ahead,
+    ``world3d/<vid>/chase`` behind and above it looking ahead and down. Each polar view is
+    fitted to its LiDAR's range (``ranges``: vid -> range_max, m) with room for the legend.
+    The time series show the whole run, whatever the time cursor."""
     first = vessel_ids[0] if vessel_ids else ""
     sky = (190, 215, 235)
     out: dict[str, object] = {}
@@ -162,17 +168,11 @@ def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | Non
                                        line_grid=rrb.LineGrid3D(visible=False), background=sky,
                                        eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson,
                                                                       tracking_entity=f"world3d/{first}/bow"))
-    eye = {}
-    if first and starts and first in starts:
-        x, y, psi, length = starts[first]
-        back = 5.0 * max(length, 1.0)
-        eye = {"position": (y - back * math.sin(psi), x - back * math.cos(psi), 0.5 * back),
-               "look_target": (y, x, 0.0), "eye_up": (0.0, 0.0, 1.0)}
-    track = f"world3d/{first}" if first else None
+    track = f"world3d/{first}/chase" if first else None
     out["chase"] = rrb.Spatial3DView(origin="world3d", name=f"Chase camera {first}".strip(),
                                      line_grid=rrb.LineGrid3D(visible=False), background=sky,
-                                     eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital,
-                                                                    tracking_entity=track, **eye))
+                                     eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson,
+                                                                    tracking_entity=track))
     fit = {}
     if bounds is not None:
         u, v = draw.map_bounds(*bounds)
@@ -183,12 +183,14 @@ def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | Non
         return items[0] if len(items) == 1 else rrb.Tabs(*items)
 
     if vessel_ids:
-        out["polar"] = tabs([rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid} (bow up, body frame)")
+        out["polar"] = tabs([rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid} (bow up, body frame)",
+                                               **_polar_fit((ranges or {}).get(vid)))
                              for vid in vessel_ids])
     events = rrb.TextLogView(origin="events", name="Events")
     out["status"] = rrb.Vertical(tabs([rrb.TextDocumentView(origin=f"status/{vid}", name=f"Status {vid}")
-                                       for vid in vessel_ids]), events, row_shares=[3, 2]) if vessel_ids else events
+                                       for vid in vessel_ids]), events, row_shares=[2, 1]) if vessel_ids else events
     out["series"] = rrb.Grid(*[rrb.TimeSeriesView(origin=f"ts/{topic}", name=name, time_ranges=[WHOLE_RUN],
+                                                  axis_x=rrb.TimeAxis(view_range=WHOLE_RANGE),
                                                   plot_legend=rrb.PlotLegend(corner=corner, visible=True))
                                for topic, name, corner in (
                                    ("min_distance", "Minimum distance (m)", rrb.Corner2D.RightTop),
@@ -199,6 +201,15 @@ def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | Non
     return out
 
 
+def _polar_fit(range_max: float | None) -> dict:
+    """The polar view's bounds for a LiDAR range (m): the circle, its bearing labels and, to
+    the left, the legend of :meth:`Scene._polar_static`."""
+    if not range_max:
+        return {}
+    r = range_max
+    return {"visual_bounds": rrb.VisualBounds2D(x_range=(-2.15 * r, 1.3 * r), y_range=(-1.3 * r, 1.3 * r))}
+
+
 def time_panel() -> rrb.TimePanel:
     """The time panel: timeline ``sim``, following the newest data (a live run as it goes, a
     finished one at its end)."""
@@ -206,18 +217,18 @@ def time_panel() -> rrb.TimePanel:
 
 
 def blueprint(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
-              starts: dict[str, tuple[float, float, float, float]] | None = None) -> rrb.Blueprint:
+              ranges: dict[str, float] | None = None) -> rrb.Blueprint:
     """The default layout of :func:`views`: top, the map, the bow camera over the chase
     camera and the polar view; bottom, the time series and the status panels with the
     events log."""
-    v = views(vessel_ids, bounds, starts)
+    v = views(vessel_ids, bounds, ranges)
     cameras = rrb.Vertical(v["bow"], v["chase"], row_shares=[1, 1]) if "bow" in v else v["chase"]
     top = [v["map"], cameras] + ([v["polar"]] if "polar" in v else [])
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(*top, column_shares=[4, 3, 3][:len(top)]),
             rrb.Horizontal(v["series"], v["status"], column_shares=[5, 2]),
-            row_shares=[3, 2]),
+            row_shares=[11, 9]),
         time_panel(), collapse_panels=True)
 
 
@@ -241,7 +252,8 @@ class Scene:
         self._fleet_seen = False
         self._early: list[Message] = []
         self._bounds: tuple[float, float, float, float] | None = None
-        self._starts: dict[str, tuple[float, float, float, float]] = {}
+        self._starts: dict[str, tuple[float, float]] = {}
+        self._ranges: dict[str, float] = {}
         self._arrow = 0.0
         self._services: dict[str, bool] = {}
         self._handlers = {WorldGeometry: self._geometry, Fleet: self._fleet, Mission: self._mission,
@@ -350,13 +362,14 @@ class Scene:
             v = _Vessel(index=i, color=draw.color_of(i), length=info.length, beam=info.beam,
                         mount=(info.lidar.mount_x, info.lidar.mount_y), kind=info.kind)
             self.vessels[info.vessel_id] = v
-            self._starts[info.vessel_id] = (info.x, info.y, info.psi, info.length)
+            self._starts[info.vessel_id] = (info.x, info.y)
+            self._ranges[info.vessel_id] = info.lidar.range_max
             self._static_vessel(info.vessel_id, v, info)
         if len(self.vessels) != known:  # a Fleet seen again must not reset the user's layout
             self._send_blueprint()
 
     def _send_blueprint(self) -> None:
-        self.rec.send_blueprint(blueprint(list(self.vessels), self._bounds, self._starts))
+        self.rec.send_blueprint(blueprint(list(self.vessels), self._bounds, self._ranges))
 
     def _static_vessel(self, vid: str, v: _Vessel, info: VesselInfo) -> None:
         """What a vessel draws once: its 3-D body and bow camera, the style of its lines."""
@@ -372,6 +385,14 @@ class Scene:
         self.rec.log(f"world3d/{vid}/bow", rr.Pinhole(fov_y=math.radians(BOW_FOV_DEG), aspect_ratio=16 / 9,
                                                       camera_xyz=rr.ViewCoordinates.FLU, image_plane_distance=0.05,
                                                       color=(*v.color, 0), line_width=0.0), static=True)
+        back, up = CHASE_BACK * info.length, CHASE_UP * info.length
+        self.rec.log(f"world3d/{vid}/chase", rr.Transform3D(translation=(-back, 0.0, up),
+                                                           rotation=rr.RotationAxisAngle(axis=(0.0, 1.0, 0.0),
+                                                                                         degrees=CHASE_PITCH_DEG)),
+                     rr.TransformAxes3D(0.0), static=True)  # (about the port axis: a positive angle looks down)
+        self.rec.log(f"world3d/{vid}/chase", rr.Pinhole(fov_y=math.radians(BOW_FOV_DEG), aspect_ratio=16 / 9,
+                                                        camera_xyz=rr.ViewCoordinates.FLU, image_plane_distance=0.05,
+                                                        color=(*v.color, 0), line_width=0.0), static=True)
         self.rec.log(f"world3d/{vid}", rr.TransformAxes3D(0.0), static=True)
         self.rec.log(f"world3d/lidar/{vid}", rr.Points3D.from_fields(colors=[draw.shade(v.color, 0.35)],
                                                                      radii=[-2.0]), static=True)
@@ -595,9 +616,12 @@ class Scene:
         g, s = v.guidance, v.state
         wp = "-"
         if g is not None:
-            total = v.waypoints or "?"
-            wp = ("goal" if v.waypoints and g.active_waypoint + 1 >= v.waypoints else f"WP{g.active_waypoint + 1}")
-            wp = f"{wp} ({g.active_waypoint + 1} of {total}), {g.distance_to_waypoint:.1f} m"
+            k, total = g.active_waypoint, v.waypoints
+            if total and k >= total:
+                wp = f"all {total} reached"
+            else:
+                name = "goal" if total and k + 1 == total else f"WP{k + 1}"
+                wp = f"{name} ({k + 1} of {total or '?'}), {g.distance_to_waypoint:.1f} m"
         rows = [("time", f"{self._now:.1f} s"),
                 ("planner", g.planner if g is not None else "-"),
                 ("mode", f"**{g.mode}**" if g is not None else "-"),
