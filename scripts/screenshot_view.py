@@ -1,23 +1,25 @@
 """Screenshots of a run's Rerun view in a real browser (not in CI): the default layout and
 each main view maximised, as a user sees them in Rerun's web viewer.
 
-May touch: the run folder (read), OUT_DIR (writes PNGs and, in a temporary folder, one .rbl
-blueprint per view), child processes (the ``rerun`` CLI serving on 127.0.0.1, Chromium
-driven by Playwright), loopback ports.
+May touch: the run folder (read), a temporary folder (one .rrd per screenshot), OUT_DIR
+(writes PNGs), child processes (the ``rerun`` CLI serving on 127.0.0.1, Chromium driven by
+Playwright), loopback ports.
 
 ``scripts/screenshot-view RUN_DIR OUT_DIR [--width W --height H --timeout S]`` writes
 ``layout.png`` (the default layout at the end of the run), ``map.png``, ``polar.png``,
-``bow.png`` and ``status.png`` (each view alone: its blueprint served with the run's
-``.rrd``). Needs Debian's ``chromium`` (``apt-get install chromium``; software WebGL through
-SwiftShader) and the ``screenshots`` extra (Playwright, pointed at that browser: its own
-browser download is never used).
+``bow.png`` and ``status.png`` (each view alone: the run's recording drawn again, as
+``shipsim replay`` does, with a layout of that view only). Needs Debian's ``chromium``
+(``apt-get install chromium``; software WebGL through SwiftShader) and the ``screenshots``
+extra (Playwright, pointed at that browser: its own browser download is never used).
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -28,6 +30,7 @@ from pathlib import Path
 CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
                  "--enable-webgl", "--no-sandbox", "--disable-dev-shm-usage"]
 SHOTS = ("layout", "map", "polar", "bow", "status")
+#: The views of ``map.png`` ... ``status.png`` (names of :func:`shipsim.services.viewer.scene.views`).
 EXIT_USAGE = 2
 
 
@@ -42,45 +45,36 @@ def find_chromium(given: str | None) -> str | None:
     return None
 
 
-def find_rrd(run_dir: Path) -> Path | None:
-    """The run's view: ``<run-id>.rrd``, else ``replay.rrd``, else the only ``.rrd`` there."""
-    for p in (run_dir / f"{run_dir.name}.rrd", run_dir / "replay.rrd"):
-        if p.is_file():
-            return p
-    found = sorted(run_dir.glob("*.rrd"))
-    return found[0] if len(found) == 1 else None
-
-
-def blueprints(run_dir: Path, out: Path) -> dict[str, Path]:
-    """One ``.rbl`` per screenshot: the default layout, and each view alone (maximised),
-    built by the view's own code from the run's world and fleet."""
+def layouts() -> dict:
+    """The layout of each screenshot, as ``Scene`` takes it: the default one, and each view
+    alone (maximised), built by the view's own code."""
     import rerun.blueprint as rrb
 
-    from shipsim.common.messages import Fleet, WorldGeometry
     from shipsim.services.viewer import scene
-    from shipsim.services.viewer.replay import recorded_messages
 
-    geometry = fleet = None
-    for m in recorded_messages(run_dir / "recording.mcap"):
-        if isinstance(m, WorldGeometry) and geometry is None:
-            geometry = m
-        elif isinstance(m, Fleet) and fleet is None:
-            fleet = m
-        if geometry is not None and fleet is not None:
-            break
-    ids = [v.vessel_id for v in fleet.vessels] if fleet else []
-    bounds = (geometry.x_min, geometry.x_max, geometry.y_min, geometry.y_max) if geometry else None
-    ranges = {v.vessel_id: v.lidar.range_max for v in fleet.vessels} if fleet else {}
-    v = scene.views(ids, bounds, ranges)
-    layouts = {"layout": scene.blueprint(ids, bounds, ranges)}
-    for name in ("map", "polar", "bow", "status"):
-        if name in v:
-            layouts[name] = rrb.Blueprint(v[name], scene.time_panel(), collapse_panels=True)
-    paths = {}
-    for name, bp in layouts.items():
-        paths[name] = out / f"{name}.rbl"
-        bp.save("shipsim", str(paths[name]))
-    return paths
+    def alone(name: str):
+        def make(ids, bounds, ranges):
+            return rrb.Blueprint(scene.views(ids, bounds, ranges)[name], scene.time_panel(), collapse_panels=True)
+        return make
+
+    return {"layout": scene.blueprint, **{name: alone(name) for name in SHOTS[1:]}}
+
+
+def draw(run_dir: Path, layout, out: Path) -> Path:
+    """The run's recording drawn again (as ``shipsim replay`` does) into ``out`` with
+    ``layout``, its chunks merged for a quick load (:func:`optimized`)."""
+    import rerun as rr
+
+    from shipsim.services.viewer.replay import draw_recording
+    from shipsim.services.viewer.scene import Scene
+
+    raw = out.with_suffix(".raw.rrd")
+    stream = rr.RecordingStream("shipsim", recording_id=run_dir.name)
+    stream.save(str(raw))
+    draw_recording(Scene(stream, layout=layout), run_dir / "recording.mcap")
+    stream.flush()
+    stream.disconnect()
+    return optimized(raw, out)
 
 
 def optimized(rrd: Path, out: Path) -> Path:
@@ -92,15 +86,16 @@ def optimized(rrd: Path, out: Path) -> Path:
     return out if p.returncode == 0 and out.is_file() else rrd
 
 
-def serve(rrd: Path, rbl: Path) -> tuple[subprocess.Popen, str]:
-    """The ``rerun`` CLI serving ``rrd`` with the layout ``rbl`` to its web viewer on
-    127.0.0.1: the process and the viewer's address."""
+def serve(rrd: Path) -> tuple[subprocess.Popen, str]:
+    """The ``rerun`` CLI serving ``rrd`` to its web viewer on 127.0.0.1: the process and
+    the viewer's address."""
     from shipsim.common.ports import free_port, wait_for_port, web_viewer_url
 
     grpc, web = free_port(), free_port()
     proc = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc),
-                             "--web-viewer-port", str(web), str(rrd), str(rbl)],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "--web-viewer-port", str(web), str(rrd)],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # its own group: `python -m rerun` runs the viewer as a child
     if not (wait_for_port("127.0.0.1", grpc, 30.0, alive=lambda: proc.poll() is None)
             and wait_for_port("127.0.0.1", web, 30.0, alive=lambda: proc.poll() is None)):
         stop(proc)
@@ -109,13 +104,18 @@ def serve(rrd: Path, rbl: Path) -> tuple[subprocess.Popen, str]:
 
 
 def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
+    """Stop the server and its child (the ``rerun`` binary, which outlives a terminated
+    ``python -m rerun``): the whole process group."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
         try:
             proc.wait(timeout=10)
+            time.sleep(0.5)  # the child's own exit
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+            continue
 
 
 def shoot(page, url: str, path: Path, timeout: float, settle: float) -> float:
@@ -140,8 +140,8 @@ def shoot(page, url: str, path: Path, timeout: float, settle: float) -> float:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="scripts/screenshot-view", description=__doc__.split("\n\n")[0])
-    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder (runs/<run-id>) with its .rrd "
-                                                                 "and recording.mcap")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder (runs/<run-id>) with its "
+                                                                 "recording.mcap")
     p.add_argument("out_dir", type=Path, metavar="OUT_DIR", help="where to write the PNGs (created)")
     p.add_argument("--width", type=int, default=1600, help="browser width, px (default %(default)s)")
     p.add_argument("--height", type=int, default=1000, help="browser height, px (default %(default)s)")
@@ -154,9 +154,8 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    rrd = find_rrd(args.run_dir) if args.run_dir.is_dir() else None
-    if rrd is None or not (args.run_dir / "recording.mcap").is_file():
-        print(f"screenshot-view: {args.run_dir} is not a run folder with one .rrd and recording.mcap", file=sys.stderr)
+    if not (args.run_dir / "recording.mcap").is_file():
+        print(f"screenshot-view: {args.run_dir} is not a run folder (no recording.mcap in it)", file=sys.stderr)
         return EXIT_USAGE
     chromium = find_chromium(args.chromium)
     if chromium is None:
@@ -172,14 +171,10 @@ def main(argv: list[str] | None = None) -> int:
     args.out_dir.mkdir(parents=True, exist_ok=True)
     failed: list[str] = []
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
-        layouts = blueprints(args.run_dir, Path(tmp))
-        rrd = optimized(rrd, Path(tmp) / "view.rrd")
         browser = pw.chromium.launch(executable_path=chromium, headless=True, args=CHROMIUM_ARGS)
         try:
-            for name in SHOTS:
-                if name not in layouts:
-                    continue
-                proc, url = serve(rrd, layouts[name])
+            for name, layout in layouts().items():
+                proc, url = serve(draw(args.run_dir, layout, Path(tmp) / f"{name}.rrd"))
                 try:
                     page = browser.new_page(viewport={"width": args.width, "height": args.height})
                     took = shoot(page, url, args.out_dir / f"{name}.png", args.timeout, args.settle)

@@ -74,6 +74,9 @@ ARROW_UI = 1.5
 #: Length of the map's heading arrows: this fraction of the world's larger side, and at
 #: least three hull lengths, m.
 ARROW_FRACTION = 0.06
+#: Distance of a waypoint's label from it: this fraction of the world's larger side (at least
+#: 1.5 acceptance radii), m.
+LABEL_FRACTION = 0.07
 #: Height of the bow camera above the deck, m, and its vertical field of view, deg.
 BOW_EYE_HEIGHT = 0.6
 BOW_FOV_DEG = 60.0
@@ -239,10 +242,14 @@ class Scene:
     ----------
     stream : rerun.RecordingStream
         Where to log; its sinks (file, viewer, server) are the caller's business.
+    layout : callable, optional
+        ``layout(vessel_ids, bounds, ranges)`` -> the blueprint sent with the drawing
+        (default :func:`blueprint`; ``scripts/screenshot-view`` passes one view alone).
     """
 
-    def __init__(self, stream: rr.RecordingStream):
+    def __init__(self, stream: rr.RecordingStream, layout=None):
         self.rec = stream
+        self._layout = layout or blueprint
         self.vessels: dict[str, _Vessel] = {}
         self.logged = 0
         self._rows: dict[str, _Rows] = {}
@@ -255,6 +262,7 @@ class Scene:
         self._starts: dict[str, tuple[float, float]] = {}
         self._ranges: dict[str, float] = {}
         self._arrow = 0.0
+        self._extent = 0.0
         self._services: dict[str, bool] = {}
         self._handlers = {WorldGeometry: self._geometry, Fleet: self._fleet, Mission: self._mission,
                           VesselState: self._state, LidarScan: self._scan, Guidance: self._guidance,
@@ -347,7 +355,8 @@ class Scene:
             pos, nrm, rgb, idx = draw.flat_shaded(np.vstack(verts), np.vstack(tris), OBSTACLE_RGB)
             self.rec.log("world3d/obstacles", rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb,
                                                         triangle_indices=idx), static=True)
-        self._arrow = ARROW_FRACTION * max(g.x_max - g.x_min, g.y_max - g.y_min)
+        self._extent = max(g.x_max - g.x_min, g.y_max - g.y_min)
+        self._arrow = ARROW_FRACTION * self._extent
         known = self._bounds is not None
         self._bounds = box
         if self.vessels and not known:  # the layout went out without the map's fit: again, fitted
@@ -369,7 +378,7 @@ class Scene:
             self._send_blueprint()
 
     def _send_blueprint(self) -> None:
-        self.rec.send_blueprint(blueprint(list(self.vessels), self._bounds, self._ranges))
+        self.rec.send_blueprint(self._layout(list(self.vessels), self._bounds, self._ranges))
 
     def _static_vessel(self, vid: str, v: _Vessel, info: VesselInfo) -> None:
         """What a vessel draws once: its 3-D body and bow camera, the style of its lines."""
@@ -429,7 +438,9 @@ class Scene:
                      static=True)
         start = self._starts.get(m.vessel_id)
         before = np.vstack([[start[:2]] if start else route[:1], route[:-1]])  # where each point is reached from
-        at = draw.label_offset(route, before, 1.5 * m.acceptance_radius)
+        # beside the point by more than the label is wide at the fitted zoom, so that a vessel
+        # arriving (within the acceptance radius) is not under it
+        at = draw.label_offset(route, before, max(1.5 * m.acceptance_radius, LABEL_FRACTION * self._extent))
         names = [f"WP{i + 1}" for i in range(len(pts))] + [f"goal {m.vessel_id}"]
         self.rec.log(f"{base}/labels", rr.Points2D(draw.to_map(at), colors=draw.shade(v.color, 0.3), radii=-0.5,
                                                    labels=names, show_labels=True), static=True)
@@ -653,10 +664,10 @@ class Scene:
                                                         show_labels=True))
         r_avoid_at = draw.polar_points([math.radians(-135.0)], [r_avoid])
         keys = [("safe", tuple(draw.ZONE_COLORS[0])), ("obstacle", tuple(draw.ZONE_COLORS[1])),
-                ("extra danger (ez+/ez-)", tuple(draw.ZONE_COLORS[2])), ("r_avoid", R_AVOID_RGB),
+                ("extra danger", tuple(draw.ZONE_COLORS[2])), ("r_avoid", R_AVOID_RGB),
                 ("heading", v.color), ("goal bearing", GOAL_RGB), ("psi_d", PSI_D_RGB)]
         step = 0.13 * range_max
-        corner = np.array([-1.75 * range_max, -1.15 * range_max])  # left of the circle, from its top
+        corner = np.array([-1.6 * range_max, -1.15 * range_max])  # left of the circle, from its top
         self.rec.log(f"{base}/legend", rr.Points2D(corner + np.column_stack([np.zeros(len(keys)),
                                                                               step * np.arange(len(keys))]),
                                                     colors=[c for _, c in keys], radii=-5.0,
