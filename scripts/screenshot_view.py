@@ -8,7 +8,8 @@ Playwright), loopback ports.
 ``scripts/screenshot-view RUN_DIR OUT_DIR [--width W --height H --timeout S]`` writes
 ``layout.png`` (the default layout at the end of the run), ``map.png``, ``polar.png``,
 ``bow.png`` and ``status.png`` (each view alone: the run's recording drawn again, as
-``shipsim replay`` does, with a layout of that view only). Needs Debian's ``chromium``
+``shipsim replay`` does, with a layout of that view only; ``bow.png`` at ``--bow-at``
+seconds, underway, the others at the end of the run). Needs Debian's ``chromium``
 (``apt-get install chromium``; software WebGL through SwiftShader) and the ``screenshots``
 extra (Playwright, pointed at that browser: its own browser download is never used).
 """
@@ -60,18 +61,23 @@ def layouts() -> dict:
     return {"layout": scene.blueprint, **{name: alone(name) for name in SHOTS[1:]}}
 
 
-def draw(run_dir: Path, layout, out: Path) -> Path:
+def draw(run_dir: Path, layout, out: Path, until: float | None = None) -> Path:
     """The run's recording drawn again (as ``shipsim replay`` does) into ``out`` with
-    ``layout``, its chunks merged for a quick load (:func:`optimized`)."""
+    ``layout``, up to simulation time ``until`` (s; None: the whole run), its chunks merged
+    for a quick load (:func:`optimized`)."""
     import rerun as rr
 
-    from shipsim.services.viewer.replay import draw_recording
+    from shipsim.services.viewer.replay import recorded_messages
     from shipsim.services.viewer.scene import Scene
 
     raw = out.with_suffix(".raw.rrd")
     stream = rr.RecordingStream("shipsim", recording_id=run_dir.name)
     stream.save(str(raw))
-    draw_recording(Scene(stream, layout=layout), run_dir / "recording.mcap")
+    scene = Scene(stream, layout=layout)
+    for m in recorded_messages(run_dir / "recording.mcap"):
+        if until is None or m.stamp <= until:
+            scene.handle(m)
+    scene.finish()
     stream.flush()
     stream.disconnect()
     return optimized(raw, out)
@@ -149,6 +155,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--settle", type=float, default=6.0,
                    help="seconds between the screenshots compared to tell that the page is still (default %(default)s)")
     p.add_argument("--chromium", metavar="PATH", help="the browser (default: chromium on PATH)")
+    p.add_argument("--bow-at", type=float, default=30.0, metavar="S",
+                   help="simulation time of bow.png, s (default %(default)s: underway among the obstacles; "
+                        "the other screenshots show the end of the run)")
+    p.add_argument("--only", action="append", choices=SHOTS, metavar="NAME",
+                   help=f"take only this screenshot (repeatable; one of {', '.join(SHOTS)})")
     return p
 
 
@@ -174,7 +185,10 @@ def main(argv: list[str] | None = None) -> int:
         browser = pw.chromium.launch(executable_path=chromium, headless=True, args=CHROMIUM_ARGS)
         try:
             for name, layout in layouts().items():
-                proc, url = serve(draw(args.run_dir, layout, Path(tmp) / f"{name}.rrd"))
+                if args.only and name not in args.only:
+                    continue
+                until = args.bow_at if name == "bow" else None
+                proc, url = serve(draw(args.run_dir, layout, Path(tmp) / f"{name}.rrd", until))
                 try:
                     page = browser.new_page(viewport={"width": args.width, "height": args.height})
                     took = shoot(page, url, args.out_dir / f"{name}.png", args.timeout, args.settle)
