@@ -370,7 +370,7 @@ def test_the_tracked_entities_are_drawn_and_the_bow_camera_looks_ahead(tmp_path)
         assert any("Transform3D:translation" in c for c in found[f"/world3d/a/{cam}"]), cam
     assert any("Transform3D" in c for c in found["/world3d/a"])  # the vessel they ride on: moves each step
     for path in ("/world3d/water", "/world3d/obstacles", "/world3d/goals/a", "/world3d/lidar/a", "/map/grid/lines",
-                 "/map/a/marker", "/map/a/psi_d", "/map/a/labels", "/polar/a/ticks", "/polar/a/rings",
+                 "/map/a/marker", "/map/a/labels", "/polar/a/ticks", "/polar/a/rings",
                  "/polar/a/legend", "/polar/a/arrow_labels", "/status/a"):
         assert path in found, path
     assert any("vertex_normals" in c for c in found["/world3d/obstacles"])  # shaded

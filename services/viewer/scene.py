@@ -13,8 +13,8 @@ as the Foxglove export's), timeline ``sim`` (simulation time):
   accumulated in the world frame, logged in batches of new grid cells, a darker shade of the
   vessel's colour), ``<vid>/scan`` (current rays, a light tint, and the range circle),
   ``<vid>/track/<k>`` (the past track, the vessel's colour, in batches), ``<vid>/hull`` (to
-  scale), ``<vid>/marker`` (a dot of constant screen size), ``<vid>/heading`` and
-  ``<vid>/psi_d`` (arrows, lines of constant screen width), ``<vid>/contacts``;
+  scale), ``<vid>/marker`` (a dot of constant screen size), ``<vid>/heading`` (the heading
+  and the desired heading psi_d in force: arrows of constant line width), ``<vid>/contacts``;
 - ``polar/<vid>/...`` (body frame, bow up): ``rays`` coloured by zone (safe / obstacle /
   extra danger), ``circles`` (range, r_avoid, hull), ``rings`` and ``ring_labels`` (numbered
   range rings), ``ticks`` and ``tick_labels`` (bearings every 30 deg, 0 = bow), ``legend``
@@ -406,8 +406,20 @@ class Scene:
         self.rec.log(f"world3d/lidar/{vid}", rr.Points3D.from_fields(colors=[draw.shade(v.color, 0.35)],
                                                                      radii=[-2.0]), static=True)
         self.rec.log(f"map/{vid}/marker", rr.Points2D.from_fields(colors=[v.color], radii=[-MARKER_UI]), static=True)
+        # what does not change from step to step is logged once (static): the rows carry geometry only
         self.rec.log(f"polar/{vid}/arrow_labels", rr.Points2D.from_fields(
-            colors=[v.color, GOAL_RGB, PSI_D_RGB], radii=[-2.5], show_labels=True), static=True)
+            colors=[v.color, GOAL_RGB, PSI_D_RGB], radii=[-2.5], labels=["heading", "goal", "psi_d"],
+            show_labels=True), static=True)
+        self.rec.log(f"polar/{vid}/arrows", rr.Arrows2D.from_fields(colors=[v.color, GOAL_RGB, PSI_D_RGB],
+                                                                    radii=[-2.0]), static=True)
+        self.rec.log(f"polar/{vid}/rays", rr.LineStrips2D.from_fields(colors=draw.ZONE_COLORS, radii=[0.02]),
+                     static=True)
+        self.rec.log(f"map/{vid}/hull", rr.LineStrips2D.from_fields(colors=[v.color], radii=[-1.5]), static=True)
+        self.rec.log(f"map/{vid}/heading", rr.Arrows2D.from_fields(colors=[v.color, (*PSI_D_RGB, 200)],
+                                                                   radii=[-ARROW_UI]), static=True)
+        self.rec.log(f"map/{vid}/scan", rr.LineStrips2D.from_fields(
+            colors=[(*draw.tint(v.color, 0.6), 110), (*draw.shade(v.color, 0.2), 150)], radii=[-0.5, -1.0]),
+            static=True)
         self.rec.log(f"status/{vid}", rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN), static=True)
         light = draw.tint(v.color, 0.55)
         for path, name, color, width in ((f"ts/min_distance/{vid}/ground_truth", f"{vid} ground truth", v.color, 2.0),
@@ -465,12 +477,13 @@ class Scene:
         base = f"map/{vid}"
         here = draw.to_map([[s.x, s.y]])
         self._row(f"{base}/hull", s.stamp, rr.LineStrips2D,
-                  strips=[draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))],
-                  colors=[rgba(v.color)], radii=[-1.5])
+                  strips=[draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))])
         self._row(f"{base}/marker", s.stamp, rr.Points2D, positions=here)
-        self._row(f"{base}/heading", s.stamp, rr.Arrows2D, origins=here,
-                  vectors=[draw.heading_vector_map(s.psi, self._arrow_length(v))], colors=[rgba(v.color)],
-                  radii=[-ARROW_UI])
+        reach = self._arrow_length(v)
+        # the heading, and the desired heading in force (the last Guidance's psi_d), when there is one
+        angles = [s.psi] if v.guidance is None else [s.psi, v.guidance.psi_d]
+        self._row(f"{base}/heading", s.stamp, rr.Arrows2D, origins=np.repeat(here, len(angles), axis=0),
+                  vectors=[draw.heading_vector_map(a, reach) for a in angles])
         if not v.track:
             v.track_t0 = s.stamp
         v.track.append((s.x, s.y))
@@ -512,9 +525,7 @@ class Scene:
         o_map = draw.to_map(origin[None, :])
         h_map = draw.to_map(hits)
         self._row(f"map/{vid}/scan", sc.stamp, rr.LineStrips2D,
-                  strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
-                  colors=[rgba(draw.tint(v.color, 0.6), 110), rgba(draw.shade(v.color, 0.2), 150)],
-                  radii=[-0.5, -1.0])
+                  strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)])
         self._row(f"world3d/lidar/{vid}", sc.stamp, rr.Points3D, positions=draw.to_enu(hits, HITS_HEIGHT))
         if not v.cells_new and not v.cells:
             v.map_t0 = sc.stamp
@@ -533,10 +544,6 @@ class Scene:
         self._scalar(f"ts/heading/{vid}/psi_d", math.degrees(g.psi_d))
         self._guidance_events(vid, v, g)
         v.guidance = g
-        if v.state is not None:
-            self._row(f"map/{vid}/psi_d", g.stamp, rr.Arrows2D, origins=draw.to_map([[v.state.x, v.state.y]]),
-                      vectors=[draw.heading_vector_map(g.psi_d, self._arrow_length(v))],
-                      colors=[rgba(PSI_D_RGB, 200)], radii=[-ARROW_UI])
         if g.stamp - v.status_t >= STATUS_SECONDS:
             v.status_t = g.stamp
             self._row(f"status/{vid}", g.stamp, rr.TextDocument, text=[self._status_text(vid, v)])
@@ -548,17 +555,15 @@ class Scene:
             r = np.asarray(sc.ranges, dtype=float)
             ends = draw.polar_points(bearings, np.where(np.isfinite(r), np.minimum(r, sc.range_max), sc.range_max))
             fans = [draw.fan(np.zeros(2), ends[zones == z]) for z in range(3)]  # one strip per zone
-            self._row(f"{base}/rays", g.stamp, rr.LineStrips2D, strips=fans, colors=ZONE_RGBA, radii=[0.02] * 3)
+            self._row(f"{base}/rays", g.stamp, rr.LineStrips2D, strips=fans)
             static = (sc.range_max, g.r_avoid)
             if static != v.polar_static:  # circles and hull change only with the sensor or r_avoid
                 v.polar_static = static
                 self._polar_static(base, v, sc.range_max, g.r_avoid)
         reach = g.r_avoid * np.array([1.25, 0.8, 1.0])  # three lengths: their tip labels stay apart
         tips = draw.polar_points([0.0, g.psi_goal - g.psi, g.psi_d - g.psi], reach)
-        self._row(f"{base}/arrows", g.stamp, rr.Arrows2D, origins=np.zeros((3, 2)), vectors=tips,
-                  colors=[rgba(v.color), rgba(GOAL_RGB), rgba(PSI_D_RGB)], radii=[-2.0] * 3)
-        self._row(f"{base}/arrow_labels", g.stamp, rr.Points2D, positions=tips * 1.06,
-                  labels=["heading", "goal", "psi_d"])
+        self._row(f"{base}/arrows", g.stamp, rr.Arrows2D, origins=np.zeros((3, 2)), vectors=tips)
+        self._row(f"{base}/arrow_labels", g.stamp, rr.Points2D, positions=tips * 1.06)
 
     def _clearance(self, c: Clearance) -> None:
         if math.isfinite(c.min_clearance):
