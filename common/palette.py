@@ -3,9 +3,9 @@
 May touch: nothing (constants and pure functions). A vessel keeps one colour in every view:
 the ``index``-th vessel of the run's Fleet takes ``PALETTE[index % len(PALETTE)]``.
 
-The hues are the first six of the Tableau 10 palette (Tableau Software, 2016; chosen to be
-told apart on white and on dark backgrounds, and in the common colour-vision deficiencies
-better than saturated primaries), as 8-bit sRGB.
+The hues are six of the classic Tableau 10 palette (Tableau Software; matplotlib calls it
+``tab10``), red first, as 8-bit sRGB: mid-saturation hues told apart on white and on dark
+backgrounds, and from the polar view's zone colours by their role (lines of one vessel).
 """
 
 from __future__ import annotations
