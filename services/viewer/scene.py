@@ -130,20 +130,11 @@ class _Vessel:
     seq: dict = field(default_factory=dict)
 
 
-def rgba(color: tuple[int, ...], alpha: int = 255) -> int:
-    """A colour as Rerun's packed 0xRRGGBBAA (``color`` may carry its own alpha)."""
-    r, g, b, *a = color
-    return (int(r) << 24) | (int(g) << 16) | (int(b) << 8) | int(a[0] if a else alpha)
-
-
-#: The polar view's zone colours (safe, obstacle, extra danger), packed.
-ZONE_RGBA = [rgba(tuple(c)) for c in draw.ZONE_COLORS]
-
-
 @dataclass
 class _Rows:
     """Rows of one entity waiting to be sent as columns: a time per row and, per component,
-    every instance of every row (``lengths``: instances per row)."""
+    every instance of every row (``lengths``: instances per row). Styles (colours, radii,
+    labels) that never change are logged once as static components beside them."""
 
     archetype: type
     times: list = field(default_factory=list)
@@ -300,8 +291,7 @@ class Scene:
         no message has come for a while, so that a paused run is drawn up to its last step)."""
         for path, rows in self._rows.items():
             if rows.times:
-                columns = rows.archetype.columns(**{k: np.asarray(v, dtype=np.uint32) if k == "colors" else v
-                                                    for k, v in rows.fields.items()})
+                columns = rows.archetype.columns(**rows.fields)
                 self.rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=rows.times)],
                                       columns=columns.partition(rows.lengths))
         self._rows = {}
@@ -683,7 +673,7 @@ class Scene:
     # -- batches -----------------------------------------------------------------------
     def _row(self, path: str, t: float, archetype: type, **fields) -> None:
         """One row (time ``t``) of ``path``: every field a sequence with one entry per
-        instance (colours packed by :func:`rgba`), the same count in each."""
+        instance, the same count in each."""
         rows = self._rows.get(path)
         if rows is None:
             rows = self._rows[path] = _Rows(archetype)
