@@ -247,7 +247,10 @@ def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp
     assert p.returncode == 0, p.stderr
     replayed = _entities(again)
     fixed = lambda r: {k for k in r if not re.search(r"/(track|lidar_map)/\d+$", k)}  # noqa: E731
-    assert fixed(rows) == fixed(replayed)  # the same entities (batches may cut at another step at the end)
+    # the same entities (batches may cut at another step at the end), but services' liveliness,
+    # which only the live view sees (it is not in the recording)
+    assert "/events/services" in rows
+    assert fixed(rows) - {"/events/services"} == fixed(replayed)
     for path in ("/map/own/hull", "/map/own/scan", "/polar/own/rays"):
         assert abs(replayed[path] - rows[path]) <= 3, path
 
