@@ -493,3 +493,27 @@ def test_one_colour_per_vessel_in_both_viewers():
     assert [scene.vessels[info.vessel_id].color for info in fleet.vessels] == [palette.color_of(0),
                                                                                palette.color_of(1)]
     assert len(set(palette.PALETTE)) == len(palette.PALETTE)
+
+
+def _screenshot_script():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "scripts" / "screenshot_view.py"
+    spec = importlib.util.spec_from_file_location("screenshot_view", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_each_screenshot_shows_its_view_alone_and_bad_input_is_refused(tmp_path, capsys):
+    shots = _screenshot_script()
+    layouts = shots.layouts()
+    assert list(layouts) == list(shots.SHOTS)
+    want = {"map": {"map"}, "polar": {"polar/own"}, "bow": {"world3d"}, "status": {"status/own", "events"}}
+    for name, origins in want.items():
+        views = list(_walk(layouts[name](["own"], (0.0, 100.0, -20.0, 20.0), {"own": 40.0})))
+        assert {str(v.origin) for v in views} == origins, name
+    assert len(list(_walk(layouts["layout"](["own"], None, {})))) == 10  # map, 2 cameras, polar, 4 series, status, events
+    assert shots.main([str(tmp_path / "no-run"), str(tmp_path / "out")]) == 2
+    assert "not a run folder" in capsys.readouterr().err and not (tmp_path / "out").exists()
