@@ -514,6 +514,6 @@ def test_each_screenshot_shows_its_view_alone_and_bad_input_is_refused(tmp_path,
     for name, origins in want.items():
         views = list(_walk(layouts[name](["own"], (0.0, 100.0, -20.0, 20.0), {"own": 40.0})))
         assert {str(v.origin) for v in views} == origins, name
-    assert len(list(_walk(layouts["layout"](["own"], None, {})))) == 10  # map, 2 cameras, polar, 4 series, status, events
+    assert len(list(_walk(layouts["layout"](["own"], None, {})))) == 10  # map, cameras, polar, 4 series, status, log
     assert shots.main([str(tmp_path / "no-run"), str(tmp_path / "out")]) == 2
     assert "not a run folder" in capsys.readouterr().err and not (tmp_path / "out").exists()
