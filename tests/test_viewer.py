@@ -159,6 +159,26 @@ def test_scene_draws_every_view_for_every_vessel(tmp_path):
     assert RrdReader(rrd).blueprints(), "the default layout travels with the file"
 
 
+def test_a_state_sent_again_is_drawn_once(tmp_path):
+    """A lockstep dynamics repeats a state whose step waited (lost before its subscribers
+    matched): the view draws it once, so every step is one row however loaded the machine."""
+    from shipsim.common.messages import VesselState
+
+    rrd = tmp_path / "s.rrd"
+    stream = rr.RecordingStream("shipsim", recording_id="repeat-test")
+    stream.save(str(rrd))
+    scene = Scene(stream)
+    for msg in _messages(10):
+        scene.handle(msg)
+        if isinstance(msg, VesselState):
+            scene.handle(msg)  # the same message again
+    scene.finish()
+    stream.flush()
+    stream.disconnect()
+    rows = _entities(rrd)
+    assert rows["/map/a/hull"] == 10 and rows["/world3d/a"] == 10 and rows["/ts/speed/a"] == 10
+
+
 def test_a_scan_that_arrives_before_its_state_is_drawn_at_the_pose_it_was_taken_from(monkeypatch):
     from shipsim.services.viewer import scene as scene_module
 

@@ -459,6 +459,8 @@ class Scene:
     # -- per step ----------------------------------------------------------------------
     def _state(self, s: VesselState) -> None:
         vid, v = s.vessel_id, self.vessels[s.vessel_id]
+        if v.state is not None and (s.stamp, s.seq) == (v.state.stamp, v.state.seq):
+            return  # the same state again (a lockstep dynamics repeats one that waited): drawn once
         v.state = s
         v.recent[s.stamp] = s
         if len(v.recent) > 64:
