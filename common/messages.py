@@ -182,6 +182,15 @@ class TwinShaft(_Strict):
 
 
 Actuators = Annotated[RudderShaft | TwinShaft, Field(discriminator="kind")]
+#: Actuator kind tag -> its message (the vessel registry names a kind's tag).
+ACTUATOR_MESSAGES: dict[str, type[RudderShaft] | type[TwinShaft]] = {"rudder_shaft": RudderShaft,
+                                                                     "twin_shaft": TwinShaft}
+
+
+def actuators(kind: str, values: dict[str, float]) -> RudderShaft | TwinShaft:
+    """The actuator message of kind ``kind`` (``rudder_shaft``, ``twin_shaft``) with ``values``
+    by field name, validated."""
+    return ACTUATOR_MESSAGES[kind](**values)
 
 
 class ActuatorCommand(Message):

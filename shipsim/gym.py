@@ -41,11 +41,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from shipsim.common import keys
+from shipsim.common import keys, vessels
 from shipsim.common.component import Component, LockstepDriver, Stamped
 from shipsim.common.geometry import wrap_angle
 from shipsim.common.host import Host
-from shipsim.common.messages import ActuatorCommand, LidarScan, Mission, RudderShaft, TwinShaft, Verdict, VesselState
+from shipsim.common.messages import ActuatorCommand, LidarScan, Mission, Verdict, VesselState, actuators
 from shipsim.common.mission import MissionProgress
 from shipsim.deploy.composed import RunSettings, build
 
@@ -68,6 +68,7 @@ class _Agent(Component):
 
         self.vid, self.kind, self.mode = vid, kind, mode
         self.p = ap.load(kind)
+        self.entry = vessels.get(kind)
         self.pid = HeadingPID(self.p.kp, self.p.ki, self.p.kd, self.p.output_limit, self.p.integral_limit)
         self.states, self.scans = Stamped(), Stamped()
         self.pending: np.ndarray | None = None
@@ -105,9 +106,7 @@ class _Agent(Component):
         state = self.states.get([self.vid], t)[self.vid]
         action, self.pending = self.pending, None
         if self.mode == "actuators":
-            values = [float(a) for a in action]
-            act = (RudderShaft(rudder_angle=values[0], shaft_speed=values[1]) if self.p.actuation == "rudder"
-                   else TwinShaft(shaft_speed_port=values[0], shaft_speed_starboard=values[1]))
+            act = actuators(self.entry.actuator, dict(zip(self.entry.fields, (float(a) for a in action))))
         else:
             from shipsim.services.autonomy import control
 
@@ -116,7 +115,7 @@ class _Agent(Component):
             shaft = float(action[1])
             cmd = (control.rudder_command(u, self.p, shaft) if self.p.actuation == "rudder"
                    else control.differential_command(u, self.p, shaft))
-            act = RudderShaft(**cmd) if "rudder_angle" in cmd else TwinShaft(**cmd)
+            act = actuators(self.entry.actuator, cmd)
         self._last_t = t
         self.cmd.put(ActuatorCommand(stamp=t, seq=self.cmd.next_seq(), vessel_id=self.vid, actuators=act))
         del state
@@ -129,8 +128,9 @@ class NavigateEnv(gym.Env):
     ----------
     scenario : str, Path or None
         A built-in scenario name or a scenario file; None: a random world from each reset's seed.
-    vessel : {"otter", "onrt"}
-        Kind of the own vessel.
+    vessel : str
+        Kind of the own vessel: an autonomous kind of the registry (``shipsim.common.vessels``:
+        otter, onrt).
     action : {"setpoint", "actuators"}
         Heading change and shaft speed through the vessel's controller, or raw actuators.
     max_time : float, optional
@@ -145,8 +145,8 @@ class NavigateEnv(gym.Env):
                  max_time: float | None = None, record=None) -> None:
         if action not in ("setpoint", "actuators"):
             raise ValueError(f"action must be 'setpoint' or 'actuators', got {action!r}")
-        if vessel not in ("otter", "onrt"):
-            raise ValueError(f"vessel must be 'otter' or 'onrt', got {vessel!r}")
+        if vessel not in vessels.autonomous_names():
+            raise ValueError(f"vessel must be one of {', '.join(vessels.autonomous_names())}, got {vessel!r}")
         self.scenario_arg, self.vessel, self.action_mode = scenario, vessel, action
         self.max_time, self.record = max_time, record
         self._host: Host | None = None

@@ -64,8 +64,9 @@ def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner
     ----------
     scenario : str, Path or Scenario
         A built-in scenario name, a scenario file, or a loaded scenario.
-    vessel : {"onrt", "otter"}, optional
-        Kind of every autonomous vessel (default: the scenario's).
+    vessel : str, optional
+        Kind of every autonomous vessel, an autonomous kind of ``shipsim.common.vessels``
+        (``onrt``, ``otter``; default: the scenario's).
     seed : int, optional
         Run seed (default: the scenario's).
     planner : str, optional

@@ -8,23 +8,26 @@ import numpy as np
 
 import pytest
 
+from shipsim.common import vessels
 from shipsim.services.dynamics import params
-from shipsim.services.dynamics.vessel import KINDS, CommandError, Vessel, load_params
+from shipsim.services.dynamics.vessel import CommandError, Vessel, load_params
+
+KINDS = vessels.names()
 
 
-@pytest.mark.parametrize("kind", sorted(KINDS))
+@pytest.mark.parametrize("kind", KINDS)
 def test_every_parameter_is_documented(kind):
-    cls = KINDS[kind][0]
+    cls = vessels.get(kind).model_module().Params
     for name, info in cls.model_fields.items():
         assert info.description and len(info.description) > 8, f"{cls.__name__}.{name} undocumented"
 
 
-@pytest.mark.parametrize("kind", sorted(KINDS))
+@pytest.mark.parametrize("kind", KINDS)
 def test_builtin_files_name_their_source_and_set_every_parameter(kind):
     ps = load_params(kind)
     assert ps.source.get("reference")
     doc = params.tomllib.loads(params.builtin_path(kind).read_text())
-    assert set(doc["parameters"]) == set(KINDS[kind][0].model_fields)  # no silent defaults
+    assert set(doc["parameters"]) == set(vessels.get(kind).model_module().Params.model_fields)  # no silent defaults
     assert ps.assumed, "assumed values are marked"
 
 
@@ -82,9 +85,39 @@ def test_a_period_that_is_not_a_multiple_of_dt_ends_with_a_short_step():
         Vessel("onrt", load_params("onrt"), method="leapfrog")
 
 
-@pytest.mark.parametrize("kind", sorted(KINDS))
-def test_footprint_dimensions_match_the_models(kind):
-    from shipsim.common.vessels import DIMENSIONS
-
+@pytest.mark.parametrize("kind", KINDS)
+def test_footprint_dimensions_are_the_models(kind):
     p = load_params(kind).values
-    assert DIMENSIONS[kind] == (p.length, p.beam)
+    entry = vessels.get(kind)
+    assert (entry.length, entry.beam) == (p.length, p.beam)
+    assert Vessel(kind, load_params(kind)).fields == entry.fields
+
+
+def test_registry_actuator_fields_are_the_wire_messages_fields():
+    from shipsim.common.messages import ACTUATOR_MESSAGES
+
+    assert set(vessels.ACTUATORS) == set(ACTUATOR_MESSAGES)
+    for tag, fields in vessels.ACTUATORS.items():
+        assert fields == tuple(f for f in ACTUATOR_MESSAGES[tag].model_fields if f != "kind")
+
+
+@pytest.mark.parametrize("kind", vessels.autonomous_names())
+def test_autonomy_file_drives_the_kinds_actuators(kind, tmp_path):
+    from shipsim.services.autonomy import params as ap
+
+    assert ap.ACTUATION[ap.load(kind).actuation] == vessels.get(kind).actuator
+    other = next(k for k in vessels.autonomous_names() if vessels.get(k).actuator != vessels.get(kind).actuator)
+    with pytest.raises(ap.ParamsError, match="actuation"):
+        ap.load(kind, vessels.get(other).autonomy)
+
+
+def test_a_kind_without_autonomy_is_refused_by_the_autonomy_and_scenarios():
+    from shipsim.services.autonomy import params as ap
+
+    assert not vessels.get("kvlcc2").autonomous and "kvlcc2" not in vessels.autonomous_names()
+    with pytest.raises(ap.ParamsError, match="not autonomous"):
+        ap.load("kvlcc2")
+    with pytest.raises(ValueError, match="unknown vessel kind 'submarine'; one of onrt, otter, kvlcc2"):
+        vessels.get("submarine")
+    with pytest.raises(ValueError, match="already registered"):
+        vessels.register(vessels.get("onrt"))

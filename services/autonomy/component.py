@@ -16,12 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from shipsim.common import keys
+from shipsim.common import keys, vessels
 from shipsim.common.bus import for_vessel
 from shipsim.common.component import Component, LockstepDriver, Stamped
 from shipsim.common.host import StartFailure
-from shipsim.common.messages import (ActuatorCommand, Guidance, LidarScan, Mission, RudderShaft, TwinShaft,
-                                     VesselState)
+from shipsim.common.messages import ActuatorCommand, Guidance, LidarScan, Mission, VesselState, actuators
 
 from . import params as ap
 from .pilot import Decision, Pilot
@@ -46,6 +45,7 @@ class Autonomy(Component):
         self.planner = planner
         self.mission_timeout = mission_timeout
         self.pilots: dict[str, Pilot] = {}
+        self.kinds: dict[str, str] = {}  # vessel id -> kind, from its first state
         #: Each vessel's last guidance before a restart (the world's): its pilot goes on from it.
         self.resume: dict[str, Guidance] = {}
         self.states = Stamped()
@@ -103,6 +103,7 @@ class Autonomy(Component):
             if self.planner:
                 over["planner"] = self.planner
             p = ap.load(kind, self.params_file, over)
+            self.kinds[vid] = kind
             m = self.missions[vid]
             pilot = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 1.0 / self.lidar_rate)
             g = self.resume.get(vid)
@@ -125,7 +126,7 @@ class Autonomy(Component):
         return d
 
     def publish(self, vid: str, d: Decision, t: float, bearings: np.ndarray) -> None:
-        act = RudderShaft(**d.command) if "rudder_angle" in d.command else TwinShaft(**d.command)
+        act = actuators(vessels.get(self.kinds[vid]).actuator, d.command)
         pub = self.cmd[vid]
         pub.put(ActuatorCommand(stamp=t, seq=pub.next_seq(), vessel_id=vid, actuators=act))
         if self.modes[vid] != d.mode:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from shipsim.common import keys
+from shipsim.common import keys, vessels
 from shipsim.common.paramfile import ParamsError, parse_overrides
 from shipsim.common.service import Hosted, UsageError, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default=None, help=f"planner by name (default: the parameter file's; "
                                                      f"known: {', '.join(sorted(planners.PLANNERS))})")
     p.add_argument("--params", default=None, metavar="FILE",
-                   help="autonomy parameter file (default: data/paper_<kind>.toml)")
+                   help="autonomy parameter file (default: the vessel kind's, e.g. data/paper_onrt.toml)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one autonomy parameter")
     p.add_argument("--lidar-rate", type=float, default=10.0, help="LiDAR rate for staleness, Hz (default %(default)s)")
     p.add_argument("--rate", type=float, default=10.0, help="realtime control rate, Hz (default %(default)s)")
@@ -51,7 +51,7 @@ def hosted(argv: list[str] | None = None) -> Hosted:
             raise ValueError(f"unknown planner {args.planner!r}; one of {', '.join(sorted(planners.PLANNERS))}")
         if not (0 < args.lidar_rate < float("inf") and 0 < args.rate < float("inf")):
             raise ValueError("--lidar-rate and --rate must be finite and > 0")
-        for kind in ("onrt", "otter"):  # a bad override or file is a usage error now, not mid-run
+        for kind in vessels.autonomous_names():  # a bad override or file is a usage error now, not mid-run
             try:
                 ap.load(kind, args.params, {**overrides, **({"planner": args.planner} if args.planner else {})})
             except ParamsError as exc:

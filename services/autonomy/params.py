@@ -1,7 +1,8 @@
-"""Autonomy parameters per vessel (the paper tuned them per vessel): TOML files in ``data/``
-(format: :mod:`shipsim.common.paramfile`).
+"""Autonomy parameters per vessel kind (the paper tuned them per vessel): TOML files in
+``data/`` named by the vessel registry (:mod:`shipsim.common.vessels`), format:
+:mod:`shipsim.common.paramfile`.
 
-May touch: the parameter files.
+May touch: the parameter files, the vessel registry.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from typing import Literal
 
 from pydantic import Field
 
+from shipsim.common import vessels
 from shipsim.common.paramfile import ParamsBase, ParamsError
 from shipsim.common.paramfile import load as _load
 
@@ -63,7 +65,29 @@ class AutonomyParams(ParamsBase):
     """A scan stale for this many periods stops the vessel."""
 
 
+#: The actuator message kind each actuation drives (checked against the vessel registry).
+ACTUATION = {"rudder": "rudder_shaft", "differential": "twin_shaft"}
+
+
 def load(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> AutonomyParams:
-    """Parameters of a vessel kind (``data/paper_<kind>.toml`` unless ``path``)."""
-    path = Path(path) if path else DATA / f"paper_{kind}.toml"
-    return _load(kind, AutonomyParams, path, overrides).values
+    """Parameters of a vessel kind (its registry entry's autonomy file unless ``path``).
+
+    Raises
+    ------
+    ParamsError
+        If the file or an override is unusable, the kind is unknown or not autonomous, or
+        the file's actuation does not drive the kind's actuators.
+    """
+    try:
+        entry = vessels.get(kind)
+    except ValueError as exc:
+        raise ParamsError(str(exc)) from None
+    if path is None and entry.autonomy is None:
+        raise ParamsError(f"vessel kind {kind!r} is not autonomous (its registry entry names no autonomy "
+                          f"parameter file; autonomous kinds: {', '.join(vessels.autonomous_names())})")
+    path = Path(path) if path else entry.autonomy
+    values = _load(kind, AutonomyParams, path, overrides).values
+    if ACTUATION[values.actuation] != entry.actuator:
+        raise ParamsError(f"{path}: actuation {values.actuation!r} drives {ACTUATION[values.actuation]} actuators; "
+                          f"a {kind} has {entry.actuator}")
+    return values

@@ -25,17 +25,20 @@ from shipsim.common import keys
 from shipsim.common.component import Component, LockstepDriver, Rate, Stamped
 from shipsim.common.geometry import wrap_angle
 from shipsim.common.host import StartFailure
-from shipsim.common.messages import ActuatorCommand, Fleet, RudderShaft, TwinShaft, VesselState, Verdict
+from shipsim.common.messages import ActuatorCommand, Fleet, VesselState, Verdict, actuators
 
 from .params import ParamsError
 from .vessel import CommandError, Vessel, load_params
 
 
 def actuators_message(vessel: Vessel):
+    """The actual actuator states of ``vessel`` as its kind's actuator message (a rudder
+    angle wrapped to (-pi, pi])."""
     s = vessel.state()
-    if vessel.fields == ("rudder_angle", "shaft_speed"):
-        return RudderShaft(rudder_angle=wrap_angle(s["rudder_angle"]), shaft_speed=s["shaft_speed"])
-    return TwinShaft(shaft_speed_port=s["shaft_speed_port"], shaft_speed_starboard=s["shaft_speed_starboard"])
+    values = {f: s[f] for f in vessel.fields}
+    if "rudder_angle" in values:
+        values["rudder_angle"] = wrap_angle(values["rudder_angle"])
+    return actuators(vessel.actuator, values)
 
 
 def state_message(vid: str, vessel: Vessel, t: float, seq: int) -> VesselState:
@@ -122,7 +125,7 @@ class Dynamics(Component):
         self.failsafe = {vid: False for vid in self.vessels}
         self.pubs = {vid: io.publisher(keys.state(io.run, vid), VesselState) for vid in self.vessels}
         for vid, vessel in self.vessels.items():
-            want = "rudder_shaft" if vessel.fields == ("rudder_angle", "shaft_speed") else "twin_shaft"
+            want = vessel.actuator
 
             def check(key, msg, vid=vid, want=want):
                 if msg.vessel_id != vid:

@@ -14,11 +14,12 @@ import math
 import sys
 from pathlib import Path
 
+from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
 from . import maneuvers
 from .params import ParamsError, parse_overrides
-from .vessel import KINDS, STATE_NAMES, CommandError, Vessel, load_params
+from .vessel import STATE_NAMES, CommandError, Vessel, load_params
 
 EXIT_USAGE = ExitStatus.USAGE
 
@@ -28,7 +29,8 @@ class UsageError(Exception):
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--vessel", required=True, choices=sorted(KINDS), help="vessel model")
+    p.add_argument("--vessel", required=True, choices=vessels.names(),
+                   help="vessel model: " + "; ".join(f"{k.name}: {k.description}" for k in vessels.KINDS.values()))
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
                    help="parameter file (TOML) to use instead of the built-in one (see services/dynamics/data/)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

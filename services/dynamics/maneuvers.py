@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from . import integrators
+from .state import ACT, N_STATES, U
 from .vessel import STATE_NAMES, Vessel
 
 
@@ -37,7 +37,7 @@ class _Recorder:
         self.rows: list[list[float]] = []
 
     def record(self, t: float) -> None:
-        self.rows.append([t, *self.vessel.x[:14].tolist()])
+        self.rows.append([t, *self.vessel.x[:N_STATES].tolist()])
 
     def trajectory(self) -> Trajectory:
         return Trajectory(self.columns, np.array(self.rows))
@@ -88,11 +88,11 @@ def approach(vessel: Vessel, speed: float | None = None, shaft_speed: float | No
     u_cmd = np.array([0.0, n])
 
     def u_dot(u: float) -> float:
-        x = np.zeros(14)
-        x[6], x[13] = u, n
-        out = np.zeros(14)
-        integrators.derivatives(integrators.MMG, x, u_cmd, vessel._c, out)
-        return float(out[6])
+        x = np.zeros(N_STATES)
+        x[U], x[ACT + vessel.fields.index("shaft_speed")] = u, n
+        out = np.zeros(N_STATES)
+        vessel.model.kinetics(x, u_cmd, vessel._c, out)
+        return float(out[U])
 
     u0 = speed if speed is not None else brentq(u_dot, 1e-3, 10 * p.approach_speed)
     vessel.x[:] = 0.0

@@ -1,6 +1,6 @@
 """MMG component model: hull + propeller + rudder, 4-DOF (ONRT) or 3-DOF (KVLCC2).
 
-May touch: numpy, math (the kernel is compiled by :mod:`.jit`). No Zenoh, no files.
+May touch: numpy, math (the kernels are compiled by :mod:`shipsim.common.jit`). No Zenoh, no files.
 
 Equations of motion about the midship origin with the centre of gravity at x_G (Yasukawa &
 Yoshimura 2015, eqs. 4-6); with x_G = 0 they are the paper's eqs. (1)-(4):
@@ -22,9 +22,13 @@ Yoshimura 2015, eqs. 33-46), with cos(phi) on Y_R and N_R in 4-DOF.
 Sign convention: positive rudder angle gives F_N > 0 at a stern rudder, Y_R < 0 and N_R > 0:
 the ship turns to starboard (psi increasing), as README "Frames and units" says.
 
-State: ``x = [eta(6), nu(6), rudder_angle (rad), shaft_speed (rad/s)]``; input
-``u = [rudder_angle_cmd, shaft_speed_cmd]``. The rudder servo moves the rudder towards the
+State (layout: :mod:`.state`): ``x = [eta(6), nu(6), rudder_angle (rad), shaft_speed (rad/s)]``;
+input ``u = [rudder_angle_cmd, shaft_speed_cmd]``. The rudder servo moves the rudder towards the
 command at the rate limit between integration steps (:func:`servo`).
+
+A model module of the vessel registry (:mod:`shipsim.common.vessels`): :data:`Params`,
+:func:`constants`, :func:`command_limits`, and the kernels :func:`kinetics`, :func:`pose_rate`,
+:func:`actuator_step` that :mod:`.integrators` steps.
 """
 
 from __future__ import annotations
@@ -36,10 +40,11 @@ import numpy as np
 from pydantic import Field
 
 from shipsim.common.jit import njit
+from .kinematics import eta_dot
 from .params import ParamsBase
+from .state import ACT, ETA, NU, PHI, P, Q, R, THETA, U, V, W, Z
 
-N_STATES = 14
-N_INPUTS = 2
+DELTA, SHAFT = ACT, ACT + 1  # state indices of the actual rudder angle (rad) and shaft speed (rad/s)
 
 
 class MMGParams(ParamsBase):
@@ -193,6 +198,9 @@ class MMGParams(ParamsBase):
     """Default integration step, s."""
 
 
+#: The parameter class of this model (the registry loads parameter files with it).
+Params = MMGParams
+
 (_L, _D, _M, _XG, _RHO, _G, _MX, _MY, _IZ, _ROLL, _IX, _GM, _ZH, _ZHR, _KP, _KPHI, _YPHI, _NPHI, _RFORM,
  _R0, _XVV, _XVR, _XRR, _XVVVV, _YV, _YR, _YVVV, _YVVR, _YVRR, _YRRR, _NV, _NR, _NVVV, _NVVR, _NVRR,
  _NRRR, _NP, _DP, _TP, _WP0, _XP, _K0, _K1, _K2, _WAKE, _C1, _C2P, _C2N, _AR, _ETA, _FA, _EPS, _KAPPA,
@@ -240,37 +248,57 @@ def straight_line_stability(p: MMGParams) -> float:
     return p.y_v * p.n_r - p.n_v * (y_r - m_prime - p.m_x)
 
 
+def command_limits(p: MMGParams) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) limits of the commands [rudder angle (rad), shaft speed (rad/s)]: the
+    rudder within +-rudder_max_deg, the shaft ahead only up to shaft_speed_max."""
+    dmax = math.radians(p.rudder_max_deg)
+    return np.array([-dmax, 0.0]), np.array([dmax, p.shaft_speed_max])
+
+
 @njit
 def servo(x, u, c, dt):
     """Rudder servo: move towards the (limited) command at most at the rate limit over
     ``dt``; an instantaneous shaft follows its command."""
     target = min(max(u[0], -c[_DMAX]), c[_DMAX])
     step = c[_DRATE] * dt
-    err = target - x[12]
-    x[12] += min(max(err, -step), step)
+    err = target - x[DELTA]
+    x[DELTA] += min(max(err, -step), step)
     if c[_TN] == 0.0:
-        x[13] = u[1]
+        x[SHAFT] = u[1]
+
+
+actuator_step = servo
+
+
+@njit
+def pose_rate(x, out):
+    """eta_dot into ``out[0:6]``. The MMG models have no heave or pitch: z and theta stay
+    0, so the zyx kinematics reduce to phi_dot = p, psi_dot = r cos(phi),
+    x_dot = u cos(psi) - v cos(phi) sin(psi), y_dot = u sin(psi) + v cos(phi) cos(psi)."""
+    eta_dot(x[ETA:NU], x[NU:ACT], out)
+    out[Z] = 0.0
+    out[THETA] = 0.0
 
 
 @njit
 def kinetics(x, u, c, out):
-    """Write nu_dot and the actuator derivatives into ``out[6:14]`` (paper eqs. 1-4).
+    """Write nu_dot and the actuator derivatives into ``out[NU:N_STATES]`` (paper eqs. 1-4).
 
     Parameters
     ----------
-    x : ndarray, shape (14,)
+    x : ndarray, shape (N_STATES,)
         State: eta (m, rad), nu (m/s, rad/s), rudder angle (rad), shaft speed (rad/s).
     u : ndarray, shape (2,)
         Commanded rudder angle (rad) and shaft speed (rad/s).
     c : ndarray
         Constants from :func:`constants`.
-    out : ndarray, shape (14,)
-        Receives the derivatives (``out[0:6]`` is left for the kinematics).
+    out : ndarray, shape (N_STATES,)
+        Receives the derivatives (``out[0:6]`` is left for :func:`pose_rate`).
     """
     length, rho = c[_L], c[_RHO]
-    uu, v, p, r, phi = x[6], x[7], x[9], x[11], x[3]
-    delta = x[12]
-    n = x[13] / (2.0 * math.pi)  # rev/s
+    uu, v, p, r, phi = x[U], x[V], x[P], x[R], x[PHI]
+    delta = x[DELTA]
+    n = x[SHAFT] / (2.0 * math.pi)  # rev/s
     big_u = math.sqrt(uu * uu + v * v)
     half = 0.5 * rho * length * c[_D]
     roll = c[_ROLL] > 0.5
@@ -356,14 +384,14 @@ def kinetics(x, u, c, out):
         p_dot = (k_h + k_r - m * c[_G] * c[_GM] * math.sin(phi) + mx * c[_ZH] * uu * r) / c[_IX]
     else:
         p_dot = 0.0
-    out[6] = u_dot
-    out[7] = v_dot
-    out[8] = 0.0
-    out[9] = p_dot
-    out[10] = 0.0
-    out[11] = r_dot
-    out[12] = 0.0
+    out[U] = u_dot
+    out[V] = v_dot
+    out[W] = 0.0
+    out[P] = p_dot
+    out[Q] = 0.0
+    out[R] = r_dot
+    out[DELTA] = 0.0
     if c[_TN] > 0.0:
-        out[13] = (min(max(u[1], 0.0), c[_NMAX]) - x[13]) / c[_TN]
+        out[SHAFT] = (min(max(u[1], 0.0), c[_NMAX]) - x[SHAFT]) / c[_TN]
     else:
-        out[13] = 0.0
+        out[SHAFT] = 0.0

@@ -8,13 +8,13 @@ from __future__ import annotations
 import argparse
 import math
 
-from shipsim.common import keys
+from shipsim.common import keys, vessels
 from shipsim.common.service import Hosted, UsageError, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import Dynamics
 from .params import ParamsError, parse_overrides
-from .vessel import KINDS, Vessel, load_params
+from .vessel import Vessel, load_params
 
 SERVICE = Dynamics.name
 
@@ -28,8 +28,8 @@ class VesselSpec:
             raise ValueError(f"--vessel {text!r}: expected ID:KIND or ID:KIND:x,y,psi_deg[,u]")
         self.vid = keys.check_id(parts[0], "vessel id")
         self.kind = parts[1]
-        if self.kind not in KINDS:
-            raise ValueError(f"--vessel {text!r}: kind must be one of {', '.join(KINDS)}")
+        if self.kind not in vessels.KINDS:
+            raise ValueError(f"--vessel {text!r}: kind must be one of {', '.join(vessels.names())}")
         self.pose = (0.0, 0.0, 0.0, 0.0)
         if len(parts) == 3:
             try:
@@ -54,8 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--world-timeout", type=float, default=60.0,
                    help="with --from-world: longest wait for the fleet, s (default %(default)s)")
     p.add_argument("--vessel", action="append", default=[], metavar="ID:KIND[:x,y,psi_deg[,u]]",
-                   help="a vessel to simulate (repeatable): id, kind (onrt, otter, kvlcc2), optional start pose "
-                        "in m and degrees from north and surge speed in m/s")
+                   help=f"a vessel to simulate (repeatable): id, kind ({', '.join(vessels.names())}), optional start "
+                        "pose in m and degrees from north and surge speed in m/s")
     p.add_argument("--params", action="append", default=[], metavar="ID=FILE",
                    help="parameter file of one vessel (default: the built-in one of its kind)")
     p.add_argument("--set", action="append", default=[], metavar="ID:KEY=VALUE",

@@ -1,6 +1,6 @@
 """Otter USV: Fossen's 6-DOF model, paper eqs. (5)-(9).
 
-May touch: numpy, math (the kernel is compiled by :mod:`.jit`). No Zenoh, no files.
+May touch: numpy, math (the kernels are compiled by :mod:`shipsim.common.jit`). No Zenoh, no files.
 
     M nu_dot + C(nu_r) nu_r + D(nu_r) nu_r + g(eta) - g_0 = tau           (paper eq. 5)
 
@@ -16,8 +16,13 @@ and Motion Control*, 2nd ed., Wiley 2021, ch. 3, 4, 6, and the Otter model of Fo
 PythonVehicleSimulator (``vehicles/otter.py``, 2024); the numbers and where each comes from
 are in ``data/otter.toml``. The code is ours.
 
-State: ``x = [eta(6), nu(6), n_port, n_starboard]``; input ``u = [n_port_cmd, n_starboard_cmd]``
-(rad/s). The model's port propeller is Fossen's propeller 1 (lever arm l1 = -0.395 m).
+State (layout: :mod:`.state`): ``x = [eta(6), nu(6), n_port, n_starboard]``; input
+``u = [n_port_cmd, n_starboard_cmd]`` (rad/s). The model's port propeller is Fossen's
+propeller 1 (lever arm l1 = -0.395 m).
+
+A model module of the vessel registry (:mod:`shipsim.common.vessels`): :data:`Params`,
+:func:`constants`, :func:`command_limits`, and the kernels :func:`kinetics`, :func:`pose_rate`,
+:func:`actuator_step` that :mod:`.integrators` steps.
 """
 
 from __future__ import annotations
@@ -28,10 +33,11 @@ import numpy as np
 from pydantic import Field
 
 from shipsim.common.jit import njit
+from .kinematics import eta_dot
 from .params import ParamsBase
+from .state import ACT, ETA, NU, PHI, PSI, R, THETA
 
-N_STATES = 14
-N_INPUTS = 2
+N_PORT, N_STBD = ACT, ACT + 1  # state indices of the actual shaft speeds port, starboard (rad/s)
 
 
 class OtterParams(ParamsBase):
@@ -132,6 +138,10 @@ class OtterParams(ParamsBase):
     25 kg, 1.3 cm/s at 10 kg). False: the physically consistent model, which comes to rest."""
     dt: float = Field(gt=0)
     """Default integration step, s."""
+
+
+#: The parameter class of this model (the registry loads parameter files with it).
+Params = OtterParams
 
 
 # Hoerner's 2-D cross-flow drag coefficient of a rectangular section versus B/(2T)
@@ -247,29 +257,47 @@ def shaft_limits(p: OtterParams) -> tuple[float, float]:
     return n_max, n_min
 
 
+def command_limits(p: OtterParams) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) limits of the commands [port, starboard shaft speed], rad/s
+    (:func:`shaft_limits` for both)."""
+    n_max, n_min = shaft_limits(p)
+    return np.array([n_min, n_min]), np.array([n_max, n_max])
+
+
+@njit
+def pose_rate(x, out):
+    """eta_dot = J(eta) nu into ``out[0:6]`` (6 DOF, Fossen eq. 2.40)."""
+    eta_dot(x[ETA:NU], x[NU:ACT], out)
+
+
+@njit
+def actuator_step(x, u, c, dt):
+    """No discrete actuator dynamics: the shafts are first-order states of :func:`kinetics`."""
+
+
 @njit
 def kinetics(x, u, c, out):
-    """Write nu_dot and the shaft accelerations into ``out[6:14]`` (paper eq. 5).
+    """Write nu_dot and the shaft accelerations into ``out[NU:N_STATES]`` (paper eq. 5).
 
     Parameters
     ----------
-    x : ndarray, shape (14,)
+    x : ndarray, shape (N_STATES,)
         State: eta (m, rad), nu (m/s, rad/s), actual shaft speeds port, starboard (rad/s).
     u : ndarray, shape (2,)
         Commanded shaft speeds port, starboard, rad/s (already saturated).
     c : ndarray
         Constants from :func:`constants`.
-    out : ndarray, shape (14,)
-        Receives the derivatives (``out[0:6]`` is left for the kinematics).
+    out : ndarray, shape (N_STATES,)
+        Receives the derivatives (``out[0:6]`` is left for :func:`pose_rate`).
     """
-    psi = x[5]
+    psi = x[PSI]
     # Ocean current in the body frame and its time derivative (rotation only).
     u_c = c[_VC] * math.cos(c[_BETAC] - psi)
     v_c = c[_VC] * math.sin(c[_BETAC] - psi)
-    nu_r = x[6:12].copy()
+    nu_r = x[NU:ACT].copy()
     nu_r[0] -= u_c
     nu_r[1] -= v_c
-    omega = x[9:12]
+    omega = x[NU + 3:ACT]
 
     # Rigid-body Coriolis C_RB(nu) applied to nu_r: C_RB = H(rg)^T C_RB^CG H(rg),
     # C_RB^CG = diag(m S(omega), -S(I_g omega)) (Fossen eq. 3.64, moved from CG to CO).
@@ -288,15 +316,15 @@ def kinetics(x, u, c, out):
     m_a = np.cross(nu_r[0:3], a1) + np.cross(nu_r[3:6], a2)
 
     # Payload load g_0 in BODY: R^T [0, 0, m_p g] and its moment about the CO.
-    cphi, sphi = math.cos(x[3]), math.sin(x[3])
-    cth, sth = math.cos(x[4]), math.sin(x[4])
+    cphi, sphi = math.cos(x[PHI]), math.sin(x[PHI])
+    cth, sth = math.cos(x[THETA]), math.sin(x[THETA])
     wp = c[_MP] * c[_GRAV] * c[_PLOAD]
     f_p = np.array([-sth * wp, cth * sphi * wp, cth * cphi * wp])
     m_p = np.cross(c[_RP:_RP + 3], f_p)
 
     # Propellers: saturate the actual shaft speed, thrust k n|n| (paper eqs. 7-9).
-    n1 = min(max(x[12], c[_NMIN]), c[_NMAX])
-    n2 = min(max(x[13], c[_NMIN]), c[_NMAX])
+    n1 = min(max(x[N_PORT], c[_NMIN]), c[_NMAX])
+    n2 = min(max(x[N_STBD], c[_NMIN]), c[_NMAX])
     t1 = (c[_KPOS] if n1 > 0 else c[_KNEG]) * n1 * abs(n1)
     t2 = (c[_KPOS] if n2 > 0 else c[_KNEG]) * n2 * abs(n2)
 
@@ -317,7 +345,7 @@ def kinetics(x, u, c, out):
     # Sum of forces: tau + damping + cross-flow - C nu_r - G eta + g_0.
     d_lin = c[_DLIN:_DLIN + 6]
     g_mat = c[_G:_G + 36].reshape(6, 6)
-    g_eta = g_mat @ x[0:6]
+    g_eta = g_mat @ x[ETA:NU]
     tau = np.empty(6)
     tau[0] = t1 + t2 - d_lin[0] * nu_r[0] - f_rb[0] - f_a[0] + f_p[0]
     tau[1] = -d_lin[1] * nu_r[1] + y_cf - f_rb[1] - f_a[1] + f_p[1]
@@ -331,10 +359,10 @@ def kinetics(x, u, c, out):
 
     minv = c[_MINV:_MINV + 36].reshape(6, 6)
     nu_dot = minv @ tau
-    r = x[11]
+    r = x[R]
     nu_dot[0] += r * v_c  # d/dt nu_c in BODY
     nu_dot[1] -= r * u_c
     for i in range(6):
-        out[6 + i] = nu_dot[i]
-    out[12] = (u[0] - n1) / c[_TN]
-    out[13] = (u[1] - n2) / c[_TN]
+        out[NU + i] = nu_dot[i]
+    out[N_PORT] = (u[0] - n1) / c[_TN]
+    out[N_STBD] = (u[1] - n2) / c[_TN]

@@ -1,6 +1,7 @@
-"""The vessel models' parameter files (``data/<kind>.toml``); format in :mod:`shipsim.common.paramfile`.
+"""The vessel models' parameter files (the registry names each kind's; format in
+:mod:`shipsim.common.paramfile`).
 
-May touch: the built-in parameter files, or a file the user names.
+May touch: the built-in parameter files, or a file the user names; the vessel registry.
 """
 
 from __future__ import annotations
@@ -8,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from shipsim.common import vessels
 from shipsim.common.paramfile import ParameterSet, ParamsBase, ParamsError, parse_overrides, tomllib
 from shipsim.common.paramfile import load as _load
 
@@ -17,8 +19,11 @@ __all__ = ["DATA", "ParameterSet", "ParamsBase", "ParamsError", "builtin_path", 
 
 
 def builtin_path(kind: str) -> Path:
-    """Path of the built-in parameter file of a vessel kind (``data/<kind>.toml``)."""
-    return DATA / f"{kind}.toml"
+    """Path of the built-in parameter file of a vessel kind (its registry entry's)."""
+    try:
+        return vessels.get(kind).params
+    except ValueError as exc:
+        raise ParamsError(str(exc)) from None
 
 
 def load(kind: str, params_class: type[ParamsBase], path: Path | str | None = None,

@@ -1,6 +1,7 @@
 """A simulated vessel: a model, its parameters, its state, and saturated commands.
 
-May touch: the model modules and the integrator. No Zenoh, no files, no clock.
+May touch: the vessel registry (:mod:`shipsim.common.vessels`), the model modules it names,
+the integrator, the parameter files. No Zenoh, no clock.
 
 :class:`Vessel` is what the dynamics service and ``shipsim maneuver`` drive: ``command()``
 checks and saturates actuator commands (NaN/Inf rejected, out-of-range values clipped and
@@ -14,35 +15,33 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import integrators, mmg, otter, params
+from shipsim.common import vessels
 
-#: Vessel kinds: parameter class, constants builder, integrator model id, command fields.
-KINDS = {
-    "otter": (otter.OtterParams, otter.constants, integrators.OTTER, ("shaft_speed_port", "shaft_speed_starboard")),
-    "onrt": (mmg.MMGParams, mmg.constants, integrators.MMG, ("rudder_angle", "shaft_speed")),
-    "kvlcc2": (mmg.MMGParams, mmg.constants, integrators.MMG, ("rudder_angle", "shaft_speed")),
-}
-STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+from . import integrators, params
+from .state import ACT, N_ACTUATORS, N_STATES
+from .state import NAMES as STATE_NAMES
 
 
 class CommandError(ValueError):
     """A command that cannot be applied (NaN, Inf, wrong fields)."""
 
 
+def kind_of(kind: str) -> vessels.VesselKind:
+    """The registry entry of ``kind`` (:class:`params.ParamsError` if there is none)."""
+    try:
+        return vessels.get(kind)
+    except ValueError as exc:
+        raise params.ParamsError(str(exc)) from None
+
+
 def load_params(kind: str, path=None, overrides=None) -> params.ParameterSet:
-    """Load the parameter file of ``kind`` (built-in unless ``path``), with overrides."""
-    if kind not in KINDS:
-        raise params.ParamsError(f"unknown vessel kind {kind!r}; one of {', '.join(KINDS)}")
-    return params.load(kind, KINDS[kind][0], path, overrides)
+    """Load the parameter file of ``kind`` (the registry's unless ``path``), with overrides."""
+    return params.load(kind, kind_of(kind).model_module().Params, path, overrides)
 
 
 def command_limits(kind: str, p) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) physical limits of each command field, rad and rad/s."""
-    if KINDS[kind][2] == integrators.OTTER:
-        n_max, n_min = otter.shaft_limits(p)
-        return np.array([n_min, n_min]), np.array([n_max, n_max])
-    dmax = math.radians(p.rudder_max_deg)
-    return np.array([-dmax, 0.0]), np.array([dmax, p.shaft_speed_max])
+    return kind_of(kind).model_module().command_limits(p)
 
 
 @dataclass
@@ -52,7 +51,7 @@ class Vessel:
     Parameters
     ----------
     kind : str
-        ``otter``, ``onrt`` or ``kvlcc2``.
+        A registered vessel kind (:mod:`shipsim.common.vessels`): ``onrt``, ``otter``, ...
     parameters : ParameterSet
         From :func:`load_params`.
     method : {"rk4", "euler"}
@@ -74,16 +73,20 @@ class Vessel:
         if self.method not in integrators.METHODS:
             raise ValueError(f"integrator {self.method!r} is not one of {', '.join(integrators.METHODS)}")
         p = self.parameters.values
-        self._model = KINDS[self.kind][2]
-        self._c = KINDS[self.kind][1](p)
+        entry = kind_of(self.kind)
+        model = entry.model_module()
+        self.model = model
+        self._integrate = integrators.for_model(model)
+        self._c = model.constants(p)
         self._method = integrators.METHODS[self.method]
         self.dt = float(self.dt or p.dt)
         if not (self.dt > 0 and math.isfinite(self.dt)):
             raise ValueError("dt must be a positive number of seconds")
-        self.fields = KINDS[self.kind][3]
-        self.low, self.high = command_limits(self.kind, p)
-        self.x = np.zeros(14)
-        self.u = np.zeros(2)
+        self.fields = entry.fields
+        self.actuator = entry.actuator
+        self.low, self.high = model.command_limits(p)
+        self.x = np.zeros(N_STATES)
+        self.u = np.zeros(N_ACTUATORS)
 
     # -- state ---------------------------------------------------------------------------
     def set_state(self, **values: float) -> None:
@@ -92,14 +95,14 @@ class Vessel:
             if name in STATE_NAMES:
                 self.x[STATE_NAMES.index(name)] = value
             elif name in self.fields:
-                self.x[12 + self.fields.index(name)] = value
+                self.x[ACT + self.fields.index(name)] = value
             else:
                 raise KeyError(f"{self.kind} has no state {name!r}")
 
     def state(self) -> dict[str, float]:
         """Named state: eta, nu, and the actual actuator states (command field names)."""
-        out = {n: float(v) for n, v in zip(STATE_NAMES, self.x[:12])}
-        out.update({f: float(v) for f, v in zip(self.fields, self.x[12:14])})
+        out = {n: float(v) for n, v in zip(STATE_NAMES, self.x[:ACT])}
+        out.update({f: float(v) for f, v in zip(self.fields, self.x[ACT:N_STATES])})
         return out
 
     # -- commands ------------------------------------------------------------------------
@@ -126,7 +129,7 @@ class Vessel:
 
     def stop_actuators(self) -> None:
         """Failsafe: propellers stopped, rudder amidships."""
-        self.u = np.zeros(2)
+        self.u = np.zeros(N_ACTUATORS)
 
     # -- time ----------------------------------------------------------------------------
     def step(self, duration: float) -> None:
@@ -137,6 +140,6 @@ class Vessel:
         steps = int(math.floor(duration / self.dt + 1e-9))
         rest = duration - steps * self.dt
         if steps:
-            self.x = integrators.integrate(self._model, self._method, self.x, self.u, self._c, self.dt, steps)
+            self.x = self._integrate(self._method, self.x, self.u, self._c, self.dt, steps)
         if rest > 1e-9 * self.dt:
-            self.x = integrators.integrate(self._model, self._method, self.x, self.u, self._c, rest, 1)
+            self.x = self._integrate(self._method, self.x, self.u, self._c, rest, 1)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from shipsim.common import vessels
 from shipsim.common.service import Hosted, UsageError, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
@@ -23,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
                                             "and judges clearance and contacts of every vessel.")
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--scenario", required=True, metavar="NAME|FILE", help="built-in scenario or scenario file")
-    p.add_argument("--vessel-kind", choices=("onrt", "otter", "kvlcc2"), default=None,
+    p.add_argument("--vessel-kind", choices=vessels.autonomous_names(), default=None,
                    help="make every autonomous vessel of this kind")
     p.add_argument("--seed", type=int, default=None, help="run seed instead of the scenario's")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")

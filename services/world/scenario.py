@@ -1,7 +1,7 @@
 """Scenario files: what a user writes by hand, validated, and turned into messages.
 
 May touch: the scenario file and the GeoJSON files it names (relative to it), shapely,
-pydantic, tomllib. Nothing else: no Zenoh.
+pydantic, tomllib, the vessel registry (kinds, hull sizes). Nothing else: no Zenoh.
 
 A scenario is a TOML file (see ``scenarios/scenario1.toml`` and README "Scenarios"):
 obstacles (circle, polygon, rotated rectangle, wall/coastline polyline with a thickness,
@@ -24,20 +24,18 @@ from typing import Annotated, Literal
 
 import numpy as np
 import shapely
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from shapely.geometry import LineString, Point, Polygon, shape
 from shapely.ops import unary_union
 
 from shipsim.common import geometry as geo
+from shipsim.common import vessels
 from shipsim.common.keys import ID_PATTERN
 from shipsim.common.paramfile import validation_problems
 from shipsim.common.messages import (CircleObstacle, Fleet, LidarConfig, Mission, Point2, VesselInfo,
                                      WorldGeometry)
-from shipsim.common.vessels import DIMENSIONS
 
 BUILTIN = Path(__file__).parent / "scenarios"
-#: Kinds the autonomy service has parameter files for (services/autonomy/data/paper_<kind>.toml).
-AUTONOMOUS_KINDS = ("onrt", "otter")
 Id = Annotated[str, Field(pattern=ID_PATTERN)]
 XY = Annotated[list[float], Field(min_length=2, max_length=2)]
 
@@ -174,8 +172,8 @@ class VesselSpec(_Model):
 
     id: Id
     """Vessel id, unique in the scenario."""
-    kind: Literal["onrt", "otter", "kvlcc2"]
-    """Vessel model."""
+    kind: str = Field(json_schema_extra=lambda schema: schema.update(enum=list(vessels.names())))
+    """Vessel model: a registered kind (``shipsim.common.vessels``: onrt, otter, kvlcc2, ...)."""
     start: XY
     """Start position [north, east], m."""
     heading_deg: float = 0.0
@@ -190,6 +188,12 @@ class VesselSpec(_Model):
     """Its mission."""
     lidar: LidarSpec = Field(default_factory=LidarSpec)
     """Its LiDAR."""
+
+    @field_validator("kind")
+    @classmethod
+    def _registered(cls, kind: str) -> str:
+        vessels.get(kind)  # ValueError naming the known kinds
+        return kind
 
 
 class AreaSpec(_Model):
@@ -282,13 +286,14 @@ class Scenario:
 
     def fleet(self) -> Fleet:
         """The Fleet message."""
-        vessels = []
+        fleet = []
         for v in self.spec.vessels:
-            length, beam = DIMENSIONS[v.kind]
-            vessels.append(VesselInfo(vessel_id=v.id, kind=v.kind, length=length, beam=beam, x=v.start[0],
-                                      y=v.start[1], psi=math.radians(v.heading_deg), u=v.speed,
-                                      autonomous=v.autonomous, lidar=v.lidar.config(), overrides=v.params))
-        return Fleet(stamp=0.0, scenario=self.spec.name, seed=self.spec.seed, vessels=vessels,
+            kind = vessels.get(v.kind)
+            length, beam = kind.length, kind.beam
+            fleet.append(VesselInfo(vessel_id=v.id, kind=v.kind, length=length, beam=beam, x=v.start[0],
+                                    y=v.start[1], psi=math.radians(v.heading_deg), u=v.speed,
+                                    autonomous=v.autonomous, lidar=v.lidar.config(), overrides=v.params))
+        return Fleet(stamp=0.0, scenario=self.spec.name, seed=self.spec.seed, vessels=fleet,
                      control_dt=1.0 / self.spec.control_hz, time_limit=self.spec.time_limit)
 
     def missions(self) -> list[Mission]:
@@ -391,10 +396,11 @@ def _build(spec: ScenarioFile, base: Path) -> tuple[list[tuple[str, object]], li
     shapes = [Point(g[1], g[2]).buffer(g[3], quad_segs=32) if isinstance(g, tuple) else g for _, g in obstacles]
     blocked = unary_union(shapes) if shapes else None
     for i, v in enumerate(spec.vessels):
-        if v.autonomous and v.kind not in AUTONOMOUS_KINDS:
+        kind = vessels.get(v.kind)
+        if v.autonomous and not kind.autonomous:
             problems.append(f"vessels[{i}] ({v.id}).kind: the autonomy has parameters for "
-                            f"{', '.join(AUTONOMOUS_KINDS)} only; set autonomous = false for a {v.kind}")
-        length, beam = DIMENSIONS[v.kind]
+                            f"{', '.join(vessels.autonomous_names())} only; set autonomous = false for a {v.kind}")
+        length, beam = kind.length, kind.beam
         hull = Polygon(geo.hull_footprint(v.start[0], v.start[1], math.radians(v.heading_deg), length, beam))
         if blocked is not None and hull.intersects(blocked):
             problems.append(f"vessels[{i}] ({v.id}).start: the hull at {v.start} touches an obstacle")

@@ -10,6 +10,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
 from . import generate, scenario
@@ -30,7 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        "(the same seed gives the same file), mixed shapes, free start and goal.")
     s.add_argument("--seed", type=int, required=True, help="seed (>= 0)")
     s.add_argument("--density", type=float, default=5.0, help="obstacles per hectare (default %(default)s)")
-    s.add_argument("--vessel", choices=("onrt", "otter", "kvlcc2"), default="onrt", help="vessel kind")
+    s.add_argument("--vessel", choices=vessels.autonomous_names(), default="onrt",
+                   help="kind of the autonomous vessel (default %(default)s)")
     s.add_argument("--out", type=Path, required=True, metavar="FILE", help="where to write it")
 
 

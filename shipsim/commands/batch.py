@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
 from ._util import error, new_run_id, problems
@@ -23,7 +24,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("files", nargs="*", metavar="FILE", help="scenario files or built-in names")
     s.add_argument("--random", type=int, default=None, metavar="N", help="N random scenarios")
     s.add_argument("--seed", type=int, default=0, help="seed of the first random scenario (default 0)")
-    s.add_argument("--vessel", choices=("onrt", "otter"), default=None, help="kind of every autonomous vessel")
+    s.add_argument("--vessel", choices=vessels.autonomous_names(), default=None, help="kind of every autonomous vessel")
     s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
     s.add_argument("--views", action="store_true",

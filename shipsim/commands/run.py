@@ -8,6 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
+from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
 from ._util import bad_id, error, new_run_id, problems
@@ -23,7 +24,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     from shipsim.common.lockstep import DEFAULT_WINDOW, MAX_WINDOW
 
     s.add_argument("scenario", metavar="SCENARIO", help="scenario1, scenario2 or a scenario file")
-    s.add_argument("--vessel", choices=("onrt", "otter"), default=None,
+    s.add_argument("--vessel", choices=vessels.autonomous_names(), default=None,
                    help="kind of every autonomous vessel (default: what the scenario says)")
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="clock mode")
     s.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
