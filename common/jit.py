@@ -7,8 +7,9 @@ Python function runs compiled when numba is there and interpreted when it is not
 Compiled code is cached on disk so that a service starts in a fraction of a second after
 the first run. numba invalidates a cache entry only when the entry's own file changes, not
 when a kernel it calls (in another file) does; so the cache lives in a folder named after a
-hash of every shipsim source file that compiles kernels (that uses ``@njit``): change any
-kernel and everything recompiles. Only the files are read, nothing is imported.
+hash of every shipsim source file that compiles kernels (that uses ``@njit``) or holds
+constants they compile in: change any kernel and everything recompiles. Only the files are
+read, nothing is imported.
 """
 
 from __future__ import annotations
@@ -29,14 +30,21 @@ except ImportError:  # pragma: no cover - exercised with SHIPSIM_NO_JIT
     JIT = False
 
 
+#: A module whose constants the kernels compile in says so with this text in a comment
+#: (e.g. the state layout), so that changing it recompiles them too.
+JIT_CONSTANTS = "shipsim-jit: constants"
+
+
 def kernel_files() -> list[Path]:
-    """This file and every source file of ``shipsim.services`` that compiles kernels."""
+    """This file and every source file of ``shipsim.services`` that compiles kernels or
+    holds constants they compile in (:data:`JIT_CONSTANTS`)."""
     spec = importlib.util.find_spec("shipsim.services")  # locates, does not import it
     roots = list(spec.submodule_search_locations) if spec and spec.submodule_search_locations else []
     files = [Path(__file__).resolve()]
     for root in roots:
         for src in sorted(Path(root).rglob("*.py")):
-            if b"@njit" in src.read_bytes():
+            text = src.read_bytes()
+            if b"@njit" in text or b"njit(fn)" in text or JIT_CONSTANTS.encode() in text:
                 files.append(src.resolve())
     return files
 

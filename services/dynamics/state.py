@@ -29,6 +29,8 @@ DOFs a model lacks stay 0 (the MMG ships: z, theta, w, q).
 
 from __future__ import annotations
 
+# shipsim-jit: constants (the compiled kernels hold these values; see shipsim.common.jit)
+
 #: Indices of the pose eta.
 X, Y, Z, PHI, THETA, PSI = range(6)
 #: Indices of the body velocity nu.
