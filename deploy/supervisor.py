@@ -202,149 +202,195 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
     return out
 
 
+class _Run:
+    """One supervised run once its router and bus are up: :meth:`start` the stack,
+    :meth:`watch` it to its outcome, :meth:`finish` (stop it, make the summary)."""
+
+    def __init__(self, opts: RunOptions, lx: Launcher, bus: Bus, bus_args: list[str], say, origin: float) -> None:
+        self.opts, self.lx, self.bus, self.bus_args, self.say, self.origin = opts, lx, bus, bus_args, say, origin
+        self.run_dir = opts.out / opts.run_id
+        self.lockstep = opts.mode == "lockstep"
+        self.services = plan(opts)
+        self.group_of = {name: group for group in opts.compose for name in group if name in self.services}
+        self.proc_of: dict[str, str] = {}  # service -> the process it runs in
+        self.alive: set[str] = set()
+        self.url: str | None = None
+        self.fleet: Fleet | None = None
+        self.auto: list[str] = []
+        self.obs: Observer | None = None
+        self.keeper: Keeper | None = None
+        self.wall0 = time.monotonic()
+        bus.watch_liveliness(keys.alive_any(opts.run_id),
+                             lambda k, up: self.alive.add(keys.service_of_alive_key(k) or "") if up else None)
+
+    # -- processes -------------------------------------------------------------------------
+    def launch(self, name: str) -> None:
+        """Start service ``name`` as its own process, or the process of its group (once)."""
+        if name not in self.services:
+            return
+        opts, lx = self.opts, self.lx
+        group = self.group_of.get(name)
+        if group is None:
+            module, args = self.services[name]
+            lx.start(ProcessSpec(name, python_module(module, "--run", opts.run_id, *args, *self.bus_args)))
+            self.proc_of[name] = name
+            return
+        pname = group_name(group)
+        if pname not in lx.procs:
+            members = sum((["--member", json.dumps([n, *self.services[n][1]])] for n in group if n in self.services),
+                          [])
+            lx.start(ProcessSpec(pname, python_module("shipsim.deploy.group", "--run", opts.run_id, *self.bus_args,
+                                                      *members)))
+        self.proc_of.update({n: pname for n in group if n in self.services})
+
+    def proc_for(self, name: str):
+        return self.lx.procs[self.proc_of.get(name, name)]
+
+    def _await_alive(self, name: str, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while name not in self.alive and time.monotonic() < deadline and self.proc_for(name).poll() is None:
+            time.sleep(0.02)
+        if name not in self.alive:
+            self.say(f"shipsim run: the {name} did not start (see {self.run_dir}/logs/{self.proc_of.get(name, name)}"
+                     f".log)")
+        return name in self.alive
+
+    # -- start -----------------------------------------------------------------------------
+    def start(self, stop: threading.Event) -> int | None:
+        """Start every service in order; None when the stack is up, else the exit status.
+
+        Lockstep: nothing but the served messages (which the recorder asks for) flows before
+        the first tick, so the services start together and the recorder is awaited before
+        the clock. Realtime: data flows at once, so the recorder comes first (everything is
+        recorded from the first message on).
+        """
+        opts, lockstep = self.opts, self.lockstep
+        self.launch("recorder")
+        if not lockstep and not self._await_alive("recorder", 30.0):
+            return EXIT_INFRA
+        if opts.viewer:
+            self.url = _start_viewer(self.lx, opts, self.run_dir, self.bus_args)
+            self.proc_of["viewer"] = "viewer"
+            if not self._await_alive("viewer", 60.0):
+                return EXIT_INFRA
+            if self.url:
+                self.say(f"shipsim run: live view at {self.url}")
+        self.launch("world")
+        if lockstep:  # their start-up overlaps the world's; both take what they need from it
+            self.launch("dynamics")
+            self.launch("lidar")
+        self.fleet = self.bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
+        if self.fleet is None:
+            code = self.proc_for("world").poll()
+            self.say(f"shipsim run: the world did not come up (status {code}; see {self.run_dir}/logs/"
+                     f"{self.proc_of['world']}.log)")
+            return EXIT_USAGE if code == 2 else EXIT_INFRA
+        self.auto = [v.vessel_id for v in self.fleet.vessels if v.autonomous]
+        self.obs = Observer(self.bus, [v.vessel_id for v in self.fleet.vessels], self.auto,
+                            origin=None if lockstep else self.origin)
+        if not lockstep:  # after the observer: it sees the first state
+            self.launch("dynamics")
+            self.launch("lidar")
+        self.launch("autonomy")
+        if lockstep:
+            if not self._await_alive("recorder", 30.0):
+                return EXIT_INFRA
+            self.launch("clock")
+        self.wall0 = time.monotonic()
+        if not lockstep:  # a crashed service comes back; in lockstep a crash ends the run
+            self.keeper = Keeper(self.lx, opts.restart, list(self.lx.procs),  # the router too: clients reconnect
+                                 on_event=lambda text: self.say(f"shipsim run: {text}"))
+        return None
+
+    # -- watch -----------------------------------------------------------------------------
+    def watch(self) -> tuple[str, int]:
+        """Poll until the run has an outcome; returns it and the exit status."""
+        last_print = 0.0
+        while True:
+            time.sleep(0.05)
+            if self._a_process_failed():
+                return "error", EXIT_INFRA
+            with self.obs.lock:
+                end = self.obs.stats.end
+            # The world's verdict ends the run; in lockstep once the clock has every
+            # participant's last step too (it exits then), so nothing of it is lost.
+            clock_done = self.lockstep and self.proc_for("clock").poll() == 0
+            if end is not None and (not self.lockstep or clock_done):
+                return end.outcome, EXIT_OK if end.outcome == "completed" else EXIT_GOAL
+            if clock_done:  # every step done, no verdict: cut short
+                return "timeout", EXIT_GOAL
+            now = time.monotonic()
+            if now - last_print > 1.0:
+                last_print = now
+                self.say(self._progress_line())
+
+    def _a_process_failed(self) -> bool:
+        """A service failed for good (realtime: past its restarts) or any process exited
+        (but the lockstep clock, which exits 0 after the last tick)."""
+        failed = False
+        if self.keeper is not None:
+            for name in sorted(self.keeper.poll()):
+                self.say(f"shipsim run: {name} failed for good (see {self.run_dir}/logs/{name}.log)")
+                failed = True
+        for name, proc in self.lx.procs.items():
+            if self.keeper is not None and name in self.keeper.names:
+                continue
+            code = proc.poll()
+            if code is not None and not (name == self.proc_of.get("clock") and code == 0):
+                self.say(f"shipsim run: {name} exited with status {code} (see {self.run_dir}/logs/{name}.log)")
+                log_lines = (self.run_dir / "logs" / f"{name}.log").read_text().strip().splitlines()
+                errors = [line for line in log_lines if " ERROR " in line or " CRITICAL " in line]
+                if errors or log_lines:
+                    self.say(f"  {(errors or log_lines)[-1]}")  # the reason, where the log gives one
+                failed = True
+        return failed
+
+    def _progress_line(self) -> str:
+        with self.obs.lock:
+            sim = self.obs.stats.verdict.stamp if self.obs.stats.verdict is not None else 0.0
+            latest = {v: self.obs.guidance[v] for v in self.auto if v in self.obs.guidance}
+            clear = {v: c.min_clearance for v, c in self.obs.clearance.items()}
+        parts = [f"t = {sim:7.1f} s"]
+        for v, g in latest.items():
+            parts.append(f"{v}: {g.mode:8s} wp {g.active_waypoint} clearance {clear.get(v, math.inf):6.2f} m")
+        return "  ".join(parts)
+
+    # -- finish ----------------------------------------------------------------------------
+    def finish(self, outcome: str, waypoints_total: int) -> dict:
+        """Stop the stack (the viewer last) and return the run's summary."""
+        wall = time.monotonic() - (self.obs.first_state or self.wall0)
+        self.lx.stop(keep=("viewer", "router"))  # the clock writes its own account of the ticks when it stops
+        clock_file = self.run_dir / "clock.json"
+        if self.lockstep and clock_file.exists():  # wall time from the first to the last tick
+            wall = json.loads(clock_file.read_text()).get("wall_time_s") or wall
+        summary = _summary(self.opts, self.fleet, self.obs, self.auto, outcome, wall)
+        summary["waypoints_total"] = waypoints_total
+        summary["run_id"] = self.opts.run_id
+        if self.opts.viewer:
+            _stop_viewer(self.lx, self.opts, self.url, self.say)
+        return summary
+
+
 def run(opts: RunOptions, waypoints_total: int) -> int:
     """Run the scenario; returns the exit status (0 completed, 1 collision/timeout, 3 infra)."""
     run_dir = opts.out / opts.run_id
     for old in ("clock.json", "recording.mcap", f"{opts.run_id}.rrd"):  # never read a previous run's
         (run_dir / old).unlink(missing_ok=True)
-    stop = threading.Event()
     say = (lambda *a: print(*a, file=sys.stderr, flush=True)) if opts.progress else (lambda *a: None)
     t_start = time.monotonic()
-    services = plan(opts)
-    group_of = {name: group for group in opts.compose for name in group if name in services}
-    proc_of = {}  # service -> the process it runs in
-
-    def start(name: str) -> None:
-        """Start service ``name`` as its own process, or the process of its group (once)."""
-        if name not in services:
-            return
-        group = group_of.get(name)
-        if group is None:
-            module, args = services[name]
-            lx.start(ProcessSpec(name, python_module(module, "--run", opts.run_id, *args, *bus_args)))
-            proc_of[name] = name
-            return
-        pname = group_name(group)
-        if pname not in lx.procs:
-            members = sum((["--member", json.dumps([n, *services[n][1]])] for n in group if n in services), [])
-            lx.start(ProcessSpec(pname, python_module("shipsim.deploy.group", "--run", opts.run_id, *bus_args,
-                                                      *members)))
-        proc_of.update({n: pname for n in group if n in services})
-
-    def proc_for(name: str):
-        return lx.procs[proc_of.get(name, name)]
     origin = time.time()  # realtime: every stamp is at most the wall time since then
     with Launcher(run_dir, grace=3.0, env={ORIGIN_ENV: repr(origin)} if opts.mode == "realtime" else None) as lx:
         router = start_router(lx, opts.run_id, opts.router_port)
         if router is None:
             say("shipsim run: the router did not start (see logs/router.log)")
             return EXIT_INFRA
-        bus_args = ["--connect", router]
         with Bus("supervisor", opts.run_id, BusConfig(connect=[router])) as bus:
-            alive: set[str] = set()
-            bus.watch_liveliness(keys.alive_any(opts.run_id),
-                                 lambda k, up: alive.add(keys.service_of_alive_key(k) or "") if up else None)
-            start("recorder")
-
-            def recorder_alive() -> bool:
-                deadline = time.monotonic() + 30.0
-                while "recorder" not in alive and time.monotonic() < deadline and proc_for("recorder").poll() is None:
-                    time.sleep(0.02)  # everything is recorded from the first message on
-                if "recorder" not in alive:
-                    say(f"shipsim run: the recorder did not start (see {run_dir}/logs/recorder.log)")
-                return "recorder" in alive
-            # Lockstep: nothing but the served messages (which the recorder asks for) flows before
-            # the first tick, so the services start together and the recorder is awaited before
-            # the clock. Realtime: data flows at once, so the recorder comes first.
-            lockstep = opts.mode == "lockstep"
-            if not lockstep and not recorder_alive():
-                return EXIT_INFRA
-            if opts.viewer:
-                url = _start_viewer(lx, opts, run_dir, bus_args)
-                deadline = time.monotonic() + 60.0
-                while "viewer" not in alive and time.monotonic() < deadline and lx.procs["viewer"].poll() is None:
-                    time.sleep(0.02)
-                if "viewer" not in alive:
-                    say(f"shipsim run: the viewer did not start (see {run_dir}/logs/viewer.log)")
-                    return EXIT_INFRA
-                if url:
-                    say(f"shipsim run: live view at {url}")
-            start("world")
-
-            def start_dynamics_and_lidar() -> None:  # both take what they need from the world
-                start("dynamics")
-                start("lidar")
-            if lockstep:
-                start_dynamics_and_lidar()  # their start-up overlaps the world's
-            fleet = bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
-            if fleet is None:
-                code = proc_for("world").poll()
-                say(f"shipsim run: the world did not come up (status {code}; see {run_dir}/logs/"
-                    f"{proc_of['world']}.log)")
-                return EXIT_USAGE if code == 2 else EXIT_INFRA
-            auto = [v.vessel_id for v in fleet.vessels if v.autonomous]
-            obs = Observer(bus, [v.vessel_id for v in fleet.vessels], auto, origin=None if lockstep else origin)
-            if not lockstep:  # after the observer: it sees the first state
-                start_dynamics_and_lidar()
-            start("autonomy")
-            if lockstep:
-                if not recorder_alive():
-                    return EXIT_INFRA
-                start("clock")
-            outcome, status, wall0, last_print = None, EXIT_INFRA, time.monotonic(), 0.0
-            keeper = None
-            if opts.mode == "realtime":  # a crashed service comes back; in lockstep a crash ends the run
-                keeper = Keeper(lx, opts.restart, list(lx.procs),  # the router too: clients reconnect to it
-                                on_event=lambda text: say(f"shipsim run: {text}"))
-            while outcome is None:
-                time.sleep(0.05)
-                if keeper is not None:
-                    for name in sorted(keeper.poll()):
-                        say(f"shipsim run: {name} failed for good (see {run_dir}/logs/{name}.log)")
-                        outcome, status = "error", EXIT_INFRA
-                for name, proc in lx.procs.items():
-                    if keeper is not None and name in keeper.names:
-                        continue
-                    code = proc.poll()
-                    if code is not None and not (name == proc_of.get("clock") and code == 0):
-                        say(f"shipsim run: {name} exited with status {code} (see {run_dir}/logs/{name}.log)")
-                        log_lines = (run_dir / "logs" / f"{name}.log").read_text().strip().splitlines()
-                        errors = [line for line in log_lines if " ERROR " in line or " CRITICAL " in line]
-                        if errors or log_lines:
-                            say(f"  {(errors or log_lines)[-1]}")  # the reason, where the log gives one
-                        outcome, status = "error", EXIT_INFRA
-                if outcome:
-                    break
-                with obs.lock:
-                    end = obs.stats.end
-                    sim = obs.stats.verdict.stamp if obs.stats.verdict is not None else 0.0
-                    latest = {v: obs.guidance[v] for v in auto if v in obs.guidance}
-                    clear = {v: c.min_clearance for v, c in obs.clearance.items()}
-                # The world's verdict ends the run; in lockstep once the clock has every
-                # participant's last step too (it exits then), so nothing of it is lost.
-                if end is not None and (not lockstep or proc_for("clock").poll() == 0):
-                    outcome = end.outcome
-                    status = EXIT_OK if outcome == "completed" else EXIT_GOAL
-                elif lockstep and proc_for("clock").poll() == 0:  # every step done, no verdict: cut short
-                    outcome, status = "timeout", EXIT_GOAL
-                now = time.monotonic()
-                if now - last_print > 1.0:
-                    last_print = now
-                    parts = [f"t = {sim:7.1f} s"]
-                    for v, g in latest.items():
-                        parts.append(f"{v}: {g.mode:8s} wp {g.active_waypoint}"
-                                     f" clearance {clear.get(v, math.inf):6.2f} m")
-                    say("  ".join(parts))
-            wall = time.monotonic() - (obs.first_state or wall0)
-            lx.stop(keep=("viewer", "router"))  # the clock writes its own account of the ticks when it stops
-            clock_file = run_dir / "clock.json"
-            if opts.mode == "lockstep" and clock_file.exists():  # wall time from the first to the last tick
-                wall = json.loads(clock_file.read_text()).get("wall_time_s") or wall
-            summary = _summary(opts, fleet, obs, auto, outcome, wall)
-            summary["waypoints_total"] = waypoints_total
-            summary["run_id"] = opts.run_id
-            if opts.viewer:
-                _stop_viewer(lx, opts, url, say)
+            stack = _Run(opts, lx, bus, ["--connect", router], say, origin)
+            failed = stack.start(threading.Event())
+            if failed is not None:
+                return failed
+            outcome, status = stack.watch()
+            summary = stack.finish(outcome, waypoints_total)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     say(f"{outcome}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.1f} s "
         f"({summary['real_time_factor']}x), min clearance {summary['min_clearance_m']} m, "

@@ -148,6 +148,19 @@ def test_random_scenarios_are_seeded_mixed_and_free_at_start_and_goal():
         generate.random_scenario(1, density=-1)
 
 
+def test_scenario_toml_is_written_by_tomli_w_with_numpy_values_made_plain_and_rounded():
+    import tomllib
+
+    import numpy as np
+
+    doc = {"name": 'q"uote\\', "seed": np.int64(7), "autonomous": np.bool_(True), "area": {"x_min": np.float64(-1.23456)},
+           "vessels": [{"id": "a", "start": [np.float32(1.5), 2], "mission": {"goal": (3.0004, 4.0)}}]}
+    back = tomllib.loads(generate.to_toml(doc))
+    assert back == {"name": 'q"uote\\', "seed": 7, "autonomous": True, "area": {"x_min": -1.235},
+                    "vessels": [{"id": "a", "start": [1.5, 2], "mission": {"goal": [3.0, 4.0]}}]}
+    assert type(back["seed"]) is int and type(back["vessels"][0]["start"][1]) is int
+
+
 def test_scenario_command_line(tmp_path):
     def run(*args):
         return subprocess.run([sys.executable, "-m", "shipsim", "scenario", *args], capture_output=True, text=True,

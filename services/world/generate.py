@@ -1,6 +1,6 @@
 """Random scenarios: seeded, mixed shapes, free start and goal; written as scenario TOML.
 
-May touch: numpy, shapely. Pure: returns text; the CLI writes the file.
+May touch: numpy, shapely, tomli_w. Pure: returns text; the CLI writes the file.
 """
 
 from __future__ import annotations
@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import tomli_w
 from shapely.geometry import MultiPoint, Point
 
 from . import scenario as sc
@@ -20,44 +21,25 @@ FREE_RADIUS = 12.0
 MIN_GAP = 8.0
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        return repr(round(float(v), 3))
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _plain(v):
+    """``v`` with numpy scalars made Python ones and floats rounded to 1 mm / 0.001 unit
+    (the files stay short and the same seed gives the same bytes on every platform)."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(type(v))
+        return [_plain(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return round(float(v), 3)
+    return v
 
 
 def to_toml(doc: dict) -> str:
-    """TOML text of a scenario document (scalars, then tables, then arrays of tables)."""
-    lines = []
-
-    def table(prefix: str, d: dict) -> None:
-        scalars = {k: v for k, v in d.items() if not isinstance(v, dict) and not _is_table_list(v)}
-        for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
-        for k, v in d.items():
-            if isinstance(v, dict):
-                lines.append(f"\n[{prefix}{k}]")
-                table(f"{prefix}{k}.", v)
-        for k, v in d.items():
-            if _is_table_list(v):
-                for item in v:
-                    lines.append(f"\n[[{prefix}{k}]]")
-                    table(f"{prefix}{k}.", item)
-
-    table("", doc)
-    return "\n".join(lines) + "\n"
-
-
-def _is_table_list(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+    """TOML text of a scenario document (written by ``tomli_w``)."""
+    return tomli_w.dumps(_plain(doc))
 
 
 def random_scenario(seed: int, density: float = 5.0, kind: str = "onrt") -> str:
