@@ -89,22 +89,6 @@ class Counters:
                         dropped=self.dropped, last_error=self.last_error)
 
 
-def for_vessel(vessel_id: str) -> Callable[[str, Message], str | None]:
-    """A subscription ``check`` rejecting messages whose vessel id is not ``vessel_id``."""
-    def check(key: str, msg: Message) -> str | None:
-        got = getattr(msg, "vessel_id", vessel_id)
-        return None if got == vessel_id else f"message of vessel {got!r} on the key of {vessel_id!r}"
-    return check
-
-
-def vessel_of_the_key(key: str, msg: Message) -> str | None:
-    """A ``check`` for wildcard subscriptions (``vessel/*/state``): the message's vessel id
-    must be the one in its key."""
-    want = keys.vessel_of_key(key)
-    got = getattr(msg, "vessel_id", None)
-    return None if got == want else f"message of vessel {got!r} on the key of {want!r}"
-
-
 def key_mismatch(key: str, msg: Message) -> str | None:
     """Why a valid message cannot be on ``key``, or None: on a key that names a vessel
     (``vessel/<vid>/...``, ``mission/<vid>``) or a service (``svc/<name>/...``,

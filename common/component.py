@@ -33,6 +33,22 @@ if TYPE_CHECKING:  # the host imports this module
     from .host import ComponentIO
 
 
+def for_vessel(vessel_id: str) -> Callable[[str, Message], str | None]:
+    """A subscription ``check`` rejecting messages whose vessel id is not ``vessel_id``."""
+    def check(key: str, msg: Message) -> str | None:
+        got = getattr(msg, "vessel_id", vessel_id)
+        return None if got == vessel_id else f"message of vessel {got!r} on the key of {vessel_id!r}"
+    return check
+
+
+def vessel_of_the_key(key: str, msg: Message) -> str | None:
+    """A ``check`` for wildcard subscriptions (``vessel/*/state``): the message's vessel id
+    must be the one in its key."""
+    want = keys.vessel_of_key(key)
+    got = getattr(msg, "vessel_id", None)
+    return None if got == want else f"message of vessel {got!r} on the key of {want!r}"
+
+
 class Port(NamedTuple):
     """One declared input or output of a component."""
 
@@ -42,6 +58,14 @@ class Port(NamedTuple):
     """Key expression."""
     message_type: type[Message] | None
     """Message type (None: any registered message, or raw bytes)."""
+
+
+class StartFailure(RuntimeError):
+    """A component cannot start (what it needs never came): the message says why."""
+
+    def __init__(self, message: str, status: int = 3) -> None:
+        super().__init__(message)
+        self.status = status
 
 
 class Component:

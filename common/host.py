@@ -37,7 +37,7 @@ from pydantic import BaseModel
 
 from . import codec, keys
 from .bus import Counters, HealthReporter, Querying, _init_zenoh_log, _open_buses, key_mismatch
-from .component import Component, Port
+from .component import Component, Port, StartFailure  # noqa: F401  (StartFailure: also imported from here)
 from .messages import REGISTRY, Message
 from .ratelimit import RateLimitedLog
 from .stamps import TIME_SERIES, StampGuard, run_origin
@@ -72,14 +72,6 @@ def _holds_mutable(model: type[Message]) -> bool:
 
 
 _PER_SUBSCRIBER = {m: _holds_mutable(m) for m in REGISTRY.values()}
-
-
-class StartFailure(RuntimeError):
-    """A component cannot start (what it needs never came): the message says why."""
-
-    def __init__(self, message: str, status: int = 3) -> None:
-        super().__init__(message)
-        self.status = status
 
 
 class ComponentFailure(RuntimeError):

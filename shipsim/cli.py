@@ -1,5 +1,7 @@
 """The ``shipsim`` command: a table of subcommands (:mod:`shipsim.commands`), one module each.
 
+May touch: argparse, the subcommand modules (each imported when its verb runs), stderr.
+
 It holds no physics, no algorithm and no orchestration: each subcommand module handles its
 arguments and calls the part that does the work. Exit status
 (:class:`shipsim.common.exit_status.ExitStatus`): 0 success, 1 a run that failed its goal,

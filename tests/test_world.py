@@ -153,7 +153,8 @@ def test_scenario_toml_is_written_by_tomli_w_with_numpy_values_made_plain_and_ro
 
     import numpy as np
 
-    doc = {"name": 'q"uote\\', "seed": np.int64(7), "autonomous": np.bool_(True), "area": {"x_min": np.float64(-1.23456)},
+    doc = {"name": 'q"uote\\', "seed": np.int64(7), "autonomous": np.bool_(True),
+           "area": {"x_min": np.float64(-1.23456)},
            "vessels": [{"id": "a", "start": [np.float32(1.5), 2], "mission": {"goal": (3.0004, 4.0)}}]}
     back = tomllib.loads(generate.to_toml(doc))
     assert back == {"name": 'q"uote\\', "seed": 7, "autonomous": True, "area": {"x_min": -1.235},

@@ -17,9 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from shipsim.common import keys, vessels
-from shipsim.common.bus import for_vessel
-from shipsim.common.component import Component, LockstepDriver, Stamped
-from shipsim.common.host import StartFailure
+from shipsim.common.component import Component, LockstepDriver, Stamped, StartFailure, for_vessel
 from shipsim.common.messages import ActuatorCommand, Guidance, LidarScan, Mission, VesselState, actuators
 
 from . import params as ap

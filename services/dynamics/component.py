@@ -22,9 +22,8 @@ from __future__ import annotations
 import math
 
 from shipsim.common import keys
-from shipsim.common.component import Component, LockstepDriver, Rate, Stamped
+from shipsim.common.component import Component, LockstepDriver, Rate, Stamped, StartFailure
 from shipsim.common.geometry import wrap_angle
-from shipsim.common.host import StartFailure
 from shipsim.common.messages import ActuatorCommand, Fleet, VesselState, Verdict, actuators
 
 from .params import ParamsError

@@ -1,6 +1,7 @@
 """Fixed-step integrators of every vessel model: RK4 (default) and forward Euler.
 
-May touch: the model module it is given (its compiled kernels), :mod:`shipsim.common.jit`.
+May touch: the model module it is given (its compiled kernels, and its source file, read for
+the name of its cache entry), :mod:`shipsim.common.jit`. No Zenoh, no clock.
 
 Both step the whole state ``[eta, nu, actuators]`` (layout: :mod:`.state`) with the input
 held over the step. A model is three compiled functions of its module (README "Adding a

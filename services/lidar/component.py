@@ -16,10 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from shipsim.common import keys
-from shipsim.common.bus import for_vessel
-from shipsim.common.component import Component, LockstepDriver, Stamped
+from shipsim.common.component import Component, LockstepDriver, Stamped, StartFailure, for_vessel
 from shipsim.common.geometry import primitives
-from shipsim.common.host import StartFailure
 from shipsim.common.messages import Fleet, LidarScan, VesselState, WorldGeometry
 
 from .raycast import Grid

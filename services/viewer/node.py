@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from shipsim.common import keys
-from shipsim.common.bus import vessel_of_the_key
+from shipsim.common.component import vessel_of_the_key
 from shipsim.common.messages import SERVED_MESSAGES, Clearance, Contact, Guidance, LidarScan, VesselState
 from shipsim.common.stamps import StampGuard, run_origin
 from shipsim.common.service import EXIT_USAGE, open_bus, setup_logging, stop_event, unused_path

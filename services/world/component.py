@@ -18,8 +18,7 @@ from __future__ import annotations
 import math
 
 from shipsim.common import keys
-from shipsim.common.bus import for_vessel
-from shipsim.common.component import Component, LockstepDriver, Stamped
+from shipsim.common.component import Component, LockstepDriver, Stamped, for_vessel
 from shipsim.common.messages import Clearance, Contact, Guidance, Point2, VesselState, Verdict
 
 from . import scenario as sc
