@@ -108,3 +108,16 @@ def test_a_kind_that_is_not_registered_is_one_clear_error(tmp_path):
                  'goal = [40, 0]\n')
     with pytest.raises(sc.ScenarioError, match=r"kind: .*unknown vessel kind 'toy'; one of onrt, otter, kvlcc2"):
         sc.load(str(f))
+
+
+def test_the_readme_table_of_kinds_is_the_registry():
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    section = text.split("## Adding a vessel kind", 1)[1].split("\n## ", 1)[0]
+    rows = {line.split("|")[1].strip(" `"): [c.strip(" `") for c in line.split("|")[3:-1]]
+            for line in section.splitlines() if line.startswith("| `")}
+    kinds = list(vessels.KINDS.values())
+    assert rows["name"] == [k.name for k in kinds]
+    assert rows["actuator"] == [k.actuator for k in kinds]
+    assert rows["params"] == [f"data/{k.params.name}" for k in kinds]
+    assert rows["autonomy"] == [k.autonomy.name if k.autonomy else "None" for k in kinds]
+    assert rows["model"] == ["…" + k.model.removeprefix("shipsim.services.") for k in kinds]
