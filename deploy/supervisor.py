@@ -72,6 +72,8 @@ class RunOptions:
     """The scenario's control period, s."""
     time_limit: float = 600.0
     """The scenario's time limit, s."""
+    foxglove_port: int | None = None
+    """Serve the run live on a Foxglove WebSocket server on 127.0.0.1 at this port."""
 
     @property
     def viewer(self) -> bool:
@@ -189,6 +191,8 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
     auto = list(opts.autonomous)
     if auto:
         out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode])
+    if opts.foxglove_port is not None:
+        out["foxglove"] = (SERVICES["foxglove"].module, ["--port", str(opts.foxglove_port)])
     for name in opts.without:
         out.pop(name, None)
     if opts.mode == "lockstep":
@@ -266,6 +270,10 @@ class _Run:
         """
         opts, lockstep = self.opts, self.lockstep
         self.launch("recorder")
+        if "foxglove" in self.services:
+            self.launch("foxglove")
+            self.say(f"shipsim run: Foxglove live at ws://127.0.0.1:{opts.foxglove_port} (Foxglove: Open connection, "
+                     "Foxglove WebSocket)")
         if not lockstep and not self._await_alive("recorder", 30.0):
             return EXIT_INFRA
         if opts.viewer:
