@@ -8,6 +8,7 @@ import json
 import math
 import subprocess
 import sys
+import tomllib
 
 import numpy as np
 import pytest
@@ -23,12 +24,15 @@ from shipsim.services.world.referee import Referee, StuckRule
 # ------------------------------------------------------------------ random worlds, levels
 
 def test_random_worlds_without_a_level_stay_exactly_as_before():
-    """The same files, byte for byte, as the generator wrote before levels existed."""
-    before = {(0, 5.0, "onrt"): "5f01bbca6608237f", (7, 5.0, "otter"): "0c6724866af3b1c6",
-              (123, 3.0, "onrt"): "0c6c0e73b441f2bd", (11, 6.0, "onrt"): "670b2714b9ebabc3"}
+    """The same scenario documents as the generator wrote before levels existed (the digest
+    of the parsed document: tomli-w lays the same document out differently than the former
+    hand-written writer, whose files had the byte digests 5f01bbca6608237f, 0c6724866af3b1c6,
+    0c6c0e73b441f2bd and 670b2714b9ebabc3)."""
+    before = {(0, 5.0, "onrt"): "b578a9e40266e0ce", (7, 5.0, "otter"): "f1cd67019c08ffdc",
+              (123, 3.0, "onrt"): "340a765b1dab4403", (11, 6.0, "onrt"): "d5ce5ac5761de9f2"}
     for (seed, density, kind), digest in before.items():
-        text = generate.random_scenario(seed, density, kind)
-        assert hashlib.sha256(text.encode()).hexdigest()[:16] == digest
+        doc = tomllib.loads(generate.random_scenario(seed, density, kind))
+        assert hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16] == digest
 
 
 @pytest.mark.parametrize("level", generate.LEVELS)

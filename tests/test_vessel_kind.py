@@ -60,6 +60,9 @@ def test_the_toy_kind_integrates_its_own_equations(toy):
     cx, cy, c0 = np.linalg.lstsq(a, xs**2 + ys**2, rcond=None)[0]
     assert math.sqrt(c0 + cx**2 + cy**2) == pytest.approx(1 / (p.gain_k * delta), rel=1e-3)
     assert s["rudder_angle"] == delta and s["z"] == 0.0 and s["theta"] == 0.0
+    from shipsim.services.autonomy import params as ap
+
+    assert ap.load("toy").cruise_speed == pytest.approx(p.k_u * ap.load("toy").cruise_shaft_speed, rel=1e-4)
 
 
 def test_the_toy_kind_sails_a_composed_scenario_to_its_goal(toy, tmp_path):
