@@ -1,8 +1,8 @@
 """Random scenarios: seeded, mixed shapes, free start and goal; and benchmark worlds by level
 (easy, medium, hard, trap); written as scenario TOML.
 
-May touch: numpy, shapely, pydantic, the levels file ``data/levels.toml``. Pure: returns
-text; the CLI writes the file.
+May touch: numpy, shapely, pydantic, tomli_w, the levels file ``data/levels.toml``, the vessel
+registry (hull sizes). Pure: returns text; the CLI writes the file.
 """
 
 from __future__ import annotations
@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import shapely
+import tomli_w
 from pydantic import BaseModel, ConfigDict, Field
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 
-from shipsim.common.vessels import DIMENSIONS
+from shipsim.common import vessels
 
 from . import scenario as sc
 
@@ -28,44 +29,25 @@ FREE_RADIUS = 12.0
 MIN_GAP = 8.0
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        return repr(round(float(v), 3))
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _plain(v):
+    """``v`` with numpy scalars made Python ones and floats rounded to 1 mm / 0.001 unit
+    (the files stay short and the same seed gives the same bytes on every platform)."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(type(v))
+        return [_plain(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return round(float(v), 3)
+    return v
 
 
 def to_toml(doc: dict) -> str:
-    """TOML text of a scenario document (scalars, then tables, then arrays of tables)."""
-    lines = []
-
-    def table(prefix: str, d: dict) -> None:
-        scalars = {k: v for k, v in d.items() if not isinstance(v, dict) and not _is_table_list(v)}
-        for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
-        for k, v in d.items():
-            if isinstance(v, dict):
-                lines.append(f"\n[{prefix}{k}]")
-                table(f"{prefix}{k}.", v)
-        for k, v in d.items():
-            if _is_table_list(v):
-                for item in v:
-                    lines.append(f"\n[[{prefix}{k}]]")
-                    table(f"{prefix}{k}.", item)
-
-    table("", doc)
-    return "\n".join(lines) + "\n"
-
-
-def _is_table_list(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+    """TOML text of a scenario document (written by ``tomli_w``)."""
+    return tomli_w.dumps(_plain(doc))
 
 
 def random_scenario(seed: int, density: float = 5.0, kind: str = "onrt") -> str:
@@ -147,7 +129,7 @@ LEVELS_FILE = Path(__file__).parent / "data" / "levels.toml"
 #: The levels, in order (each seeds its own stream: the same seed gives unrelated worlds).
 LEVELS = ("easy", "medium", "hard", "trap")
 #: Largest hull half-beam of the autonomous kinds, m: a level world is passable by all of them.
-HALF_BEAM = max(DIMENSIONS[k][1] / 2 for k in sc.AUTONOMOUS_KINDS)
+HALF_BEAM = max(vessels.get(k).beam / 2 for k in vessels.autonomous_names())
 
 
 class _Params(BaseModel):

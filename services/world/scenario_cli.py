@@ -10,6 +10,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
 from . import generate, scenario
@@ -36,7 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="obstacles per hectare (default 5; not with --level)")
     s.add_argument("--level", choices=generate.LEVELS, default=None,
                    help="a benchmark world of this level (parameters: services/world/data/levels.toml)")
-    s.add_argument("--vessel", choices=("onrt", "otter", "kvlcc2"), default="onrt", help="vessel kind")
+    s.add_argument("--vessel", choices=vessels.autonomous_names(), default="onrt",
+                   help="kind of the autonomous vessel (default %(default)s)")
     s.add_argument("--out", type=Path, required=True, metavar="FILE", help="where to write it")
 
 

@@ -8,6 +8,7 @@ import math
 import sys
 from pathlib import Path
 
+from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
 from ._util import error, new_run_id, problems
@@ -31,7 +32,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--seed", type=int, default=0, help="seed of the first random scenario (default 0)")
     s.add_argument("--level", choices=("easy", "medium", "hard", "trap"), default=None,
                    help="with --random: benchmark worlds of this level instead of today's random worlds")
-    s.add_argument("--vessel", choices=("onrt", "otter"), default=None, help="kind of every autonomous vessel")
+    s.add_argument("--vessel", choices=vessels.autonomous_names(), default=None, help="kind of every autonomous vessel")
     s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
     s.add_argument("--views", action="store_true",
@@ -84,7 +85,6 @@ def _scores(jobs: list[tuple[str, str]], vessel: str | None, cache_file: Path) -
     acceptance circle at its half-beam + 2 m (summed over the vessels), OT the longest of
     route / nominal speed (the autonomy's ``cruise_speed``). Cached by a hash of the world
     geometry, the route and the clearance in ``cache_file``."""
-    from shipsim.common.vessels import DIMENSIONS
     from shipsim.services.autonomy import params as autonomy_params
     from shipsim.services.world import paths, scenario
 
@@ -103,7 +103,7 @@ def _scores(jobs: list[tuple[str, str]], vessel: str | None, cache_file: Path) -
                 continue
             kind = vessel or v.kind
             points = [v.start, *v.mission.waypoints, v.mission.goal]
-            clearance = DIMENSIONS[kind][1] / 2 + paths.BENCHMARK_MARGIN
+            clearance = vessels.get(kind).beam / 2 + paths.BENCHMARK_MARGIN
             radius = v.mission.acceptance_radius
             key = f"{paths.world_key(geoms, points, clearance)}-{radius!r}"
             if not isinstance(cache.get(key), (int, float)):
