@@ -87,9 +87,10 @@ def test_one_valid_state_stamped_far_ahead_neither_ends_a_realtime_run_nor_goes_
     with running_stack(tmp_path, "lie", "scenario1", "--mode", "realtime", "--vessel", "otter", "--max-time", "8",
                        "--no-rrd", "--no-report") as (p, router):
         with Bus("liar", "lie", BusConfig(connect=[router])) as liar:
-            assert wait_until(lambda: any(h.service == "world" for h in liar.query(keys.health_any("lie"), Health,
-                                                                                  timeout=0.5)), 60.0)
-            time.sleep(2.0)  # the run is under way
+            every = {"world", "lidar", "autonomy", "dynamics"}  # subscribed, all of them (a loaded machine is slow)
+            assert wait_until(lambda: every <= {h.service for h in liar.query(keys.health_any("lie"), Health,
+                                                                               timeout=0.5)}, 90.0)
+            time.sleep(1.0)  # the run is under way
             lie = VesselState(stamp=1e6, seq=10**6, vessel_id="own", kind="otter", x=0.0, y=0.0, psi=0.0,
                               actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
             liar.publisher(keys.state("lie", "own"), VesselState).put(lie)
