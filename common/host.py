@@ -33,6 +33,7 @@ from collections import deque
 from collections.abc import Callable
 
 import zenoh
+import zenoh.ext
 from pydantic import BaseModel
 
 from . import codec, keys
@@ -148,6 +149,36 @@ class Publisher:
             self._zenoh.undeclare()
 
 
+class RawPublisher:
+    """Publishes bytes on one key of any shape (outside ``shipsim/<run>/``: another
+    middleware's keys, such as ROS 2's over rmw_zenoh), each with an optional attachment, to
+    the network only: no component of this process takes it (use :class:`Publisher` for
+    shipsim's messages). Without a Zenoh session it is counted and goes nowhere."""
+
+    def __init__(self, io: ComponentIO, key: str, *, reliable: bool, block: bool, express: bool,
+                 cache: int | None = None) -> None:
+        self.key = key
+        self._io = io
+        self._zenoh = None
+        session = io.host.session
+        if session is not None:
+            options = {"congestion_control": zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+                       "reliability": zenoh.Reliability.RELIABLE if reliable else zenoh.Reliability.BEST_EFFORT,
+                       "express": express}
+            if cache is None:
+                self._zenoh = session.declare_publisher(key, **options)
+            else:  # late joiners get the last ``cache`` samples (zenoh-ext's advanced publisher)
+                self._zenoh = zenoh.ext.declare_advanced_publisher(
+                    session, key, cache=zenoh.ext.CacheConfig(cache), publisher_detection=True, **options)
+            io._declared.append(self._zenoh)
+
+    def put(self, payload: bytes, attachment: bytes | None = None) -> None:
+        """Publish ``payload`` with ``attachment`` (bytes, or None: none)."""
+        if self._zenoh is not None:
+            self._zenoh.put(payload, attachment=attachment)
+        self._io.counters.add("published")
+
+
 class ComponentIO(HealthReporter, Querying):
     """A component's whole view of the network: what :class:`~.component.Component` may call.
 
@@ -224,6 +255,43 @@ class ComponentIO(HealthReporter, Querying):
         if self.host.session is not None:
             self._declared.append(self.host.session.declare_subscriber(
                 key, self._remote(sub), allowed_origin=zenoh.Locality.REMOTE))
+
+    def raw_publisher(self, key: str, *, reliable: bool = True, block: bool = False,
+                      express: bool = True, cache: int | None = None) -> RawPublisher:
+        """A publisher of bytes with attachments on any key (see :class:`RawPublisher`);
+        ``reliable`` and ``block`` (congestion control BLOCK, else DROP) as the key's owner
+        wants them; ``cache``: keep the last samples for subscribers that join later."""
+        self.ports.append(Port("pub", key, None))
+        return RawPublisher(self, key, reliable=reliable, block=block, express=express, cache=cache)
+
+    def subscribe_attached(self, key: str, handler: Callable[[str, bytes, bytes | None], None]) -> None:
+        """Call ``handler(key, payload, attachment)`` on the host's thread for every sample
+        from the network on ``key`` (any key: another middleware's too), undecoded;
+        ``attachment`` is None when the sample has none. Nothing without a session."""
+        self.ports.append(Port("sub", key, None))
+        if self.host.session is None:
+            return
+        sub = _Sub(self, key, None, handler, None, True)
+        post = self.host._inbox.put
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            att = sample.attachment
+            post((sub, str(sample.key_expr), (sample.payload.to_bytes(), None if att is None else att.to_bytes())))
+        self._declared.append(self.host.session.declare_subscriber(key, on_sample,
+                                                                   allowed_origin=zenoh.Locality.REMOTE))
+
+    def declare_token(self, key: str) -> None:
+        """Declare a liveliness token on any key (another middleware's graph discovery, such
+        as ROS 2's ``@ros2_lv/...``) for as long as the component runs; nothing without a
+        session."""
+        self.ports.append(Port("pub", key, None))
+        if self.host.session is not None:
+            self._declared.append(self.host.session.liveliness().declare_token(key))
+
+    @property
+    def session_id(self) -> str | None:
+        """The Zenoh session id in hex (as Zenoh prints it), or None without a session."""
+        return None if self.host.session is None else str(self.host.session.info.zid())
 
     def _remote(self, sub: _Sub) -> Callable[[zenoh.Sample], None]:
         """A Zenoh callback for ``sub``: decode and validate there, enqueue for the host."""

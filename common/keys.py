@@ -78,6 +78,11 @@ def guidance(run: str, vid: str) -> str:
     return _vessel(run, vid, "guidance")
 
 
+def setpoint(run: str, vid: str) -> str:
+    """``shipsim/<run>/vessel/<vid>/setpoint``: speed and yaw-rate set-points (SetPoint)."""
+    return _vessel(run, vid, "setpoint")
+
+
 def clearance(run: str, vid: str) -> str:
     """``shipsim/<run>/vessel/<vid>/clearance``: Clearance, world -> all."""
     return _vessel(run, vid, "clearance")
@@ -255,6 +260,8 @@ KEYS: tuple[KeySpec, ...] = (
     KeySpec("scan", "vessel/{vid}/scan", "LidarScan", "lidar (or a real driver)", "autonomy"),
     KeySpec("guidance", "vessel/{vid}/guidance", "Guidance", "autonomy", "viewer, recorder, supervisor",
             "realtime: the world answers queries with the last one (a restarted autonomy resumes from it)"),
+    KeySpec("setpoint", "vessel/{vid}/setpoint", "SetPoint", "ros2 (a ROS 2 node's cmd_vel), any controller",
+            "autonomy in set-point mode", "realtime; the autonomy holds the last one for a timeout, then stops"),
     KeySpec("clearance", "vessel/{vid}/clearance", "Clearance", "world", "all"),
     KeySpec("contact", "vessel/{vid}/contact", "Contact", "world", "all", "contact events (begin, end)"),
     KeySpec("geometry", "world/geometry", "WorldGeometry", "world", "lidar, viewer, recorder",
@@ -274,7 +281,7 @@ KEYS: tuple[KeySpec, ...] = (
 """Every key of shipsim, in the order the README shows them."""
 
 VESSEL_TOPICS: tuple[str, ...] = tuple(s.pattern.split("/")[2] for s in KEYS if s.pattern.startswith("vessel/"))
-"""The topics under ``vessel/<vid>/``: state, cmd, scan, guidance, clearance, contact."""
+"""The topics under ``vessel/<vid>/``: state, cmd, scan, guidance, setpoint, clearance, contact."""
 
 
 def spec_of(key: str) -> KeySpec | None:

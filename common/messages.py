@@ -467,9 +467,10 @@ class Guidance(Message):
     """Vessel guided."""
     planner: Id
     """Planner name, e.g. ``paper``."""
-    mode: Literal["goal", "avoid", "hold", "stop", "complete"]
+    mode: Literal["goal", "avoid", "hold", "stop", "complete", "setpoint"]
     """goal: heading straight to the goal; avoid: steering by the cost function; hold:
-    stale scan, holding psi_d; stop: stopped (stale scan or no state); complete: mission done."""
+    stale scan, holding psi_d; stop: stopped (stale scan or no state); complete: mission done;
+    setpoint: following outside speed and yaw-rate set-points (no planner)."""
     psi: Angle
     """Current heading, rad."""
     psi_goal: Angle
@@ -488,6 +489,21 @@ class Guidance(Message):
     """Zone per bearing: 0 safe, 1 obstacle, 2 extra danger (ez+ / ez-)."""
     costs: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000, allow_inf=True)
     """Total cost C_T per bearing; +inf where the bearing is not safe."""
+
+
+class SetPoint(Message):
+    """Speed and yaw-rate set-points for a vessel whose autonomy runs in set-point mode (its
+    PID and allocation, no planner): from an outside controller, such as a ROS 2 node's
+    ``geometry_msgs/Twist`` on ``/<vid>/cmd_vel`` through the ``ros2`` service."""
+
+    SCHEMA: ClassVar[str] = "shipsim.SetPoint/1"
+    vessel_id: Id
+    """Vessel to drive."""
+    speed: Speed
+    """Surge speed set-point, m/s (body x, forward)."""
+    yaw_rate: Rate
+    """Yaw-rate set-point, rad/s, positive clockwise seen from above (NED z down: to
+    starboard); a ROS ``angular.z`` (counter-clockwise, FLU z up) is its negative."""
 
 
 # --------------------------------------------------------------------------- services
@@ -532,6 +548,7 @@ MESSAGES: tuple[type[Message], ...] = (
     WorldGeometry,
     Fleet,
     Guidance,
+    SetPoint,
     Clearance,
     Contact,
     Verdict,

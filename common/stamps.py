@@ -25,10 +25,10 @@ from __future__ import annotations
 import math
 import os
 
-from .messages import ActuatorCommand, Clearance, Contact, Guidance, LidarScan, Verdict, VesselState
+from .messages import ActuatorCommand, Clearance, Contact, Guidance, LidarScan, SetPoint, Verdict, VesselState
 
 #: The messages whose stamps run with the simulation (one publisher per key): the guarded ones.
-TIME_SERIES = (VesselState, ActuatorCommand, LidarScan, Guidance, Clearance, Contact, Verdict)
+TIME_SERIES = (VesselState, ActuatorCommand, LidarScan, Guidance, SetPoint, Clearance, Contact, Verdict)
 
 #: How far a stamp may lie ahead of the run's clock, s (wall-clock jitter and a restarted
 #: publisher resuming from the world's last state stay well within it).

@@ -56,6 +56,8 @@ SERVICES: dict[str, Service] = {s.name: s for s in (
             "the Rerun view (its own process)"),
     Service("foxglove", f"{_S}.foxglove", f"{_S}.foxglove.component:FoxgloveServer", False,
             "the run live on a Foxglove WebSocket server (foxglove extra)", on_request=True),
+    Service("ros2", f"{_S}.ros2", f"{_S}.ros2.component:Ros2Bridge", False,
+            "every vessel a ROS 2 node over rmw_zenoh: scan, odom, tf, clock, cmd_vel (ros2 extra)", on_request=True),
 )}
 
 #: Services that can be composed into one process (``--compose``).

@@ -2,7 +2,8 @@
 
 May touch: its :class:`~shipsim.common.host.ComponentIO` (in: ``vessel/<vid>/state``,
 ``vessel/<vid>/scan``, ``mission/<vid>`` at start; out: ``vessel/<vid>/cmd`` and
-``vessel/<vid>/guidance``), the pilot and the parameter files it is given. It never reads
+``vessel/<vid>/guidance``; in set-point mode also in: ``vessel/<vid>/setpoint``), the pilot
+and the parameter files it is given. It never reads
 the world's geometry: it knows the world through its sensor.
 
 Lockstep: step k runs once state_k and scan_k of every vessel are in, and answers cmd_k and
@@ -10,6 +11,10 @@ guidance_k. Realtime: at ``rate`` each vessel is stepped with its latest state a
 stale scan holds the last desired heading at steerage speed, then stops (see
 :mod:`.pilot`); with no state, no command is sent. A restarted realtime autonomy asks the
 world for each vessel's last guidance and goes on from the waypoint it names.
+
+Set-point mode (``setpoint=True``, realtime only): no planner; at ``rate`` each vessel
+follows the latest SetPoint on ``vessel/<vid>/setpoint`` with its PID and allocation
+(:mod:`.setpoint`), and stops when there is none fresher than the set-point timeout.
 """
 
 from __future__ import annotations
@@ -20,10 +25,11 @@ from shipsim.common import keys
 from shipsim.common.bus import for_vessel
 from shipsim.common.component import Component, LockstepDriver, Stamped
 from shipsim.common.host import StartFailure
-from shipsim.common.messages import (ActuatorCommand, Guidance, LidarScan, Mission, RudderShaft, TwinShaft,
+from shipsim.common.messages import (ActuatorCommand, Guidance, LidarScan, Mission, RudderShaft, SetPoint, TwinShaft,
                                      VesselState)
 
 from . import params as ap
+from . import setpoint as spm
 from .pilot import Decision, Pilot
 
 
@@ -36,7 +42,12 @@ class Autonomy(Component):
 
     def __init__(self, vessels: list[str], mode: str = "lockstep", *, lidar_rate: float = 10.0, rate: float = 10.0,
                  overrides: dict | None = None, params_file=None, planner: str | None = None,
-                 mission_timeout: float = 60.0) -> None:
+                 mission_timeout: float = 60.0, setpoint: bool = False) -> None:
+        if setpoint and mode != "realtime":
+            raise ValueError("set-point mode is realtime only (in lockstep outside set-points have no step)")
+        self.setpoint = setpoint
+        self.setpoints: dict[str, tuple[SetPoint, float]] = {}  # vid -> (latest, monotonic time received)
+        self.sp_pilots: dict[str, spm.SetpointPilot] = {}
         self.vids = list(vessels)
         self.mode = mode
         self.lidar_rate = lidar_rate
@@ -71,11 +82,15 @@ class Autonomy(Component):
         for vid in self.vids:
             io.subscribe(keys.state(io.run, vid), VesselState, self._on_state, check=for_vessel(vid))
             io.subscribe(keys.scan(io.run, vid), LidarScan, self._on_scan, check=for_vessel(vid))
+            if self.setpoint:
+                io.subscribe(keys.setpoint(io.run, vid), SetPoint, self._on_setpoint, check=for_vessel(vid))
         io.set_details(lambda: {f"{vid}.mode": self.modes[vid] for vid in self.vids}
                        | {f"{vid}.waypoint": (self.pilots[vid].wm.index if vid in self.pilots else 0)
                           for vid in self.vids})
         if self.mode == "lockstep":
             self.driver = LockstepDriver(io, self._ready, self._step)
+        elif self.setpoint:
+            io.every(1.0 / self.rate, self._realtime_setpoint)
         else:
             io.every(1.0 / self.rate, self._realtime)
         io.log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)"
@@ -95,6 +110,29 @@ class Autonomy(Component):
         self.scan_seen[msg.vessel_id] = self.io.now()
         if self.driver is not None:
             self.driver.poll()
+
+    def _on_setpoint(self, key: str, msg: SetPoint) -> None:
+        self.setpoints[msg.vessel_id] = (msg, self.io.now())
+
+    def _realtime_setpoint(self) -> None:
+        now = self.io.now()
+        for vid in self.vids:
+            state = self.states.latest(vid)
+            if state is None:
+                continue  # no state: no command
+            if vid not in self.sp_pilots:
+                over = dict(self.overrides)
+                self.sp_pilots[vid] = spm.SetpointPilot(ap.load(state.kind, self.params_file, over),
+                                                        spm.load(state.kind))
+            sp, seen = self.setpoints.get(vid, (None, -1e9))
+            pilot = self.sp_pilots[vid]
+            cmd = pilot.step(state.stamp, state.u, state.r, sp.speed if sp else None, sp.yaw_rate if sp else None,
+                             now - seen)
+            fresh = sp is not None and now - seen <= pilot.sp.timeout
+            self.io.sim_time = state.stamp
+            d = Decision(cmd, "setpoint" if fresh else "stop", state.psi, state.psi, state.psi, 0, 0.0,
+                         np.zeros(0, dtype=np.uint8), np.zeros(0))
+            self.publish(vid, d, state.stamp, np.zeros(0), planner="setpoint")
 
     def pilot(self, vid: str, kind: str) -> Pilot:
         """The pilot of a vessel, built when its first state tells its kind."""
@@ -124,18 +162,19 @@ class Autonomy(Component):
         self.publish(state.vessel_id, d, t, bearings if len(d.zones) else np.zeros(0))
         return d
 
-    def publish(self, vid: str, d: Decision, t: float, bearings: np.ndarray) -> None:
+    def publish(self, vid: str, d: Decision, t: float, bearings: np.ndarray, planner: str | None = None) -> None:
         act = RudderShaft(**d.command) if "rudder_angle" in d.command else TwinShaft(**d.command)
         pub = self.cmd[vid]
         pub.put(ActuatorCommand(stamp=t, seq=pub.next_seq(), vessel_id=vid, actuators=act))
         if self.modes[vid] != d.mode:
             self.io.log.info("t = %.1f s: %s %s (waypoint %d of %d)", t, vid, d.mode, d.active_waypoint,
-                             self.pilots[vid].wm.total)
+                             self.pilots[vid].wm.total if vid in self.pilots else 0)
         self.modes[vid] = d.mode
         g = self.guid[vid]
-        g.put(Guidance(stamp=t, seq=g.next_seq(), vessel_id=vid, planner=self.pilots[vid].planner.name, mode=d.mode,
+        g.put(Guidance(stamp=t, seq=g.next_seq(), vessel_id=vid, planner=planner or self.pilots[vid].planner.name,
+                       mode=d.mode,
                        psi=d.psi, psi_goal=d.psi_goal, psi_d=d.psi_d, active_waypoint=d.active_waypoint,
-                       distance_to_waypoint=d.distance, r_avoid=self.pilots[vid].p.r_avoid,
+                       distance_to_waypoint=d.distance, r_avoid=(self.pilots.get(vid) or self.sp_pilots[vid]).p.r_avoid,
                        bearings=bearings, zones=d.zones.astype(np.uint8), costs=d.costs.astype(float)))
 
     def _ready(self, t: float, k: int) -> bool:

@@ -34,6 +34,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=10.0, help="realtime control rate, Hz (default %(default)s)")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
     p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--setpoint", action="store_true",
+                   help="realtime: set-point mode, no planner: follow SetPoint messages on vessel/<vid>/setpoint "
+                        "(speed, yaw rate; e.g. a ROS 2 cmd_vel through the ros2 service) with the PID and "
+                        "allocation; no fresh set-point stops the vessel")
     p.add_argument("--mission-timeout", type=float, default=60.0, help="longest wait for each mission, s")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
@@ -49,6 +53,8 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         overrides = parse_overrides(args.set)
         if args.planner and args.planner not in planners.PLANNERS:
             raise ValueError(f"unknown planner {args.planner!r}; one of {', '.join(sorted(planners.PLANNERS))}")
+        if args.setpoint and args.clock_mode != "realtime":
+            raise ValueError("--setpoint needs --mode realtime")
         if not (0 < args.lidar_rate < float("inf") and 0 < args.rate < float("inf")):
             raise ValueError("--lidar-rate and --rate must be finite and > 0")
         for kind in ("onrt", "otter"):  # a bad override or file is a usage error now, not mid-run
@@ -60,7 +66,8 @@ def hosted(argv: list[str] | None = None) -> Hosted:
     except (ValueError, ParamsError) as exc:
         raise UsageError([f"autonomy: {exc}"]) from None
     node = Autonomy(args.vessel, args.clock_mode, lidar_rate=args.lidar_rate, rate=args.rate, overrides=overrides,
-                    params_file=args.params, planner=args.planner, mission_timeout=args.mission_timeout)
+                    params_file=args.params, planner=args.planner, mission_timeout=args.mission_timeout,
+                    setpoint=args.setpoint)
     return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep",
                   realtime=args.clock_mode == "realtime")
 
