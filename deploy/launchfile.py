@@ -54,7 +54,7 @@ Id = Annotated[str, Field(pattern=ID_PATTERN)]
 #: The shipsim services a launch file can name, with their entry points (the registry's).
 SERVICES = {name: service.module for name, service in REGISTRY.items()}
 #: Services that take ``--mode``.
-MODED = ("world", "dynamics", "lidar", "autonomy")
+MODED = ("world", "dynamics", "lidar", "autonomy", "ros2")
 LOCAL_HOSTS = ("local", "localhost", "127.0.0.1")
 
 

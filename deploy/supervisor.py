@@ -74,6 +74,10 @@ class RunOptions:
     """The scenario's time limit, s."""
     foxglove_port: int | None = None
     """Serve the run live on a Foxglove WebSocket server on 127.0.0.1 at this port."""
+    ros2_domain: int | None = None
+    """Every vessel a ROS 2 node over rmw_zenoh on this ROS domain (the ros2 service)."""
+    cmd_vel: bool = False
+    """Realtime, with ``ros2_domain``: take ``/<vid>/cmd_vel``, the autonomy in set-point mode."""
 
     @property
     def viewer(self) -> bool:
@@ -190,9 +194,13 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
            "lidar": (SERVICES["lidar"].module, mode)}
     auto = list(opts.autonomous)
     if auto:
-        out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode])
+        out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode,
+                                                         *(["--setpoint"] if opts.cmd_vel else [])])
     if opts.foxglove_port is not None:
         out["foxglove"] = (SERVICES["foxglove"].module, ["--port", str(opts.foxglove_port)])
+    if opts.ros2_domain is not None:
+        out["ros2"] = (SERVICES["ros2"].module, ["--domain", str(opts.ros2_domain), *mode,
+                                                 *(["--cmd-vel"] if opts.cmd_vel else [])])
     for name in opts.without:
         out.pop(name, None)
     if opts.mode == "lockstep":
@@ -253,6 +261,10 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
                 start("foxglove")
                 say(f"shipsim run: Foxglove live at ws://127.0.0.1:{opts.foxglove_port} (Foxglove: Open connection, "
                     "Foxglove WebSocket)")
+            if "ros2" in services:
+                start("ros2")
+                say(f"shipsim run: ROS 2 (rmw_zenoh) on domain {opts.ros2_domain} at {router} "
+                    f"(ROS 2: RMW_IMPLEMENTATION=rmw_zenoh_cpp, connect to this router; README \"ROS 2\")")
 
             def recorder_alive() -> bool:
                 deadline = time.monotonic() + 30.0

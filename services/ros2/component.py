@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 
 from shipsim.common import keys
+from shipsim.common.bus import for_vessel
 from shipsim.common.component import Component
 from shipsim.common.host import StartFailure
 from shipsim.common.messages import Fleet, LidarScan, SetPoint, VesselState
@@ -56,37 +57,50 @@ class Ros2Bridge(Component):
         ROS 2 domain id (``ROS_DOMAIN_ID``), 0 .. 232.
     commands : bool
         Take ``/<vid>/cmd_vel`` (realtime, the autonomy in set-point mode).
-    fleet_timeout : float
-        Longest wait for the world's fleet at start, s.
     """
 
     name = "ros2"
 
-    def __init__(self, domain: int = 0, *, commands: bool = False, fleet_timeout: float = 60.0) -> None:
+    def __init__(self, domain: int = 0, *, commands: bool = False) -> None:
         if not 0 <= domain <= 232:
             raise ValueError(f"ROS 2 domain id must be 0 .. 232, got {domain}")
         self.domain = domain
         self.commands = commands
-        self.fleet_timeout = fleet_timeout
         self.counts = {"cmd_vel": 0, "cmd_vel_rejected": 0}
 
     def start(self, io) -> None:
         self.io = io
-        zid = io.session_id
-        if zid is None:
+        self.zid = io.session_id
+        if self.zid is None:
             raise StartFailure("ros2 needs a Zenoh session (shipsim run --ros2 implies one)", status=2)
-        fleet = io.query_until(keys.fleet(io.run), Fleet, self.fleet_timeout)
-        if fleet is None:
-            raise StartFailure(f"no fleet on {keys.fleet(io.run)} within {self.fleet_timeout:g} s")
+        self.vids: list[str] = []
+        self.last_clock = -1.0
+        self.scan_pub, self.odom_pub, self.tf_pub, self.setpoint_pub = {}, {}, {}, {}
+        # The fleet says which nodes there are: published once by the world as it starts (in a
+        # composed run after this component), asked for when the world comes alive (a ros2
+        # service started after it).
+        io.subscribe(keys.fleet(io.run), Fleet, lambda key, fleet: self._setup(fleet))
+        io.watch_liveliness(keys.alive(io.run, "world"), self._on_world)
+        io.set_details(lambda: dict(self.counts) | {"domain": self.domain, "commands": self.commands,
+                                                    "nodes": len(self.vids) + (1 if self.vids else 0)})
+
+    def _on_world(self, key: str, alive: bool) -> None:
+        if alive and not self.vids:
+            for fleet in self.io.query(keys.fleet(self.io.run), Fleet, timeout=2.0)[:1]:
+                self._setup(fleet)
+
+    def _setup(self, fleet: Fleet) -> None:
+        """Declare every node, publisher and subscription of the fleet (once)."""
+        if self.vids:
+            return
+        io, zid, d = self.io, self.zid, self.domain
         bad = [p for v in fleet.vessels if (p := wire.ros_name_problem(v.vessel_id))]
         if bad:
-            raise StartFailure(f"vessel ids must be ROS 2 names with --ros2: {'; '.join(bad)}", status=2)
+            raise ValueError(f"vessel ids must be ROS 2 names: {'; '.join(bad)}")
         self.vids = [v.vessel_id for v in fleet.vessels]
         self.lidars = {v.vessel_id: v.lidar for v in fleet.vessels}
         ids = iter(range(1 << 30))  # rmw_zenoh: node and entity ids from one counter per context
-        d = self.domain
-        self.scan_pub, self.odom_pub, self.tf_pub, self.setpoint_pub = {}, {}, {}, {}
-        static = convert.tf_static(0.0, self.lidars)
+        static = []
         for vid in self.vids:
             nid = next(ids)
             io.declare_token(wire.node_token(d, zid, nid, "/", vid))
@@ -94,30 +108,28 @@ class Ros2Bridge(Component):
                                             "sensor_msgs/msg/LaserScan", wire.SENSOR_DATA)
             self.odom_pub[vid] = _Publisher(io, d, zid, nid, next(ids), vid, f"/{vid}/odom", "nav_msgs/msg/Odometry",
                                             wire.RELIABLE_10)
-            self.tf_pub[vid] = _Publisher(io, d, zid, nid, next(ids), vid, "/tf", "tf2_msgs/msg/TFMessage",
-                                          wire.TF)
+            self.tf_pub[vid] = _Publisher(io, d, zid, nid, next(ids), vid, "/tf", "tf2_msgs/msg/TFMessage", wire.TF)
             mine = convert.tf_static(0.0, {vid: self.lidars[vid]})
-            if mine is not None:
+            if mine is not None:  # transient local: a late subscriber still gets it
                 _Publisher(io, d, zid, nid, next(ids), vid, "/tf_static", "tf2_msgs/msg/TFMessage",
                            wire.STATIC).put(mine)
+                static.append(vid)
             if self.commands:
                 io.declare_token(wire.endpoint_token(d, zid, nid, next(ids), "MS", "/", vid, f"/{vid}/cmd_vel",
                                                      "geometry_msgs/msg/Twist", wire.RELIABLE_10))
                 self.setpoint_pub[vid] = io.publisher(keys.setpoint(io.run, vid), SetPoint)
-            io.subscribe(keys.state(io.run, vid), VesselState, self._on_state)
-            io.subscribe(keys.scan(io.run, vid), LidarScan, self._on_scan)
+            io.subscribe(keys.state(io.run, vid), VesselState, self._on_state, check=for_vessel(vid))
+            io.subscribe(keys.scan(io.run, vid), LidarScan, self._on_scan, check=for_vessel(vid))
         nid = next(ids)
         io.declare_token(wire.node_token(d, zid, nid, "/", CLOCK_NODE))
         self.clock_pub = _Publisher(io, d, zid, nid, next(ids), CLOCK_NODE, "/clock", "rosgraph_msgs/msg/Clock",
                                     wire.CLOCK)
-        self.last_clock = -1.0
         if self.commands:  # every vessel's cmd_vel, so a command for an unknown one is seen and counted
             dds, type_hash = wire.TYPES["geometry_msgs/msg/Twist"]
             io.subscribe_attached(f"{d}/*/cmd_vel/{dds}/{type_hash}", self._on_cmd_vel)
-        io.set_details(lambda: dict(self.counts) | {"domain": self.domain, "commands": self.commands})
-        io.log.info("ROS 2 domain %d (rmw_zenoh): nodes %s, /%s; static frames: %s; cmd_vel %s", d,
-                    ", ".join(f"/{v}" for v in self.vids), CLOCK_NODE,
-                    "yes" if static is not None else "none", "on" if self.commands else "off")
+        io.log.info("ROS 2 domain %d (rmw_zenoh, session %s): nodes %s and /%s; LiDAR frames on /tf_static: %s; "
+                    "cmd_vel %s", d, zid, ", ".join(f"/{v}" for v in self.vids), CLOCK_NODE,
+                    ", ".join(static) or "none", "in" if self.commands else "off")
 
     def _on_state(self, key: str, s: VesselState) -> None:
         if s.stamp > self.last_clock:
@@ -138,7 +150,7 @@ class Ros2Bridge(Component):
 
     def _on_cmd_vel(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         vid = key.split("/")[1]
-        if vid not in self.setpoint_pub:
+        if vid not in self.setpoint_pub:  # includes a command before the fleet is known
             return self._reject(key, f"no vessel {vid!r} in this run")
         try:
             if attachment is None:

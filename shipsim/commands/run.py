@@ -55,6 +55,14 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                         "open in Foxglove (needs the foxglove extra); `shipsim export foxglove RUN` writes a file")
     s.add_argument("--foxglove-port", type=int, default=8765, metavar="P",
                    help="port of the Foxglove server (default %(default)s; 0: a free one)")
+    s.add_argument("--ros2", type=int, nargs="?", const=0, default=None, metavar="DOMAIN",
+                   help="every vessel a ROS 2 node over rmw_zenoh on ROS domain DOMAIN (default 0): /<vid>/scan, "
+                        "/<vid>/odom, /tf, /tf_static, /clock on the run's router, which ROS 2 nodes with "
+                        "RMW_IMPLEMENTATION=rmw_zenoh_cpp join (see README \"ROS 2\"; needs the ros2 extra; "
+                        "implies a Zenoh network; vessel ids must be ROS names)")
+    s.add_argument("--cmd-vel", action="store_true",
+                   help="with --ros2 and --mode realtime: take geometry_msgs/Twist on /<vid>/cmd_vel (linear.x speed, "
+                        "angular.z yaw rate) with the autonomy in set-point mode (its PID and allocation, no planner)")
     s.add_argument("--compose", action="append", default=[], metavar="GROUP",
                    help="run services composed, one process per group (repeatable): 'all' (every service in one "
                         "process; without a network option or --publish no router and no Zenoh at all: the "
@@ -63,7 +71,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                         "Default: one process per service")
     s.add_argument("--publish", action="store_true",
                    help="with --compose all: put every message on Zenoh too (a router, outside subscribers, the "
-                        "live view); implied by --mode realtime, --without, --router-port, --serve and --view")
+                        "live view); implied by --mode realtime, --without, --router-port, --serve, --view and --ros2")
     s.set_defaults(view=False)
 
 
@@ -94,6 +102,20 @@ def run(args: argparse.Namespace) -> int:
         from shipsim.deploy.launcher import free_port
 
         foxglove_port = args.foxglove_port or free_port()
+    if args.ros2 is not None:
+        import importlib.util
+
+        if not 0 <= args.ros2 <= 232:
+            return error("run", f"--ros2: the ROS 2 domain id must be 0 .. 232, got {args.ros2}")
+        if importlib.util.find_spec("rosbags") is None or importlib.util.find_spec("xxhash") is None:
+            return error("run", "--ros2 needs the ros2 extra (pip install 'shipsim[ros2]')")
+        from shipsim.services.ros2.wire import ros_name_problem
+
+        bad = [p for v in sc.spec.vessels if (p := ros_name_problem(v.id))]
+        if bad:
+            return error("run", f"--ros2: vessel ids must be ROS 2 names: {'; '.join(bad)}")
+    if args.cmd_vel and (args.ros2 is None or args.mode != "realtime"):
+        return error("run", "--cmd-vel needs --ros2 and --mode realtime (in lockstep the ROS side only watches)")
     window = DEFAULT_WINDOW if args.window is None else args.window
     if not 1 <= window <= MAX_WINDOW:
         return error("run", f"--window must be 1 .. {MAX_WINDOW} steps")
@@ -115,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
                       out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
                       router_port=args.router_port, view=view, serve=args.serve, rrd=not args.no_rrd,
                       window=window, autonomous=tuple(v.id for v in auto), control_dt=1.0 / sc.spec.control_hz,
-                      time_limit=sc.spec.time_limit, foxglove_port=foxglove_port)
+                      time_limit=sc.spec.time_limit, foxglove_port=foxglove_port, ros2_domain=args.ros2,
+                      cmd_vel=args.cmd_vel)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     if args.compose:
         from shipsim.deploy.registry import COMPOSABLE, parse_groups
@@ -125,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             return error("run", str(exc))
         network = (args.publish or args.mode == "realtime" or args.without or args.router_port is not None
-                   or args.serve or view)
+                   or args.serve or view or args.ros2 is not None)
         in_process = groups == [COMPOSABLE] and not network
         opts.compose = tuple(groups)
     elif args.publish:
