@@ -26,7 +26,8 @@ from shipsim.deploy.launcher import free_port, wait_for_port
 
 DEPLOY = Path(__file__).parents[1] / "deploy" / "zenoh"
 USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret",
-         "lidar": "l-secret", "clock": "c-secret", "operator": "o-secret"}
+         "lidar": "l-secret", "clock": "c-secret", "operator": "o-secret", "ros2": "r-secret",
+         "ros2-cmd": "rc-secret", "ros2-node": "rn-secret"}
 
 
 def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=(), usage=None):
@@ -167,6 +168,32 @@ def test_only_the_autonomy_commands_and_only_the_dynamics_moves_the_vessel(certs
         assert _delivered(dynamics, viewer, state) and not _delivered(viewer, autonomy, scan)
     finally:
         for s in (autonomy, dynamics, viewer):
+            s.close()
+
+
+def test_the_ros2_identity_puts_only_the_ros2_keys_it_owns_and_set_points_only_with_commands(certs, secure_router):
+    """The ros2 service's identity: its ROS 2 keys (as rmw_zenoh spells them) and nothing else;
+    with commands on (ros2-cmd) also vessel/<vid>/setpoint; never vessel/<vid>/cmd. An outside
+    ROS 2 node's identity may put cmd_vel, not forge a scan."""
+    ros_scan = "0/own/scan/sensor_msgs::msg::dds_::LaserScan_/" \
+        "RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828"
+    cmd_vel = "0/own/cmd_vel/geometry_msgs::msg::dds_::Twist_/" \
+        "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a"
+    users = ("ros2", "ros2-cmd", "ros2-node", "viewer", "dynamics", "autonomy")
+    ros2, ros2_cmd, node, viewer, dynamics, autonomy = (_client(certs, secure_router, u) for u in users)
+    try:
+        assert _delivered(ros2, node, ros_scan) and _delivered(ros2_cmd, node, ros_scan)  # a ROS 2 node sees it
+        assert not _delivered(viewer, node, ros_scan) and not _delivered(node, ros2, ros_scan)  # nobody forges it
+        assert not _delivered(ros2, node, "0/own/secret/std_msgs::msg::dds_::String_/RIHS01_x")  # only its own
+        assert not _delivered(ros2, node, cmd_vel)  # a key the node may hear, but not the ros2 service's
+        assert _delivered(node, ros2_cmd, cmd_vel) and not _delivered(viewer, ros2_cmd, cmd_vel)
+        setpoint = keys.setpoint("sec", "own")
+        assert not _delivered(ros2, autonomy, setpoint)  # commands off: no set-points
+        assert _delivered(ros2_cmd, autonomy, setpoint)
+        for who in (ros2, ros2_cmd, node):
+            assert not _delivered(who, dynamics, keys.cmd("sec", "own"))  # only the autonomy commands
+    finally:
+        for s in (ros2, ros2_cmd, node, viewer, dynamics, autonomy):
             s.close()
 
 
