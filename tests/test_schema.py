@@ -64,7 +64,8 @@ def _submodels(annotation):
 
 @pytest.mark.parametrize("m", MESSAGES, ids=lambda m: m.__name__)
 def test_vessel_messages_carry_a_vessel_id(m):
-    vessel_specific = {"VesselState", "ActuatorCommand", "LidarScan", "Mission", "Guidance", "Clearance", "Contact"}
+    vessel_specific = {"VesselState", "ActuatorCommand", "LidarScan", "Mission", "Guidance", "SetPoint", "Clearance",
+                       "Contact"}
     assert ("vessel_id" in m.model_fields) == (m.__name__ in vessel_specific)
 
 
