@@ -344,3 +344,47 @@ def test_a_cmd_vel_sent_the_ros2_way_moves_the_vessel_and_bad_ones_are_counted(t
     assert turned > 0.4, turned  # counter-clockwise (to port) as angular.z > 0 asks
     rates = [m.twist.twist.angular.z for m in moved[len(moved) // 2:]]
     assert np.mean(rates) == pytest.approx(0.15, abs=0.06)  # the yaw-rate set-point is held
+
+
+# ----------------------------------------------------------------------------- bad usage
+
+
+def _run(*args: str, tmp_path):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "shipsim", "run", *args, "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("args, says", [
+    (("--ros2", "233"), "domain id must be 0 .. 232"),
+    (("--ros2", "--cmd-vel"), "--cmd-vel needs --ros2 and --mode realtime"),
+    (("--cmd-vel", "--mode", "realtime"), "--cmd-vel needs --ros2"),
+])
+def test_bad_ros2_usage_is_exit_2_with_one_line(tmp_path, args, says):
+    p = _run("scenario1", *args, tmp_path=tmp_path)
+    assert p.returncode == 2 and says in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert not (tmp_path / "logs").exists() and not any(tmp_path.iterdir())  # nothing started
+
+
+def test_vessel_ids_that_are_not_ros_names_are_refused_with_ros2(tmp_path):
+    from pathlib import Path
+
+    import shipsim.services.world as world
+
+    text = (Path(world.__file__).parent / "scenarios" / "scenario1.toml").read_text()
+    assert 'id = "own"' in text
+    bad = tmp_path / "dashed.toml"
+    bad.write_text(text.replace('id = "own"', 'id = "own-1"'))
+    p = _run(str(bad), "--ros2", tmp_path=tmp_path / "runs")
+    assert p.returncode == 2 and "'own-1' is not a valid ROS 2 name" in p.stderr, p.stderr
+
+
+def test_help_names_the_ros2_options():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "shipsim", "run", "--help"], capture_output=True, text=True,
+                         timeout=60).stdout
+    assert "--ros2 [DOMAIN]" in out and "--cmd-vel" in out and "rmw_zenoh" in out
