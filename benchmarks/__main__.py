@@ -37,9 +37,9 @@ SUITE = [
     ("bench_scale", True),
 ]
 #: Optional modules and the package each needs.
-OPTIONAL = {"compare_kvlcc2_shipmmg": "shipmmg"}
+OPTIONAL = {"compare_kvlcc2_shipmmg": "shipmmg", "bench_ros2": "rosbags"}
 PACKAGES = ("shipsim", "eclipse-zenoh", "rerun-sdk", "numpy", "scipy", "numba", "msgpack", "pydantic", "shapely",
-            "embreex", "shipmmg")
+            "embreex", "shipmmg", "rosbags")
 
 
 def versions() -> dict:
