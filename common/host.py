@@ -167,9 +167,12 @@ class RawPublisher:
                        "express": express}
             if cache is None:
                 self._zenoh = session.declare_publisher(key, **options)
-            else:  # late joiners get the last ``cache`` samples (zenoh-ext's advanced publisher)
+            else:  # late joiners get the last ``cache`` samples (zenoh-ext's advanced publisher),
+                # with sample-miss detection by a sporadic heartbeat every 0.5 s (sequence numbers:
+                # no timestamping needed), as rmw_zenoh declares a reliable transient-local publisher
                 self._zenoh = zenoh.ext.declare_advanced_publisher(
-                    session, key, cache=zenoh.ext.CacheConfig(cache), publisher_detection=True, **options)
+                    session, key, cache=zenoh.ext.CacheConfig(cache), publisher_detection=True,
+                    sample_miss_detection=zenoh.ext.MissDetectionConfig(sporadic_heartbeat=0.5), **options)
             io._declared.append(self._zenoh)
 
     def put(self, payload: bytes, attachment: bytes | None = None) -> None:

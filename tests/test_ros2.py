@@ -283,6 +283,68 @@ def test_a_lockstep_run_is_on_the_wire_exactly_as_rmw_zenoh_writes_it(router):
     assert clock == sorted(clock) and clock == pytest.approx(sorted(states))  # sim time, one per state time
 
 
+def test_an_off_centre_lidar_frame_reaches_a_late_tf_static_subscriber(router, tmp_path):
+    """/tf_static is transient local (tf2's static broadcaster): a ROS 2 subscriber that joins
+    after it was published still gets base_link -> lidar, from the publisher's cache."""
+    from pathlib import Path
+
+    import zenoh.ext
+
+    import shipsim.services.world as world
+    from shipsim import sim
+    from shipsim.common.component import Component
+    from shipsim.common.host import Host
+    from shipsim.deploy.composed import RunSettings
+    from shipsim.services.ros2.component import Ros2Bridge
+
+    text = (Path(world.__file__).parent / "scenarios" / "scenario1.toml").read_text()
+    f = tmp_path / "mounted.toml"
+    f.write_text(text.replace("rate_hz = 10.0", "rate_hz = 10.0\nmount = [0.5, 0.1]", 1))
+    fleet = RunSettings(scenario=sim.load_scenario(str(f))).fleet
+    assert fleet.vessels[0].lidar.mount_x == 0.5
+
+    class World(Component):
+        name = "world"
+
+        def start(self, io) -> None:
+            io.serve(keys.fleet(io.run), fleet)
+
+    stop = threading.Event()
+    host = Host("ts", BusConfig(connect=[router]), strict=False, stop=stop)
+    bridge = Ros2Bridge(0)
+    host.add(bridge)
+    host.add(World())
+    serving = threading.Thread(target=host.serve, daemon=True)
+    serving.start()
+    got: list = []
+    side = zenoh.open(BusConfig(mode="peer", connect=[router]).build())
+    try:
+        deadline = time.monotonic() + 10
+        while not bridge.vids and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)  # published well before anyone listens
+        key = wire.data_key(0, "/tf_static", "tf2_msgs/msg/TFMessage")
+        tokens = [str(r.ok.key_expr) for r in side.liveliness().get("@ros2_lv/0/**", timeout=2.0) if r.ok]
+        sub = zenoh.ext.declare_advanced_subscriber(
+            side, key, lambda s: got.append(s.payload.to_bytes()),
+            history=zenoh.ext.HistoryConfig(detect_late_publishers=True))
+        deadline = time.monotonic() + 10
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.05)
+        sub.undeclare()
+    finally:
+        side.close()
+        stop.set()
+        serving.join(timeout=10)
+        host.close()
+    assert any(t.endswith("/%tf_static/tf2_msgs::msg::dds_::TFMessage_/" + wire.TYPES["tf2_msgs/msg/TFMessage"][1]
+                          + "/:1:,1:,:,:,,") for t in tokens), tokens
+    assert got, "a late subscriber gets /tf_static from the cache"
+    (t,) = convert.deserialize(got[0], "tf2_msgs/msg/TFMessage").transforms
+    assert (t.header.frame_id, t.child_frame_id) == ("own/base_link", "own/lidar")
+    assert (t.transform.translation.x, t.transform.translation.y) == pytest.approx((0.5, -0.1))
+
+
 @pytest.mark.integration
 def test_a_cmd_vel_sent_the_ros2_way_moves_the_vessel_and_bad_ones_are_counted(tmp_path):
     """``shipsim run --mode realtime --ros2 --cmd-vel``: a ROS 2 publisher's Twist (CDR,
