@@ -24,10 +24,10 @@ def test_no_fresh_setpoint_stops_the_vessel(kind):
 def test_a_starboard_rate_setpoint_puts_the_rudder_to_starboard_at_the_cruise_point():
     p, sp = ap.load("onrt"), spm.load("onrt")
     pilot = spm.SetpointPilot(p, sp)
-    cmd = pilot.step(0.0, sp.cruise_speed, 0.0, sp.cruise_speed, 0.1, 0.0)
+    cmd = pilot.step(0.0, p.cruise_speed, 0.0, p.cruise_speed, 0.1, 0.0)
     assert cmd["shaft_speed"] == pytest.approx(p.cruise_shaft_speed)  # the feed-forward at the cruise point
     assert cmd["rudder_angle"] > 0  # positive rudder turns to starboard (r > 0)
-    assert pilot.step(0.1, sp.cruise_speed, 0.0, sp.cruise_speed, -0.1, 0.0)["rudder_angle"] < 0
+    assert pilot.step(0.1, p.cruise_speed, 0.0, p.cruise_speed, -0.1, 0.0)["rudder_angle"] < 0
 
 
 def test_a_port_rate_setpoint_drives_the_starboard_propeller_harder_on_the_otter():
@@ -50,7 +50,7 @@ def test_the_closed_loop_holds_the_speed_and_yaw_rate_setpoints(kind, rate):
     p, sp = ap.load(kind), spm.load(kind)
     pilot = spm.SetpointPilot(p, sp)
     v = vm.Vessel(kind, vm.load_params(kind))
-    speed = 0.8 * sp.cruise_speed
+    speed = 0.8 * p.cruise_speed
     v.set_state(u=speed)
     rs = []
     for k in range(600):

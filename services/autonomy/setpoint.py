@@ -7,8 +7,9 @@ node's ``cmd_vel``, say) and publishes what it returns.
 - Yaw rate: a PI(D) on the yaw-rate error ``r_d - r`` (rad/s) gives the heading
   controller's output in the actuator's unit (rad of rudder, or N m of yaw moment), then
   the same allocation as the paper's pilot (:mod:`.control`; for the Otter paper eq. (9)).
-- Speed: shaft speed = ``cruise_shaft_speed * u_d / cruise_speed`` (feed-forward, the
-  vessel's own cruise point) ``+ k_speed (u_d - u)``, within the shaft limits.
+- Speed: shaft speed = ``cruise_shaft_speed * u_d / cruise_speed`` (feed-forward from the
+  autonomy parameters' cruise point: the model's steady surge at that shaft speed)
+  ``+ k_speed (u_d - u)``, within the shaft limits.
 - A set-point older than ``timeout`` s (or none yet) stops the vessel (propellers at rest,
   rudder amidships): a controller that goes away never leaves a ship under way.
 
@@ -34,8 +35,6 @@ DATA = Path(__file__).parent / "data"
 class SetpointParams(ParamsBase):
     """Set-point mode of one vessel kind."""
 
-    cruise_speed: float = Field(gt=0)
-    """Steady surge speed at the pilot's ``cruise_shaft_speed``, m/s (the feed-forward)."""
     k_speed: float = Field(ge=0)
     """Shaft speed per m/s of speed error, rad/s per m/s."""
     shaft_speed_min: float
@@ -62,8 +61,8 @@ class SetpointPilot:
     Parameters
     ----------
     params : AutonomyParams
-        The vessel's autonomy parameters (actuation, output limit, cruise shaft speed,
-        allocation constants, shaft limits).
+        The vessel's autonomy parameters (actuation, output limit, cruise shaft speed and
+        speed, allocation constants, shaft limits).
     sp : SetpointParams
         Its set-point parameters.
     """
@@ -85,7 +84,7 @@ class SetpointPilot:
         if speed is None or yaw_rate is None or age > self.sp.timeout:
             self.pid.reset()
             return control.stopped(self.p)
-        shaft = self.p.cruise_shaft_speed * speed / self.sp.cruise_speed + self.sp.k_speed * (speed - u)
+        shaft = self.p.cruise_shaft_speed * speed / self.p.cruise_speed + self.sp.k_speed * (speed - u)
         shaft = max(self.sp.shaft_speed_min, min(self.p.shaft_speed_max, shaft))
         out = self.pid.update(yaw_rate - r, dt)
         if self.p.actuation == "rudder":

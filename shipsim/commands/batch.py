@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -15,14 +16,21 @@ HELP = "many lockstep runs in parallel, with a table of results"
 DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in parallel "
                "worker processes (every service composed in the worker; --processes: a stack of "
                "processes per run), each in its own run namespace; write batch.csv and batch.json "
-               "with every run and an aggregate (success rate, collisions, clearance "
-               "percentiles, time and path length).")
+               "with every run and an aggregate (success rate, collisions, stuck runs, clearance "
+               "percentiles, time and path length, path ratio, BARN score). --level makes the random "
+               "worlds benchmark worlds of that level (see `shipsim scenario random --help`). Every "
+               "run is scored against its world's shortest collision-free path at the hull's "
+               "half-beam + 2 m (cached in shortest_paths.json beside the batch folder). --dask runs "
+               "every run as a task on a Dask cluster instead (the cluster extra); --resume carries on "
+               "an interrupted batch.")
 
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("files", nargs="*", metavar="FILE", help="scenario files or built-in names")
     s.add_argument("--random", type=int, default=None, metavar="N", help="N random scenarios")
     s.add_argument("--seed", type=int, default=0, help="seed of the first random scenario (default 0)")
+    s.add_argument("--level", choices=("easy", "medium", "hard", "trap"), default=None,
+                   help="with --random: benchmark worlds of this level instead of today's random worlds")
     s.add_argument("--vessel", choices=("onrt", "otter"), default=None, help="kind of every autonomous vessel")
     s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
@@ -33,21 +41,33 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                    help="run each scenario as a `shipsim run` of its own (a router and a process per service) "
                         "instead of composed in long-lived worker processes (the default, many times faster; the "
                         "same rows)")
+    s.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run every run as a task on the Dask scheduler at tcp://HOST:PORT (`dask scheduler`, with "
+                        "`dask worker` on each host; needs the cluster extra), or on a local cluster of N "
+                        "single-threaded workers (local:N); the client writes each run's files and the tables")
+    s.add_argument("--resume", type=Path, default=None, metavar="BATCH_DIR",
+                   help="carry on the batch in BATCH_DIR (give its runs as before: the same --random/--seed or "
+                        "FILES, --vessel and --max-time): the runs already in its batch.csv are skipped")
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
 
 
-def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitStatus:
-    """(scenario file, run id) of every run: random scenarios written into ``out/scenarios``,
-    or the files given (each checked first: a bad one is exit 2 before anything runs)."""
+def _jobs(args: argparse.Namespace, out: Path, write: bool = True) -> list[tuple[str, str]] | ExitStatus:
+    """(scenario file, run id) of every run: random scenarios written into ``out/scenarios``
+    (with ``write``), or the files given (each checked first: a bad one is exit 2 before
+    anything runs)."""
     from shipsim.services.world import generate, scenario
 
     jobs = []
     if args.random is not None:
-        (out / "scenarios").mkdir(parents=True, exist_ok=True)
+        if write:
+            (out / "scenarios").mkdir(parents=True, exist_ok=True)
         for i in range(args.random):
-            path = out / "scenarios" / f"random-{args.seed + i}.toml"
-            path.write_text(generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
-            jobs.append((str(path), f"random-{args.seed + i}"))
+            name = f"{args.level or 'random'}-{args.seed + i}"
+            path = out / "scenarios" / f"{name}.toml"
+            if write:
+                path.write_text(generate.level_scenario(args.seed + i, args.level, args.vessel or "onrt")
+                                if args.level else generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
+            jobs.append((str(path), name))
         return jobs
     for i, f in enumerate(args.files):
         try:
@@ -58,21 +78,99 @@ def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitSt
     return jobs
 
 
+def _scores(jobs: list[tuple[str, str]], vessel: str | None, cache_file: Path) -> dict[str, tuple[float, float]]:
+    """Run id -> (shortest collision-free mission length, m; optimal time OT, s) of every
+    job's world: each autonomous vessel's route through its waypoints to its goal's
+    acceptance circle at its half-beam + 2 m (summed over the vessels), OT the longest of
+    route / nominal speed (the autonomy's ``cruise_speed``). Cached by a hash of the world
+    geometry, the route and the clearance in ``cache_file``."""
+    from shipsim.common.vessels import DIMENSIONS
+    from shipsim.services.autonomy import params as autonomy_params
+    from shipsim.services.world import paths, scenario
+
+    try:
+        cache = json.loads(cache_file.read_text())
+    except (OSError, ValueError):
+        cache = {}
+    cache = cache if isinstance(cache, dict) else {}
+    out = {}
+    for path, run_id in jobs:
+        sc = scenario.load(path)
+        geoms = paths.geometries(sc)
+        total, ot = 0.0, 0.0
+        for v in sc.spec.vessels:
+            if not v.autonomous:
+                continue
+            kind = vessel or v.kind
+            points = [v.start, *v.mission.waypoints, v.mission.goal]
+            clearance = DIMENSIONS[kind][1] / 2 + paths.BENCHMARK_MARGIN
+            radius = v.mission.acceptance_radius
+            key = f"{paths.world_key(geoms, points, clearance)}-{radius!r}"
+            if not isinstance(cache.get(key), (int, float)):
+                length = paths.mission_length(geoms, points, radius, clearance)
+                cache[key] = length if math.isfinite(length) else -1.0
+            length = cache[key] if cache[key] >= 0 else math.inf
+            total += length
+            ot = max(ot, length / autonomy_params.load(kind).cruise_speed)
+        out[run_id] = (total, ot)
+    try:
+        cache_file.parent.mkdir(parents=True, exist_ok=True)
+        cache_file.write_text(json.dumps(cache, indent=0) + "\n")
+    except OSError:
+        pass  # a cache only
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
-    from shipsim.deploy.batch import run_batch
+    from contextlib import nullcontext
+
+    from shipsim.deploy.batch import ResumeError, check_settings, run_batch
 
     if (args.random is None) == (not args.files):
         return error("batch", "give --random N (with --seed S) or scenario FILES")
+    if args.level is not None and args.random is None:
+        return error("batch", "--level needs --random N")
     if args.workers < 1 or (args.random is not None and args.random < 1) or args.seed < 0:
         return error("batch", "--workers and --random must be >= 1, --seed >= 0")
-    batch_id = new_run_id("batch")
-    out = args.out / batch_id
-    jobs = _jobs(args, out)
-    if isinstance(jobs, ExitStatus):
-        return jobs
-    print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
-    rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
-                          progress=lambda line: print(line, file=sys.stderr, flush=True), processes=args.processes)
+    if args.dask is not None and args.processes:
+        return error("batch", "--dask runs composed tasks: leave out --processes")
+    if args.resume is not None:  # the same batch, checked before anything is written into it
+        jobs = _jobs(args, args.resume, write=False)
+        if isinstance(jobs, ExitStatus):
+            return jobs
+        try:
+            check_settings(args.resume, [rid for _, rid in jobs], args.vessel, args.max_time, resume=True)
+        except ResumeError as exc:
+            return error("batch", f"--resume: {exc}")
+    if args.dask is not None:
+        from shipsim.deploy import dask_batch
+
+        try:
+            dask_batch.parse_address(args.dask)
+        except dask_batch.AddressError as exc:
+            return error("batch", str(exc))
+        cluster = dask_batch.connect(args.dask)
+    else:
+        cluster = nullcontext()
+    out = args.resume if args.resume is not None else args.out / new_run_id("batch")
+    try:
+        with cluster as runner:
+            jobs = _jobs(args, out)
+            if isinstance(jobs, ExitStatus):
+                return jobs
+            scores = _scores(jobs, args.vessel, out.parent / "shortest_paths.json")
+            where = f"on the Dask cluster {args.dask}" if runner else f"{args.workers} workers"
+            print(f"batch {out.name}: {len(jobs)} runs, {where}, in {out}", file=sys.stderr)
+            rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
+                                  progress=lambda line: print(line, file=sys.stderr, flush=True),
+                                  processes=args.processes, resume=args.resume is not None, runner=runner,
+                                  scores=scores)
+    except ResumeError as exc:
+        return error("batch", f"--resume: {exc}")
+    except Exception as exc:
+        if args.dask is not None and isinstance(exc, (dask_batch.ClusterError, OSError)):
+            return error("batch", f"--dask: {exc}", ExitStatus.INFRA)
+        raise
     print(json.dumps(agg, indent=2))
     print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
     return ExitStatus.INFRA if any(r.get("outcome") == "error" for r in rows) else ExitStatus.OK
