@@ -38,9 +38,10 @@ SUITE = [
     ("bench_planners", True),
 ]
 #: Optional modules: the package each needs, and whether it takes ``--quick``.
-OPTIONAL = {"compare_kvlcc2_shipmmg": ("shipmmg", False), "bench_dask": ("distributed", True)}
+OPTIONAL = {"compare_kvlcc2_shipmmg": ("shipmmg", False), "bench_dask": ("distributed", True),
+            "bench_ros2": ("rosbags", True)}
 PACKAGES = ("shipsim", "eclipse-zenoh", "rerun-sdk", "numpy", "scipy", "numba", "msgpack", "pydantic", "shapely",
-            "embreex", "shipmmg", "dask", "distributed")
+            "embreex", "shipmmg", "dask", "distributed", "rosbags")
 
 
 def versions() -> dict:

@@ -17,8 +17,7 @@ import foxglove
 from foxglove.websocket import ServerListener
 
 from shipsim.common import codec, keys
-from shipsim.common.component import Component
-from shipsim.common.host import StartFailure
+from shipsim.common.component import Component, StartFailure
 from shipsim.common.messages import SERVED_MESSAGES
 
 from .sink import Sink
