@@ -80,7 +80,7 @@ def encoding_of(message_type: type[Message] | Message) -> str:
 
 def encode(message: Message) -> bytes:
     """Encode a message as a msgpack map with ``schema`` first."""
-    body = {"schema": message.SCHEMA}
+    body = {"schema": message.schema_name()}
     body.update(message.model_dump(mode="python"))
     return msgpack.packb(body, use_bin_type=True)
 
@@ -149,7 +149,7 @@ def _decode(payload, expected):
     if not isinstance(schema, str):
         raise DecodeError("payload has no 'schema' string")
     if expected is not None:
-        if schema != expected.SCHEMA:
+        if schema != expected.SCHEMA and schema not in expected.COMPATIBLE:
             name, version = _split_schema(schema)
             want_name, want_version = _split_schema(expected.SCHEMA)
             if name == want_name:

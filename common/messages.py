@@ -95,6 +95,13 @@ class Message(_Strict):
     """Base of every message: the header fields."""
 
     SCHEMA: ClassVar[str] = ""
+    #: Older schema versions this model also decodes (see :class:`Guidance`).
+    COMPATIBLE: ClassVar[tuple[str, ...]] = ()
+
+    def schema_name(self) -> str:
+        """The schema this message is encoded with (:attr:`SCHEMA`, unless the message says
+        an older version carries it byte for byte)."""
+        return self.SCHEMA
 
     stamp: Stamp
     """Simulation time of the content, s (lockstep: the tick's t; realtime: since run start);
@@ -462,7 +469,9 @@ class Guidance(Message):
     The arrays are per LiDAR bearing of the scan the decision used.
     """
 
-    SCHEMA: ClassVar[str] = "shipsim.Guidance/1"
+    SCHEMA: ClassVar[str] = "shipsim.Guidance/2"
+    #: Older versions this model decodes (their fields are a subset; the new ones default to None).
+    COMPATIBLE: ClassVar[tuple[str, ...]] = ("shipsim.Guidance/1",)
     vessel_id: Id
     """Vessel guided."""
     planner: Id
@@ -488,6 +497,34 @@ class Guidance(Message):
     """Zone per bearing: 0 safe, 1 obstacle, 2 extra danger (ez+ / ez-)."""
     costs: ndarray_field(("<f4", "<f8"), (None,), max_elements=100_000, allow_inf=True)
     """Total cost C_T per bearing; +inf where the bearing is not safe."""
+    # Version 2: the layers beside the paper's algorithm. With all of them None (the paper's
+    # planner, no governor, the paper's PID) the message is encoded as version 1, byte for byte.
+    governor: bool | None = None
+    """Whether the safety governor is on (None: a version-1 message, no governor)."""
+    controller: Literal["paper", "smooth"] | None = None
+    """Heading controller: ``paper`` (eqs. 17-18) or ``smooth`` (None: a version-1 message, ``paper``)."""
+    speed_limit: float | None = Field(default=None, ge=0.0, le=MAX_SPEED)
+    """The governor's speed limit this step, m/s (None: governor off, or no scan to judge by)."""
+    limit_reason: Literal["clear", "range_ahead", "range_desired", "no_safe_bearing"] | None = None
+    """Why: ``clear`` (not limiting: the cruise speed), ``range_ahead`` / ``range_desired`` (the
+    free range along the heading / the desired heading is short), ``no_safe_bearing`` (stop)."""
+    free_range: float | None = Field(default=None, ge=0.0, le=MAX_DISTANCE)
+    """The free range that set the limit, m (None: nothing seen in the corridor, or governor off)."""
+
+    @model_serializer(mode="wrap")
+    def _version_one_without_layers(self, handler):
+        out = handler(self)
+        if self.schema_name() != self.SCHEMA:
+            for name in _GUIDANCE_V2:
+                del out[name]
+        return out
+
+    def schema_name(self) -> str:
+        """``shipsim.Guidance/1`` for a message that uses no version-2 field, else version 2."""
+        return self.SCHEMA if any(getattr(self, n) is not None for n in _GUIDANCE_V2) else self.COMPATIBLE[0]
+
+
+_GUIDANCE_V2 = ("governor", "controller", "speed_limit", "limit_reason", "free_range")
 
 
 # --------------------------------------------------------------------------- services
@@ -540,4 +577,5 @@ MESSAGES: tuple[type[Message], ...] = (
 #: The messages the world serves (queryable, published once), in the order of
 #: :func:`shipsim.common.keys.served_any`.
 SERVED_MESSAGES: tuple[type[Message], ...] = (WorldGeometry, Fleet, Mission)
-REGISTRY: dict[str, type[Message]] = {m.SCHEMA: m for m in MESSAGES}
+REGISTRY: dict[str, type[Message]] = {m.SCHEMA: m for m in MESSAGES} | {old: m for m in MESSAGES
+                                                                        for old in m.COMPATIBLE}

@@ -32,18 +32,18 @@ RUN_TIMEOUT = 3600.0
 
 COLUMNS = ("run_id", "scenario", "vessel", "outcome", "exit_status", "waypoints_reached", "waypoints_total",
            "contacts", "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
-           "mean_abs_heading_error_deg")
+           "mean_abs_heading_error_deg", "planner", "governor", "controller")
 
 
 def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
-                  views: bool = False) -> dict:
+                  views: bool = False, autonomy: dict | None = None) -> dict:
     """One run in this (worker) process, every component composed; its row."""
     from shipsim import sim
 
     run_dir = out / run_id
     row = {"run_id": run_id, "scenario": scenario}
     try:
-        summary = sim.run(scenario, vessel=vessel, max_time=max_time, run_id=run_id, out=run_dir)
+        summary = sim.run(scenario, vessel=vessel, max_time=max_time, run_id=run_id, out=run_dir, **(autonomy or {}))
     except Exception as exc:  # a bad scenario, a component that cannot start: this run's error
         (out / f"{run_id}.stderr.txt").write_text(f"{type(exc).__name__}: {exc}\n")
         row.update(outcome="error", exit_status=3)
@@ -55,8 +55,21 @@ def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max
     return row
 
 
+def autonomy_argv(autonomy: dict) -> list[str]:
+    """``shipsim run`` arguments of the autonomy choices (``planner``, ``governor``, ``controller``
+    as :func:`shipsim.sim.run` takes them)."""
+    argv = []
+    if autonomy.get("planner"):
+        argv += ["--planner", autonomy["planner"]]
+    if autonomy.get("governor") is not None:
+        argv += ["--governor", "on" if autonomy["governor"] else "off"]
+    if autonomy.get("controller"):
+        argv += ["--controller", autonomy["controller"]]
+    return argv
+
+
 def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
-         views: bool = False) -> dict:
+         views: bool = False, autonomy: dict | None = None) -> dict:
     argv = [sys.executable, "-m", "shipsim", "run", scenario, "--out", str(out), "--run-id", run_id]
     if not views:  # no viewer process, no figures: the recording has it all, drawn later on demand
         argv += ["--no-rrd", "--no-report"]
@@ -64,6 +77,7 @@ def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: fl
         argv += ["--vessel", vessel]
     if max_time:
         argv += ["--max-time", str(max_time)]
+    argv += autonomy_argv(autonomy or {})
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
     try:
         _, stderr = proc.communicate(timeout=RUN_TIMEOUT)
@@ -108,10 +122,11 @@ def aggregate(rows: list[dict]) -> dict:
 
 def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel: str | None = None,
               max_time: float | None = None, progress=print, views: bool = False,
-              processes: bool = False) -> tuple[list[dict], dict]:
+              processes: bool = False, autonomy: dict | None = None) -> tuple[list[dict], dict]:
     """Run ``(scenario, run_id)`` pairs with ``workers`` in parallel; write the tables.
     ``views``: each run also writes its ``.rrd`` and report figures. ``processes``: each run
-    a ``shipsim run`` of its own, not composed in a worker."""
+    a ``shipsim run`` of its own, not composed in a worker. ``autonomy``: ``planner``,
+    ``governor``, ``controller`` as :func:`shipsim.sim.run` takes them."""
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
     lock = threading.Lock()
@@ -122,7 +137,7 @@ def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel:
         pool, one = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), \
             _composed_one
     with pool:
-        futures = [pool.submit(one, sc, rid, out, vessel, max_time, views) for sc, rid in scenarios]
+        futures = [pool.submit(one, sc, rid, out, vessel, max_time, views, autonomy) for sc, rid in scenarios]
         for fut in as_completed(futures):
             row = fut.result()
             with lock:

@@ -20,7 +20,7 @@ from shipsim.common import keys
 from shipsim.common.component import Component
 from shipsim.common.host import Host
 from shipsim.common.lockstep import DEFAULT_WINDOW
-from shipsim.common.messages import Clearance, Contact, Guidance, Verdict, VesselState
+from shipsim.common.messages import ActuatorCommand, Clearance, Contact, Guidance, Verdict, VesselState
 from shipsim.common.zenoh_config import BusConfig
 
 from .registry import SERVICES
@@ -99,7 +99,8 @@ class Statistics(Component):
         io.subscribe(keys.verdict(io.run), Verdict, self._add)
         for vid in self.vids:
             for key, typ in ((keys.guidance(io.run, vid), Guidance), (keys.state(io.run, vid), VesselState),
-                             (keys.clearance(io.run, vid), Clearance), (keys.contact(io.run, vid), Contact)):
+                             (keys.clearance(io.run, vid), Clearance), (keys.contact(io.run, vid), Contact),
+                             (keys.cmd(io.run, vid), ActuatorCommand)):
                 io.subscribe(key, typ, self._add)
 
     def _add(self, key: str, msg) -> None:

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from shipsim.common.geometry import wrap_angle
-from shipsim.common.messages import Clearance, Contact, Guidance, Message, Verdict, VesselState
+from shipsim.common.messages import ActuatorCommand, Clearance, Contact, Guidance, Message, Verdict, VesselState
 
 #: Guidance modes in which the heading error counts (steering toward a desired heading).
 STEERING_MODES = ("goal", "avoid", "hold")
@@ -23,6 +23,9 @@ class _Vessel:
     states: dict = field(default_factory=dict)  # stamp -> (x, y)
     clearance: list = field(default_factory=list)  # (stamp, min clearance)
     contacts: list = field(default_factory=list)  # (stamp, other id, other kind) of contact begins
+    commands: list = field(default_factory=list)  # (stamp, {field: value}) of every command
+    layers: dict = field(default_factory=dict)  # planner, governor, controller (from the guidance)
+    limited: list = field(default_factory=list)  # (stamp, limit reason) of governed guidance
 
 
 class RunStats:
@@ -58,6 +61,13 @@ class RunStats:
         elif isinstance(msg, Guidance):
             err = abs(math.degrees(wrap_angle(msg.psi_d - msg.psi))) if msg.mode in STEERING_MODES else None
             track.guidance.append((msg.stamp, msg.active_waypoint, err, msg.mode))
+            if not track.layers:  # a version-1 guidance is the paper's layers: no governor, the paper PID
+                track.layers = {"planner": msg.planner, "governor": bool(msg.governor),
+                                "controller": msg.controller or "paper"}
+            if msg.limit_reason is not None:
+                track.limited.append((msg.stamp, msg.limit_reason))
+        elif isinstance(msg, ActuatorCommand):
+            track.commands.append((msg.stamp, msg.actuators.model_dump(exclude={"kind"})))
         elif isinstance(msg, Clearance):
             track.clearance.append((msg.stamp, msg.min_clearance))
         elif isinstance(msg, Contact) and msg.event == "begin":
@@ -92,7 +102,43 @@ class RunStats:
             values = [c for s, c in t.clearance if s <= sim]
             if values:
                 min_c = min(min_c, min(values))
+        layers = [self.vessels[vid].layers for vid in self.autonomous if self.vessels[vid].layers]
+        limited = [r for vid in self.autonomous for s, r in self.vessels[vid].limited if s <= sim]
         return {"outcome": outcome, "waypoints_reached": reached, "contacts": len(events),
                 "min_clearance_m": None if math.isinf(min_c) else round(min_c, 3), "sim_time_s": round(sim, 3),
                 "path_length_m": round(length, 2),
-                "mean_abs_heading_error_deg": round(sum(errors) / len(errors), 3) if errors else None}
+                "mean_abs_heading_error_deg": round(sum(errors) / len(errors), 3) if errors else None,
+                **_layers(layers),
+                "governor_limited_fraction": (round(sum(r != "clear" for r in limited) / len(limited), 4)
+                                              if limited else None),
+                "command_rate_mean_abs": command_rates([c for vid in self.autonomous
+                                                        for c in [self.vessels[vid].commands] if c], sim)}
+
+
+def _layers(layers: list[dict]) -> dict:
+    """planner, governor, controller of the autonomous vessels (one value if all agree, else
+    the values joined by commas; None without guidance)."""
+    out = {}
+    for name in ("planner", "governor", "controller"):
+        values = sorted({str(x[name]) if not isinstance(x[name], bool) else x[name] for x in layers}, key=str)
+        out[name] = None if not values else values[0] if len(values) == 1 else ",".join(map(str, values))
+    return out
+
+
+def command_rates(tracks: list[list], until: float = math.inf) -> dict[str, float]:
+    """Mean absolute rate of change of each command field (its unit per s: rad/s of rudder,
+    rad/s per s of shaft speed), over consecutive commands of each vessel up to ``until``,
+    averaged over the vessels that have the field."""
+    sums: dict[str, list[float]] = {}
+    for track in tracks:
+        cmds = [c for c in track if c[0] <= until]
+        per: dict[str, float] = {}
+        span = cmds[-1][0] - cmds[0][0] if len(cmds) > 1 else 0.0
+        if span <= 0:
+            continue
+        for (_, a), (_, b) in zip(cmds, cmds[1:]):
+            for name, value in b.items():
+                per[name] = per.get(name, 0.0) + abs(value - a.get(name, value))
+        for name, total in per.items():
+            sums.setdefault(name, []).append(total / span)
+    return {name: round(sum(v) / len(v), 4) for name, v in sorted(sums.items())}

@@ -27,7 +27,7 @@ from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.exit_status import ExitStatus
 from shipsim.common.lockstep import DEFAULT_WINDOW
-from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict, VesselState
+from shipsim.common.messages import ActuatorCommand, Clearance, Contact, Fleet, Guidance, Verdict, VesselState
 from shipsim.common.ports import web_viewer_url
 from shipsim.common.stamps import ORIGIN_ENV, StampGuard
 from shipsim.common.zenoh_config import BusConfig
@@ -72,6 +72,8 @@ class RunOptions:
     """The scenario's control period, s."""
     time_limit: float = 600.0
     """The scenario's time limit, s."""
+    autonomy_args: tuple[str, ...] = ()
+    """Extra arguments of the autonomy service: ``--planner``, ``--governor``, ``--controller``."""
 
     @property
     def viewer(self) -> bool:
@@ -94,7 +96,8 @@ class Observer:
         bus.subscribe(keys.verdict(run), Verdict, self._store, guard=guard)
         for vid in vids:
             for key, typ in ((keys.guidance(run, vid), Guidance), (keys.state(run, vid), VesselState),
-                             (keys.clearance(run, vid), Clearance), (keys.contact(run, vid), Contact)):
+                             (keys.clearance(run, vid), Clearance), (keys.contact(run, vid), Contact),
+                             (keys.cmd(run, vid), ActuatorCommand)):
                 bus.subscribe(key, typ, self._store, guard=guard)
 
     def _store(self, key, msg) -> None:
@@ -188,7 +191,8 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
            "lidar": (SERVICES["lidar"].module, mode)}
     auto = list(opts.autonomous)
     if auto:
-        out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode])
+        out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode,
+                                                          *opts.autonomy_args])
     for name in opts.without:
         out.pop(name, None)
     if opts.mode == "lockstep":

@@ -56,7 +56,8 @@ def load_scenario(scenario, vessel: str | None = None, seed: int | None = None):
 
 
 def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner: str | None = None,
-        record: str | Path | None = None, out: str | Path | None = None, max_time: float | None = None,
+        governor: bool | None = None, controller: str | None = None, record: str | Path | None = None,
+        out: str | Path | None = None, max_time: float | None = None,
         window: int = DEFAULT_WINDOW, run_id: str = "sim", stop: threading.Event | None = None) -> dict:
     """Run ``scenario`` composed in this process (lockstep) and return its summary.
 
@@ -69,7 +70,13 @@ def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner
     seed : int, optional
         Run seed (default: the scenario's).
     planner : str, optional
-        Planner of the autonomy (default: the parameter file's, ``paper``).
+        Planner of the autonomy: a name or an import path ``package.module:Class`` (default:
+        the parameter file's, ``paper``).
+    governor : bool, optional
+        The safety governor on or off (default: the parameter file's, on; off with the
+        ``paper`` controller is the paper's algorithm exactly).
+    controller : {"paper", "smooth"}, optional
+        Heading controller (default: the parameter file's, ``paper``).
     record : path, optional
         Write every message into this MCAP file.
     out : path, optional
@@ -98,8 +105,9 @@ def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
         record = record or run_dir / "recording.mcap"
+    layers = {k: v for k, v in (("governor", governor), ("controller", controller)) if v is not None}
     settings = RunSettings(scenario=s, max_time=max_time, planner=planner, window=window,
-                           record=Path(record) if record else None)
+                           record=Path(record) if record else None, autonomy_overrides=layers)
     result = run_composed(settings, run_id, stop=stop)
     summary = dict(result.summary)
     auto = [v for v in s.spec.vessels if v.autonomous]

@@ -14,6 +14,8 @@ world for each vessel's last guidance and goes on from the waypoint it names.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from shipsim.common import keys
@@ -27,16 +29,30 @@ from . import params as ap
 from .pilot import Decision, Pilot
 
 
+def layers(pilot: Pilot, d: Decision) -> dict:
+    """Guidance's version-2 fields: which layers beside the paper's algorithm are on and what
+    the governor decided. None of them for the paper's own configuration (no governor, the
+    paper's PID), whose Guidance stays version 1 byte for byte."""
+    if not pilot.p.governor and pilot.p.controller == "paper":
+        return {}
+    out: dict = {"governor": pilot.p.governor, "controller": pilot.p.controller}
+    if d.limit is not None:
+        out.update(speed_limit=d.limit.speed, limit_reason=d.limit.reason,
+                   free_range=d.limit.free_range if math.isfinite(d.limit.free_range) else None)
+    return out
+
+
 class Autonomy(Component):
     """Parameters: the vessels to pilot, the clock mode, the LiDAR rate (Hz, for staleness),
     the realtime control rate (Hz), parameter overrides, an autonomy parameter file, a
-    planner name, and the longest wait for each mission at start, s."""
+    planner name or import path (``package.module:Class``), a governor parameter file, and
+    the longest wait for each mission at start, s."""
 
     name = "autonomy"
 
     def __init__(self, vessels: list[str], mode: str = "lockstep", *, lidar_rate: float = 10.0, rate: float = 10.0,
                  overrides: dict | None = None, params_file=None, planner: str | None = None,
-                 mission_timeout: float = 60.0) -> None:
+                 governor_file=None, mission_timeout: float = 60.0) -> None:
         self.vids = list(vessels)
         self.mode = mode
         self.lidar_rate = lidar_rate
@@ -44,6 +60,7 @@ class Autonomy(Component):
         self.overrides = dict(overrides or {})
         self.params_file = params_file
         self.planner = planner
+        self.governor_file = governor_file
         self.mission_timeout = mission_timeout
         self.pilots: dict[str, Pilot] = {}
         #: Each vessel's last guidance before a restart (the world's): its pilot goes on from it.
@@ -103,8 +120,9 @@ class Autonomy(Component):
             if self.planner:
                 over["planner"] = self.planner
             p = ap.load(kind, self.params_file, over)
+            gov = ap.load_governor(kind, self.governor_file) if p.governor else None
             m = self.missions[vid]
-            pilot = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 1.0 / self.lidar_rate)
+            pilot = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 1.0 / self.lidar_rate, gov)
             g = self.resume.get(vid)
             if g is not None:  # its active waypoint; every one done if the mission was complete
                 pilot.wm.index = pilot.wm.total if g.mode == "complete" else min(g.active_waypoint, pilot.wm.total)
@@ -117,10 +135,11 @@ class Autonomy(Component):
         pilot = self.pilot(state.vessel_id, state.kind)
         if scan is not None:
             bearings = scan.angle_first + scan.angle_increment * np.arange(len(scan.ranges))
-            d = pilot.step(t, state.x, state.y, state.psi, np.asarray(scan.ranges, dtype=float), bearings, age)
+            d = pilot.step(t, state.x, state.y, state.psi, np.asarray(scan.ranges, dtype=float), bearings, age,
+                           surge=state.u)
         else:
             bearings = np.zeros(0)
-            d = pilot.step(t, state.x, state.y, state.psi, None, None, age)
+            d = pilot.step(t, state.x, state.y, state.psi, None, None, age, surge=state.u)
         self.publish(state.vessel_id, d, t, bearings if len(d.zones) else np.zeros(0))
         return d
 
@@ -133,10 +152,12 @@ class Autonomy(Component):
                              self.pilots[vid].wm.total)
         self.modes[vid] = d.mode
         g = self.guid[vid]
-        g.put(Guidance(stamp=t, seq=g.next_seq(), vessel_id=vid, planner=self.pilots[vid].planner.name, mode=d.mode,
+        pilot = self.pilots[vid]
+        g.put(Guidance(stamp=t, seq=g.next_seq(), vessel_id=vid, planner=pilot.planner.name, mode=d.mode,
                        psi=d.psi, psi_goal=d.psi_goal, psi_d=d.psi_d, active_waypoint=d.active_waypoint,
-                       distance_to_waypoint=d.distance, r_avoid=self.pilots[vid].p.r_avoid,
-                       bearings=bearings, zones=d.zones.astype(np.uint8), costs=d.costs.astype(float)))
+                       distance_to_waypoint=d.distance, r_avoid=pilot.p.r_avoid,
+                       bearings=bearings, zones=d.zones.astype(np.uint8), costs=d.costs.astype(float),
+                       **layers(pilot, d)))
 
     def _ready(self, t: float, k: int) -> bool:
         return self.states.has(self.vids, t) and self.scans.has(self.vids, t)

@@ -25,8 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
                                             "control and waypoint following for the given vessels.")
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--vessel", action="append", required=True, metavar="ID", help="vessel to pilot (repeatable)")
-    p.add_argument("--planner", default=None, help=f"planner by name (default: the parameter file's; "
-                                                     f"known: {', '.join(sorted(planners.PLANNERS))})")
+    add_layer_arguments(p)
+    p.add_argument("--governor-params", default=None, metavar="FILE",
+                   help="governor parameter file (default: data/governor_<kind>.toml)")
     p.add_argument("--params", default=None, metavar="FILE",
                    help="autonomy parameter file (default: data/paper_<kind>.toml)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one autonomy parameter")
@@ -40,6 +41,28 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def add_layer_arguments(p: argparse.ArgumentParser) -> None:
+    """``--planner``, ``--governor`` and ``--controller`` (the autonomy service, ``shipsim run``,
+    ``shipsim batch``)."""
+    p.add_argument("--planner", default=None, metavar="NAME|MODULE:CLASS",
+                   help=f"planner: a name ({', '.join(sorted(planners.PLANNERS))}; default: the parameter file's, "
+                        "paper) or the import path package.module:Class of your own (README 'Planners')")
+    p.add_argument("--governor", choices=("on", "off"), default=None,
+                   help="the safety governor (default: on; off gives the paper's algorithm as published)")
+    p.add_argument("--controller", choices=("paper", "smooth"), default=None,
+                   help="heading controller: paper (the PID of eqs. 17-18, the default) or smooth")
+
+
+def layer_overrides(args) -> dict:
+    """The autonomy parameter overrides of ``--governor`` and ``--controller``."""
+    out: dict = {}
+    if getattr(args, "governor", None) is not None:
+        out["governor"] = args.governor == "on"
+    if getattr(args, "controller", None) is not None:
+        out["controller"] = args.controller
+    return out
+
+
 def hosted(argv: list[str] | None = None) -> Hosted:
     """The autonomy component from its command line (:class:`UsageError` for bad usage)."""
     args = build_parser().parse_args(argv)
@@ -47,8 +70,9 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         for vid in args.vessel:
             keys.check_id(vid, "vessel id")
         overrides = parse_overrides(args.set)
-        if args.planner and args.planner not in planners.PLANNERS:
-            raise ValueError(f"unknown planner {args.planner!r}; one of {', '.join(sorted(planners.PLANNERS))}")
+        overrides.update(layer_overrides(args))
+        if args.planner:
+            planners.resolve(args.planner)
         if not (0 < args.lidar_rate < float("inf") and 0 < args.rate < float("inf")):
             raise ValueError("--lidar-rate and --rate must be finite and > 0")
         for kind in ("onrt", "otter"):  # a bad override or file is a usage error now, not mid-run
@@ -57,10 +81,13 @@ def hosted(argv: list[str] | None = None) -> Hosted:
             except ParamsError as exc:
                 if args.params or overrides:
                     raise ValueError(str(exc)) from None
+            if args.governor_params:
+                ap.load_governor(kind, args.governor_params)
     except (ValueError, ParamsError) as exc:
         raise UsageError([f"autonomy: {exc}"]) from None
     node = Autonomy(args.vessel, args.clock_mode, lidar_rate=args.lidar_rate, rate=args.rate, overrides=overrides,
-                    params_file=args.params, planner=args.planner, mission_timeout=args.mission_timeout)
+                    params_file=args.params, planner=args.planner, governor_file=args.governor_params,
+                    mission_timeout=args.mission_timeout)
     return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep",
                   realtime=args.clock_mode == "realtime")
 

@@ -9,12 +9,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from shipsim.common.paramfile import ParamsBase, ParamsError
 from shipsim.common.paramfile import load as _load
 
-__all__ = ["AutonomyParams", "DATA", "ParamsError", "load"]
+__all__ = ["AutonomyParams", "DATA", "GovernorParams", "ParamsError", "load", "load_governor"]
 
 DATA = Path(__file__).parent / "data"
 
@@ -61,9 +61,72 @@ class AutonomyParams(ParamsBase):
     """A scan older than this many LiDAR periods is stale: hold psi_d at steerage speed."""
     stale_stop_periods: float = Field(default=10.0, gt=0)
     """A scan stale for this many periods stops the vessel."""
+    governor: bool = True
+    """The safety governor (:mod:`.governor`, not in the paper): speed limited so the vessel
+    can stop or turn away within the free range it sees; ``false`` gives the paper's
+    algorithm exactly as published."""
+    controller: Literal["paper", "smooth"] = "paper"
+    """Heading controller: ``paper`` (the exact PID of eqs. 17-18, :mod:`.pid`) or ``smooth``
+    (the same gains with a setpoint rate limit, derivative on the filtered measurement and an
+    output rate limit, :mod:`.smooth`)."""
+    setpoint_rate: float = Field(default=0.5, gt=0)
+    """smooth: fastest change of the filtered desired heading, rad/s."""
+    derivative_tau: float = Field(default=0.3, gt=0)
+    """smooth: time constant of the first-order filter on the measured yaw rate, s."""
+    output_rate: float = Field(default=1.0, gt=0)
+    """smooth: fastest change of the controller's output, its unit per s (rad/s of rudder, or N m/s)."""
 
 
 def load(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> AutonomyParams:
     """Parameters of a vessel kind (``data/paper_<kind>.toml`` unless ``path``)."""
     path = Path(path) if path else DATA / f"paper_{kind}.toml"
     return _load(kind, AutonomyParams, path, overrides).values
+
+
+class GovernorParams(ParamsBase):
+    """The safety governor of one vessel kind (:mod:`.governor`): its stopping and turning,
+    measured on its dynamics model, and the clearances it keeps."""
+
+    speeds: list[float] = Field(min_length=2)
+    """Surge speeds of the tables below, m/s, increasing from 0."""
+    stop_distances: list[float] = Field(min_length=2)
+    """Distance run from each speed until the surge speed is below ``stopped_speed`` with the
+    best braking the vessel has, m (measured on the dynamics model)."""
+    steady_shafts: list[float] = Field(min_length=2)
+    """Shaft speed whose steady surge speed is each speed, rad/s (measured on the model)."""
+    stopped_speed: float = Field(ge=0)
+    """Surge speed counted as stopped in ``stop_distances``, m/s."""
+    turn_advance: float = Field(gt=0)
+    """Advance until the heading has changed by 90 deg at full helm from cruise, m (measured)."""
+    reaction_time: float = Field(gt=0)
+    """Time before braking or turning takes hold: a control period and the actuators' lag, s."""
+    max_speed: float = Field(gt=0)
+    """Cruise speed (the steady speed at the cruise shaft speed), m/s: no limit above it."""
+    half_width: float = Field(gt=0)
+    """Half width of the corridor the hull sweeps: half the beam and a side margin, m."""
+    bow: float = Field(ge=0)
+    """Distance from the LiDAR to the bow, m."""
+    buffer: float = Field(ge=0)
+    """Clearance kept in front of the bow after stopping or turning away, m."""
+    creep_speed: float = Field(ge=0)
+    """A direction is safe for the governor if the need at this speed plus ``buffer`` fits in
+    its free range; with none, the vessel stops, m/s."""
+    brake_band: float = Field(default=0.1, gt=0)
+    """Overspeed above the limit at which braking is full (astern, or the propeller stopped), m/s."""
+
+    @model_validator(mode="after")
+    def _tables(self) -> GovernorParams:
+        n = len(self.speeds)
+        if len(self.stop_distances) != n or len(self.steady_shafts) != n:
+            raise ValueError("speeds, stop_distances and steady_shafts must have the same length")
+        if self.speeds[0] != 0 or any(b <= a for a, b in zip(self.speeds, self.speeds[1:])):
+            raise ValueError("speeds must start at 0 and increase")
+        if any(b < a for a, b in zip(self.stop_distances, self.stop_distances[1:])):
+            raise ValueError("stop_distances must not decrease with speed")
+        return self
+
+
+def load_governor(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> GovernorParams:
+    """Governor parameters of a vessel kind (``data/governor_<kind>.toml`` unless ``path``)."""
+    path = Path(path) if path else DATA / f"governor_{kind}.toml"
+    return _load(kind, GovernorParams, path, overrides).values

@@ -47,3 +47,8 @@ class HeadingPID:
             self.integral = max(-cap, min(cap, self.integral))
         u = self.kp * e + self.ki * self.integral + self.kd * de
         return max(-self.limit, min(self.limit, u))
+
+    def heading(self, psi_d: float, psi: float, dt: float) -> float:
+        """One control step toward desired heading ``psi_d`` from heading ``psi`` (rad): eq. (17)
+        e = psi_d - psi, then :meth:`update`."""
+        return self.update(psi_d - psi, dt)

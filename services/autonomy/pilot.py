@@ -3,6 +3,10 @@
 May touch: the planner, PID, waypoint and control modules. Pure: the service feeds it the
 vessel's state and scan and publishes what it returns.
 
+Layers beside the paper's (README "Autonomy"): the safety governor (:mod:`.governor`, on
+unless ``governor = false``) limits the shaft speed to what the free range allows, and the
+heading controller is the paper's PID (:mod:`.pid`) or the smoothed one (:mod:`.smooth`).
+
 Safety (README "Autonomy", item 4): a scan older than ``stale_scan_periods`` LiDAR periods holds the last
 desired heading at minimum steerage speed (a rudder ship with stopped propellers cannot
 steer); older than ``stale_stop_periods`` the vessel is stopped. Mission complete: stopped.
@@ -17,9 +21,11 @@ import numpy as np
 
 from shipsim.common.geometry import wrap_angle as wrap
 
-from . import control, planners
-from .params import AutonomyParams
+from . import control, governor, planners
+from .governor import Limit
+from .params import AutonomyParams, GovernorParams
 from .pid import HeadingPID
+from .smooth import SmoothHeadingPID
 from .planners.base import SAFE
 from .waypoints import WaypointManager
 
@@ -37,15 +43,30 @@ class Decision:
     distance: float
     zones: np.ndarray
     costs: np.ndarray
+    limit: Limit | None = None
+    """The governor's speed limit of this step (None: governor off, or no scan to judge by)."""
+
+
+def make_controller(p: AutonomyParams) -> HeadingPID | SmoothHeadingPID:
+    """The heading controller the parameters name (``paper`` or ``smooth``)."""
+    if p.controller == "smooth":
+        return SmoothHeadingPID(p.kp, p.ki, p.kd, p.output_limit, p.integral_limit, setpoint_rate=p.setpoint_rate,
+                                derivative_tau=p.derivative_tau, output_rate=p.output_rate)
+    return HeadingPID(p.kp, p.ki, p.kd, p.output_limit, p.integral_limit)
 
 
 class Pilot:
-    """Parameters: the vessel's :class:`AutonomyParams`, its mission, its LiDAR period."""
+    """Parameters: the vessel's :class:`AutonomyParams`, its mission, its LiDAR period, and
+    its :class:`GovernorParams` (required when ``params.governor`` is on)."""
 
-    def __init__(self, params: AutonomyParams, waypoints, goal, radius: float, lidar_period: float) -> None:
+    def __init__(self, params: AutonomyParams, waypoints, goal, radius: float, lidar_period: float,
+                 governor_params: GovernorParams | None = None) -> None:
         self.p = params
         self.planner = planners.make(params.planner, params)
-        self.pid = HeadingPID(params.kp, params.ki, params.kd, params.output_limit, params.integral_limit)
+        if params.governor and governor_params is None:
+            raise ValueError("the governor is on but has no parameters")
+        self.gov = governor_params if params.governor else None
+        self.pid = make_controller(params)
         self.wm = WaypointManager(waypoints, goal, radius)
         self.lidar_period = lidar_period
         self.last_t: float | None = None
@@ -57,9 +78,25 @@ class Pilot:
             return control.rudder_command(u, self.p, shaft)
         return control.differential_command(u, self.p, shaft)
 
+    def governed_shaft(self, limit: Limit, surge: float) -> float:
+        """The shaft speed (rad/s; the Otter's base of both) that holds ``limit`` at surge
+        speed ``surge`` (m/s): the steady shaft speed of the limit, blended toward full
+        braking (astern for the Otter, the propeller stopped for an ahead-only ship) as the
+        vessel runs up to ``brake_band`` above it."""
+        g = self.gov
+        if limit.reason == "clear":
+            return self.p.cruise_shaft_speed
+        steady = governor.shaft_for(limit.speed, g, self.p.cruise_shaft_speed)
+        over = min(1.0, max(0.0, (surge - limit.speed) / g.brake_band))
+        if over == 0.0:
+            return steady
+        brake = self.p.shaft_speed_min if self.p.actuation == "differential" else 0.0
+        return (1.0 - over) * steady + over * min(brake, 0.0)
+
     def step(self, t: float, x: float, y: float, psi: float, ranges: np.ndarray | None,
-             bearings: np.ndarray | None, scan_age: float) -> Decision:
-        """Decide at time ``t`` (s) from the pose and the latest scan, ``scan_age`` s old."""
+             bearings: np.ndarray | None, scan_age: float, surge: float = 0.0) -> Decision:
+        """Decide at time ``t`` (s) from the pose, the surge speed ``surge`` (m/s, for the
+        governor) and the latest scan, ``scan_age`` s old."""
         dt = 0.0 if self.last_t is None else t - self.last_t
         self.last_t = t
         target = self.wm.update(x, y)
@@ -67,11 +104,15 @@ class Pilot:
             return Decision(control.stopped(self.p), "complete", psi, psi, psi, self.wm.total, 0.0,
                             self._empty, np.zeros(0))
         psi_goal, dist = self.wm.bearing(x, y)
+        limit = None
         stale = ranges is None or scan_age > self.p.stale_scan_periods * self.lidar_period
         if not stale:
             plan = self.planner.plan(ranges, bearings, psi, psi_goal)
             psi_d, mode, zones, costs, shaft = plan.psi_d, plan.mode, plan.zones, plan.costs, self.p.cruise_shaft_speed
             self.last_psi_d = psi_d
+            if self.gov is not None:
+                limit = governor.speed_limit(ranges, bearings, float(wrap(psi_d - psi)), self.gov)
+                shaft = self.governed_shaft(limit, surge)
         elif self.last_psi_d is not None and scan_age <= self.p.stale_stop_periods * self.lidar_period:
             psi_d, mode, shaft = self.last_psi_d, "hold", self.p.steerage_shaft_speed
             zones, costs = self._empty, np.zeros(0)
@@ -79,9 +120,9 @@ class Pilot:
             self.pid.reset()
             return Decision(control.stopped(self.p), "stop", psi, psi_goal, psi, self.wm.index, dist,
                             self._empty, np.zeros(0))
-        u = self.pid.update(psi_d - psi, dt)
+        u = self.pid.heading(psi_d, psi, dt)
         return Decision(self._command(u, shaft), mode, psi, float(wrap(psi_goal)), float(wrap(psi_d)),
-                        self.wm.index, dist, zones, costs)
+                        self.wm.index, dist, zones, costs, limit)
 
 
 def safe_fraction(decision: Decision) -> float:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from shipsim.common.exit_status import ExitStatus
 
-from ._util import error, new_run_id, problems
+from ._util import add_autonomy_arguments, autonomy_choices, error, new_run_id, problems
 
 HELP = "many lockstep runs in parallel, with a table of results"
 DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in parallel "
@@ -34,6 +34,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                         "instead of composed in long-lived worker processes (the default, many times faster; the "
                         "same rows)")
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
+    add_autonomy_arguments(s)
 
 
 def _jobs(args: argparse.Namespace, out: Path) -> list[tuple[str, str]] | ExitStatus:
@@ -65,6 +66,9 @@ def run(args: argparse.Namespace) -> int:
         return error("batch", "give --random N (with --seed S) or scenario FILES")
     if args.workers < 1 or (args.random is not None and args.random < 1) or args.seed < 0:
         return error("batch", "--workers and --random must be >= 1, --seed >= 0")
+    autonomy = autonomy_choices("batch", args)
+    if isinstance(autonomy, ExitStatus):
+        return autonomy
     batch_id = new_run_id("batch")
     out = args.out / batch_id
     jobs = _jobs(args, out)
@@ -72,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         return jobs
     print(f"batch {batch_id}: {len(jobs)} runs, {args.workers} workers, in {out}", file=sys.stderr)
     rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
-                          progress=lambda line: print(line, file=sys.stderr, flush=True), processes=args.processes)
+                          progress=lambda line: print(line, file=sys.stderr, flush=True), processes=args.processes,
+                          autonomy=autonomy)
     print(json.dumps(agg, indent=2))
     print(f"tables: {out / 'batch.csv'}, {out / 'batch.json'}", file=sys.stderr)
     return ExitStatus.INFRA if any(r.get("outcome") == "error" for r in rows) else ExitStatus.OK

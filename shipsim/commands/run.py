@@ -10,7 +10,7 @@ from pathlib import Path
 
 from shipsim.common.exit_status import ExitStatus
 
-from ._util import bad_id, error, new_run_id, problems
+from ._util import add_autonomy_arguments, autonomy_choices, bad_id, error, new_run_id, problems
 
 HELP = "run a scenario: the whole stack as processes, to mission complete, contact or time limit"
 DESCRIPTION = ("Run a scenario with the whole stack (router, recorder, viewer, world, dynamics, LiDAR, "
@@ -59,11 +59,13 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--publish", action="store_true",
                    help="with --compose all: put every message on Zenoh too (a router, outside subscribers, the "
                         "live view); implied by --mode realtime, --without, --router-port, --serve and --view")
+    add_autonomy_arguments(s)
     s.set_defaults(view=False)
 
 
 def run(args: argparse.Namespace) -> int:
     from shipsim.common.lockstep import DEFAULT_WINDOW, MAX_WINDOW
+    from shipsim.deploy.batch import autonomy_argv
     from shipsim.deploy.supervisor import RunOptions
     from shipsim.deploy.supervisor import run as supervise
     from shipsim.services.world import scenario
@@ -78,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
         return error("run", "--without needs --mode realtime (in lockstep every participant must answer)")
     if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
         return error("run", "--seed must be >= 0 and --max-time > 0")
+    autonomy = autonomy_choices("run", args)
+    if isinstance(autonomy, ExitStatus):
+        return autonomy
     window = DEFAULT_WINDOW if args.window is None else args.window
     if not 1 <= window <= MAX_WINDOW:
         return error("run", f"--window must be 1 .. {MAX_WINDOW} steps")
@@ -99,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
                       out=args.out, max_time=args.max_time, run_id=run_id, without=tuple(args.without),
                       router_port=args.router_port, view=view, serve=args.serve, rrd=not args.no_rrd,
                       window=window, autonomous=tuple(v.id for v in auto), control_dt=1.0 / sc.spec.control_hz,
-                      time_limit=sc.spec.time_limit)
+                      time_limit=sc.spec.time_limit, autonomy_args=tuple(autonomy_argv(autonomy)))
+    opts_autonomy = autonomy
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     if args.compose:
         from shipsim.deploy.registry import COMPOSABLE, parse_groups
@@ -117,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         run_dir = args.out / run_id
         if args.compose and in_process:
-            status = _composed(args, opts, run_dir)
+            status = _composed(args, opts, run_dir, opts_autonomy)
         else:
             status = supervise(opts, waypoints)
         if not args.no_report and (run_dir / "recording.mcap").exists():
@@ -134,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
         return ExitStatus.INTERRUPTED
 
 
-def _composed(args: argparse.Namespace, opts, run_dir: Path) -> int:
+def _composed(args: argparse.Namespace, opts, run_dir: Path, autonomy: dict) -> int:
     """``--compose all``: :func:`shipsim.sim.run` into the run folder, and the .rrd drawn from
     its recording unless ``--no-rrd``."""
     import json
@@ -144,7 +150,7 @@ def _composed(args: argparse.Namespace, opts, run_dir: Path) -> int:
     for old in ("recording.mcap", f"{opts.run_id}.rrd"):  # never read a previous run's
         (run_dir / old).unlink(missing_ok=True)
     summary = sim.run(opts.scenario, vessel=opts.vessel, seed=opts.seed, out=run_dir, max_time=opts.max_time,
-                      window=opts.window, run_id=opts.run_id)
+                      window=opts.window, run_id=opts.run_id, **autonomy)
     print(f"{summary['outcome']}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.2f} s "
           f"({summary['real_time_factor']}x, composed), min clearance {summary['min_clearance_m']} m, "
           f"{summary['contacts']} contacts; {run_dir}/summary.json", file=sys.stderr)
