@@ -111,6 +111,9 @@ class GovernorParams(ParamsBase):
     creep_speed: float = Field(ge=0)
     """A direction is safe for the governor if the need at this speed plus ``buffer`` fits in
     its free range; with none, the vessel stops, m/s."""
+    shaft_rise_rate: float = Field(gt=0)
+    """Fastest increase of the governed shaft speed, rad/s per s (a limit that comes and goes
+    does not make the shaft chatter; a decrease, to brake, is never delayed)."""
     brake_band: float = Field(default=0.1, gt=0)
     """Overspeed above the limit at which braking is full (astern, or the propeller stopped), m/s."""
 

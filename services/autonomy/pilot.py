@@ -71,6 +71,7 @@ class Pilot:
         self.lidar_period = lidar_period
         self.last_t: float | None = None
         self.last_psi_d: float | None = None
+        self.last_shaft: float | None = None
         self._empty = np.zeros(0, dtype=np.uint8)
 
     def _command(self, u: float, shaft: float) -> dict[str, float]:
@@ -113,6 +114,9 @@ class Pilot:
             if self.gov is not None:
                 limit = governor.speed_limit(ranges, bearings, float(wrap(psi_d - psi)), self.gov)
                 shaft = self.governed_shaft(limit, surge)
+                if self.last_shaft is not None and dt > 0:  # speeding up is ramped; braking is at once
+                    shaft = min(shaft, self.last_shaft + self.gov.shaft_rise_rate * dt)
+                self.last_shaft = shaft
         elif self.last_psi_d is not None and scan_age <= self.p.stale_stop_periods * self.lidar_period:
             psi_d, mode, shaft = self.last_psi_d, "hold", self.p.steerage_shaft_speed
             zones, costs = self._empty, np.zeros(0)
