@@ -175,7 +175,8 @@ def test_rudder_command_is_limited():
 
 
 def _pilot(kind="onrt"):
-    return Pilot(params.load(kind), np.zeros((0, 2)), (100.0, 0.0), 3.0, lidar_period=0.1)
+    return Pilot(params.load(kind), np.zeros((0, 2)), (100.0, 0.0), 3.0, lidar_period=0.1,
+                 governor_params=params.load_governor(kind))
 
 
 def test_stale_scan_holds_psi_d_at_steerage_then_stops():

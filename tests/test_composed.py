@@ -118,8 +118,10 @@ def test_a_composed_run_twice_is_the_same_run(tmp_path):
 
 
 def test_the_paper_scenarios_end_as_before_composed():
-    """The outcomes and end times of the process-per-service stack (README "Autonomy")."""
-    got = {(v, s): sim.run(s, vessel=v)["sim_time_s"] for v in ("onrt", "otter") for s in ("scenario1",)}
+    """The outcomes and end times of the paper's algorithm as published (no governor, the
+    paper's PID; README "Autonomy")."""
+    got = {(v, s): sim.run(s, vessel=v, governor=False, controller="paper")["sim_time_s"] for v in ("onrt", "otter")
+           for s in ("scenario1",)}
     assert got == {("onrt", "scenario1"): 113.8, ("otter", "scenario1"): 88.7}
 
 

@@ -12,7 +12,10 @@ less the distance from the sensor to the bow. The vessel needs, at speed v, the 
 to react (``reaction_time`` t_r: a control period and the actuators' lag) and then either
 stop (``s_stop``, a table measured on the vessel's own dynamics model: the Otter full astern,
 an ahead-only MMG ship by coasting with its propeller stopped, to ``stopped_speed``) or turn
-away by 90 degrees at full helm (``s_turn``, the advance, measured the same way). The limit
+away by 90 degrees at full helm (``s_turn``, the advance, measured the same way). Turning away
+counts only where there is room for it: on one side or the other the chord of the 90 degree
+turn (from here to ``turn_advance`` ahead and ``turn_transfer`` across) is free for its length
+and ``buffer``; otherwise (a bay, a channel narrower than the turn) only stopping counts. The limit
 is the highest speed with need(v) + ``buffer`` within the free range both along the heading
 and along the desired heading (where the vessel is turning to); with no direction at all
 whose free range holds ``buffer`` plus the stop distance at ``creep_speed``, the vessel is
@@ -71,21 +74,21 @@ def free_ranges(ranges: np.ndarray, bearings: np.ndarray, directions: np.ndarray
     return np.maximum(free, 0.0)
 
 
-def need(speeds: np.ndarray, g) -> np.ndarray:
-    """Distance needed at each speed (m/s) to react and then stop or turn away, m."""
+def need(speeds: np.ndarray, g, can_turn: bool = True) -> np.ndarray:
+    """Distance needed at each speed (m/s) to react and then stop or (``can_turn``) turn away, m."""
     v = np.asarray(speeds, dtype=float)
     stop = np.interp(v, g.speeds, g.stop_distances, right=np.inf)
-    return v * g.reaction_time + np.minimum(stop, g.turn_advance)
+    return v * g.reaction_time + (np.minimum(stop, g.turn_advance) if can_turn else stop)
 
 
-def fastest_within(distance: float, g) -> float:
+def fastest_within(distance: float, g, can_turn: bool = True) -> float:
     """The highest speed (m/s, at most ``max_speed``) whose need plus ``buffer`` fits in
     ``distance`` m (need grows with speed; solved on a fine speed grid, then refined)."""
     room = distance - g.buffer
     if not room > 0:
         return 0.0
     grid = np.linspace(0.0, g.max_speed, 257)
-    ok = need(grid, g) <= room
+    ok = need(grid, g, can_turn) <= room
     if ok.all():
         return float(g.max_speed)
     k = int(np.argmin(ok))  # first speed that does not fit
@@ -94,8 +97,17 @@ def fastest_within(distance: float, g) -> float:
     lo, hi = grid[k - 1], grid[k]
     for _ in range(20):  # bisection between the last fitting and the first failing speed
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if need(np.array([mid]), g)[0] <= room else (lo, mid)
+        lo, hi = (mid, hi) if need(np.array([mid]), g, can_turn)[0] <= room else (lo, mid)
     return float(lo)
+
+
+def room_to_turn(ranges: np.ndarray, bearings: np.ndarray, g) -> bool:
+    """Whether a 90 degree turn to port or starboard has room: the chord from here to its end
+    (``turn_advance`` ahead, ``turn_transfer`` across) is free for its length and ``buffer``."""
+    angle = np.arctan2(g.turn_transfer, g.turn_advance)
+    chord = float(np.hypot(g.turn_advance, g.turn_transfer))
+    free = free_ranges(ranges, bearings, np.array([angle, -angle]), g.half_width, g.bow)
+    return bool(np.any(free + g.bow >= chord + g.buffer))
 
 
 def speed_limit(ranges: np.ndarray, bearings: np.ndarray, desired: float, g) -> Limit:
@@ -121,7 +133,8 @@ def speed_limit(ranges: np.ndarray, bearings: np.ndarray, desired: float, g) -> 
     creep = need(np.array([g.creep_speed]), g)[0] + g.buffer
     if not np.any(candidates >= creep):
         return Limit(0.0, "no_safe_bearing", float(min(d_ahead, d_desired)))
-    v_ahead, v_desired = fastest_within(d_ahead, g), fastest_within(d_desired, g)
+    turn = room_to_turn(ranges, bearings, g)
+    v_ahead, v_desired = fastest_within(d_ahead, g, turn), fastest_within(d_desired, g, turn)
     if v_ahead >= g.max_speed and v_desired >= g.max_speed:
         return Limit(float(g.max_speed), "clear", float(min(d_ahead, d_desired)))
     if v_ahead <= v_desired:

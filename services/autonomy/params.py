@@ -102,6 +102,8 @@ class GovernorParams(ParamsBase):
     """Surge speed counted as stopped in ``stop_distances``, m/s."""
     turn_advance: float = Field(gt=0)
     """Advance until the heading has changed by 90 deg at full helm from cruise, m (measured)."""
+    turn_transfer: float = Field(gt=0)
+    """Transfer (distance across the first heading) at the same point, m (measured)."""
     reaction_time: float = Field(gt=0)
     """Time before braking or turning takes hold: a control period and the actuators' lag, s."""
     max_speed: float = Field(gt=0)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from shipsim.services.dynamics.vessel import Vessel, load_params
 
@@ -52,7 +51,12 @@ def stop_distance(kind: str, shaft: float, stopped_speed: float, dt: float = 0.0
 
 
 def turn_advance(kind: str, shaft: float, heading_change_deg: float = 90.0, dt: float = 0.05) -> float:
-    """Advance (distance along the first heading, m) until the heading has changed by
+    """Advance, m: :func:`turn` [0]."""
+    return turn(kind, shaft, heading_change_deg, dt)[0]
+
+
+def turn(kind: str, shaft: float, heading_change_deg: float = 90.0, dt: float = 0.05) -> tuple[float, float]:
+    """(advance, transfer), m: the distance along and across the first heading until the heading has changed by
     ``heading_change_deg``, from steady running at ``shaft`` with full helm: 35 deg of rudder
     (MMG), or for the Otter the shaft difference of the autonomy's largest yaw moment at that
     base (each shaft +-27 rad/s about it, kept within the shaft limits)."""
@@ -64,4 +68,4 @@ def turn_advance(kind: str, shaft: float, heading_change_deg: float = 90.0, dt: 
         v.step(dt)
         t += dt
     s = v.state()
-    return float(np.hypot(s["x"] - s0["x"], 0.0))
+    return float(s["x"] - s0["x"]), float(s["y"] - s0["y"])
