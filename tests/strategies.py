@@ -81,7 +81,7 @@ def strategy_for(annotation: Any, meta: list | None = None) -> st.SearchStrategy
     if origin is Literal:
         return st.sampled_from(typing.get_args(annotation))
     if origin in (Union, types.UnionType):
-        return st.one_of([strategy_for(a) for a in typing.get_args(annotation)])
+        return st.one_of([strategy_for(a, meta) for a in typing.get_args(annotation)])  # bounds hold for each
     if origin is list:
         (item,) = typing.get_args(annotation)
         return st.lists(strategy_for(item), max_size=min(b.get("max_len", 4), 4))

@@ -118,7 +118,7 @@ def _pilot(kind: str, governor_on: bool = True) -> Pilot:
 def test_the_otter_brakes_astern_and_the_onrt_stops_its_propeller_before_a_wall():
     otter = _pilot("otter")
     d = otter.step(0.0, 0, 0, 0, wall_ahead(2.5), BEARINGS, 0.0, surge=1.4)
-    assert d.limit.reason in ("range_ahead", "no_safe_bearing") and d.limit.speed < 0.5
+    assert d.limit.reason == "range_ahead" and d.limit.speed < 0.8  # 1.5 m free: 0.75 m/s
     assert d.command["shaft_speed_port"] < 0 and d.command["shaft_speed_starboard"] < 0  # astern
     onrt = _pilot("onrt")
     d = onrt.step(0.0, 0, 0, 0, wall_ahead(4.0), BEARINGS, 0.0, surge=1.1)

@@ -15,10 +15,13 @@ from shipsim.common.schema import json_schema, schema_filename
 
 
 def test_registry_holds_every_message_once_with_name_and_version():
-    assert len(REGISTRY) == len(MESSAGES)
+    assert len(REGISTRY) == len(MESSAGES) + sum(len(m.COMPATIBLE) for m in MESSAGES)
     for m in MESSAGES:
         name, version = m.SCHEMA.split("/")
         assert name == f"shipsim.{m.__name__}" and version.isdigit()
+        for old in m.COMPATIBLE:  # an older version of the same message decodes into it
+            old_name, old_version = old.split("/")
+            assert old_name == name and int(old_version) < int(version) and REGISTRY[old] is m
 
 
 def test_the_minimum_set_of_the_design_contract_is_there():
@@ -71,7 +74,8 @@ def test_vessel_messages_carry_a_vessel_id(m):
 @pytest.mark.parametrize("m", MESSAGES, ids=lambda m: m.__name__)
 def test_schema_declares_header_and_forbids_extra_fields(m):
     s = json_schema(m)
-    assert s["properties"]["schema"] == {"const": m.SCHEMA, "description": "schema name/version"}
+    names = {"const": m.SCHEMA} if not m.COMPATIBLE else {"enum": [m.SCHEMA, *m.COMPATIBLE]}
+    assert s["properties"]["schema"] == {**names, "description": "schema name/version"}
     assert {"schema", "stamp"} <= set(s["required"]) and "seq" in s["properties"]
     assert s["additionalProperties"] is False
     assert s["$id"] == schema_filename(m)

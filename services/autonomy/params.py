@@ -120,6 +120,10 @@ class GovernorParams(ParamsBase):
     shaft_rise_rate: float = Field(gt=0)
     """Fastest increase of the governed shaft speed, rad/s per s (a limit that comes and goes
     does not make the shaft chatter; a decrease, to brake, is never delayed)."""
+    steerage_shaft: float | None = Field(default=None, ge=0)
+    """Lowest governed shaft speed while any bearing is safe, rad/s (None: none). A rudder ship
+    with its propeller stopped loses the slipstream over its rudder and with it the turn that
+    is its way out; below this it coasts only when boxed in."""
     brake_band: float = Field(default=0.1, gt=0)
     """Overspeed above the limit at which braking is full (astern, or the propeller stopped), m/s."""
 

@@ -92,7 +92,10 @@ class Pilot:
         if over == 0.0:
             return steady
         brake = self.p.shaft_speed_min if self.p.actuation == "differential" else 0.0
-        return (1.0 - over) * steady + over * min(brake, 0.0)
+        shaft = (1.0 - over) * steady + over * min(brake, 0.0)
+        if g.steerage_shaft is not None and limit.reason != "no_safe_bearing":
+            shaft = max(shaft, min(g.steerage_shaft, self.p.cruise_shaft_speed))
+        return shaft
 
     def step(self, t: float, x: float, y: float, psi: float, ranges: np.ndarray | None,
              bearings: np.ndarray | None, scan_age: float, surge: float = 0.0) -> Decision:
