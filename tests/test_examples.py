@@ -165,3 +165,15 @@ def test_outside_planner_heads_for_the_goal_clear_of_obstacles(stack):
     assert "goal (110.0, 0.0)" in err, err
     assert distance() < start - 10.0, (start, distance())
     assert p.poll() is None, "the run ended (a contact?)"
+
+
+@pytest.mark.parametrize("kind", ["otter", "onrt"])
+def test_the_example_planner_sails_scenario1_by_its_import_path(kind):
+    """``--planner gap_planner:GapPlanner`` (README "Planners"), composed: the governor and
+    the heading controller work with it as with the paper planner."""
+    from shipsim import sim
+
+    module = "gap_planner"
+    s = sim.run("scenario1", vessel=kind, planner=f"{module}:GapPlanner")
+    assert s["planner"] == "gap" and s["governor"] is True
+    assert s["outcome"] == "completed" and s["contacts"] == 0, s

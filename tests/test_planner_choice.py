@@ -47,12 +47,6 @@ def test_a_bad_planner_is_one_clear_line(path, why):
     assert "\n" not in str(exc.value)
 
 
-def test_the_example_planner_runs_a_composed_scenario(examples_on_path):
-    s = sim.run("scenario1", vessel="otter", planner="gap_planner:GapPlanner")
-    assert s["planner"] == "gap" and s["governor"] is True
-    assert s["outcome"] == "completed" and s["contacts"] == 0, s
-
-
 def test_shipsim_run_with_a_bad_planner_path_is_exit_2_with_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--compose", "all", "--out",
                            str(tmp_path), "--planner", "nowhere_at_all:Planner"], capture_output=True, text=True,

@@ -18,8 +18,8 @@ turn (from here to ``turn_advance`` ahead and ``turn_transfer`` across) is free 
 and ``buffer``; otherwise (a bay, a channel narrower than the turn) only stopping counts. The limit
 is the highest speed with need(v) + ``buffer`` within the free range both along the heading
 and along the desired heading (where the vessel is turning to); with no direction at all
-whose free range holds ``buffer`` plus the stop distance at ``creep_speed``, the vessel is
-boxed in and the limit is zero (stop and hold).
+(the heading, the desired heading, or any ray's bearing) whose free range holds ``buffer``
+plus the need at ``creep_speed``, the vessel is boxed in and the limit is zero (stop and hold).
 """
 
 from __future__ import annotations
@@ -87,6 +87,8 @@ def fastest_within(distance: float, g, can_turn: bool = True) -> float:
     room = distance - g.buffer
     if not room > 0:
         return 0.0
+    if need(np.array([g.max_speed]), g, can_turn)[0] <= room:  # the common case: nothing near
+        return float(g.max_speed)
     grid = np.linspace(0.0, g.max_speed, 257)
     ok = need(grid, g, can_turn) <= room
     if ok.all():
@@ -129,9 +131,11 @@ def speed_limit(ranges: np.ndarray, bearings: np.ndarray, desired: float, g) -> 
     """
     bearings = np.asarray(bearings, dtype=float)
     d_ahead, d_desired = free_ranges(ranges, bearings, np.array([0.0, desired]), g.half_width, g.bow)
-    candidates = free_ranges(ranges, bearings, bearings, g.half_width, g.bow) if len(bearings) else np.zeros(1)
     creep = need(np.array([g.creep_speed]), g)[0] + g.buffer
-    if not np.any(candidates >= creep):
+    # boxed in when no direction has room for the creep speed: the heading or the desired one,
+    # else every ray's bearing (the full check only when both of those are short)
+    if not (d_ahead >= creep or d_desired >= creep or len(bearings) and np.any(
+            free_ranges(ranges, bearings, bearings, g.half_width, g.bow) >= creep)):
         return Limit(0.0, "no_safe_bearing", float(min(d_ahead, d_desired)))
     turn = room_to_turn(ranges, bearings, g)
     v_ahead, v_desired = fastest_within(d_ahead, g, turn), fastest_within(d_desired, g, turn)
