@@ -115,14 +115,16 @@ def _pilot(kind: str, governor_on: bool = True) -> Pilot:
                  lidar_period=0.1, governor_params=params.load_governor(kind))
 
 
-def test_the_otter_brakes_astern_and_the_onrt_stops_its_propeller_before_a_wall():
+def test_the_otter_brakes_astern_and_the_onrt_slows_to_steerage_before_a_wall():
     otter = _pilot("otter")
     d = otter.step(0.0, 0, 0, 0, wall_ahead(2.5), BEARINGS, 0.0, surge=1.4)
     assert d.limit.reason == "range_ahead" and d.limit.speed < 0.8  # 1.5 m free: 0.75 m/s
     assert d.command["shaft_speed_port"] < 0 and d.command["shaft_speed_starboard"] < 0  # astern
     onrt = _pilot("onrt")
     d = onrt.step(0.0, 0, 0, 0, wall_ahead(4.0), BEARINGS, 0.0, surge=1.1)
-    assert d.limit.speed < 0.5 and d.command["shaft_speed"] == 0.0
+    assert d.limit.speed < 0.5 and d.command["shaft_speed"] == onrt.gov.steerage_shaft  # not stopped: it steers
+    boxed = _pilot("onrt").step(0.0, 0, 0, 0, np.full(N, 2.0), BEARINGS, 0.0, surge=1.1)
+    assert boxed.limit.reason == "no_safe_bearing" and boxed.command["shaft_speed"] == 0.0
     # in open water both run at their cruise shaft speed, as without the governor
     assert _pilot("otter").step(0.0, 0, 0, 0, np.full(N, np.inf), BEARINGS, 0.0, surge=1.4).command == \
         _pilot("otter", False).step(0.0, 0, 0, 0, np.full(N, np.inf), BEARINGS, 0.0, surge=1.4).command
