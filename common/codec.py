@@ -20,7 +20,7 @@ from typing import TypeVar
 import msgpack
 from pydantic import ValidationError
 
-from .messages import REGISTRY, Message
+from .messages import COMPATIBLE, REGISTRY, Message
 
 M = TypeVar("M", bound=Message)
 
@@ -159,7 +159,7 @@ def _decode(payload, expected):
             raise DecodeError(f"expected {expected.SCHEMA}, got {schema!r:.80}", schema)
         model = expected
     else:
-        model = REGISTRY.get(schema)
+        model = REGISTRY.get(schema) or COMPATIBLE.get(schema)
         if model is None:
             raise DecodeError(f"unknown schema {schema!r:.80}", schema)
     try:

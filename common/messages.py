@@ -579,5 +579,6 @@ MESSAGES: tuple[type[Message], ...] = (
 #: The messages the world serves (queryable, published once), in the order of
 #: :func:`shipsim.common.keys.served_any`.
 SERVED_MESSAGES: tuple[type[Message], ...] = (WorldGeometry, Fleet, Mission)
-REGISTRY: dict[str, type[Message]] = {m.SCHEMA: m for m in MESSAGES} | {old: m for m in MESSAGES
-                                                                        for old in m.COMPATIBLE}
+REGISTRY: dict[str, type[Message]] = {m.SCHEMA: m for m in MESSAGES}
+#: Older schema names each model still decodes (see :attr:`Message.COMPATIBLE`).
+COMPATIBLE: dict[str, type[Message]] = {old: m for m in MESSAGES for old in m.COMPATIBLE}

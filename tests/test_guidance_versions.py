@@ -9,7 +9,7 @@ import pytest
 
 from shipsim import sim
 from shipsim.common import codec, mcapfile
-from shipsim.common.messages import REGISTRY, Guidance
+from shipsim.common.messages import COMPATIBLE, REGISTRY, Guidance
 from shipsim.deploy.runstats import RunStats
 
 BASE = dict(stamp=1.0, seq=3, vessel_id="own", planner="paper", mode="avoid", psi=0.1, psi_goal=0.2, psi_d=0.3,
@@ -40,7 +40,7 @@ def test_a_version_1_payload_decodes_with_no_layers_and_version_3_is_refused():
     payload = codec.encode(Guidance(**BASE))
     for g in (codec.decode(payload, Guidance), codec.decode(payload)):
         assert isinstance(g, Guidance) and g.governor is None and g.controller is None and g.speed_limit is None
-    assert REGISTRY["shipsim.Guidance/1"] is Guidance
+    assert COMPATIBLE["shipsim.Guidance/1"] is Guidance and "shipsim.Guidance/1" not in REGISTRY
     body = msgpack.unpackb(payload, raw=False)
     body["schema"] = "shipsim.Guidance/3"
     with pytest.raises(codec.DecodeError, match="version 3 is not supported"):

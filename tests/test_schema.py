@@ -15,13 +15,13 @@ from shipsim.common.schema import json_schema, schema_filename
 
 
 def test_registry_holds_every_message_once_with_name_and_version():
-    assert len(REGISTRY) == len(MESSAGES) + sum(len(m.COMPATIBLE) for m in MESSAGES)
+    assert len(REGISTRY) == len(MESSAGES)
     for m in MESSAGES:
         name, version = m.SCHEMA.split("/")
         assert name == f"shipsim.{m.__name__}" and version.isdigit()
         for old in m.COMPATIBLE:  # an older version of the same message decodes into it
             old_name, old_version = old.split("/")
-            assert old_name == name and int(old_version) < int(version) and REGISTRY[old] is m
+            assert old_name == name and int(old_version) < int(version) and messages.COMPATIBLE[old] is m
 
 
 def test_the_minimum_set_of_the_design_contract_is_there():

@@ -231,7 +231,11 @@ def payload_strategy(schema: dict, *, vessel_id: str | None = None, service: str
     """msgpack payloads valid for the JSON Schema ``schema`` (see the module docstring);
     ``vessel_id`` / ``service``: the owner named by the key they will be sent on."""
     arrays: list[dict] = []
-    prepared = _prepare(copy.deepcopy(schema), arrays)
+    schema = copy.deepcopy(schema)
+    name = schema.get("properties", {}).get("schema", {})
+    if "enum" in name:  # a message that decodes older versions: payloads of its current one (the
+        name["const"] = name.pop("enum")[0]  # older names are for payloads without the newer fields)
+    prepared = _prepare(schema, arrays)
     docs = from_schema(prepared)
     array_strategies = [_array_strategy(a) for a in arrays]
 

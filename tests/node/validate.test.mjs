@@ -24,7 +24,8 @@ function loadValidators() {
   const validators = new Map();
   for (const f of readdirSync(schemaDir).filter((f) => f.endsWith(".schema.json"))) {
     const s = JSON.parse(readFileSync(join(schemaDir, f), "utf8"));
-    validators.set(s.properties.schema.const, ajv.compile(s));
+    const v = ajv.compile(s);
+    for (const name of s.properties.schema.enum ?? [s.properties.schema.const]) validators.set(name, v);
   }
   return validators;
 }
@@ -54,7 +55,8 @@ test("every captured payload decodes and validates against its schema", () => {
     assert.ok(validate(msg), `${f}: ${JSON.stringify(validate.errors)}`);
     seen.add(msg.schema);
   }
-  assert.equal(seen.size, validators.size, "a payload of every message type was checked");
+  assert.equal(new Set([...seen].map((n) => validators.get(n))).size, new Set(validators.values()).size,
+    "a payload of every message type was checked");
 });
 
 test("array fields read back as typed arrays with the expected values", () => {
