@@ -20,7 +20,7 @@ from typing import TypeVar
 import msgpack
 from pydantic import ValidationError
 
-from .messages import REGISTRY, Message
+from .messages import COMPATIBLE, REGISTRY, Message
 
 M = TypeVar("M", bound=Message)
 
@@ -80,7 +80,7 @@ def encoding_of(message_type: type[Message] | Message) -> str:
 
 def encode(message: Message) -> bytes:
     """Encode a message as a msgpack map with ``schema`` first."""
-    body = {"schema": message.SCHEMA}
+    body = {"schema": message.schema_name()}
     body.update(message.model_dump(mode="python"))
     return msgpack.packb(body, use_bin_type=True)
 
@@ -149,7 +149,7 @@ def _decode(payload, expected):
     if not isinstance(schema, str):
         raise DecodeError("payload has no 'schema' string")
     if expected is not None:
-        if schema != expected.SCHEMA:
+        if schema != expected.SCHEMA and schema not in expected.COMPATIBLE:
             name, version = _split_schema(schema)
             want_name, want_version = _split_schema(expected.SCHEMA)
             if name == want_name:
@@ -159,7 +159,7 @@ def _decode(payload, expected):
             raise DecodeError(f"expected {expected.SCHEMA}, got {schema!r:.80}", schema)
         model = expected
     else:
-        model = REGISTRY.get(schema)
+        model = REGISTRY.get(schema) or COMPATIBLE.get(schema)
         if model is None:
             raise DecodeError(f"unknown schema {schema!r:.80}", schema)
     try:

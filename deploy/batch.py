@@ -46,10 +46,11 @@ RUN_TIMEOUT = 3600.0
 
 COLUMNS = ("run_id", "scenario", "vessel", "outcome", "exit_status", "waypoints_reached", "waypoints_total",
            "contacts", "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
-           "mean_abs_heading_error_deg", "shortest_path_m", "path_ratio", "barn_score", "error")
+           "mean_abs_heading_error_deg", "shortest_path_m", "path_ratio", "barn_score", "planner", "governor",
+           "controller", "error")
 
 #: Columns that hold text; every other one is a number (or empty).
-TEXT_COLUMNS = ("run_id", "scenario", "vessel", "outcome", "error")
+TEXT_COLUMNS = ("run_id", "scenario", "vessel", "outcome", "planner", "governor", "controller", "error")
 
 
 class ResumeError(ValueError):
@@ -71,13 +72,13 @@ def error_row(run_id: str, scenario: str, message: str) -> dict:
 
 
 def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
-                  views: bool = False) -> dict:
+                  views: bool = False, autonomy: dict | None = None) -> dict:
     """One run in this (worker) process, every component composed; its row."""
     from shipsim import sim
 
     run_dir = out / run_id
     try:
-        summary = sim.run(scenario, vessel=vessel, max_time=max_time, run_id=run_id, out=run_dir)
+        summary = sim.run(scenario, vessel=vessel, max_time=max_time, run_id=run_id, out=run_dir, **(autonomy or {}))
     except Exception as exc:  # a bad scenario, a component that cannot start: this run's error
         (out / f"{run_id}.stderr.txt").write_text(f"{type(exc).__name__}: {exc}\n")
         return error_row(run_id, scenario, f"{type(exc).__name__}: {exc}")
@@ -87,8 +88,21 @@ def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max
     return row
 
 
+def autonomy_argv(autonomy: dict) -> list[str]:
+    """``shipsim run`` arguments of the autonomy choices (``planner``, ``governor``, ``controller``
+    as :func:`shipsim.sim.run` takes them)."""
+    argv = []
+    if autonomy.get("planner"):
+        argv += ["--planner", autonomy["planner"]]
+    if autonomy.get("governor") is not None:
+        argv += ["--governor", "on" if autonomy["governor"] else "off"]
+    if autonomy.get("controller"):
+        argv += ["--controller", autonomy["controller"]]
+    return argv
+
+
 def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
-         views: bool = False) -> dict:
+         views: bool = False, autonomy: dict | None = None) -> dict:
     argv = [sys.executable, "-m", "shipsim", "run", scenario, "--out", str(out), "--run-id", run_id]
     if not views:  # no viewer process, no figures: the recording has it all, drawn later on demand
         argv += ["--no-rrd", "--no-report"]
@@ -96,6 +110,7 @@ def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: fl
         argv += ["--vessel", vessel]
     if max_time:
         argv += ["--max-time", str(max_time)]
+    argv += autonomy_argv(autonomy or {})
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
     try:
         _, stderr = proc.communicate(timeout=RUN_TIMEOUT)
@@ -248,14 +263,14 @@ class _Table:
 
 def _local_runner(workers: int, processes: bool):
     """Run ``todo`` in ``workers`` local processes (composed, or a ``shipsim run`` each)."""
-    def runner(todo, out, vessel, max_time, views, on_row):
+    def runner(todo, out, vessel, max_time, views, on_row, autonomy=None):
         if processes:
             pool, one = ThreadPoolExecutor(max_workers=workers), _one
         else:  # spawn: a fresh interpreter per worker (nothing inherited by fork)
             pool, one = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), \
                 _composed_one
         with pool:
-            futures = [pool.submit(one, sc, rid, out, vessel, max_time, views) for sc, rid in todo]
+            futures = [pool.submit(one, sc, rid, out, vessel, max_time, views, autonomy) for sc, rid in todo]
             for fut in as_completed(futures):
                 on_row(fut.result())
     return runner
@@ -264,7 +279,8 @@ def _local_runner(workers: int, processes: bool):
 def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel: str | None = None,
               max_time: float | None = None, progress=print, views: bool = False,
               processes: bool = False, resume: bool = False, runner=None,
-              scores: dict[str, tuple[float, float]] | None = None) -> tuple[list[dict], dict]:
+              scores: dict[str, tuple[float, float]] | None = None,
+              autonomy: dict | None = None) -> tuple[list[dict], dict]:
     """Run ``(scenario, run_id)`` pairs with ``workers`` in parallel; write the tables.
 
     Parameters
@@ -286,11 +302,15 @@ def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel:
     resume : bool
         ``out`` holds this batch already: skip the runs in its ``batch.csv``.
     runner : callable, optional
-        ``runner(todo, out, vessel, max_time, views, on_row)`` runs ``todo`` elsewhere (a Dask
-        cluster) and calls ``on_row(row)`` once per run; default: local worker processes.
+        ``runner(todo, out, vessel, max_time, views, on_row, autonomy=...)`` runs ``todo``
+        elsewhere (a Dask cluster) and calls ``on_row(row)`` once per run; default: local
+        worker processes.
     scores : dict, optional
         Run id -> (shortest path, m; optimal time OT, s) of its world: each new row gets
         ``shortest_path_m``, ``path_ratio`` and ``barn_score`` (see :func:`score`).
+    autonomy : dict, optional
+        ``planner``, ``governor``, ``controller`` of every run, as :func:`shipsim.sim.run`
+        takes them (default: the parameter files').
 
     Raises
     ------
@@ -323,7 +343,8 @@ def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel:
 
     try:
         if todo:
-            (runner or _local_runner(workers, processes))(todo, out, vessel, max_time, views, on_row)
+            (runner or _local_runner(workers, processes))(todo, out, vessel, max_time, views, on_row,
+                                                          autonomy=autonomy)
     finally:
         table.close()
     rows.sort(key=lambda r: r["run_id"])

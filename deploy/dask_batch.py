@@ -97,6 +97,9 @@ class RunTask:
         Kind of every autonomous vessel.
     max_time : float or None
         Simulated time limit, s.
+    autonomy : dict
+        ``planner``, ``governor``, ``controller`` as :func:`shipsim.sim.run` takes them (a
+        planner given by import path must be importable on the worker).
     version : str
         The client's shipsim version; a worker of another one refuses the task.
     """
@@ -107,16 +110,18 @@ class RunTask:
     files: dict[str, str] = field(default_factory=dict)
     vessel: str | None = None
     max_time: float | None = None
+    autonomy: dict = field(default_factory=dict)
     version: str = ""
 
 
-def make_task(scenario: str, run_id: str, vessel: str | None, max_time: float | None) -> RunTask:
+def make_task(scenario: str, run_id: str, vessel: str | None, max_time: float | None,
+              autonomy: dict | None = None) -> RunTask:
     """The task of one run: the scenario file (or built-in) read here, on the client."""
     from shipsim import sim
 
     text, files = sim.scenario_source(scenario)
     return RunTask(run_id=run_id, scenario=scenario, text=text, files=files, vessel=vessel, max_time=max_time,
-                   version=version())
+                   autonomy=dict(autonomy or {}), version=version())
 
 
 def run_task(task: RunTask) -> dict:
@@ -131,7 +136,8 @@ def run_task(task: RunTask) -> dict:
         run_dir = Path(tmp) / task.run_id
         try:
             loaded = sim.parse_scenario(task.text, task.scenario, task.files)
-            summary = sim.run(loaded, vessel=task.vessel, max_time=task.max_time, run_id=task.run_id, out=run_dir)
+            summary = sim.run(loaded, vessel=task.vessel, max_time=task.max_time, run_id=task.run_id, out=run_dir,
+                              **task.autonomy)
         except Exception as exc:  # this run's error, the batch goes on
             return {"row": error_row(task.run_id, task.scenario, f"{type(exc).__name__}: {exc}"), "files": {}}
         files = {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
@@ -187,7 +193,7 @@ class Cluster:
             time.sleep(0.2)
         return ok
 
-    def __call__(self, todo, out: Path, vessel, max_time, views: bool, on_row) -> None:
+    def __call__(self, todo, out: Path, vessel, max_time, views: bool, on_row, autonomy=None) -> None:
         """Run ``todo`` (``(scenario, run_id)`` pairs) on the cluster; ``on_row`` per run."""
         import threading
 
@@ -197,7 +203,7 @@ class Cluster:
         queue = []
         for sc, rid in reversed(todo):
             try:
-                queue.append(make_task(sc, rid, vessel, max_time))
+                queue.append(make_task(sc, rid, vessel, max_time, autonomy))
             except (ValueError, OSError) as exc:  # a file gone since the batch checked it: this run's error
                 on_row(error_row(rid, sc, f"{type(exc).__name__}: {exc}"))
         pending: dict = {}  # future -> (task, the workers it may run on)

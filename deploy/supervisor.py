@@ -27,7 +27,7 @@ from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.exit_status import ExitStatus
 from shipsim.common.lockstep import DEFAULT_WINDOW
-from shipsim.common.messages import Clearance, Contact, Fleet, Guidance, Verdict, VesselState
+from shipsim.common.messages import ActuatorCommand, Clearance, Contact, Fleet, Guidance, Verdict, VesselState
 from shipsim.common.ports import web_viewer_url
 from shipsim.common.stamps import ORIGIN_ENV, StampGuard
 from shipsim.common.zenoh_config import BusConfig
@@ -78,6 +78,8 @@ class RunOptions:
     """Every vessel a ROS 2 node over rmw_zenoh on this ROS domain (the ros2 service)."""
     cmd_vel: bool = False
     """Realtime, with ``ros2_domain``: take ``/<vid>/cmd_vel``, the autonomy in set-point mode."""
+    autonomy_args: tuple[str, ...] = ()
+    """Extra arguments of the autonomy service: ``--planner``, ``--governor``, ``--controller``."""
 
     @property
     def viewer(self) -> bool:
@@ -100,7 +102,8 @@ class Observer:
         bus.subscribe(keys.verdict(run), Verdict, self._store, guard=guard)
         for vid in vids:
             for key, typ in ((keys.guidance(run, vid), Guidance), (keys.state(run, vid), VesselState),
-                             (keys.clearance(run, vid), Clearance), (keys.contact(run, vid), Contact)):
+                             (keys.clearance(run, vid), Clearance), (keys.contact(run, vid), Contact),
+                             (keys.cmd(run, vid), ActuatorCommand)):
                 bus.subscribe(key, typ, self._store, guard=guard)
 
     def _store(self, key, msg) -> None:
@@ -195,7 +198,8 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
     auto = list(opts.autonomous)
     if auto:
         out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode,
-                                                         *(["--setpoint"] if opts.cmd_vel else [])])
+                                                         *(["--setpoint"] if opts.cmd_vel else []),
+                                                         *opts.autonomy_args])
     if opts.foxglove_port is not None:
         out["foxglove"] = (SERVICES["foxglove"].module, ["--port", str(opts.foxglove_port)])
     if opts.ros2_domain is not None:

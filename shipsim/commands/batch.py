@@ -11,7 +11,7 @@ from pathlib import Path
 from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
-from ._util import error, new_run_id, problems
+from ._util import add_autonomy_arguments, autonomy_choices, error, new_run_id, problems
 
 HELP = "many lockstep runs in parallel, with a table of results"
 DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in parallel "
@@ -50,6 +50,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
                    help="carry on the batch in BATCH_DIR (give its runs as before: the same --random/--seed or "
                         "FILES, --vessel and --max-time): the runs already in its batch.csv are skipped")
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
+    add_autonomy_arguments(s)
 
 
 def _jobs(args: argparse.Namespace, out: Path, write: bool = True) -> list[tuple[str, str]] | ExitStatus:
@@ -132,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
         return error("batch", "--level needs --random N")
     if args.workers < 1 or (args.random is not None and args.random < 1) or args.seed < 0:
         return error("batch", "--workers and --random must be >= 1, --seed >= 0")
+    autonomy = autonomy_choices("batch", args)
+    if isinstance(autonomy, ExitStatus):
+        return autonomy
     if args.dask is not None and args.processes:
         return error("batch", "--dask runs composed tasks: leave out --processes")
     if args.resume is not None:  # the same batch, checked before anything is written into it
@@ -164,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
             rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
                                   progress=lambda line: print(line, file=sys.stderr, flush=True),
                                   processes=args.processes, resume=args.resume is not None, runner=runner,
-                                  scores=scores)
+                                  scores=scores, autonomy=autonomy)
     except ResumeError as exc:
         return error("batch", f"--resume: {exc}")
     except Exception as exc:

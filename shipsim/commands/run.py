@@ -11,7 +11,7 @@ from pathlib import Path
 from shipsim.common import vessels
 from shipsim.common.exit_status import ExitStatus
 
-from ._util import bad_id, error, new_run_id, problems
+from ._util import add_autonomy_arguments, autonomy_choices, bad_id, error, new_run_id, problems
 
 HELP = "run a scenario: the whole stack as processes, to mission complete, contact or time limit"
 DESCRIPTION = ("Run a scenario with the whole stack (router, recorder, viewer, world, dynamics, LiDAR, "
@@ -73,11 +73,13 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--publish", action="store_true",
                    help="with --compose all: put every message on Zenoh too (a router, outside subscribers, the "
                         "live view); implied by --mode realtime, --without, --router-port, --serve, --view and --ros2")
+    add_autonomy_arguments(s)
     s.set_defaults(view=False)
 
 
 def run(args: argparse.Namespace) -> int:
     from shipsim.common.lockstep import DEFAULT_WINDOW, MAX_WINDOW
+    from shipsim.deploy.batch import autonomy_argv
     from shipsim.deploy.supervisor import RunOptions
     from shipsim.deploy.supervisor import run as supervise
     from shipsim.services.world import scenario
@@ -92,6 +94,9 @@ def run(args: argparse.Namespace) -> int:
         return error("run", "--without needs --mode realtime (in lockstep every participant must answer)")
     if args.seed is not None and args.seed < 0 or args.max_time is not None and not args.max_time > 0:
         return error("run", "--seed must be >= 0 and --max-time > 0")
+    autonomy = autonomy_choices("run", args)
+    if isinstance(autonomy, ExitStatus):
+        return autonomy
     foxglove_port = None
     if args.foxglove:
         import importlib.util
@@ -139,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
                       router_port=args.router_port, view=view, serve=args.serve, rrd=not args.no_rrd,
                       window=window, autonomous=tuple(v.id for v in auto), control_dt=1.0 / sc.spec.control_hz,
                       time_limit=sc.spec.time_limit, foxglove_port=foxglove_port, ros2_domain=args.ros2,
-                      cmd_vel=args.cmd_vel)
+                      cmd_vel=args.cmd_vel, autonomy_args=tuple(autonomy_argv(autonomy)))
+    opts_autonomy = autonomy
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
     if args.compose:
         from shipsim.deploy.registry import COMPOSABLE, parse_groups
@@ -157,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         run_dir = args.out / run_id
         if args.compose and in_process:
-            status = _composed(args, opts, run_dir)
+            status = _composed(args, opts, run_dir, opts_autonomy)
         else:
             status = supervise(opts, waypoints)
         if not args.no_report and (run_dir / "recording.mcap").exists():
@@ -174,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
         return ExitStatus.INTERRUPTED
 
 
-def _composed(args: argparse.Namespace, opts, run_dir: Path) -> int:
+def _composed(args: argparse.Namespace, opts, run_dir: Path, autonomy: dict) -> int:
     """``--compose all``: :func:`shipsim.sim.run` into the run folder, and the .rrd drawn from
     its recording unless ``--no-rrd``."""
     import json
@@ -191,7 +197,7 @@ def _composed(args: argparse.Namespace, opts, run_dir: Path) -> int:
         print(f"shipsim run: Foxglove live at ws://127.0.0.1:{opts.foxglove_port} (Foxglove: Open connection, "
               "Foxglove WebSocket)", file=sys.stderr, flush=True)
     summary = sim.run(opts.scenario, vessel=opts.vessel, seed=opts.seed, out=run_dir, max_time=opts.max_time,
-                      window=opts.window, run_id=opts.run_id, components=extra)
+                      window=opts.window, run_id=opts.run_id, components=extra, **autonomy)
     print(f"{summary['outcome']}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.2f} s "
           f"({summary['real_time_factor']}x, composed), min clearance {summary['min_clearance_m']} m, "
           f"{summary['contacts']} contacts; {run_dir}/summary.json", file=sys.stderr)
