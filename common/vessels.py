@@ -75,6 +75,9 @@ class VesselKind:
         Its autonomy parameter file; None: the autonomy service cannot pilot it.
     description : str
         One line for ``--help`` and the README.
+    governor : Path or None
+        Its safety-governor parameter file (stopping and turning measured on its model);
+        None: the governor cannot run for it (its autonomy must say ``governor = false``).
     """
 
     name: str
@@ -83,6 +86,7 @@ class VesselKind:
     actuator: Literal["rudder_shaft", "twin_shaft"]
     autonomy: Path | None
     description: str
+    governor: Path | None = None
 
     def __post_init__(self) -> None:
         if self.actuator not in ACTUATORS:
@@ -149,9 +153,11 @@ def autonomous_names() -> tuple[str, ...]:
 _DYN, _AUT = "shipsim.services.dynamics", "shipsim.services.autonomy"
 register(VesselKind("onrt", f"{_DYN}.mmg", _package_file(_DYN, "data/onrt.toml"), "rudder_shaft",
                     _package_file(_AUT, "data/paper_onrt.toml"),
-                    "ONR Tumblehome model 1/48.935, 4-DOF MMG (paper Table 1)"))
+                    "ONR Tumblehome model 1/48.935, 4-DOF MMG (paper Table 1)",
+                    _package_file(_AUT, "data/governor_onrt.toml")))
 register(VesselKind("otter", f"{_DYN}.otter", _package_file(_DYN, "data/otter.toml"), "twin_shaft",
                     _package_file(_AUT, "data/paper_otter.toml"),
-                    "Otter USV, Fossen 6-DOF, two propellers (paper Table 2)"))
+                    "Otter USV, Fossen 6-DOF, two propellers (paper Table 2)",
+                    _package_file(_AUT, "data/governor_otter.toml")))
 register(VesselKind("kvlcc2", f"{_DYN}.mmg", _package_file(_DYN, "data/kvlcc2.toml"), "rudder_shaft", None,
                     "KVLCC2 tanker model 1/45.7, 3-DOF MMG (Yasukawa & Yoshimura 2015); not autonomous"))

@@ -123,4 +123,15 @@ def test_the_readme_table_of_kinds_is_the_registry():
     assert rows["actuator"] == [k.actuator for k in kinds]
     assert rows["params"] == [f"data/{k.params.name}" for k in kinds]
     assert rows["autonomy"] == [k.autonomy.name if k.autonomy else "None" for k in kinds]
+    assert rows["governor"] == [k.governor.name if k.governor else "None" for k in kinds]
     assert rows["model"] == ["…" + k.model.removeprefix("shipsim.services.") for k in kinds]
+
+
+def test_a_kind_without_governor_parameters_says_how_to_run_it(toy):
+    from shipsim.common.paramfile import ParamsError
+    from shipsim.services.autonomy import params
+
+    with pytest.raises(ParamsError, match="governor off"):
+        params.load_governor("toy")
+    assert params.load("toy").governor is False  # its autonomy file says so
+    assert params.load_governor("otter").stop_distances  # the built-in kinds have theirs

@@ -164,6 +164,20 @@ class GovernorParams(ParamsBase):
 
 
 def load_governor(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> GovernorParams:
-    """Governor parameters of a vessel kind (``data/governor_<kind>.toml`` unless ``path``)."""
-    path = Path(path) if path else DATA / f"governor_{kind}.toml"
-    return _load(kind, GovernorParams, path, overrides).values
+    """Governor parameters of a vessel kind (its registry entry's governor file unless ``path``).
+
+    Raises
+    ------
+    ParamsError
+        If the file or an override is unusable, or the kind has no governor file.
+    """
+    if path is None:
+        try:
+            path = vessels.get(kind).governor
+        except ValueError as exc:
+            raise ParamsError(str(exc)) from None
+        if path is None:
+            raise ParamsError(f"vessel kind {kind!r} has no governor parameters (its registry entry names no "
+                              "governor file): run it with the governor off (--governor off, or governor = false "
+                              "in its autonomy parameters), or measure its stopping and turning into one")
+    return _load(kind, GovernorParams, Path(path), overrides).values
