@@ -326,7 +326,7 @@ def realtime_subscriptions(run: str, vid: str, actuators: str = "twin_shaft") ->
         return None if msg.actuators.kind == actuators else f"not a {actuators} command"
 
     phase1 = [
-        ("cmd", keys.cmd(run, vid), ActuatorCommand, {"dynamics": dynamics_check}),
+        ("cmd", keys.cmd(run, vid), ActuatorCommand, {"dynamics": dynamics_check, "supervisor": None}),
         ("scan", keys.scan(run, vid), LidarScan, {"autonomy": None, "viewer": None}),
         ("clearance", keys.clearance(run, vid), Clearance, {"viewer": None, "supervisor": None}),
         ("mission", keys.mission(run, vid), Mission, {"viewer": None}),
