@@ -38,10 +38,27 @@ SUITE = [
     ("bench_planners", True),
 ]
 #: Optional modules: the package each needs, and whether it takes ``--quick``.
-OPTIONAL = {"compare_kvlcc2_shipmmg": ("shipmmg", False), "bench_dask": ("distributed", True),
-            "bench_ros2": ("rosbags", True)}
-PACKAGES = ("shipsim", "eclipse-zenoh", "rerun-sdk", "numpy", "scipy", "numba", "msgpack", "pydantic", "shapely",
-            "embreex", "shipmmg", "dask", "distributed", "rosbags")
+OPTIONAL = {
+    "compare_kvlcc2_shipmmg": ("shipmmg", False),
+    "bench_dask": ("distributed", True),
+    "bench_ros2": ("rosbags", True),
+}
+PACKAGES = (
+    "shipsim",
+    "eclipse-zenoh",
+    "rerun-sdk",
+    "numpy",
+    "scipy",
+    "numba",
+    "msgpack",
+    "pydantic",
+    "shapely",
+    "embreex",
+    "shipmmg",
+    "dask",
+    "distributed",
+    "rosbags",
+)
 
 
 def versions() -> dict:
@@ -61,8 +78,9 @@ def main(argv: list[str] | None = None) -> int:
     names = [m for m, _ in SUITE] + list(OPTIONAL)
     ap.add_argument("--only", nargs="+", choices=names, metavar="NAME", help=f"run only these ({', '.join(names)})")
     args = ap.parse_args(argv)
-    plan = [(m, q) for m, q in SUITE] + [(m, q) for m, (pkg, q) in OPTIONAL.items()
-                                          if importlib.util.find_spec(pkg.replace("-", "_")) is not None]
+    plan = [(m, q) for m, q in SUITE] + [
+        (m, q) for m, (pkg, q) in OPTIONAL.items() if importlib.util.find_spec(pkg.replace("-", "_")) is not None
+    ]
     if args.only:
         plan = [(m, q) for m, q in plan if m in args.only]
     results, problems = [], []
@@ -84,9 +102,15 @@ def main(argv: list[str] | None = None) -> int:
             problems.append(f"{module}: exit {p.returncode}: {p.stderr.strip().splitlines()[-1:]}")
             print(f"# {module} failed: {p.stderr[-800:]}", file=sys.stderr)
         print(f"# {module}: {time.monotonic() - t0:.0f} s", file=sys.stderr, flush=True)
-    doc = {"quick": args.quick, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "machine": machine(),
-           "versions": versions(), "wall_time_s": round(time.monotonic() - t_start, 1), "problems": problems,
-           "results": results}
+    doc = {
+        "quick": args.quick,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "machine": machine(),
+        "versions": versions(),
+        "wall_time_s": round(time.monotonic() - t_start, 1),
+        "problems": problems,
+        "results": results,
+    }
     args.out.write_text(json.dumps(doc, indent=2) + "\n")
     print(f"# {len(results)} results in {args.out} ({doc['wall_time_s']} s)", file=sys.stderr)
     return 1 if problems else 0

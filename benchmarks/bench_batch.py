@@ -27,9 +27,30 @@ def batch(n: int, workers: int, vessel: str, *extra: str) -> tuple[float, list[t
     """Runs per minute of one ``shipsim batch``, and its (run, outcome, sim time) rows."""
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.monotonic()
-        p = subprocess.run([sys.executable, "-m", "shipsim", "batch", "--random", str(n), "--seed", "0", "--vessel",
-                            vessel, "--max-time", "60", "--workers", str(workers), "--out", tmp, *extra],
-                           capture_output=True, text=True, timeout=7200)
+        p = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "shipsim",
+                "batch",
+                "--random",
+                str(n),
+                "--seed",
+                "0",
+                "--vessel",
+                vessel,
+                "--max-time",
+                "60",
+                "--workers",
+                str(workers),
+                "--out",
+                tmp,
+                *extra,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=7200,
+        )
         wall = time.monotonic() - t0
         if p.returncode != 0:
             raise RuntimeError(f"shipsim batch failed ({p.returncode}): {p.stderr[-500:]}")
@@ -47,12 +68,28 @@ def main(argv: list[str] | None = None) -> int:
     composed, rows_c = batch(n, 2, vessel)
     one, _ = batch(n, 1, vessel)
     params = {"runs": n, "max_time_s": 60, "vessel": vessel, **machine()}
-    emit("batch", "minutes_per_run_processes_2_workers", 1 / processes, "min",
-         params=params | {"runs_per_minute": round(processes, 2)})
-    emit("batch", "minutes_per_run_composed_2_workers", 1 / composed, "min", baseline=1 / processes,
-         params=params | {"runs_per_minute": round(composed, 2), "outcomes_equal": rows_c == rows_p})
-    emit("batch", "minutes_per_run_composed_1_worker", 1 / one, "min",
-         params=params | {"runs_per_minute": round(one, 2), "second_worker_speedup": round(composed / one, 2)})
+    emit(
+        "batch",
+        "minutes_per_run_processes_2_workers",
+        1 / processes,
+        "min",
+        params=params | {"runs_per_minute": round(processes, 2)},
+    )
+    emit(
+        "batch",
+        "minutes_per_run_composed_2_workers",
+        1 / composed,
+        "min",
+        baseline=1 / processes,
+        params=params | {"runs_per_minute": round(composed, 2), "outcomes_equal": rows_c == rows_p},
+    )
+    emit(
+        "batch",
+        "minutes_per_run_composed_1_worker",
+        1 / one,
+        "min",
+        params=params | {"runs_per_minute": round(one, 2), "second_worker_speedup": round(composed / one, 2)},
+    )
     return 0
 
 

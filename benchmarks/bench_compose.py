@@ -46,6 +46,7 @@ def composed_once(scenario: str, vessel: str, out: Path) -> tuple[dict, dict]:
             return original(self, item)
         finally:
             cpu[item[0].io.service] += time.thread_time() - t0
+
     host_module.Host._call = timed
     try:
         summary = sim.run(scenario, vessel=vessel, record=out / f"{scenario}-{vessel}.mcap")
@@ -89,8 +90,9 @@ def bare_cores(scenario: str, vessel: str) -> float:
         st = boat.state()
         t = k * dt
         _, events = judge.assess({vid: (st["x"], st["y"], st["psi"])})
-        call = referee.judge(t, {vid: (st["x"], st["y"])}, [(e.vessel_id, e.other_id) for e in events
-                                                             if e.event == "begin"])
+        call = referee.judge(
+            t, {vid: (st["x"], st["y"])}, [(e.vessel_id, e.other_id) for e in events if e.event == "begin"]
+        )
         if call.outcome != "running":
             break
         ranges = lidar.scan(grid, st["x"], st["y"], st["psi"], None)
@@ -124,18 +126,37 @@ def main(argv: list[str] | None = None) -> int:
                 composed.append(summary["wall_time_s"] / summary["sim_time_s"])
                 s = run_once(out, f"p{i}-{scenario}-{vessel}", scenario, vessel, "--no-rrd", "--no-report")
                 processes.append(s["wall_time_s"] / s["sim_time_s"])
-                s = run_once(out, f"g{i}-{scenario}-{vessel}", scenario, vessel, "--no-rrd", "--no-report",
-                             "--compose", "sim")
+                s = run_once(
+                    out, f"g{i}-{scenario}-{vessel}", scenario, vessel, "--no-rrd", "--no-report", "--compose", "sim"
+                )
                 groups.append(s["wall_time_s"] / s["sim_time_s"])
                 bare.append(bare_cores(scenario, vessel))
             c, p, g, b = (statistics.median(x) for x in (composed, processes, groups, bare))
-            emit("compose_all", "wall_per_sim_s", c, "s/s", baseline=PAPER_WALL_PER_SIM,
-                 params=params | {"cpu_us_per_step": cpu, "outcome": summary["outcome"]})
-            emit("compose_all_vs_processes", "wall_per_sim_s", c, "s/s", baseline=p,
-                 params=params | {"processes_real_time_factor": round(1 / p, 1)})
+            emit(
+                "compose_all",
+                "wall_per_sim_s",
+                c,
+                "s/s",
+                baseline=PAPER_WALL_PER_SIM,
+                params=params | {"cpu_us_per_step": cpu, "outcome": summary["outcome"]},
+            )
+            emit(
+                "compose_all_vs_processes",
+                "wall_per_sim_s",
+                c,
+                "s/s",
+                baseline=p,
+                params=params | {"processes_real_time_factor": round(1 / p, 1)},
+            )
             emit("compose_sim", "wall_per_sim_s", g, "s/s", baseline=PAPER_WALL_PER_SIM, params=params)
-            emit("bare_cores", "wall_per_sim_s", b, "s/s", baseline=PAPER_WALL_PER_SIM,
-                 params=params | {"composed_over_bare": round(c / b, 2)})
+            emit(
+                "bare_cores",
+                "wall_per_sim_s",
+                b,
+                "s/s",
+                baseline=PAPER_WALL_PER_SIM,
+                params=params | {"composed_over_bare": round(c / b, 2)},
+            )
     return 0
 
 

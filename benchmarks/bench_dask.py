@@ -26,10 +26,21 @@ def main(argv: list[str] | None = None) -> int:
     local, rows_l = batch(n, 2, vessel)
     dask, rows_d = batch(n, 2, vessel, "--dask", "local:2")
     params = {"runs": n, "max_time_s": 60, "vessel": vessel, **machine()}
-    emit("batch", "minutes_per_run_local_2_workers", 1 / local, "min",
-         params=params | {"runs_per_minute": round(local, 2)})
-    emit("batch", "minutes_per_run_dask_local_2", 1 / dask, "min", baseline=1 / local,
-         params=params | {"runs_per_minute": round(dask, 2), "outcomes_equal": rows_d == rows_l})
+    emit(
+        "batch",
+        "minutes_per_run_local_2_workers",
+        1 / local,
+        "min",
+        params=params | {"runs_per_minute": round(local, 2)},
+    )
+    emit(
+        "batch",
+        "minutes_per_run_dask_local_2",
+        1 / dask,
+        "min",
+        baseline=1 / local,
+        params=params | {"runs_per_minute": round(dask, 2), "outcomes_equal": rows_d == rows_l},
+    )
     return 0
 
 

@@ -67,8 +67,13 @@ def main(argv=None) -> None:
             state[0], state[1], state[2] = base.step(state[0], state[1], state[2], u, dt)
 
     baseline = per_call_us(baseline_second, number=2, repeat=repeat)
-    emit("dynamics.otter_numpy_baseline", "compute_per_sim_second", baseline, "us",
-         params={"integrator": "euler", "dt": dt, "agreement_m": agreement})
+    emit(
+        "dynamics.otter_numpy_baseline",
+        "compute_per_sim_second",
+        baseline,
+        "us",
+        params={"integrator": "euler", "dt": dt, "agreement_m": agreement},
+    )
     for kind in ("otter", "onrt", "kvlcc2"):
         for method in ("rk4", "euler"):
             v = _vessel(kind, method)
@@ -78,10 +83,19 @@ def main(argv=None) -> None:
                     v.step(0.1)
 
             us = per_call_us(one_second, number=20, repeat=repeat)
-            emit(f"dynamics.{kind}", "compute_per_sim_second", us, "us",
-                 baseline=baseline if kind == "otter" else None,
-                 params={"integrator": method, "dt": v.dt, "period_s": 0.1,
-                         "baseline": "straightforward numpy Otter, euler" if kind == "otter" else None})
+            emit(
+                f"dynamics.{kind}",
+                "compute_per_sim_second",
+                us,
+                "us",
+                baseline=baseline if kind == "otter" else None,
+                params={
+                    "integrator": method,
+                    "dt": v.dt,
+                    "period_s": 0.1,
+                    "baseline": "straightforward numpy Otter, euler" if kind == "otter" else None,
+                },
+            )
 
 
 if __name__ == "__main__":

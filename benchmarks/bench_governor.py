@@ -22,16 +22,25 @@ def main() -> None:
     print(json.dumps({"machine": machine()}), flush=True)
     bearings = math.pi - np.arange(360) * (2 * math.pi / 360)
     ahead = np.abs(bearings) < 0.5
-    scans = {"open": np.full(360, np.inf), "obstacle_20m": np.where(ahead, 20.0, np.inf),
-             "obstacle_3m": np.where(ahead, 3.0, np.inf)}
+    scans = {
+        "open": np.full(360, np.inf),
+        "obstacle_20m": np.where(ahead, 20.0, np.inf),
+        "obstacle_3m": np.where(ahead, 3.0, np.inf),
+    }
     for kind in ("otter", "onrt"):
         g, p = params.load_governor(kind), params.load(kind)
         planner = PaperPlanner(p)
         for name, r in scans.items():
             ours = per_call_us(lambda: governor.speed_limit(r, bearings, 0.2, g), number=300)
             base = per_call_us(lambda: planner.plan(r, bearings, 0.0, 0.2), number=300)
-            emit(f"governor.{kind}.{name}", "speed_limit", ours, "us", baseline=base,
-                 params={"rays": 360, "baseline": "paper planner plan() on the same scan"})
+            emit(
+                f"governor.{kind}.{name}",
+                "speed_limit",
+                ours,
+                "us",
+                baseline=base,
+                params={"rays": 360, "baseline": "paper planner plan() on the same scan"},
+            )
 
 
 if __name__ == "__main__":

@@ -52,9 +52,21 @@ def main(argv: list[str] | None = None) -> int:
             steps += n
         env.close()
         value = statistics.median(per_step)
-        emit("gym_step", "wall_per_step_s", value, "s", baseline=1 / TARGET_STEPS_PER_S,
-             params={"scenario": scenario or "random", "vessel": "otter", "episodes": runs, "steps": steps,
-                     "steps_per_s": round(1 / value), **machine()})
+        emit(
+            "gym_step",
+            "wall_per_step_s",
+            value,
+            "s",
+            baseline=1 / TARGET_STEPS_PER_S,
+            params={
+                "scenario": scenario or "random",
+                "vessel": "otter",
+                "episodes": runs,
+                "steps": steps,
+                "steps_per_s": round(1 / value),
+                **machine(),
+            },
+        )
     return 0
 
 

@@ -57,12 +57,27 @@ def _messages():
     ranges = np.linspace(0.5, 40.0, 720).astype("<f4")
     ranges[::7] = np.inf
     return {
-        "state": VesselState(stamp=1.0, vessel_id="v", kind="otter", x=1.0, y=2.0, psi=0.3,
-                             actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=48.0)),
-        "scan": LidarScan(stamp=1.0, vessel_id="v", angle_first=np.pi, angle_increment=-np.pi / 360, range_min=0.2,
-                          range_max=40.0, ranges=ranges),
-        "cmd": ActuatorCommand(stamp=1.0, vessel_id="v", actuators=TwinShaft(shaft_speed_port=50.0,
-                                                                             shaft_speed_starboard=48.0)),
+        "state": VesselState(
+            stamp=1.0,
+            vessel_id="v",
+            kind="otter",
+            x=1.0,
+            y=2.0,
+            psi=0.3,
+            actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=48.0),
+        ),
+        "scan": LidarScan(
+            stamp=1.0,
+            vessel_id="v",
+            angle_first=np.pi,
+            angle_increment=-np.pi / 360,
+            range_min=0.2,
+            range_max=40.0,
+            ranges=ranges,
+        ),
+        "cmd": ActuatorCommand(
+            stamp=1.0, vessel_id="v", actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=48.0)
+        ),
     }
 
 
@@ -74,13 +89,17 @@ def main(argv: list[str] | None = None) -> int:
     from shipsim.common import codec, keys
     from shipsim.common.bus import Bus
     from shipsim.common.zenoh_config import BusConfig
+
     msgs = _messages()
     with tempfile.TemporaryDirectory() as tmp, router("lat") as endpoint:
         out = Path(tmp) / "arrivals.json"
         receiver = None
         try:
-            receiver = subprocess.Popen([sys.executable, "-c", RECEIVER, endpoint, str(out), str(n * 6)],
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            receiver = subprocess.Popen(
+                [sys.executable, "-c", RECEIVER, endpoint, str(out), str(n * 6)],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            )
             sent: dict[str, list[int]] = {}
             with Bus("sender", "lat", BusConfig(connect=[endpoint])) as bus:
                 from shipsim.common.messages import Health
@@ -116,16 +135,29 @@ def main(argv: list[str] | None = None) -> int:
         got.setdefault(label, []).append(t)
     params = {"messages": n, "path": "client -> router -> client, loopback", **machine()}
     for name in msgs:
-        lat = (np.array(got.get(name, [])) - np.array(sent[name][:len(got.get(name, []))])) / 1e3
+        lat = (np.array(got.get(name, [])) - np.array(sent[name][: len(got.get(name, []))])) / 1e3
         raw = got.get(f"raw_{name}", [])
-        base = (np.array(raw) - np.array(sent[f"raw_{name}"][:len(raw)])) / 1e3
+        base = (np.array(raw) - np.array(sent[f"raw_{name}"][: len(raw)])) / 1e3
         for q in (50, 99):
-            emit("latency", f"{name}_p{q}", float(np.percentile(lat, q)), "us",
-                 baseline=float(np.percentile(base, q)),
-                 params=params | {"received": int(lat.size), "baseline_is": "raw bytes, no decode"})
-    emit("latency", "receive_cpu_per_message_us", result["cpu_per_message_s"] * 1e6, "us",
-         params=params | {"what": "CPU time of the receiving process (all its threads) per message, one message "
-                                  "every ~2 ms: what each delivery costs the machine, whatever the payload"})
+            emit(
+                "latency",
+                f"{name}_p{q}",
+                float(np.percentile(lat, q)),
+                "us",
+                baseline=float(np.percentile(base, q)),
+                params=params | {"received": int(lat.size), "baseline_is": "raw bytes, no decode"},
+            )
+    emit(
+        "latency",
+        "receive_cpu_per_message_us",
+        result["cpu_per_message_s"] * 1e6,
+        "us",
+        params=params
+        | {
+            "what": "CPU time of the receiving process (all its threads) per message, one message "
+            "every ~2 ms: what each delivery costs the machine, whatever the payload"
+        },
+    )
     return 0
 
 

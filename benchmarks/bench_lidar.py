@@ -112,19 +112,32 @@ def bench_world(name, seg, circ, origins, rays_list, repeat, shapely_union=None,
                 embree_scan(scene, ox, oy, angles0)
 
             e_us = per_call_us(emb, number=max(20, 2000 // n * 10), repeat=repeat)
-            emit(f"lidar.{name}", "us_per_scan", us, "us", baseline=e_us,
-                 params={**extra, "baseline": "embree (embreex), batched", "max_range_difference_m": agree})
+            emit(
+                f"lidar.{name}",
+                "us_per_scan",
+                us,
+                "us",
+                baseline=e_us,
+                params={**extra, "baseline": "embree (embreex), batched", "max_range_difference_m": agree},
+            )
         else:
             emit(f"lidar.{name}", "us_per_scan", us, "us", params={**extra, "baseline": "embree not installed"})
         if shapely_union is not None and n <= 720:
+
             def shp():
                 ox, oy = origins[state["i"] % len(origins)]
                 state["i"] += 1
                 shapely_scan(shapely_union, ox, oy, angles0)
 
             s_us = per_call_us(shp, number=2, repeat=max(3, repeat // 2))
-            emit(f"lidar.{name}", "us_per_scan", us, "us", baseline=s_us,
-                 params={**extra, "baseline": "shapely per-ray intersection"})
+            emit(
+                f"lidar.{name}",
+                "us_per_scan",
+                us,
+                "us",
+                baseline=s_us,
+                params={**extra, "baseline": "shapely per-ray intersection"},
+            )
 
 
 def main(argv=None) -> None:

@@ -31,9 +31,29 @@ from benchmarks.common import emit, machine
 def batch(level: str, vessel: str, n: int, seed: int, workers: int) -> dict:
     """The aggregate and rows of one level batch."""
     with tempfile.TemporaryDirectory() as tmp:
-        p = subprocess.run([sys.executable, "-m", "shipsim", "batch", "--random", str(n), "--seed", str(seed),
-                            "--level", level, "--vessel", vessel, "--workers", str(workers), "--out", tmp],
-                           capture_output=True, text=True, timeout=7200)
+        p = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "shipsim",
+                "batch",
+                "--random",
+                str(n),
+                "--seed",
+                str(seed),
+                "--level",
+                level,
+                "--vessel",
+                vessel,
+                "--workers",
+                str(workers),
+                "--out",
+                tmp,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=7200,
+        )
         if p.returncode != 0:
             raise RuntimeError(f"shipsim batch failed ({p.returncode}): {p.stderr[-500:]}")
         (folder,) = Path(tmp).glob("batch-*")
@@ -76,20 +96,45 @@ def main(argv: list[str] | None = None) -> int:
         for vessel in vessels:
             doc = batch(level, vessel, n, args.seed, args.workers)
             agg, rows = doc["aggregate"], doc["runs"]
-            counts = {k: sum(r.get("outcome") == k for r in rows)
-                      for k in ("completed", "collision", "stuck", "timeout", "error")}
+            counts = {
+                k: sum(r.get("outcome") == k for r in rows)
+                for k in ("completed", "collision", "stuck", "timeout", "error")
+            }
             ratio = agg["path_ratio"]["mean"] if agg.get("path_ratio") else None
-            emit("planners", f"success_rate_{level}_{vessel}", agg["success_rate"], "fraction",
-                 params={"level": level, "vessel": vessel, "worlds": n, "first_seed": args.seed, **counts,
-                         "path_ratio_mean": None if ratio is None else round(ratio, 3),
-                         "barn_score": None if agg["barn_score"] is None else round(agg["barn_score"], 4),
-                         **layers, **machine()})
+            emit(
+                "planners",
+                f"success_rate_{level}_{vessel}",
+                agg["success_rate"],
+                "fraction",
+                params={
+                    "level": level,
+                    "vessel": vessel,
+                    "worlds": n,
+                    "first_seed": args.seed,
+                    **counts,
+                    "path_ratio_mean": None if ratio is None else round(ratio, 3),
+                    "barn_score": None if agg["barn_score"] is None else round(agg["barn_score"], 4),
+                    **layers,
+                    **machine(),
+                },
+            )
     for level in levels:
         fast, length, former, former_length = path_cost(level, args.seed)
-        emit("planners", f"shortest_path_ms_{level}", fast, "ms", baseline=former,
-             params={"level": level, "seed": args.seed, "length_m": round(length, 3),
-                     "baseline": "former all-pairs solver, obstacles drawn with 4 segments per quarter circle",
-                     "baseline_length_m": round(former_length, 3), **machine()})
+        emit(
+            "planners",
+            f"shortest_path_ms_{level}",
+            fast,
+            "ms",
+            baseline=former,
+            params={
+                "level": level,
+                "seed": args.seed,
+                "length_m": round(length, 3),
+                "baseline": "former all-pairs solver, obstacles drawn with 4 segments per quarter circle",
+                "baseline_length_m": round(former_length, 3),
+                **machine(),
+            },
+        )
     return 0
 
 

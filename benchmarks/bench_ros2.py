@@ -47,20 +47,40 @@ def main(argv: list[str] | None = None) -> int:
     from shipsim.services.ros2 import convert
 
     emit("machine", "info", 0, "", params=machine())
-    state = VesselState(stamp=12.3, vessel_id="own", kind="onrt", x=10.0, y=4.0, psi=0.3, u=1.1, r=0.02,
-                        actuators={"kind": "rudder_shaft", "rudder_angle": 0.1, "shaft_speed": 56.0})
-    scan = LidarScan(stamp=12.3, vessel_id="own", angle_first=np.pi, angle_increment=-np.pi / 180, range_min=0.2,
-                     range_max=40.0, ranges=np.linspace(1, 40, 360).astype(np.float32))
+    state = VesselState(
+        stamp=12.3,
+        vessel_id="own",
+        kind="onrt",
+        x=10.0,
+        y=4.0,
+        psi=0.3,
+        u=1.1,
+        r=0.02,
+        actuators={"kind": "rudder_shaft", "rudder_angle": 0.1, "shaft_speed": 56.0},
+    )
+    scan = LidarScan(
+        stamp=12.3,
+        vessel_id="own",
+        angle_first=np.pi,
+        angle_increment=-np.pi / 180,
+        range_min=0.2,
+        range_max=40.0,
+        ranges=np.linspace(1, 40, 360).astype(np.float32),
+    )
 
     def ros_state():
         convert.serialize(convert.odometry(state), "nav_msgs/msg/Odometry")
         convert.serialize(convert.tf([state]), "tf2_msgs/msg/TFMessage")
         convert.serialize(convert.clock(state.stamp), "rosgraph_msgs/msg/Clock")
 
-    for what, ros, ours in (("state", ros_state, lambda: codec.encode(state)),
-                            ("scan", lambda: convert.serialize(convert.laser_scan(scan, "own/base_link", 0.1),
-                                                               "sensor_msgs/msg/LaserScan"),
-                             lambda: codec.encode(scan))):
+    for what, ros, ours in (
+        ("state", ros_state, lambda: codec.encode(state)),
+        (
+            "scan",
+            lambda: convert.serialize(convert.laser_scan(scan, "own/base_link", 0.1), "sensor_msgs/msg/LaserScan"),
+            lambda: codec.encode(scan),
+        ),
+    ):
         r, o = per_call_us(ros, number=200), per_call_us(ours, number=200)
         emit("ros2_convert_us", "cpu_us_per_message", r, "us", baseline=o, params={"message": what})
 
@@ -74,10 +94,20 @@ def main(argv: list[str] | None = None) -> int:
         for scenario, vessel in cases:
             without = statistics.median(composed(scenario, vessel, endpoint, False) for _ in range(repeat))
             with_ros2 = statistics.median(composed(scenario, vessel, endpoint, True) for _ in range(repeat))
-            emit("ros2_compose_overhead", "wall_per_sim_s", with_ros2, "s/s", baseline=without,
-                 params={"scenario": scenario, "vessel": vessel, "runs": repeat,
-                         "real_time_factor_with_ros2": round(1 / with_ros2, 1),
-                         "real_time_factor_without": round(1 / without, 1)})
+            emit(
+                "ros2_compose_overhead",
+                "wall_per_sim_s",
+                with_ros2,
+                "s/s",
+                baseline=without,
+                params={
+                    "scenario": scenario,
+                    "vessel": vessel,
+                    "runs": repeat,
+                    "real_time_factor_with_ros2": round(1 / with_ros2, 1),
+                    "real_time_factor_without": round(1 / without, 1),
+                },
+            )
     finally:
         router.close()
     return 0

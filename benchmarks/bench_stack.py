@@ -37,8 +37,25 @@ PAPER_WALL_PER_SIM = 1.0  # the paper's testbed runs in real time
 
 def run_once(out: Path, run_id: str, scenario: str, vessel: str, *extra: str) -> dict:
     """One ``shipsim run``; its summary (with the clock's wall time)."""
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", scenario, "--vessel", vessel, "--out", str(out),
-                        "--run-id", run_id, *extra], capture_output=True, text=True, timeout=1800)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            scenario,
+            "--vessel",
+            vessel,
+            "--out",
+            str(out),
+            "--run-id",
+            run_id,
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     summary = out / run_id / "summary.json"
     if not summary.exists():
         raise RuntimeError(f"shipsim run {scenario} failed ({p.returncode}): {p.stderr[-500:]}")
@@ -97,8 +114,13 @@ def chain_floor(rounds: int, hops: int = 3) -> float:
         procs = []
         try:
             for i in range(hops - 1, -1, -1):  # node 0, which starts the rounds, last
-                procs.append(subprocess.Popen([sys.executable, "-c", RING, str(i), str(hops), endpoint, str(rounds),
-                                               str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
+                procs.append(
+                    subprocess.Popen(
+                        [sys.executable, "-c", RING, str(i), str(hops), endpoint, str(rounds), str(out)],
+                        stdout=subprocess.DEVNULL,
+                        stderr=subprocess.PIPE,
+                    )
+                )
             if procs[-1].wait(timeout=300) != 0:
                 raise RuntimeError(f"ring failed: {procs[-1].stderr.read()[-300:]!r}")
             times = [float(t) for t in out.read_text().split()]
@@ -108,7 +130,7 @@ def chain_floor(rounds: int, hops: int = 3) -> float:
                     p.terminate()
                     p.wait(timeout=10)
             time.sleep(0.2)
-    return statistics.median(times[len(times) // 10:])  # the first tenth warms up
+    return statistics.median(times[len(times) // 10 :])  # the first tenth warms up
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -131,28 +153,76 @@ def main(argv: list[str] | None = None) -> int:
                         view.append(s["wall_time_s"] / s["sim_time_s"])
                         s1 = run_once(out, f"{scenario}-{vessel}-w1-{i}", scenario, vessel, "--no-rrd", "--window", "1")
                         single.append(s1["wall_time_s"] / s1["sim_time_s"])
-                params = {"scenario": scenario, "vessel": vessel, "runs": repeat, "outcome": s["outcome"],
-                          "sim_time_s": s["sim_time_s"], **machine()}
+                params = {
+                    "scenario": scenario,
+                    "vessel": vessel,
+                    "runs": repeat,
+                    "outcome": s["outcome"],
+                    "sim_time_s": s["sim_time_s"],
+                    **machine(),
+                }
                 b = statistics.median(bare)
-                emit("stack", "lockstep_wall_per_sim_s", b, "s/s", baseline=PAPER_WALL_PER_SIM,
-                     params=params | {"viewer": False, "window": DEFAULT_WINDOW, "real_time_factor": round(1 / b, 2),
-                                      "cpu_per_step": cpu})
+                emit(
+                    "stack",
+                    "lockstep_wall_per_sim_s",
+                    b,
+                    "s/s",
+                    baseline=PAPER_WALL_PER_SIM,
+                    params=params
+                    | {
+                        "viewer": False,
+                        "window": DEFAULT_WINDOW,
+                        "real_time_factor": round(1 / b, 2),
+                        "cpu_per_step": cpu,
+                    },
+                )
                 if single:
                     w1 = statistics.median(single)
-                    emit("stack", "lockstep_wall_per_sim_s_window_1", w1, "s/s", baseline=PAPER_WALL_PER_SIM,
-                         params=params | {"viewer": False, "window": 1, "real_time_factor": round(1 / w1, 2),
-                                          "default_window_speedup": round(w1 / b, 3)})
+                    emit(
+                        "stack",
+                        "lockstep_wall_per_sim_s_window_1",
+                        w1,
+                        "s/s",
+                        baseline=PAPER_WALL_PER_SIM,
+                        params=params
+                        | {
+                            "viewer": False,
+                            "window": 1,
+                            "real_time_factor": round(1 / w1, 2),
+                            "default_window_speedup": round(w1 / b, 3),
+                        },
+                    )
                 if view:
                     v = statistics.median(view)
-                    emit("stack", "lockstep_wall_per_sim_s_viewer_on", v, "s/s", baseline=b,
-                         params=params | {"viewer": True, "real_time_factor": round(1 / v, 2),
-                                          "slowdown_vs_viewer_off": round(v / b - 1, 3)})
+                    emit(
+                        "stack",
+                        "lockstep_wall_per_sim_s_viewer_on",
+                        v,
+                        "s/s",
+                        baseline=b,
+                        params=params
+                        | {
+                            "viewer": True,
+                            "real_time_factor": round(1 / v, 2),
+                            "slowdown_vs_viewer_off": round(v / b - 1, 3),
+                        },
+                    )
     dt = 0.1  # the default control period: one step
     floor = chain_floor(300 if args.quick else 2000)
-    emit("stack", "chain_floor_wall_per_sim_s", floor / dt, "s/s", baseline=PAPER_WALL_PER_SIM,
-         params={"what": "one VesselState round 3 processes through the Bus, zero compute: the least a lockstep "
-                         "step (state -> scan -> command -> state) costs here", "round_us": round(floor * 1e6, 1),
-                 "ceiling_real_time_factor": round(dt / floor, 1), **machine()})
+    emit(
+        "stack",
+        "chain_floor_wall_per_sim_s",
+        floor / dt,
+        "s/s",
+        baseline=PAPER_WALL_PER_SIM,
+        params={
+            "what": "one VesselState round 3 processes through the Bus, zero compute: the least a lockstep "
+            "step (state -> scan -> command -> state) costs here",
+            "round_us": round(floor * 1e6, 1),
+            "ceiling_real_time_factor": round(dt / floor, 1),
+            **machine(),
+        },
+    )
     return 0
 
 

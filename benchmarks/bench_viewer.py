@@ -26,8 +26,26 @@ from benchmarks.common import emit, machine
 
 
 def _run(out: Path, run_id: str, scenario: str, vessel: str, *extra: str) -> dict:
-    subprocess.run([sys.executable, "-m", "shipsim", "run", scenario, "--vessel", vessel, "--out", str(out),
-                    "--run-id", run_id, *extra], capture_output=True, text=True, timeout=900, check=False)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            scenario,
+            "--vessel",
+            vessel,
+            "--out",
+            str(out),
+            "--run-id",
+            run_id,
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+    )
     return json.loads((out / run_id / "summary.json").read_text())
 
 
@@ -45,9 +63,13 @@ def main(argv: list[str] | None = None) -> int:
             with_view.append(_run(out, f"view-{i}", args.scenario, args.vessel)["real_time_factor"])
             without.append(_run(out, f"bare-{i}", args.scenario, args.vessel, "--no-rrd")["real_time_factor"])
         base, value = statistics.median(without), statistics.median(with_view)
-        emit("viewer", "run_rtf_with_viewer", value, "x real time", params=params | {"without_viewer": base,
-                                                                                    "ratio_with_over_without":
-                                                                                    round(value / base, 3)})
+        emit(
+            "viewer",
+            "run_rtf_with_viewer",
+            value,
+            "x real time",
+            params=params | {"without_viewer": base, "ratio_with_over_without": round(value / base, 3)},
+        )
         import rerun as rr
 
         from shipsim.common import codec
@@ -73,8 +95,14 @@ def main(argv: list[str] | None = None) -> int:
         stream.flush()
         logging = (time.perf_counter() - t0) / steps * 1e6
         stream.disconnect()
-        emit("viewer", "scene_us_per_step", logging, "us", baseline=decode,
-             params=params | {"steps": steps, "baseline_is": "decoding the step's messages"})
+        emit(
+            "viewer",
+            "scene_us_per_step",
+            logging,
+            "us",
+            baseline=decode,
+            params=params | {"steps": steps, "baseline_is": "decoding the step's messages"},
+        )
     return 0
 
 

@@ -38,12 +38,19 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
 
 
-def emit(name: str, metric: str, value: float, unit: str, *, baseline: float | None = None,
-         params: dict | None = None) -> dict:
+def emit(
+    name: str, metric: str, value: float, unit: str, *, baseline: float | None = None, params: dict | None = None
+) -> dict:
     """Print and return one result line; ``ratio`` = baseline / value (> 1: faster than baseline)."""
-    row = {"name": name, "metric": metric, "value": round(value, 4), "unit": unit,
-           "baseline": None if baseline is None else round(baseline, 4),
-           "ratio": None if baseline is None else round(baseline / value, 3), "params": params or {}}
+    row = {
+        "name": name,
+        "metric": metric,
+        "value": round(value, 4),
+        "unit": unit,
+        "baseline": None if baseline is None else round(baseline, 4),
+        "ratio": None if baseline is None else round(baseline / value, 3),
+        "params": params or {},
+    }
     print(json.dumps(row), flush=True)
     return row
 
@@ -56,8 +63,11 @@ def router(run: str) -> Iterator[str]:
 
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
-    proc = subprocess.Popen([sys.executable, "-m", "shipsim.deploy.router", "--run", run, "--listen", endpoint],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "shipsim.deploy.router", "--run", run, "--listen", endpoint],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         if not wait_for_port("127.0.0.1", port, 15):
             raise RuntimeError("router did not start")

@@ -43,8 +43,16 @@ def compare(overrides: dict) -> list[dict]:
     b = maneuvers.zigzag_metrics(peer, executes, 20.0, 7.0, u0)
     for key in ("first_overshoot_deg", "second_overshoot_deg"):
         rows.append(("zigzag_20_20", key, a[key], b[key]))
-    return [{"maneuver": m, "metric": k, "shipsim": round(x, 4), "shipmmg": round(y, 4),
-             "difference_pct": round(100 * (x - y) / y, 2)} for m, k, x, y in rows]
+    return [
+        {
+            "maneuver": m,
+            "metric": k,
+            "shipsim": round(x, 4),
+            "shipmmg": round(y, 4),
+            "difference_pct": round(100 * (x - y) / y, 2),
+        }
+        for m, k, x, y in rows
+    ]
 
 
 def main() -> None:

@@ -27,11 +27,21 @@ def hmtrx(r):
 
 
 def rzyx(phi, theta, psi):
-    cphi, sphi, cth, sth, cpsi, spsi = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
-                                        math.cos(psi), math.sin(psi))
-    return np.array([[cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
-                     [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
-                     [-sth, cth * sphi, cth * cphi]])
+    cphi, sphi, cth, sth, cpsi, spsi = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(theta),
+        math.sin(theta),
+        math.cos(psi),
+        math.sin(psi),
+    )
+    return np.array(
+        [
+            [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
+            [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
+            [-sth, cth * sphi, cth * cphi],
+        ]
+    )
 
 
 def tzyx(phi, theta):
@@ -44,13 +54,13 @@ class NumpyOtter:
 
     def __init__(self, p: otter.OtterParams) -> None:
         c = otter.constants(p)
-        self.minv = c[otter._MINV:otter._MINV + 36].reshape(6, 6)
-        self.g = c[otter._G:otter._G + 36].reshape(6, 6)
-        self.ma = np.diag(c[otter._MA:otter._MA + 6])
-        self.d = np.diag(c[otter._DLIN:otter._DLIN + 6])
-        self.ig = c[otter._IG:otter._IG + 9].reshape(3, 3)
-        self.rg = c[otter._RG:otter._RG + 3]
-        self.rp = c[otter._RP:otter._RP + 3]
+        self.minv = c[otter._MINV : otter._MINV + 36].reshape(6, 6)
+        self.g = c[otter._G : otter._G + 36].reshape(6, 6)
+        self.ma = np.diag(c[otter._MA : otter._MA + 6])
+        self.d = np.diag(c[otter._DLIN : otter._DLIN + 6])
+        self.ig = c[otter._IG : otter._IG + 9].reshape(3, 3)
+        self.rg = c[otter._RG : otter._RG + 3]
+        self.rp = c[otter._RP : otter._RP + 3]
         self.m_tot, self.mp, self.grav = c[otter._MTOT], c[otter._MP] * c[otter._PLOAD], c[otter._GRAV]
         self.k_pos, self.k_neg = c[otter._KPOS], c[otter._KNEG]
         self.l1, self.l2 = c[otter._L1], c[otter._L2]

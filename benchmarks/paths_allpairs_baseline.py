@@ -4,6 +4,7 @@ inscribed buffers; every pair tested against every grown obstacle).
 
 May touch: shapely, scipy. Not used by shipsim itself.
 """
+
 from __future__ import annotations
 
 import math

@@ -106,9 +106,7 @@ class ArraySpec:
         dtype_s, shape, data = value["dtype"], value["shape"], value["data"]
         if not isinstance(dtype_s, str) or dtype_s not in self.dtypes:
             raise self._fail(f"dtype must be one of {list(self.dtypes)}, got {dtype_s!r:.40}")
-        if not isinstance(shape, (list, tuple)) or not all(
-            type(n) is int and 0 <= n < 2**63 for n in shape
-        ):
+        if not isinstance(shape, (list, tuple)) or not all(type(n) is int and 0 <= n < 2**63 for n in shape):
             raise self._fail("shape must be a list of non-negative integers")
         if not isinstance(data, (bytes, bytearray, memoryview)):
             raise self._fail("data must be msgpack bin (raw bytes)")
@@ -142,14 +140,10 @@ class ArraySpec:
             return self.from_python(value)
         if isinstance(value, dict):
             return self.from_wire(value)
-        raise self._fail(
-            f"expected an array map {{dtype, shape, data}}, got {type(value).__name__}"
-        )
+        raise self._fail(f"expected an array map {{dtype, shape, data}}, got {type(value).__name__}")
 
     # -- pydantic hooks ------------------------------------------------------------------
-    def __get_pydantic_core_schema__(
-        self, source: Any, handler: GetCoreSchemaHandler
-    ) -> core_schema.CoreSchema:
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
         return core_schema.no_info_plain_validator_function(
             self.validate,
             serialization=core_schema.plain_serializer_function_ser_schema(to_wire),
@@ -159,8 +153,9 @@ class ArraySpec:
         self, schema: core_schema.CoreSchema, handler: GetJsonSchemaHandler
     ) -> dict[str, Any]:
         fixed = ", ".join("N" if n is None else str(n) for n in self.shape)
-        values = (("+/-inf allowed, NaN never" if self.allow_inf else "finite values")
-                  + (f" within +/-{self.max_abs:g}" if self.max_abs is not None else ""))
+        values = ("+/-inf allowed, NaN never" if self.allow_inf else "finite values") + (
+            f" within +/-{self.max_abs:g}" if self.max_abs is not None else ""
+        )
         fixed_size = math.prod(n for n in self.shape if n is not None)
         one_free = sum(n is None for n in self.shape) == 1  # then its size alone sets the count
         least = -(-self.min_elements // fixed_size) if one_free and fixed_size else 0
@@ -214,5 +209,4 @@ def ndarray_field(
     min_elements: int = 0,
 ) -> Any:
     """An annotation for a numpy array message field (see :class:`ArraySpec`)."""
-    return Annotated[np.ndarray, ArraySpec(tuple(dtypes), tuple(shape), max_elements, allow_inf, max_abs,
-                                           min_elements)]
+    return Annotated[np.ndarray, ArraySpec(tuple(dtypes), tuple(shape), max_elements, allow_inf, max_abs, min_elements)]

@@ -85,8 +85,13 @@ class Counters:
 
     def snapshot(self) -> dict:
         with self._lock:
-            return dict(received=self.received, rejected=self.rejected, published=self.published,
-                        dropped=self.dropped, last_error=self.last_error)
+            return dict(
+                received=self.received,
+                rejected=self.rejected,
+                published=self.published,
+                dropped=self.dropped,
+                last_error=self.last_error,
+            )
 
 
 def key_mismatch(key: str, msg: Message) -> str | None:
@@ -131,15 +136,25 @@ class HealthReporter:
         """The current health message (a float detail that is not finite, such as a clearance
         of +inf with nothing around, goes as its text: Health carries no inf)."""
         c = self.counters.snapshot()
-        details = {str(k)[:100]: (str(v) if isinstance(v, float) and not math.isfinite(v) else v)
-                   for k, v in list(self._details().items())[:4096]}
-        return Health(stamp=max(0.0, float(self.sim_time)), service=self.service, state=self._state, pid=os.getpid(),
-                      uptime=time.monotonic() - self._started, details=details, **c)
+        details = {
+            str(k)[:100]: (str(v) if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in list(self._details().items())[:4096]
+        }
+        return Health(
+            stamp=max(0.0, float(self.sim_time)),
+            service=self.service,
+            state=self._state,
+            pid=os.getpid(),
+            uptime=time.monotonic() - self._started,
+            details=details,
+            **c,
+        )
 
     def _on_health_query(self, query: zenoh.Query) -> None:
         try:
-            query.reply(self.health_key, codec.encode(self.health()),
-                        encoding=zenoh.Encoding(codec.encoding_of(Health)))
+            query.reply(
+                self.health_key, codec.encode(self.health()), encoding=zenoh.Encoding(codec.encoding_of(Health))
+            )
         except Exception as exc:  # a health reply must never take the service down
             self.counters.error(f"health reply failed: {exc}", counter=None)
 
@@ -233,8 +248,7 @@ class Bus(HealthReporter, Querying):
         Minimum time between two logged rejections, s.
     """
 
-    def __init__(self, service: str, run: str, config: BusConfig | None = None, *,
-                 log_interval: float = 5.0) -> None:
+    def __init__(self, service: str, run: str, config: BusConfig | None = None, *, log_interval: float = 5.0) -> None:
         self.service = keys.check_id(service, "service name")
         self.run = keys.check_id(run, "run id")
         self.counters = Counters()
@@ -260,16 +274,21 @@ class Bus(HealthReporter, Querying):
                 self._state = "ok"
 
     # -- publish / subscribe -------------------------------------------------------------
-    def publisher(self, key: str, message_type: type[M], *, block: bool = True,
-                  express: bool = True) -> Publisher[M]:
+    def publisher(self, key: str, message_type: type[M], *, block: bool = True, express: bool = True) -> Publisher[M]:
         """A typed publisher. ``block=True`` (congestion control BLOCK) never drops."""
         pub = Publisher(self, key, message_type, block=block, express=express)
         self._declared.append(pub)
         return pub
 
-    def _decoder(self, message_type: type[M] | None, check: Callable[[str, M], str | None] | None,
-                 deliver: Callable[[str, M], None], guard=None) -> Callable[[zenoh.Sample], None]:
+    def _decoder(
+        self,
+        message_type: type[M] | None,
+        check: Callable[[str, M], str | None] | None,
+        deliver: Callable[[str, M], None],
+        guard=None,
+    ) -> Callable[[zenoh.Sample], None]:
         lock = threading.Lock()  # a guard is shared by callbacks on several Zenoh threads
+
         def on_sample(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
             try:
@@ -290,10 +309,18 @@ class Bus(HealthReporter, Querying):
             except Exception as exc:  # a handler bug must not kill the Zenoh thread
                 self.counters.error(f"handler for {key} failed: {type(exc).__name__}: {exc}", counter=None)
                 self._reject_log(f"handler for {key} failed: {type(exc).__name__}: {exc}")
+
         return on_sample
 
-    def subscribe(self, key: str, message_type: type[M] | None, handler: Callable[[str, M], None], *,
-                  check: Callable[[str, M], str | None] | None = None, guard=None):
+    def subscribe(
+        self,
+        key: str,
+        message_type: type[M] | None,
+        handler: Callable[[str, M], None],
+        *,
+        check: Callable[[str, M], str | None] | None = None,
+        guard=None,
+    ):
         """Call ``handler(key, message)`` for every valid message on ``key``.
 
         The handler runs on a Zenoh thread: it must be quick and must not call the Zenoh
@@ -310,35 +337,46 @@ class Bus(HealthReporter, Querying):
     def subscribe_raw(self, key: str, handler: Callable[[str, bytes, str], None]):
         """Call ``handler(key, payload, encoding)`` for every sample on ``key``, undecoded
         (the recorder keeps messages as sent). Same rules as :meth:`subscribe`."""
+
         def on_sample(sample: zenoh.Sample) -> None:
             try:
                 handler(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
                 self.counters.add("received")
             except Exception as exc:
                 self.counters.error(f"raw handler for {key} failed: {type(exc).__name__}: {exc}", counter=None)
+
         sub = self.session.declare_subscriber(key, on_sample)
         self._declared.append(sub)
         return sub
 
-    def subscribe_queue(self, key: str, message_type: type[M] | None, *, maxsize: int = 100_000,
-                        check: Callable[[str, M], str | None] | None = None) -> MessageQueue[M]:
+    def subscribe_queue(
+        self,
+        key: str,
+        message_type: type[M] | None,
+        *,
+        maxsize: int = 100_000,
+        check: Callable[[str, M], str | None] | None = None,
+    ) -> MessageQueue[M]:
         """Valid messages on ``key`` as a :class:`MessageQueue` (drops counted when full)."""
         q: MessageQueue[M] = MessageQueue(maxsize)
 
         def deliver(k: str, msg: M) -> None:
             if not q._offer((k, msg)):
                 self.counters.add("dropped")
+
         self.subscribe(key, message_type, deliver, check=check)
         return q
 
     def watch_liveliness(self, key: str, handler: Callable[[str, bool], None]):
         """Call ``handler(key, alive)`` as liveliness tokens under ``key`` appear and vanish
         (history included: tokens already alive are reported at once)."""
+
         def on_sample(sample: zenoh.Sample) -> None:
             try:
                 handler(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
             except Exception as exc:
                 self.counters.error(f"liveliness handler failed: {exc}", counter=None)
+
         sub = self.session.liveliness().declare_subscriber(key, on_sample, history=True)
         self._declared.append(sub)
         return sub
@@ -361,6 +399,7 @@ class Bus(HealthReporter, Querying):
     def serve_latest(self, key: str, latest: Callable[[], Message | None]) -> None:
         """Answer queries on ``key`` with ``latest()`` when it is not None (e.g. the world
         keeping each vessel's last state, so that a restarted dynamics resumes from it)."""
+
         def reply(query: zenoh.Query) -> None:
             try:
                 msg = latest()

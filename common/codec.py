@@ -153,9 +153,7 @@ def _decode(payload, expected):
             name, version = _split_schema(schema)
             want_name, want_version = _split_schema(expected.SCHEMA)
             if name == want_name:
-                raise DecodeError(
-                    f"{name} version {version} is not supported (expected {want_version})", schema
-                )
+                raise DecodeError(f"{name} version {version} is not supported (expected {want_version})", schema)
             raise DecodeError(f"expected {expected.SCHEMA}, got {schema!r:.80}", schema)
         model = expected
     else:

@@ -35,9 +35,11 @@ if TYPE_CHECKING:  # the host imports this module
 
 def for_vessel(vessel_id: str) -> Callable[[str, Message], str | None]:
     """A subscription ``check`` rejecting messages whose vessel id is not ``vessel_id``."""
+
     def check(key: str, msg: Message) -> str | None:
         got = getattr(msg, "vessel_id", vessel_id)
         return None if got == vessel_id else f"message of vessel {got!r} on the key of {vessel_id!r}"
+
     return check
 
 
@@ -102,8 +104,14 @@ class LockstepDriver:
         their stamped inputs, which exist only for granted steps.
     """
 
-    def __init__(self, io: ComponentIO, ready: Callable[[float, int], bool], step: Callable[[float, int], None], *,
-                 gated: bool = False) -> None:
+    def __init__(
+        self,
+        io: ComponentIO,
+        ready: Callable[[float, int], bool],
+        step: Callable[[float, int], None],
+        *,
+        gated: bool = False,
+    ) -> None:
         self.io = io
         self.ready = ready
         self.step = step
@@ -148,8 +156,9 @@ class LockstepDriver:
         self.dt = tick.dt
         if tick.final:
             self.final = tick.last if self.final is None else min(self.final, tick.last)
-        self.granted = max(self.granted, tick.last) if self.final is None else min(max(self.granted, tick.last),
-                                                                                    self.final)
+        self.granted = (
+            max(self.granted, tick.last) if self.final is None else min(max(self.granted, tick.last), self.final)
+        )
         self._report = tick.last
         if self.next_step > tick.last:  # done already (worked ahead, or a re-sent tick)
             self._publish_done(tick.last)
@@ -175,7 +184,6 @@ class LockstepDriver:
             if k == self._report:
                 self._publish_done(k)
 
-
     def cpu_report(self) -> str | None:
         """CPU time per step since the first step (this thread, the whole process) and wall
         time per step, as a log line; None before two steps."""
@@ -183,9 +191,11 @@ class LockstepDriver:
             return None
         k0, thread0, process0, wall0 = self._cpu_start
         n = self.next_step - 1 - k0
-        return (f"{n} steps: CPU {1e6 * (time.thread_time() - thread0) / n:.0f} us per step in the main thread, "
-                f"{1e6 * (time.process_time() - process0) / n:.0f} us in the process; "
-                f"wall {1e6 * (time.monotonic() - wall0) / n:.0f} us per step")
+        return (
+            f"{n} steps: CPU {1e6 * (time.thread_time() - thread0) / n:.0f} us per step in the main thread, "
+            f"{1e6 * (time.process_time() - process0) / n:.0f} us in the process; "
+            f"wall {1e6 * (time.monotonic() - wall0) / n:.0f} us per step"
+        )
 
 
 class Rate:

@@ -44,7 +44,9 @@ def quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, floa
     quaternion (x, y, z, w): z-y-x rotation by yaw = pi/2 - psi, pitch = -theta, roll = phi."""
     r, p, y = phi / 2, -theta / 2, yaw(psi) / 2
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return (sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )

@@ -34,8 +34,9 @@ def body_to_world(x: float, y: float, psi: float, points: np.ndarray) -> np.ndar
     return np.column_stack([x + bx * c - by * s, y + bx * s + by * c])
 
 
-def scan_hits_world(x: float, y: float, psi: float, scan: LidarScan,
-                    mount: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+def scan_hits_world(
+    x: float, y: float, psi: float, scan: LidarScan, mount: tuple[float, float] = (0.0, 0.0)
+) -> tuple[np.ndarray, np.ndarray]:
     """The sensor origin (x, y) and the world points (rows x, y) of the returns of a scan
     taken at pose (x, y, psi), m (paper eqs. (10)-(11): ray k at bearing
     ``angle_first + k * angle_increment`` from the bow; rays with no return are left out).
@@ -54,8 +55,7 @@ def hull_outline(length: float, beam: float) -> np.ndarray:
     x-north/y-east axes, first vertex the bow)."""
     half_l, half_b = length / 2, beam / 2
     shoulder = half_l - BOW_FRACTION * length
-    return np.array([[half_l, 0.0], [shoulder, -half_b], [-half_l, -half_b], [-half_l, half_b],
-                     [shoulder, half_b]])
+    return np.array([[half_l, 0.0], [shoulder, -half_b], [-half_l, -half_b], [-half_l, half_b], [shoulder, half_b]])
 
 
 def hull_footprint(x: float, y: float, psi: float, length: float, beam: float) -> np.ndarray:

@@ -62,6 +62,7 @@ def _match(p: list[str], k: list[str]) -> bool:
 def _holds_mutable(model: type[Message]) -> bool:
     """Whether a message type has a field that can be changed in place (a list or a dict):
     such a message is decoded once per subscriber, the others once per publication."""
+
     def mutable(annotation) -> bool:
         origin = typing.get_origin(annotation)
         if origin in (list, dict, set) or annotation in (list, dict, set):
@@ -69,6 +70,7 @@ def _holds_mutable(model: type[Message]) -> bool:
         if isinstance(annotation, type) and issubclass(annotation, BaseModel):  # a nested model
             return any(mutable(f.annotation) for f in annotation.model_fields.values())
         return any(mutable(a) for a in typing.get_args(annotation))
+
     return any(mutable(f.annotation) for f in model.model_fields.values())
 
 
@@ -88,8 +90,14 @@ class _Sub:
     __slots__ = ("io", "key", "message_type", "handler", "check", "raw")
 
     def __init__(self, io, key, message_type, handler, check, raw):
-        self.io, self.key, self.message_type, self.handler, self.check, self.raw = (io, key, message_type, handler,
-                                                                                  check, raw)
+        self.io, self.key, self.message_type, self.handler, self.check, self.raw = (
+            io,
+            key,
+            message_type,
+            handler,
+            check,
+            raw,
+        )
 
 
 class Timer:
@@ -116,9 +124,12 @@ class Publisher:
         self._zenoh = None
         if host.session is not None:
             self._zenoh = host.session.declare_publisher(
-                key, encoding=zenoh.Encoding(self._encoding),
+                key,
+                encoding=zenoh.Encoding(self._encoding),
                 congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
-                express=express, allowed_destination=zenoh.Locality.REMOTE)
+                express=express,
+                allowed_destination=zenoh.Locality.REMOTE,
+            )
             io._declared.append(self._zenoh)
 
     def next_seq(self) -> int:
@@ -147,24 +158,32 @@ class RawPublisher:
     the network only: no component of this process takes it (use :class:`Publisher` for
     shipsim's messages). Without a Zenoh session it is counted and goes nowhere."""
 
-    def __init__(self, io: ComponentIO, key: str, *, reliable: bool, block: bool, express: bool,
-                 cache: int | None = None) -> None:
+    def __init__(
+        self, io: ComponentIO, key: str, *, reliable: bool, block: bool, express: bool, cache: int | None = None
+    ) -> None:
         self.key = key
         self._io = io
         self._zenoh = None
         session = io.host.session
         if session is not None:
-            options = {"congestion_control": zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
-                       "reliability": zenoh.Reliability.RELIABLE if reliable else zenoh.Reliability.BEST_EFFORT,
-                       "express": express}
+            options = {
+                "congestion_control": zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+                "reliability": zenoh.Reliability.RELIABLE if reliable else zenoh.Reliability.BEST_EFFORT,
+                "express": express,
+            }
             if cache is None:
                 self._zenoh = session.declare_publisher(key, **options)
             else:  # late joiners get the last ``cache`` samples (zenoh-ext's advanced publisher),
                 # with sample-miss detection by a sporadic heartbeat every 0.5 s (sequence numbers:
                 # no timestamping needed), as rmw_zenoh declares a reliable transient-local publisher
                 self._zenoh = zenoh.ext.declare_advanced_publisher(
-                    session, key, cache=zenoh.ext.CacheConfig(cache), publisher_detection=True,
-                    sample_miss_detection=zenoh.ext.MissDetectionConfig(sporadic_heartbeat=0.5), **options)
+                    session,
+                    key,
+                    cache=zenoh.ext.CacheConfig(cache),
+                    publisher_detection=True,
+                    sample_miss_detection=zenoh.ext.MissDetectionConfig(sporadic_heartbeat=0.5),
+                    **options,
+                )
             io._declared.append(self._zenoh)
 
     def put(self, payload: bytes, attachment: bytes | None = None) -> None:
@@ -222,14 +241,21 @@ class ComponentIO(HealthReporter, Querying):
         self.host._liveliness(key, True)
 
     # -- publish / subscribe -------------------------------------------------------------
-    def publisher(self, key: str, message_type: type[Message], *, block: bool = True,
-                  express: bool = True) -> Publisher:
+    def publisher(
+        self, key: str, message_type: type[Message], *, block: bool = True, express: bool = True
+    ) -> Publisher:
         """A typed publisher. ``block=True`` (congestion control BLOCK) never drops."""
         self.ports.append(Port("pub", key, message_type))
         return Publisher(self, key, message_type, block=block, express=express)
 
-    def subscribe(self, key: str, message_type: type[Message] | None, handler: Callable[[str, Message], None], *,
-                  check: Callable[[str, Message], str | None] | None = None) -> None:
+    def subscribe(
+        self,
+        key: str,
+        message_type: type[Message] | None,
+        handler: Callable[[str, Message], None],
+        *,
+        check: Callable[[str, Message], str | None] | None = None,
+    ) -> None:
         """Call ``handler(key, message)`` on the host's thread for every valid message on
         ``key``. ``check(key, message)`` may return a reason to reject an otherwise valid
         message (the wrong vessel id, say): it is then counted as rejected."""
@@ -237,8 +263,9 @@ class ComponentIO(HealthReporter, Querying):
         sub = _Sub(self, key, message_type, handler, check, False)
         self.host._add_sub(sub)
         if self.host.session is not None:
-            self._declared.append(self.host.session.declare_subscriber(
-                key, self._remote(sub), allowed_origin=zenoh.Locality.REMOTE))
+            self._declared.append(
+                self.host.session.declare_subscriber(key, self._remote(sub), allowed_origin=zenoh.Locality.REMOTE)
+            )
 
     def subscribe_raw(self, key: str, handler: Callable[[str, bytes, str], None]) -> None:
         """Call ``handler(key, payload, encoding)`` for every sample on ``key``, undecoded (a
@@ -248,11 +275,13 @@ class ComponentIO(HealthReporter, Querying):
         sub = _Sub(self, key, None, handler, None, True)
         self.host._add_sub(sub)
         if self.host.session is not None:
-            self._declared.append(self.host.session.declare_subscriber(
-                key, self._remote(sub), allowed_origin=zenoh.Locality.REMOTE))
+            self._declared.append(
+                self.host.session.declare_subscriber(key, self._remote(sub), allowed_origin=zenoh.Locality.REMOTE)
+            )
 
-    def raw_publisher(self, key: str, *, reliable: bool = True, block: bool = False,
-                      express: bool = True, cache: int | None = None) -> RawPublisher:
+    def raw_publisher(
+        self, key: str, *, reliable: bool = True, block: bool = False, express: bool = True, cache: int | None = None
+    ) -> RawPublisher:
         """A publisher of bytes with attachments on any key (see :class:`RawPublisher`);
         ``reliable`` and ``block`` (congestion control BLOCK, else DROP) as the key's owner
         wants them; ``cache``: keep the last samples for subscribers that join later."""
@@ -272,8 +301,10 @@ class ComponentIO(HealthReporter, Querying):
         def on_sample(sample: zenoh.Sample) -> None:
             att = sample.attachment
             post((sub, str(sample.key_expr), (sample.payload.to_bytes(), None if att is None else att.to_bytes())))
-        self._declared.append(self.host.session.declare_subscriber(key, on_sample,
-                                                                   allowed_origin=zenoh.Locality.REMOTE))
+
+        self._declared.append(
+            self.host.session.declare_subscriber(key, on_sample, allowed_origin=zenoh.Locality.REMOTE)
+        )
 
     def declare_token(self, key: str) -> None:
         """Declare a liveliness token on any key (another middleware's graph discovery, such
@@ -301,6 +332,7 @@ class ComponentIO(HealthReporter, Querying):
             msg = self._validate(sub, key, payload)
             if msg is not None:
                 post((sub, key, msg))
+
         return on_sample
 
     def _validate(self, sub: _Sub, key: str, payload: bytes, decoded: Message | None = None) -> Message | None:
@@ -338,6 +370,7 @@ class ComponentIO(HealthReporter, Querying):
                     query.reply(key, codec.encode(msg), encoding=zenoh.Encoding(codec.encoding_of(msg)))
             except Exception as exc:  # a query must never take the service down
                 self.counters.error(f"reply on {key} failed: {exc}", counter=None)
+
         self._declared.append(self.host.session.declare_queryable(key, reply))
 
     def query_raw(self, key: str, timeout: float = 2.0) -> list[tuple[str, bytes, str]]:
@@ -390,6 +423,7 @@ class ComponentIO(HealthReporter, Querying):
 
             def on_sample(sample: zenoh.Sample) -> None:
                 post((sub, str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
+
             self._declared.append(self.host.session.liveliness().declare_subscriber(key, on_sample, history=True))
 
     def _liveliness_sub(self, handler) -> _Sub:
@@ -413,8 +447,9 @@ class ComponentIO(HealthReporter, Querying):
         self.host.finish(status, reason)
 
     def close(self) -> None:
-        items = ([self._token] if self._token is not None and not isinstance(self._token, str) else []) + \
-            self._declared[::-1]
+        items = (
+            [self._token] if self._token is not None and not isinstance(self._token, str) else []
+        ) + self._declared[::-1]
         for item in items:
             try:
                 item.undeclare()
@@ -444,8 +479,16 @@ class Host:
         Minimum time between two logged rejections per component, s.
     """
 
-    def __init__(self, run: str, zenoh: BusConfig | None = None, *, strict: bool = True,
-                 log_interval: float = 5.0, stop: threading.Event | None = None, realtime: bool = False) -> None:
+    def __init__(
+        self,
+        run: str,
+        zenoh: BusConfig | None = None,
+        *,
+        strict: bool = True,
+        log_interval: float = 5.0,
+        stop: threading.Event | None = None,
+        realtime: bool = False,
+    ) -> None:
         self.run = keys.check_id(run, "run id")
         #: Set (by a signal, say) to stop :meth:`serve` and any wait at start.
         self.stop = stop or threading.Event()

@@ -54,7 +54,8 @@ def _cache_dir() -> str:
     for src in kernel_files():
         digest.update(src.name.encode() + b"\0" + src.read_bytes())
     root = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "shipsim", "numba")
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "shipsim", "numba"
+    )
     return os.path.join(root, digest.hexdigest()[:16])
 
 

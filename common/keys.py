@@ -34,9 +34,7 @@ def check_id(value: str, what: str = "id") -> str:
         If ``value`` is not a str matching ``[A-Za-z0-9_-]{1,64}``.
     """
     if not isinstance(value, str) or not _ID_RE.fullmatch(value):
-        raise InvalidIdError(
-            f"{what} {value!r:.80} is invalid: use 1-64 characters from A-Z a-z 0-9 _ -"
-        )
+        raise InvalidIdError(f"{what} {value!r:.80} is invalid: use 1-64 characters from A-Z a-z 0-9 _ -")
     return value
 
 
@@ -202,7 +200,6 @@ def service_of_done_key(key: str) -> str | None:
     return None
 
 
-
 # --------------------------------------------------------------------------- the table of keys
 
 
@@ -241,8 +238,10 @@ class KeySpec:
         InvalidIdError
             If an id given is not a valid id (an empty string included).
         """
-        fill = {"vid": "<vid>" if vid is None else check_id(vid, "vessel id"),
-                "svc": "<svc>" if svc is None else check_id(svc, "service name")}
+        fill = {
+            "vid": "<vid>" if vid is None else check_id(vid, "vessel id"),
+            "svc": "<svc>" if svc is None else check_id(svc, "service name"),
+        }
         head = f"{ROOT}/<run>" if run is None else run_prefix(run)
         return f"{head}/{self.pattern.format(**fill)}"
 
@@ -254,29 +253,77 @@ class KeySpec:
 
 
 KEYS: tuple[KeySpec, ...] = (
-    KeySpec("state", "vessel/{vid}/state", "VesselState", "dynamics", "all",
-            "the world answers queries with the last one (a restarted dynamics resumes from it)"),
+    KeySpec(
+        "state",
+        "vessel/{vid}/state",
+        "VesselState",
+        "dynamics",
+        "all",
+        "the world answers queries with the last one (a restarted dynamics resumes from it)",
+    ),
     KeySpec("cmd", "vessel/{vid}/cmd", "ActuatorCommand", "autonomy (or a joystick, hardware)", "dynamics"),
     KeySpec("scan", "vessel/{vid}/scan", "LidarScan", "lidar (or a real driver)", "autonomy"),
-    KeySpec("guidance", "vessel/{vid}/guidance", "Guidance", "autonomy", "viewer, recorder, supervisor",
-            "realtime: the world answers queries with the last one (a restarted autonomy resumes from it)"),
-    KeySpec("setpoint", "vessel/{vid}/setpoint", "SetPoint", "ros2 (a ROS 2 node's cmd_vel), any controller",
-            "autonomy in set-point mode", "realtime; the autonomy holds the last one for a timeout, then stops"),
+    KeySpec(
+        "guidance",
+        "vessel/{vid}/guidance",
+        "Guidance",
+        "autonomy",
+        "viewer, recorder, supervisor",
+        "realtime: the world answers queries with the last one (a restarted autonomy resumes from it)",
+    ),
+    KeySpec(
+        "setpoint",
+        "vessel/{vid}/setpoint",
+        "SetPoint",
+        "ros2 (a ROS 2 node's cmd_vel), any controller",
+        "autonomy in set-point mode",
+        "realtime; the autonomy holds the last one for a timeout, then stops",
+    ),
     KeySpec("clearance", "vessel/{vid}/clearance", "Clearance", "world", "all"),
     KeySpec("contact", "vessel/{vid}/contact", "Contact", "world", "all", "contact events (begin, end)"),
-    KeySpec("geometry", "world/geometry", "WorldGeometry", "world", "lidar, viewer, recorder",
-            "queryable (and published once)"),
-    KeySpec("fleet", "world/fleet", "Fleet", "world", "all",
-            "vessels, start states, sensors; queryable (and published once)"),
-    KeySpec("verdict", "world/verdict", "Verdict", "world", "dynamics, clock, supervisor, all",
-            "one per step: the run goes on or ends here (collision, completed, stuck, timeout)"),
+    KeySpec(
+        "geometry",
+        "world/geometry",
+        "WorldGeometry",
+        "world",
+        "lidar, viewer, recorder",
+        "queryable (and published once)",
+    ),
+    KeySpec(
+        "fleet",
+        "world/fleet",
+        "Fleet",
+        "world",
+        "all",
+        "vessels, start states, sensors; queryable (and published once)",
+    ),
+    KeySpec(
+        "verdict",
+        "world/verdict",
+        "Verdict",
+        "world",
+        "dynamics, clock, supervisor, all",
+        "one per step: the run goes on or ends here (collision, completed, stuck, timeout)",
+    ),
     KeySpec("mission", "mission/{vid}", "Mission", "world", "autonomy", "queryable (and published once)"),
     KeySpec("tick", "clock/tick", "Tick", "clock", "lockstep participants"),
     KeySpec("done", "clock/done/{svc}", "StepDone", "participant", "clock"),
-    KeySpec("health", "svc/{svc}/health", "Health", "every service", "anyone asking (shipsim status, the clock)",
-            "queryable"),
-    KeySpec("alive", "svc/{svc}/alive", None, "every service", "supervisor, shipsim up, the clock",
-            "declared once the service is ready"),
+    KeySpec(
+        "health",
+        "svc/{svc}/health",
+        "Health",
+        "every service",
+        "anyone asking (shipsim status, the clock)",
+        "queryable",
+    ),
+    KeySpec(
+        "alive",
+        "svc/{svc}/alive",
+        None,
+        "every service",
+        "supervisor, shipsim up, the clock",
+        "declared once the service is ready",
+    ),
 )
 """Every key of shipsim, in the order the README shows them."""
 
@@ -293,7 +340,8 @@ def spec_of(key: str) -> KeySpec | None:
     for spec in KEYS:
         pattern = spec.pattern.split("/")
         if len(pattern) == len(parts) - 2 and all(
-                p == c or (p in ("{vid}", "{svc}") and _ID_RE.fullmatch(c)) for p, c in zip(pattern, parts[2:])):
+            p == c or (p in ("{vid}", "{svc}") and _ID_RE.fullmatch(c)) for p, c in zip(pattern, parts[2:])
+        ):
             return spec
     return None
 

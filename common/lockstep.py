@@ -95,8 +95,13 @@ class Participant:
         How long to try working ahead before waiting for the tick instead, s.
     """
 
-    def __init__(self, bus: Bus, on_tick: Callable[[Tick], None],
-                 prepare: Callable[[float], bool] | None = None, ahead_timeout: float = 1.0) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        on_tick: Callable[[Tick], None],
+        prepare: Callable[[float], bool] | None = None,
+        ahead_timeout: float = 1.0,
+    ) -> None:
         self.bus = bus
         self.on_tick = on_tick
         self.prepare = prepare
@@ -107,8 +112,14 @@ class Participant:
         self._done = bus.publisher(keys.done(bus.run, bus.service), StepDone)
 
     def _report(self, tick: Tick) -> None:
-        self._done.put(StepDone(stamp=tick.last * tick.dt if tick.through is not None else tick.t,
-                                seq=self._done.next_seq(), service=self.bus.service, step=tick.last))
+        self._done.put(
+            StepDone(
+                stamp=tick.last * tick.dt if tick.through is not None else tick.t,
+                seq=self._done.next_seq(),
+                service=self.bus.service,
+                step=tick.last,
+            )
+        )
 
     def serve_one(self, timeout: float, stop: threading.Event | None = None) -> bool:
         """Handle at most one tick (all steps of its window, unless ``stop`` is set on the
@@ -140,8 +151,14 @@ class Participant:
     def _step_of(tick: Tick, step: int) -> Tick:
         """Step ``step`` of the window ``tick`` as a single-step tick (t by the clock's own
         formula, step * dt, so stamps equal those of single-step ticks exactly)."""
-        return Tick(stamp=step * tick.dt, seq=tick.seq, step=step, t=step * tick.dt, dt=tick.dt,
-                    final=tick.final and step == tick.last)
+        return Tick(
+            stamp=step * tick.dt,
+            seq=tick.seq,
+            step=step,
+            t=step * tick.dt,
+            dt=tick.dt,
+            final=tick.final and step == tick.last,
+        )
 
     def _work_ahead(self, tick: Tick) -> None:
         """With done k reported, compute step k+1 as soon as its inputs are in, without
@@ -168,6 +185,10 @@ class Participant:
                 start = (self.last_step, time.thread_time(), time.process_time(), time.monotonic())
         if start is not None and self.last_step > start[0]:
             n = self.last_step - start[0]
-            self.bus.log.info("%d steps: CPU %.0f us per step in the main thread, %.0f us in the process; "
-                              "wall %.0f us per step", n, 1e6 * (time.thread_time() - start[1]) / n,
-                              1e6 * (time.process_time() - start[2]) / n, 1e6 * (time.monotonic() - start[3]) / n)
+            self.bus.log.info(
+                "%d steps: CPU %.0f us per step in the main thread, %.0f us in the process; wall %.0f us per step",
+                n,
+                1e6 * (time.thread_time() - start[1]) / n,
+                1e6 * (time.process_time() - start[2]) / n,
+                1e6 * (time.monotonic() - start[3]) / n,
+            )

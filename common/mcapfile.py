@@ -38,8 +38,9 @@ ENCODING_PREFIX = codec.MIME + ";"
 #: Largest MCAP time: times are unsigned 64-bit nanoseconds (MCAP specification, "Message"
 #: record: ``log_time`` and ``publish_time`` are uint64; ``sequence`` is uint32).
 MAX_TIME_NS = 2**64 - 1
-_SCALAR = frozenset([*range(0x00, 0x80), *range(0xE0, 0x100), 0xC0, 0xC2, 0xC3, 0xCA, 0xCB,
-                     *range(0xCC, 0xD4)])  # msgpack first bytes of nil, bool, int, float
+_SCALAR = frozenset(
+    [*range(0x00, 0x80), *range(0xE0, 0x100), 0xC0, 0xC2, 0xC3, 0xCA, 0xCB, *range(0xCC, 0xD4)]
+)  # msgpack first bytes of nil, bool, int, float
 _STR = frozenset([*range(0xA0, 0xC0), 0xD9, 0xDA, 0xDB])  # fixstr, str8/16/32
 
 #: :func:`header_of` statuses.
@@ -149,10 +150,11 @@ class Recording:
         decoded already (in process), whose stamp and seq then need no second reading."""
         receive_ns = min(max(0, int(receive_ns)), MAX_TIME_NS)
         payload = bytes(payload)
-        schema_name = encoding[len(ENCODING_PREFIX):] if encoding.startswith(ENCODING_PREFIX) else None
+        schema_name = encoding[len(ENCODING_PREFIX) :] if encoding.startswith(ENCODING_PREFIX) else None
         if key not in self._channels:
-            self._channels[key] = self._w.register_channel(key, "msgpack", self._schema_id(schema_name),
-                                                           {"encoding": encoding})
+            self._channels[key] = self._w.register_channel(
+                key, "msgpack", self._schema_id(schema_name), {"encoding": encoding}
+            )
         if message is not None and (ns := stamp_ns(message.stamp)) is not None:
             publish_ns, seq, status = ns, message.seq % 2**32, STAMPED
         else:
@@ -161,8 +163,9 @@ class Recording:
             self.unrepresentable_stamps += 1
         elif status == UNSTAMPED:
             self.unstamped += 1
-        self._w.add_message(self._channels[key], log_time=receive_ns, data=payload, publish_time=publish_ns,
-                            sequence=seq)
+        self._w.add_message(
+            self._channels[key], log_time=receive_ns, data=payload, publish_time=publish_ns, sequence=seq
+        )
         self.count += 1
         if time.monotonic() - self._last_flush >= self.flush_interval:
             self.flush()
@@ -204,7 +207,8 @@ def read(path: Path) -> Iterator[Recorded]:
                     channels[record.id] = (record.topic, record.schema_id)
                 elif isinstance(record, McapMessage):
                     topic, sid = channels[record.channel_id]
-                    yield Recorded(topic, schemas.get(sid, ""), record.log_time, record.publish_time,
-                                   record.sequence, record.data)
+                    yield Recorded(
+                        topic, schemas.get(sid, ""), record.log_time, record.publish_time, record.sequence, record.data
+                    )
         except Exception:
             return  # a truncated tail: everything before it has been yielded

@@ -190,8 +190,10 @@ class TwinShaft(_Strict):
 
 Actuators = Annotated[RudderShaft | TwinShaft, Field(discriminator="kind")]
 #: Actuator kind tag -> its message (the vessel registry names a kind's tag).
-ACTUATOR_MESSAGES: dict[str, type[RudderShaft] | type[TwinShaft]] = {"rudder_shaft": RudderShaft,
-                                                                     "twin_shaft": TwinShaft}
+ACTUATOR_MESSAGES: dict[str, type[RudderShaft] | type[TwinShaft]] = {
+    "rudder_shaft": RudderShaft,
+    "twin_shaft": TwinShaft,
+}
 
 
 def actuators(kind: str, values: dict[str, float]) -> RudderShaft | TwinShaft:
@@ -427,7 +429,8 @@ class VesselInfo(_Strict):
     lidar: LidarConfig
     """Its LiDAR."""
     overrides: dict[Annotated[str, StringConstraints(max_length=64)], bool | int | float | ShortText] = Field(
-        default_factory=dict, max_length=256)
+        default_factory=dict, max_length=256
+    )
     """Model parameter overrides by name (as ``shipsim maneuver --set``)."""
 
 

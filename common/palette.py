@@ -11,8 +11,14 @@ backgrounds, and from the polar view's zone colours by their role (lines of one 
 from __future__ import annotations
 
 #: Vessel colours, 8-bit sRGB, in fleet order; the palette repeats past its end.
-PALETTE: tuple[tuple[int, int, int], ...] = ((214, 39, 40), (31, 119, 180), (44, 160, 44), (255, 127, 14),
-                                             (148, 103, 189), (23, 190, 207))
+PALETTE: tuple[tuple[int, int, int], ...] = (
+    (214, 39, 40),
+    (31, 119, 180),
+    (44, 160, 44),
+    (255, 127, 14),
+    (148, 103, 189),
+    (23, 190, 207),
+)
 
 
 def color_of(index: int) -> tuple[int, int, int]:

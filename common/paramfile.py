@@ -22,6 +22,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+
 class ParamsBase(BaseModel):
     """Common configuration of parameter classes: strict names, finite numbers, immutable."""
 
@@ -74,8 +75,9 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
     return out
 
 
-def load(kind: str, params_class: type[ParamsBase], path: Path | str,
-         overrides: dict[str, Any] | None = None) -> ParameterSet:
+def load(
+    kind: str, params_class: type[ParamsBase], path: Path | str, overrides: dict[str, Any] | None = None
+) -> ParameterSet:
     """Load, override and validate the parameter file at ``path`` (for ``kind``).
 
     Raises
@@ -112,5 +114,6 @@ def load(kind: str, params_class: type[ParamsBase], path: Path | str,
         params = None
     if problems:
         raise ParamsError("\n".join(problems))
-    return ParameterSet(kind=kind, values=params, source={k: str(v) for k, v in doc["source"].items()},
-                        assumed=assumed, path=str(path))
+    return ParameterSet(
+        kind=kind, values=params, source={k: str(v) for k, v in doc["source"].items()}, assumed=assumed, path=str(path)
+    )

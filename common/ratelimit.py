@@ -25,8 +25,9 @@ class RateLimitedLog:
         Monotonic time source, s (injectable for tests).
     """
 
-    def __init__(self, logger: logging.Logger, interval: float = 5.0, level: int = logging.WARNING,
-                 clock=time.monotonic) -> None:
+    def __init__(
+        self, logger: logging.Logger, interval: float = 5.0, level: int = logging.WARNING, clock=time.monotonic
+    ) -> None:
         self.logger = logger
         self.interval = interval
         self.level = level

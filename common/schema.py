@@ -22,10 +22,12 @@ DIALECT = "https://json-schema.org/draft/2020-12/schema"
 def json_schema(message_type: type[Message]) -> dict:
     """The JSON Schema of one message's payload map."""
     schema = message_type.model_json_schema(mode="validation")
-    names = {"const": message_type.SCHEMA} if not message_type.COMPATIBLE else {
-        "enum": [message_type.SCHEMA, *message_type.COMPATIBLE]}  # an older version's payload is valid too
-    schema["properties"] = {"schema": {**names, "description": "schema name/version"},
-                            **schema["properties"]}
+    names = (
+        {"const": message_type.SCHEMA}
+        if not message_type.COMPATIBLE
+        else {"enum": [message_type.SCHEMA, *message_type.COMPATIBLE]}
+    )  # an older version's payload is valid too
+    schema["properties"] = {"schema": {**names, "description": "schema name/version"}, **schema["properties"]}
     schema["required"] = ["schema", *schema.get("required", [])]
     _tidy_discriminators(schema, schema.get("$defs", {}))
     schema["title"] = message_type.SCHEMA

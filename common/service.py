@@ -86,12 +86,21 @@ def service_main(hosted, argv: list[str] | None = None) -> int:
         for line in exc.lines:
             print(line, file=sys.stderr)
         return EXIT_USAGE
-    return serve_component(h.component, h.run, h.args, name=h.name, strict=h.strict, linger=h.linger,
-                           realtime=h.realtime)
+    return serve_component(
+        h.component, h.run, h.args, name=h.name, strict=h.strict, linger=h.linger, realtime=h.realtime
+    )
 
 
-def serve_component(component, run: str, args, *, name: str | None = None, strict: bool = True,
-                    linger: float = 0.0, realtime: bool = False) -> int:
+def serve_component(
+    component,
+    run: str,
+    args,
+    *,
+    name: str | None = None,
+    strict: bool = True,
+    linger: float = 0.0,
+    realtime: bool = False,
+) -> int:
     """Host one component in this process on the Zenoh network until SIGINT/SIGTERM (or
     until it finishes, like the lockstep clock): the body of every service's ``main``.
 
@@ -152,11 +161,13 @@ def stop_event() -> threading.Event:
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
     if os.environ.get(PARENT_ENV, "").isdigit():
+
         def watch(pid: int = os.getppid()) -> None:  # the real parent (a wrapper's child too)
             while not stop.wait(0.5):
                 if os.getppid() != pid:  # re-parented: the process that started it died
                     logging.getLogger("shipsim").warning("parent (pid %d) gone: stopping", pid)
                     stop.set()
+
         threading.Thread(target=watch, name="parent-watch", daemon=True).start()
     return stop
 

@@ -56,8 +56,13 @@ def run_origin() -> float | None:
 class StampGuard:
     """Per-key stamp plausibility of one subscriber (see the module docstring)."""
 
-    def __init__(self, ahead: float = AHEAD_S, backward: float = BACKWARD_S, recover: float = RECOVER_S,
-                 origin: float | None = None) -> None:
+    def __init__(
+        self,
+        ahead: float = AHEAD_S,
+        backward: float = BACKWARD_S,
+        recover: float = RECOVER_S,
+        origin: float | None = None,
+    ) -> None:
         self.ahead, self.backward, self.recover = ahead, backward, recover
         #: Wall time (epoch s) at which the run began, when known: its clock is then wall - origin.
         self.origin = origin

@@ -90,8 +90,9 @@ class VesselKind:
 
     def __post_init__(self) -> None:
         if self.actuator not in ACTUATORS:
-            raise ValueError(f"vessel kind {self.name!r}: actuator {self.actuator!r} is not one of "
-                             f"{', '.join(ACTUATORS)}")
+            raise ValueError(
+                f"vessel kind {self.name!r}: actuator {self.actuator!r} is not one of {', '.join(ACTUATORS)}"
+            )
         if not self.name.isidentifier() or not self.name.islower():
             raise ValueError(f"vessel kind name {self.name!r} must be a lower-case identifier")
 
@@ -151,13 +152,35 @@ def autonomous_names() -> tuple[str, ...]:
 
 
 _DYN, _AUT = "shipsim.services.dynamics", "shipsim.services.autonomy"
-register(VesselKind("onrt", f"{_DYN}.mmg", _package_file(_DYN, "data/onrt.toml"), "rudder_shaft",
-                    _package_file(_AUT, "data/paper_onrt.toml"),
-                    "ONR Tumblehome model 1/48.935, 4-DOF MMG (paper Table 1)",
-                    _package_file(_AUT, "data/governor_onrt.toml")))
-register(VesselKind("otter", f"{_DYN}.otter", _package_file(_DYN, "data/otter.toml"), "twin_shaft",
-                    _package_file(_AUT, "data/paper_otter.toml"),
-                    "Otter USV, Fossen 6-DOF, two propellers (paper Table 2)",
-                    _package_file(_AUT, "data/governor_otter.toml")))
-register(VesselKind("kvlcc2", f"{_DYN}.mmg", _package_file(_DYN, "data/kvlcc2.toml"), "rudder_shaft", None,
-                    "KVLCC2 tanker model 1/45.7, 3-DOF MMG (Yasukawa & Yoshimura 2015); not autonomous"))
+register(
+    VesselKind(
+        "onrt",
+        f"{_DYN}.mmg",
+        _package_file(_DYN, "data/onrt.toml"),
+        "rudder_shaft",
+        _package_file(_AUT, "data/paper_onrt.toml"),
+        "ONR Tumblehome model 1/48.935, 4-DOF MMG (paper Table 1)",
+        _package_file(_AUT, "data/governor_onrt.toml"),
+    )
+)
+register(
+    VesselKind(
+        "otter",
+        f"{_DYN}.otter",
+        _package_file(_DYN, "data/otter.toml"),
+        "twin_shaft",
+        _package_file(_AUT, "data/paper_otter.toml"),
+        "Otter USV, Fossen 6-DOF, two propellers (paper Table 2)",
+        _package_file(_AUT, "data/governor_otter.toml"),
+    )
+)
+register(
+    VesselKind(
+        "kvlcc2",
+        f"{_DYN}.mmg",
+        _package_file(_DYN, "data/kvlcc2.toml"),
+        "rudder_shaft",
+        None,
+        "KVLCC2 tanker model 1/45.7, 3-DOF MMG (Yasukawa & Yoshimura 2015); not autonomous",
+    )
+)

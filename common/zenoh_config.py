@@ -102,9 +102,7 @@ class BusConfig:
             _insert(conf, "mode", self.mode or "peer")
         listen = self.listen
         if listen is None and not source:
-            listen = {"peer": [PEER_LISTEN], "client": [], "router": [DEFAULT_ROUTER_ENDPOINT]}[
-                self.mode or "peer"
-            ]
+            listen = {"peer": [PEER_LISTEN], "client": [], "router": [DEFAULT_ROUTER_ENDPOINT]}[self.mode or "peer"]
         if listen is not None:
             _insert(conf, "listen/endpoints", list(listen))
         if self.connect or not source:
@@ -141,8 +139,12 @@ def _insert(conf: zenoh.Config, key: str, value) -> None:
 def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: str = "peer") -> None:
     """Add ``--zenoh-mode --connect --listen --zenoh-config`` to a service's argument parser."""
     g = parser.add_argument_group("zenoh")
-    g.add_argument("--zenoh-mode", choices=MODES, default=None,
-                   help=f"zenoh session mode (default: the config file's, else {default_mode})")
+    g.add_argument(
+        "--zenoh-mode",
+        choices=MODES,
+        default=None,
+        help=f"zenoh session mode (default: the config file's, else {default_mode})",
+    )
     parser.set_defaults(zenoh_default_mode=default_mode)
     g.add_argument(
         "--connect",

@@ -42,8 +42,10 @@ ACL_LOG_FILTER = f"error,{ACL_TARGET}=trace"
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 _THREAD = re.compile(r"ThreadId\((\d+)\)")
 _CACHING = re.compile(r"ACL \((?:ingress|egress)\): caching permissions for `(?P<key>[^`]*)`")
-_DECISION = re.compile(r"access_control: (?P<cached>Using cached result: )?(?P<zid>[0-9a-f]+)"
-                       r"(?: on (?P<subject>\S+))? is (?P<verdict>un)?authorized to (?P<op>.+?) on (?P<key>\S+)\s*$")
+_DECISION = re.compile(
+    r"access_control: (?P<cached>Using cached result: )?(?P<zid>[0-9a-f]+)"
+    r"(?: on (?P<subject>\S+))? is (?P<verdict>un)?authorized to (?P<op>.+?) on (?P<key>\S+)\s*$"
+)
 _USER = re.compile(r"Username\(([^)]*)\)")
 
 

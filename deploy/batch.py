@@ -44,10 +44,29 @@ import numpy as np
 #: Longest wall time of one run before the batch gives up on it, s.
 RUN_TIMEOUT = 3600.0
 
-COLUMNS = ("run_id", "scenario", "vessel", "outcome", "exit_status", "waypoints_reached", "waypoints_total",
-           "contacts", "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
-           "mean_abs_heading_error_deg", "shortest_path_m", "path_ratio", "barn_score", "planner", "governor",
-           "controller", "error")
+COLUMNS = (
+    "run_id",
+    "scenario",
+    "vessel",
+    "outcome",
+    "exit_status",
+    "waypoints_reached",
+    "waypoints_total",
+    "contacts",
+    "min_clearance_m",
+    "sim_time_s",
+    "wall_time_s",
+    "real_time_factor",
+    "path_length_m",
+    "mean_abs_heading_error_deg",
+    "shortest_path_m",
+    "path_ratio",
+    "barn_score",
+    "planner",
+    "governor",
+    "controller",
+    "error",
+)
 
 #: Columns that hold text; every other one is a number (or empty).
 TEXT_COLUMNS = ("run_id", "scenario", "vessel", "outcome", "planner", "governor", "controller", "error")
@@ -67,12 +86,24 @@ def summary_row(run_id: str, scenario: str, summary: dict) -> dict:
 
 def error_row(run_id: str, scenario: str, message: str) -> dict:
     """The row of a run that raised (or could not be run): outcome ``error`` and why."""
-    return {"run_id": run_id, "scenario": scenario, "outcome": "error", "exit_status": 3,
-            "error": " ".join(message.split())[:500]}
+    return {
+        "run_id": run_id,
+        "scenario": scenario,
+        "outcome": "error",
+        "exit_status": 3,
+        "error": " ".join(message.split())[:500],
+    }
 
 
-def _composed_one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
-                  views: bool = False, autonomy: dict | None = None) -> dict:
+def _composed_one(
+    scenario: str,
+    run_id: str,
+    out: Path,
+    vessel: str | None,
+    max_time: float | None,
+    views: bool = False,
+    autonomy: dict | None = None,
+) -> dict:
     """One run in this (worker) process, every component composed; its row."""
     from shipsim import sim
 
@@ -101,8 +132,15 @@ def autonomy_argv(autonomy: dict) -> list[str]:
     return argv
 
 
-def _one(scenario: str, run_id: str, out: Path, vessel: str | None, max_time: float | None,
-         views: bool = False, autonomy: dict | None = None) -> dict:
+def _one(
+    scenario: str,
+    run_id: str,
+    out: Path,
+    vessel: str | None,
+    max_time: float | None,
+    views: bool = False,
+    autonomy: dict | None = None,
+) -> dict:
     argv = [sys.executable, "-m", "shipsim", "run", scenario, "--out", str(out), "--run-id", run_id]
     if not views:  # no viewer process, no figures: the recording has it all, drawn later on demand
         argv += ["--no-rrd", "--no-report"]
@@ -167,19 +205,28 @@ def aggregate(rows: list[dict]) -> dict:
 
     def stats(key):
         vals = [r[key] for r in done if r.get(key) is not None]
-        return {"mean": statistics.fmean(vals), "median": statistics.median(vals), "min": min(vals),
-                "max": max(vals)} if vals else None
+        return (
+            {"mean": statistics.fmean(vals), "median": statistics.median(vals), "min": min(vals), "max": max(vals)}
+            if vals
+            else None
+        )
 
-    return {"runs": n, "completed": len(done), "success_rate": len(done) / n if n else None,
-            "collisions": sum(r.get("outcome") == "collision" for r in rows),
-            "stuck": sum(r.get("outcome") == "stuck" for r in rows),
-            "timeouts": sum(r.get("outcome") == "timeout" for r in rows),
-            "errors": sum(r.get("outcome") == "error" for r in rows),
-            "min_clearance_m": {f"p{int(q * 100)}": _percentile(clear, q) for q in (0.05, 0.25, 0.5, 0.75, 0.95)},
-            "sim_time_s": stats("sim_time_s"), "path_length_m": stats("path_length_m"),
-            "path_ratio": stats("path_ratio"),
-            "barn_score": statistics.fmean(barn) if (barn := [r["barn_score"] for r in rows
-                                                               if r.get("barn_score") is not None]) else None}
+    return {
+        "runs": n,
+        "completed": len(done),
+        "success_rate": len(done) / n if n else None,
+        "collisions": sum(r.get("outcome") == "collision" for r in rows),
+        "stuck": sum(r.get("outcome") == "stuck" for r in rows),
+        "timeouts": sum(r.get("outcome") == "timeout" for r in rows),
+        "errors": sum(r.get("outcome") == "error" for r in rows),
+        "min_clearance_m": {f"p{int(q * 100)}": _percentile(clear, q) for q in (0.05, 0.25, 0.5, 0.75, 0.95)},
+        "sim_time_s": stats("sim_time_s"),
+        "path_length_m": stats("path_length_m"),
+        "path_ratio": stats("path_ratio"),
+        "barn_score": statistics.fmean(barn)
+        if (barn := [r["barn_score"] for r in rows if r.get("barn_score") is not None])
+        else None,
+    }
 
 
 def _typed(column: str, text: str | None):
@@ -226,8 +273,10 @@ def check_settings(out: Path, runs: list[str], vessel: str | None, max_time: flo
             raise ResumeError(f"{path}: not readable ({exc})") from None
         for key in settings:
             if before.get(key) != settings[key]:
-                raise ResumeError(f"{out} was a batch of other {key.replace('_', ' ')} ({before.get(key)!r:.80}); "
-                                  "repeat its command line with --resume")
+                raise ResumeError(
+                    f"{out} was a batch of other {key.replace('_', ' ')} ({before.get(key)!r:.80}); "
+                    "repeat its command line with --resume"
+                )
         return
     path.write_text(json.dumps(settings, indent=1) + "\n")
 
@@ -263,24 +312,37 @@ class _Table:
 
 def _local_runner(workers: int, processes: bool):
     """Run ``todo`` in ``workers`` local processes (composed, or a ``shipsim run`` each)."""
+
     def runner(todo, out, vessel, max_time, views, on_row, autonomy=None):
         if processes:
             pool, one = ThreadPoolExecutor(max_workers=workers), _one
         else:  # spawn: a fresh interpreter per worker (nothing inherited by fork)
-            pool, one = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")), \
-                _composed_one
+            pool, one = (
+                ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")),
+                _composed_one,
+            )
         with pool:
             futures = [pool.submit(one, sc, rid, out, vessel, max_time, views, autonomy) for sc, rid in todo]
             for fut in as_completed(futures):
                 on_row(fut.result())
+
     return runner
 
 
-def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel: str | None = None,
-              max_time: float | None = None, progress=print, views: bool = False,
-              processes: bool = False, resume: bool = False, runner=None,
-              scores: dict[str, tuple[float, float]] | None = None,
-              autonomy: dict | None = None) -> tuple[list[dict], dict]:
+def run_batch(
+    scenarios: list[tuple[str, str]],
+    out: Path,
+    workers: int,
+    vessel: str | None = None,
+    max_time: float | None = None,
+    progress=print,
+    views: bool = False,
+    processes: bool = False,
+    resume: bool = False,
+    runner=None,
+    scores: dict[str, tuple[float, float]] | None = None,
+    autonomy: dict | None = None,
+) -> tuple[list[dict], dict]:
     """Run ``(scenario, run_id)`` pairs with ``workers`` in parallel; write the tables.
 
     Parameters
@@ -338,13 +400,11 @@ def run_batch(scenarios: list[tuple[str, str]], out: Path, workers: int, vessel:
             table.add(row)
             done = len(rows)
         bar = "#" * int(30 * done / total)
-        progress(f"[{bar:<30}] {done}/{total} {row['run_id']}: {row.get('outcome')} "
-                 f"({time.monotonic() - t0:.0f} s)")
+        progress(f"[{bar:<30}] {done}/{total} {row['run_id']}: {row.get('outcome')} ({time.monotonic() - t0:.0f} s)")
 
     try:
         if todo:
-            (runner or _local_runner(workers, processes))(todo, out, vessel, max_time, views, on_row,
-                                                          autonomy=autonomy)
+            (runner or _local_runner(workers, processes))(todo, out, vessel, max_time, views, on_row, autonomy=autonomy)
     finally:
         table.close()
     rows.sort(key=lambda r: r["run_id"])

@@ -81,8 +81,14 @@ def build(name: str, settings: RunSettings, all_names) -> Component:
 
         return cls(Recording(settings.record))
     if name == "clock":
-        return cls(participants(all_names), settings.fleet.control_dt, steps=settings.steps, window=settings.window,
-                   step_timeout=settings.step_timeout, start_timeout=90.0)
+        return cls(
+            participants(all_names),
+            settings.fleet.control_dt,
+            steps=settings.steps,
+            window=settings.window,
+            step_timeout=settings.step_timeout,
+            start_timeout=90.0,
+        )
     raise ValueError(f"no component for service {name!r}")
 
 
@@ -98,9 +104,13 @@ class Statistics(Component):
     def start(self, io) -> None:
         io.subscribe(keys.verdict(io.run), Verdict, self._add)
         for vid in self.vids:
-            for key, typ in ((keys.guidance(io.run, vid), Guidance), (keys.state(io.run, vid), VesselState),
-                             (keys.clearance(io.run, vid), Clearance), (keys.contact(io.run, vid), Contact),
-                             (keys.cmd(io.run, vid), ActuatorCommand)):
+            for key, typ in (
+                (keys.guidance(io.run, vid), Guidance),
+                (keys.state(io.run, vid), VesselState),
+                (keys.clearance(io.run, vid), Clearance),
+                (keys.contact(io.run, vid), Contact),
+                (keys.cmd(io.run, vid), ActuatorCommand),
+            ):
                 io.subscribe(key, typ, self._add)
 
     def _add(self, key: str, msg) -> None:
@@ -116,15 +126,19 @@ class ComposedResult:
     error: str = ""
 
 
-def run_composed(settings: RunSettings, run_id: str, names=None, *, publish: BusConfig | None = None,
-                 stop=None, extra=()) -> ComposedResult:
+def run_composed(
+    settings: RunSettings, run_id: str, names=None, *, publish: BusConfig | None = None, stop=None, extra=()
+) -> ComposedResult:
     """Run ``names`` (default: every composable service the run needs) in this process,
     lockstep, to the run's end; the clock's account and the run's statistics. ``extra``:
     more components (observers), started first."""
     auto = settings.autonomous
     if names is None:
-        names = [n for n in ("recorder", "world", "dynamics", "lidar", "autonomy", "clock")
-                 if (n != "autonomy" or auto) and (n != "recorder" or settings.record is not None)]
+        names = [
+            n
+            for n in ("recorder", "world", "dynamics", "lidar", "autonomy", "clock")
+            if (n != "autonomy" or auto) and (n != "recorder" or settings.record is not None)
+        ]
     fleet = settings.fleet
     vids = [v.vessel_id for v in fleet.vessels]
     host = Host(run_id, publish, strict=True, stop=stop)
@@ -155,11 +169,15 @@ def run_composed(settings: RunSettings, run_id: str, names=None, *, publish: Bus
         outcome, code = "stopped", 130
     else:
         outcome, code = ("timeout", 1) if status == 0 else ("stopped", 130)
-    summary = {"scenario": fleet.scenario, "vessel": ",".join(sorted({v.kind for v in fleet.vessels
-                                                                      if v.vessel_id in auto})),
-               "mode": settings.mode, "seed": fleet.seed}
+    summary = {
+        "scenario": fleet.scenario,
+        "vessel": ",".join(sorted({v.kind for v in fleet.vessels if v.vessel_id in auto})),
+        "mode": settings.mode,
+        "seed": fleet.seed,
+    }
     summary.update(stats.stats.summary(outcome, limit))
     wall = account.get("wall_time_s") or wall
-    summary.update(wall_time_s=round(wall, 3),
-                   real_time_factor=round(summary["sim_time_s"] / wall, 2) if wall > 0 else None)
+    summary.update(
+        wall_time_s=round(wall, 3), real_time_factor=round(summary["sim_time_s"] / wall, 2) if wall > 0 else None
+    )
     return ComposedResult(code, summary, account, host.reason if code == 3 else "")

@@ -114,14 +114,23 @@ class RunTask:
     version: str = ""
 
 
-def make_task(scenario: str, run_id: str, vessel: str | None, max_time: float | None,
-              autonomy: dict | None = None) -> RunTask:
+def make_task(
+    scenario: str, run_id: str, vessel: str | None, max_time: float | None, autonomy: dict | None = None
+) -> RunTask:
     """The task of one run: the scenario file (or built-in) read here, on the client."""
     from shipsim import sim
 
     text, files = sim.scenario_source(scenario)
-    return RunTask(run_id=run_id, scenario=scenario, text=text, files=files, vessel=vessel, max_time=max_time,
-                   autonomy=dict(autonomy or {}), version=version())
+    return RunTask(
+        run_id=run_id,
+        scenario=scenario,
+        text=text,
+        files=files,
+        vessel=vessel,
+        max_time=max_time,
+        autonomy=dict(autonomy or {}),
+        version=version(),
+    )
 
 
 def run_task(task: RunTask) -> dict:
@@ -130,14 +139,19 @@ def run_task(task: RunTask) -> dict:
     from shipsim import sim
 
     if task.version != version():
-        return {"row": error_row(task.run_id, task.scenario, f"worker has shipsim {version()}, the client "
-                                 f"{task.version}: refused"), "files": {}}
+        return {
+            "row": error_row(
+                task.run_id, task.scenario, f"worker has shipsim {version()}, the client {task.version}: refused"
+            ),
+            "files": {},
+        }
     with tempfile.TemporaryDirectory(prefix="shipsim-task-") as tmp:
         run_dir = Path(tmp) / task.run_id
         try:
             loaded = sim.parse_scenario(task.text, task.scenario, task.files)
-            summary = sim.run(loaded, vessel=task.vessel, max_time=task.max_time, run_id=task.run_id, out=run_dir,
-                              **task.autonomy)
+            summary = sim.run(
+                loaded, vessel=task.vessel, max_time=task.max_time, run_id=task.run_id, out=run_dir, **task.autonomy
+            )
         except Exception as exc:  # this run's error, the batch goes on
             return {"row": error_row(task.run_id, task.scenario, f"{type(exc).__name__}: {exc}"), "files": {}}
         files = {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*")) if p.is_file()}
@@ -188,8 +202,10 @@ class Cluster:
         while not (ok := self.allowed()):
             if time.monotonic() > deadline:
                 refused = sorted(a for a, v in self.versions.items() if v != version())
-                raise ClusterError(f"no worker with shipsim {version()} joined within {timeout:.0f} s"
-                                   + (f" ({len(refused)} refused: other versions)" if refused else ""))
+                raise ClusterError(
+                    f"no worker with shipsim {version()} joined within {timeout:.0f} s"
+                    + (f" ({len(refused)} refused: other versions)" if refused else "")
+                )
             time.sleep(0.2)
         return ok
 
@@ -213,8 +229,14 @@ class Cluster:
         def submit(task: RunTask, workers: list[str]) -> None:
             nonlocal attempt
             attempt += 1
-            fut = self.client.submit(run_task, task, key=f"shipsim-run-{task.run_id}-{attempt}-{id(self):x}",
-                                     workers=workers, allow_other_workers=False, pure=False)
+            fut = self.client.submit(
+                run_task,
+                task,
+                key=f"shipsim-run-{task.run_id}-{attempt}-{id(self):x}",
+                workers=workers,
+                allow_other_workers=False,
+                pure=False,
+            )
             pending[fut] = (task, frozenset(workers))
             fut.add_done_callback(lambda _: woken.set())
 
@@ -244,8 +266,9 @@ class Cluster:
                         sim.draw_views(out / task.run_id, task.run_id)
                 else:  # raised past run_task, or killed every worker it ran on (KilledWorker)
                     exc = fut.exception() if fut.status == "error" else None
-                    row = error_row(task.run_id, task.scenario,
-                                    f"{type(exc).__name__}: {exc}" if exc else f"task {fut.status}")
+                    row = error_row(
+                        task.run_id, task.scenario, f"{type(exc).__name__}: {exc}" if exc else f"task {fut.status}"
+                    )
                 if row.get("outcome") == "error":
                     (out / f"{task.run_id}.stderr.txt").write_text(row.get("error", "") + "\n")
                 fut.release()
@@ -296,8 +319,15 @@ def connect(address: str, connect_timeout: float = CONNECT_TIMEOUT):
         raise ClusterError("--dask needs the cluster extra: pip install 'shipsim[cluster]'") from None
     local = None
     if kind == "local":
-        local = LocalCluster(n_workers=where, threads_per_worker=1, processes=True, host="127.0.0.1",
-                             scheduler_port=0, dashboard_address=None, worker_dashboard_address=None)
+        local = LocalCluster(
+            n_workers=where,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            scheduler_port=0,
+            dashboard_address=None,
+            worker_dashboard_address=None,
+        )
         client = Client(local, set_as_default=True)
     else:
         client = _client_within(Client, where, connect_timeout)

@@ -30,12 +30,19 @@ from .registry import SERVICES
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m shipsim.deploy.group",
-                                description="Run several services composed in one process on the Zenoh network.")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.deploy.group",
+        description="Run several services composed in one process on the Zenoh network.",
+    )
     p.add_argument("--run", required=True, help="run id")
-    p.add_argument("--member", action="append", required=True, metavar="JSON",
-                   help='one service and its own arguments (without --run and the Zenoh options), as a JSON list: '
-                        '["world", "--scenario", "scenario1"] (repeatable; started in the registry\'s order)')
+    p.add_argument(
+        "--member",
+        action="append",
+        required=True,
+        metavar="JSON",
+        help="one service and its own arguments (without --run and the Zenoh options), as a JSON list: "
+        '["world", "--scenario", "scenario1"] (repeatable; started in the registry\'s order)',
+    )
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     return p
@@ -69,8 +76,10 @@ def members(texts: list[str], run: str) -> list[tuple[str, list[str]]]:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        built = [importlib.import_module(f"{SERVICES[name].module}.node").hosted(member_argv)
-                 for name, member_argv in members(args.member, args.run)]
+        built = [
+            importlib.import_module(f"{SERVICES[name].module}.node").hosted(member_argv)
+            for name, member_argv in members(args.member, args.run)
+        ]
     except UsageError as exc:
         for line in exc.lines:
             print(line, file=sys.stderr)
@@ -78,8 +87,13 @@ def main(argv: list[str] | None = None) -> int:
     log = setup_logging("+".join(h.name or h.component.name for h in built), args.log_level)
     stop = stop_event()
     try:
-        host = Host(args.run, bus_config_from_args(args), strict=any(h.strict for h in built), stop=stop,
-                    realtime=any(h.realtime for h in built))
+        host = Host(
+            args.run,
+            bus_config_from_args(args),
+            strict=any(h.strict for h in built),
+            stop=stop,
+            realtime=any(h.realtime for h in built),
+        )
     except Exception as exc:
         for h in built:
             h.component.close()

@@ -53,8 +53,14 @@ def python_module(module: str, *args: str) -> list[str]:
     return [sys.executable, "-m", module, *args]
 
 
-def launch_router(launcher: Launcher, run: str, listen: str, name: str = "router",
-                  timeout: float = 10.0, zenoh_config: str | None = None) -> bool:
+def launch_router(
+    launcher: Launcher,
+    run: str,
+    listen: str,
+    name: str = "router",
+    timeout: float = 10.0,
+    zenoh_config: str | None = None,
+) -> bool:
     """Start a Zenoh router process listening on ``listen`` (with its own json5 file
     ``zenoh_config`` if given); True once it listens.
 
@@ -63,8 +69,14 @@ def launch_router(launcher: Launcher, run: str, listen: str, name: str = "router
     ready = launcher.run_dir / f"{name}.ready"
     ready.unlink(missing_ok=True)
     extra = ["--zenoh-config", zenoh_config] if zenoh_config else []
-    proc = launcher.start(ProcessSpec(name, python_module("shipsim.deploy.router", "--run", run, "--listen",
-                                                          listen, "--ready-file", str(ready), *extra)))
+    proc = launcher.start(
+        ProcessSpec(
+            name,
+            python_module(
+                "shipsim.deploy.router", "--run", run, "--listen", listen, "--ready-file", str(ready), *extra
+            ),
+        )
+    )
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None and not ready.exists():
         time.sleep(0.02)
@@ -76,8 +88,9 @@ def launch_router(launcher: Launcher, run: str, listen: str, name: str = "router
     return ok
 
 
-def start_router(launcher: Launcher, run: str, port: int | None = None, timeout: float = 10.0,
-                 attempts: int = 3) -> str | None:
+def start_router(
+    launcher: Launcher, run: str, port: int | None = None, timeout: float = 10.0, attempts: int = 3
+) -> str | None:
     """Start the run's router on a loopback port (a free one unless given); its endpoint
     once it listens, else None. A free port picked here can be taken by another run's
     router a moment later (parallel batches): then another free port is tried."""
@@ -123,7 +136,7 @@ class RestartPolicy:
 
     def delay(self, restarts: int) -> float:
         """Delay before restart number ``restarts + 1``, s."""
-        return min(self.max_delay, self.first_delay * self.factor ** restarts)
+        return min(self.max_delay, self.first_delay * self.factor**restarts)
 
 
 class Launcher:
@@ -165,10 +178,16 @@ class Launcher:
     def _spawn(self, spec: ProcessSpec) -> subprocess.Popen:
         log = open(self.log_dir / f"{spec.name}.log", "ab")
         self._logs.append(log)
-        env = {**os.environ, **self.env, **spec.env, "PYTHONUNBUFFERED": "1",
-               PARENT_ENV: str(os.getpid())}  # a service outlives no launcher, even one killed -9
-        proc = subprocess.Popen(spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                env=env, start_new_session=True)
+        env = {
+            **os.environ,
+            **self.env,
+            **spec.env,
+            "PYTHONUNBUFFERED": "1",
+            PARENT_ENV: str(os.getpid()),
+        }  # a service outlives no launcher, even one killed -9
+        proc = subprocess.Popen(
+            spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, start_new_session=True
+        )
         self.procs[spec.name] = proc
         self.specs[spec.name] = spec
         self.started_at[spec.name] = time.monotonic()
@@ -245,8 +264,7 @@ class Keeper:
     for good (their restart limit spent). ``on_event(text)`` hears every crash and restart.
     """
 
-    def __init__(self, launcher: Launcher, policy: RestartPolicy, names: list[str],
-                 on_event=lambda text: None) -> None:
+    def __init__(self, launcher: Launcher, policy: RestartPolicy, names: list[str], on_event=lambda text: None) -> None:
         self.lx = launcher
         self.policy = policy
         self.names = list(names)
@@ -266,8 +284,10 @@ class Keeper:
                     del self._due[name]
                     self.restarts[name] += 1
                     self.lx.restart(name)
-                    self.on_event(f"{name} restarted (restart {self.restarts[name]} of {self.policy.limit}, "
-                                  f"pid {self.lx.procs[name].pid})")
+                    self.on_event(
+                        f"{name} restarted (restart {self.restarts[name]} of {self.policy.limit}, "
+                        f"pid {self.lx.procs[name].pid})"
+                    )
                 continue
             code = proc.poll()
             if code is None:

@@ -121,7 +121,7 @@ class ServiceSpec(_Strict):
         if self.service == "clock" and self.name:
             raise ValueError("the clock has no `name`: it is always `clock`")
         if self.service == "autonomy" and not self.vessels:
-            raise ValueError("an autonomy entry names the vessels it pilots: vessels = [\"own\"]")
+            raise ValueError('an autonomy entry names the vessels it pilots: vessels = ["own"]')
         if self.process is not None and (self.service is None or self.service == "viewer"):
             raise ValueError("`process` composes shipsim services (not a `command`, not the viewer)")
         if self.process is not None and not self.local:
@@ -168,8 +168,10 @@ class LaunchFile(_Strict):
             if dup:
                 raise ValueError(f"process {process!r} holds {', '.join(dup)} twice (one of each per process)")
             if len({s.zenoh_config for s in group}) > 1:
-                raise ValueError(f"process {process!r}: its entries name different zenoh_config files (one "
-                                 "process joins the network once)")
+                raise ValueError(
+                    f"process {process!r}: its entries name different zenoh_config files (one "
+                    "process joins the network once)"
+                )
         return self
 
 

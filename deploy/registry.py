@@ -39,26 +39,58 @@ class Service:
 
 
 _S = "shipsim.services"
-SERVICES: dict[str, Service] = {s.name: s for s in (
-    Service("recorder", f"{_S}.recorder", f"{_S}.recorder.component:Recorder", False,
-            "every message of a run into recording.mcap"),
-    Service("world", f"{_S}.world", f"{_S}.world.component:World", True,
-            "scenario, ground-truth clearance and contacts, the run's verdict"),
-    Service("dynamics", f"{_S}.dynamics", f"{_S}.dynamics.component:Dynamics", True,
-            "vessel models: states from commands"),
-    Service("lidar", f"{_S}.lidar", f"{_S}.lidar.component:LidarService", True,
-            "2-D raycast LiDAR scans"),
-    Service("autonomy", f"{_S}.autonomy", f"{_S}.autonomy.component:Autonomy", True,
-            "planner, heading PID and waypoints: commands from states and scans"),
-    Service("clock", f"{_S}.clock", f"{_S}.clock.component:Clock", False,
-            "the lockstep clock"),
-    Service("viewer", f"{_S}.viewer", None, False,
-            "the Rerun view (its own process)"),
-    Service("foxglove", f"{_S}.foxglove", f"{_S}.foxglove.component:FoxgloveServer", False,
-            "the run live on a Foxglove WebSocket server (foxglove extra)", on_request=True),
-    Service("ros2", f"{_S}.ros2", f"{_S}.ros2.component:Ros2Bridge", False,
-            "every vessel a ROS 2 node over rmw_zenoh: scan, odom, tf, clock, cmd_vel (ros2 extra)", on_request=True),
-)}
+SERVICES: dict[str, Service] = {
+    s.name: s
+    for s in (
+        Service(
+            "recorder",
+            f"{_S}.recorder",
+            f"{_S}.recorder.component:Recorder",
+            False,
+            "every message of a run into recording.mcap",
+        ),
+        Service(
+            "world",
+            f"{_S}.world",
+            f"{_S}.world.component:World",
+            True,
+            "scenario, ground-truth clearance and contacts, the run's verdict",
+        ),
+        Service(
+            "dynamics",
+            f"{_S}.dynamics",
+            f"{_S}.dynamics.component:Dynamics",
+            True,
+            "vessel models: states from commands",
+        ),
+        Service("lidar", f"{_S}.lidar", f"{_S}.lidar.component:LidarService", True, "2-D raycast LiDAR scans"),
+        Service(
+            "autonomy",
+            f"{_S}.autonomy",
+            f"{_S}.autonomy.component:Autonomy",
+            True,
+            "planner, heading PID and waypoints: commands from states and scans",
+        ),
+        Service("clock", f"{_S}.clock", f"{_S}.clock.component:Clock", False, "the lockstep clock"),
+        Service("viewer", f"{_S}.viewer", None, False, "the Rerun view (its own process)"),
+        Service(
+            "foxglove",
+            f"{_S}.foxglove",
+            f"{_S}.foxglove.component:FoxgloveServer",
+            False,
+            "the run live on a Foxglove WebSocket server (foxglove extra)",
+            on_request=True,
+        ),
+        Service(
+            "ros2",
+            f"{_S}.ros2",
+            f"{_S}.ros2.component:Ros2Bridge",
+            False,
+            "every vessel a ROS 2 node over rmw_zenoh: scan, odom, tf, clock, cmd_vel (ros2 extra)",
+            on_request=True,
+        ),
+    )
+}
 
 #: Services that can be composed into one process (``--compose``).
 COMPOSABLE = tuple(name for name, s in SERVICES.items() if s.component is not None and not s.on_request)

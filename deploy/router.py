@@ -59,21 +59,33 @@ def watch_denials(log: logging.Logger, interval: float) -> DenialReport:
                 line = raw.decode("utf-8", "replace")
                 if relevant(line) and (denial := parser.feed(line)) is not None:
                     report.add(denial)
+
     threading.Thread(target=pump, name="acl-log", daemon=True).start()
     return report
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m shipsim.deploy.router",
-                                description=f"Zenoh router for shipsim (default listen {DEFAULT_ROUTER_ENDPOINT}).")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.deploy.router",
+        description=f"Zenoh router for shipsim (default listen {DEFAULT_ROUTER_ENDPOINT}).",
+    )
     p.add_argument("--run", default="shipsim", help="run id whose svc/router/health this router serves")
     p.add_argument("--log-level", default="INFO", help="log level (default %(default)s)")
-    p.add_argument("--ready-file", default=None, metavar="FILE",
-                   help="write FILE once the router listens (a launcher waits for it: a port taken by "
-                        "another process is then told apart from this router's)")
-    p.add_argument("--denial-interval", type=float, default=10.0, metavar="S",
-                   help="with access control: log denied operations at most once per S seconds "
-                        "(default %(default)s; 0: not at all)")
+    p.add_argument(
+        "--ready-file",
+        default=None,
+        metavar="FILE",
+        help="write FILE once the router listens (a launcher waits for it: a port taken by "
+        "another process is then told apart from this router's)",
+    )
+    p.add_argument(
+        "--denial-interval",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="with access control: log denied operations at most once per S seconds "
+        "(default %(default)s; 0: not at all)",
+    )
     add_bus_arguments(p, default_mode="router")
     args = p.parse_args(argv)
     log = setup_logging("router", args.log_level)

@@ -62,8 +62,11 @@ class RunStats:
             err = abs(math.degrees(wrap_angle(msg.psi_d - msg.psi))) if msg.mode in STEERING_MODES else None
             track.guidance.append((msg.stamp, msg.active_waypoint, err, msg.mode))
             if not track.layers:  # a version-1 guidance is the paper's layers: no governor, the paper PID
-                track.layers = {"planner": msg.planner, "governor": bool(msg.governor),
-                                "controller": msg.controller or "paper"}
+                track.layers = {
+                    "planner": msg.planner,
+                    "governor": bool(msg.governor),
+                    "controller": msg.controller or "paper",
+                }
             if msg.limit_reason is not None:
                 track.limited.append((msg.stamp, msg.limit_reason))
         elif isinstance(msg, ActuatorCommand):
@@ -104,15 +107,22 @@ class RunStats:
                 min_c = min(min_c, min(values))
         layers = [self.vessels[vid].layers for vid in self.autonomous if self.vessels[vid].layers]
         limited = [r for vid in self.autonomous for s, r in self.vessels[vid].limited if s <= sim]
-        return {"outcome": outcome, "waypoints_reached": reached, "contacts": len(events),
-                "min_clearance_m": None if math.isinf(min_c) else round(min_c, 3), "sim_time_s": round(sim, 3),
-                "path_length_m": round(length, 2),
-                "mean_abs_heading_error_deg": round(sum(errors) / len(errors), 3) if errors else None,
-                **_layers(layers),
-                "governor_limited_fraction": (round(sum(r != "clear" for r in limited) / len(limited), 4)
-                                              if limited else None),
-                "command_rate_mean_abs": command_rates([c for vid in self.autonomous
-                                                        for c in [self.vessels[vid].commands] if c], sim)}
+        return {
+            "outcome": outcome,
+            "waypoints_reached": reached,
+            "contacts": len(events),
+            "min_clearance_m": None if math.isinf(min_c) else round(min_c, 3),
+            "sim_time_s": round(sim, 3),
+            "path_length_m": round(length, 2),
+            "mean_abs_heading_error_deg": round(sum(errors) / len(errors), 3) if errors else None,
+            **_layers(layers),
+            "governor_limited_fraction": (
+                round(sum(r != "clear" for r in limited) / len(limited), 4) if limited else None
+            ),
+            "command_rate_mean_abs": command_rates(
+                [c for vid in self.autonomous for c in [self.vessels[vid].commands] if c], sim
+            ),
+        }
 
 
 def _layers(layers: list[dict]) -> dict:

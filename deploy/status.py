@@ -117,9 +117,20 @@ def collect(target: Target | str, run: str | None, timeout: float = 2.0, config_
             continue
         if h.pid == os.getpid():
             continue  # this query's own session
-        rows.append({"run": k.split("/")[1], "service": h.service, "state": h.state, "pid": h.pid,
-                     "uptime_s": round(h.uptime, 1), "received": h.received, "published": h.published,
-                     "rejected": h.rejected, "dropped": h.dropped, "last_error": h.last_error})
+        rows.append(
+            {
+                "run": k.split("/")[1],
+                "service": h.service,
+                "state": h.state,
+                "pid": h.pid,
+                "uptime_s": round(h.uptime, 1),
+                "received": h.received,
+                "published": h.published,
+                "rejected": h.rejected,
+                "dropped": h.dropped,
+                "last_error": h.last_error,
+            }
+        )
     return sorted(rows, key=lambda r: (r["run"], r["service"]))
 
 

@@ -36,8 +36,12 @@ from .registry import COMPOSABLE, SERVICES, SIM_GROUP
 from .runstats import RunStats
 from .launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port, python_module, start_router
 
-EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = (ExitStatus.OK, ExitStatus.GOAL_NOT_MET, ExitStatus.USAGE,
-                                              ExitStatus.INFRA)
+EXIT_OK, EXIT_GOAL, EXIT_USAGE, EXIT_INFRA = (
+    ExitStatus.OK,
+    ExitStatus.GOAL_NOT_MET,
+    ExitStatus.USAGE,
+    ExitStatus.INFRA,
+)
 
 
 @dataclass
@@ -101,9 +105,13 @@ class Observer:
         run = bus.run
         bus.subscribe(keys.verdict(run), Verdict, self._store, guard=guard)
         for vid in vids:
-            for key, typ in ((keys.guidance(run, vid), Guidance), (keys.state(run, vid), VesselState),
-                             (keys.clearance(run, vid), Clearance), (keys.contact(run, vid), Contact),
-                             (keys.cmd(run, vid), ActuatorCommand)):
+            for key, typ in (
+                (keys.guidance(run, vid), Guidance),
+                (keys.state(run, vid), VesselState),
+                (keys.clearance(run, vid), Clearance),
+                (keys.contact(run, vid), Contact),
+                (keys.cmd(run, vid), ActuatorCommand),
+            ):
                 bus.subscribe(key, typ, self._store, guard=guard)
 
     def _store(self, key, msg) -> None:
@@ -121,25 +129,43 @@ def _summary(opts: RunOptions, fleet: Fleet, obs: Observer, auto: list[str], out
     limit = min(fleet.time_limit, opts.max_time or math.inf)
     with obs.lock:
         stats = obs.stats.summary(outcome, limit)
-    out: dict = {"scenario": fleet.scenario, "vessel": ",".join(sorted({v.kind for v in fleet.vessels
-                                                                        if v.vessel_id in auto})),
-                 "mode": opts.mode, "seed": fleet.seed}
+    out: dict = {
+        "scenario": fleet.scenario,
+        "vessel": ",".join(sorted({v.kind for v in fleet.vessels if v.vessel_id in auto})),
+        "mode": opts.mode,
+        "seed": fleet.seed,
+    }
     out.update(stats)
     sim = stats["sim_time_s"]
-    out.update(waypoints_total=None, wall_time_s=round(wall, 3),
-               real_time_factor=round(sim / wall, 2) if wall > 0 else None)
+    out.update(
+        waypoints_total=None, wall_time_s=round(wall, 3), real_time_factor=round(sim / wall, 2) if wall > 0 else None
+    )
     return _ordered(out)
 
 
 #: The order of the fields in summary.json.
-SUMMARY_FIELDS = ("scenario", "vessel", "mode", "seed", "outcome", "waypoints_reached", "waypoints_total", "contacts",
-                  "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
-                  "mean_abs_heading_error_deg")
+SUMMARY_FIELDS = (
+    "scenario",
+    "vessel",
+    "mode",
+    "seed",
+    "outcome",
+    "waypoints_reached",
+    "waypoints_total",
+    "contacts",
+    "min_clearance_m",
+    "sim_time_s",
+    "wall_time_s",
+    "real_time_factor",
+    "path_length_m",
+    "mean_abs_heading_error_deg",
+)
 
 
 def _ordered(summary: dict) -> dict:
-    return {k: summary[k] for k in SUMMARY_FIELDS if k in summary} | {k: v for k, v in summary.items()
-                                                                      if k not in SUMMARY_FIELDS}
+    return {k: summary[k] for k in SUMMARY_FIELDS if k in summary} | {
+        k: v for k, v in summary.items() if k not in SUMMARY_FIELDS
+    }
 
 
 def _start_viewer(lx: Launcher, opts: RunOptions, run_dir: Path, bus_args: list[str]) -> str | None:
@@ -154,8 +180,9 @@ def _start_viewer(lx: Launcher, opts: RunOptions, run_dir: Path, bus_args: list[
         grpc, web = free_port(), free_port()
         args += ["--serve", "--bind", "127.0.0.1", "--grpc-port", str(grpc), "--web-port", str(web)]
         url = web_viewer_url("127.0.0.1", web, grpc)
-    lx.start(ProcessSpec("viewer", python_module("shipsim.services.viewer", *args),
-                         grace=45.0))  # on any stop it may drain its queue (30 s at most) and finish the .rrd
+    lx.start(
+        ProcessSpec("viewer", python_module("shipsim.services.viewer", *args), grace=45.0)
+    )  # on any stop it may drain its queue (30 s at most) and finish the .rrd
     return url
 
 
@@ -191,30 +218,52 @@ def plan(opts: RunOptions) -> dict[str, tuple[str, list[str]]]:
     for flag, value in (("--vessel-kind", opts.vessel), ("--seed", opts.seed), ("--max-time", opts.max_time)):
         if value is not None:  # with --max-time the world ends the run as a timeout there
             world += [flag, repr(value) if isinstance(value, float) else str(value)]
-    out = {"recorder": (SERVICES["recorder"].module, ["--out", str(run_dir / "recording.mcap")]),
-           "world": (SERVICES["world"].module, world),
-           "dynamics": (SERVICES["dynamics"].module, ["--from-world", *mode]),
-           "lidar": (SERVICES["lidar"].module, mode)}
+    out = {
+        "recorder": (SERVICES["recorder"].module, ["--out", str(run_dir / "recording.mcap")]),
+        "world": (SERVICES["world"].module, world),
+        "dynamics": (SERVICES["dynamics"].module, ["--from-world", *mode]),
+        "lidar": (SERVICES["lidar"].module, mode),
+    }
     auto = list(opts.autonomous)
     if auto:
-        out["autonomy"] = (SERVICES["autonomy"].module, [*sum((["--vessel", v] for v in auto), []), *mode,
-                                                         *(["--setpoint"] if opts.cmd_vel else []),
-                                                         *opts.autonomy_args])
+        out["autonomy"] = (
+            SERVICES["autonomy"].module,
+            [
+                *sum((["--vessel", v] for v in auto), []),
+                *mode,
+                *(["--setpoint"] if opts.cmd_vel else []),
+                *opts.autonomy_args,
+            ],
+        )
     if opts.foxglove_port is not None:
         out["foxglove"] = (SERVICES["foxglove"].module, ["--port", str(opts.foxglove_port)])
     if opts.ros2_domain is not None:
-        out["ros2"] = (SERVICES["ros2"].module, ["--domain", str(opts.ros2_domain), *mode,
-                                                 *(["--cmd-vel"] if opts.cmd_vel else [])])
+        out["ros2"] = (
+            SERVICES["ros2"].module,
+            ["--domain", str(opts.ros2_domain), *mode, *(["--cmd-vel"] if opts.cmd_vel else [])],
+        )
     for name in opts.without:
         out.pop(name, None)
     if opts.mode == "lockstep":
         limit = min(opts.time_limit, opts.max_time or math.inf)
         steps = int(math.ceil(limit / opts.control_dt - 1e-9)) + 1  # ticks 0..N: the state at the limit too
         participants = [n for n in ("world", "dynamics", "lidar", "autonomy") if n in out]
-        out["clock"] = (SERVICES["clock"].module, [
-            "--dt", repr(opts.control_dt), "--steps", str(steps), "--window", str(opts.window),
-            "--start-timeout", "90", "--summary", str(run_dir / "clock.json"),
-            *sum((["--participant", p] for p in participants), [])])
+        out["clock"] = (
+            SERVICES["clock"].module,
+            [
+                "--dt",
+                repr(opts.control_dt),
+                "--steps",
+                str(steps),
+                "--window",
+                str(opts.window),
+                "--start-timeout",
+                "90",
+                "--summary",
+                str(run_dir / "clock.json"),
+                *sum((["--participant", p] for p in participants), []),
+            ],
+        )
     return out
 
 
@@ -236,8 +285,10 @@ class _Run:
         self.obs: Observer | None = None
         self.keeper: Keeper | None = None
         self.wall0 = time.monotonic()
-        bus.watch_liveliness(keys.alive_any(opts.run_id),
-                             lambda k, up: self.alive.add(keys.service_of_alive_key(k) or "") if up else None)
+        bus.watch_liveliness(
+            keys.alive_any(opts.run_id),
+            lambda k, up: self.alive.add(keys.service_of_alive_key(k) or "") if up else None,
+        )
 
     # -- processes -------------------------------------------------------------------------
     def launch(self, name: str) -> None:
@@ -253,10 +304,14 @@ class _Run:
             return
         pname = group_name(group)
         if pname not in lx.procs:
-            members = sum((["--member", json.dumps([n, *self.services[n][1]])] for n in group if n in self.services),
-                          [])
-            lx.start(ProcessSpec(pname, python_module("shipsim.deploy.group", "--run", opts.run_id, *self.bus_args,
-                                                      *members)))
+            members = sum(
+                (["--member", json.dumps([n, *self.services[n][1]])] for n in group if n in self.services), []
+            )
+            lx.start(
+                ProcessSpec(
+                    pname, python_module("shipsim.deploy.group", "--run", opts.run_id, *self.bus_args, *members)
+                )
+            )
         self.proc_of.update({n: pname for n in group if n in self.services})
 
     def proc_for(self, name: str):
@@ -267,8 +322,9 @@ class _Run:
         while name not in self.alive and time.monotonic() < deadline and self.proc_for(name).poll() is None:
             time.sleep(0.02)
         if name not in self.alive:
-            self.say(f"shipsim run: the {name} did not start (see {self.run_dir}/logs/{self.proc_of.get(name, name)}"
-                     f".log)")
+            self.say(
+                f"shipsim run: the {name} did not start (see {self.run_dir}/logs/{self.proc_of.get(name, name)}.log)"
+            )
         return name in self.alive
 
     # -- start -----------------------------------------------------------------------------
@@ -284,13 +340,17 @@ class _Run:
         self.launch("recorder")
         if "foxglove" in self.services:
             self.launch("foxglove")
-            self.say(f"shipsim run: Foxglove live at ws://127.0.0.1:{opts.foxglove_port} (Foxglove: Open connection, "
-                     "Foxglove WebSocket)")
+            self.say(
+                f"shipsim run: Foxglove live at ws://127.0.0.1:{opts.foxglove_port} (Foxglove: Open connection, "
+                "Foxglove WebSocket)"
+            )
         if "ros2" in self.services:
             self.launch("ros2")
             router = self.bus_args[-1]
-            self.say(f"shipsim run: ROS 2 (rmw_zenoh) on domain {opts.ros2_domain} at {router} "
-                     f"(ROS 2: RMW_IMPLEMENTATION=rmw_zenoh_cpp, connect to this router; README \"ROS 2\")")
+            self.say(
+                f"shipsim run: ROS 2 (rmw_zenoh) on domain {opts.ros2_domain} at {router} "
+                f'(ROS 2: RMW_IMPLEMENTATION=rmw_zenoh_cpp, connect to this router; README "ROS 2")'
+            )
         if not lockstep and not self._await_alive("recorder", 30.0):
             return EXIT_INFRA
         if opts.viewer:
@@ -307,12 +367,15 @@ class _Run:
         self.fleet = self.bus.query_until(keys.fleet(opts.run_id), Fleet, stop, 60.0)
         if self.fleet is None:
             code = self.proc_for("world").poll()
-            self.say(f"shipsim run: the world did not come up (status {code}; see {self.run_dir}/logs/"
-                     f"{self.proc_of['world']}.log)")
+            self.say(
+                f"shipsim run: the world did not come up (status {code}; see {self.run_dir}/logs/"
+                f"{self.proc_of['world']}.log)"
+            )
             return EXIT_USAGE if code == 2 else EXIT_INFRA
         self.auto = [v.vessel_id for v in self.fleet.vessels if v.autonomous]
-        self.obs = Observer(self.bus, [v.vessel_id for v in self.fleet.vessels], self.auto,
-                            origin=None if lockstep else self.origin)
+        self.obs = Observer(
+            self.bus, [v.vessel_id for v in self.fleet.vessels], self.auto, origin=None if lockstep else self.origin
+        )
         if not lockstep:  # after the observer: it sees the first state
             self.launch("dynamics")
             self.launch("lidar")
@@ -323,8 +386,12 @@ class _Run:
             self.launch("clock")
         self.wall0 = time.monotonic()
         if not lockstep:  # a crashed service comes back; in lockstep a crash ends the run
-            self.keeper = Keeper(self.lx, opts.restart, list(self.lx.procs),  # the router too: clients reconnect
-                                 on_event=lambda text: self.say(f"shipsim run: {text}"))
+            self.keeper = Keeper(
+                self.lx,
+                opts.restart,
+                list(self.lx.procs),  # the router too: clients reconnect
+                on_event=lambda text: self.say(f"shipsim run: {text}"),
+            )
         return None
 
     # -- watch -----------------------------------------------------------------------------
@@ -417,9 +484,11 @@ def run(opts: RunOptions, waypoints_total: int) -> int:
             outcome, status = stack.watch()
             summary = stack.finish(outcome, waypoints_total)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    say(f"{outcome}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.1f} s "
+    say(
+        f"{outcome}: {summary['sim_time_s']:.1f} s simulated in {summary['wall_time_s']:.1f} s "
         f"({summary['real_time_factor']}x), min clearance {summary['min_clearance_m']} m, "
         f"{summary['contacts']} contacts; {run_dir}/summary.json "
-        f"(total {time.monotonic() - t_start:.1f} s)")
+        f"(total {time.monotonic() - t_start:.1f} s)"
+    )
     print(json.dumps(summary, indent=2))
     return status

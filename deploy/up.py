@@ -41,8 +41,13 @@ def connect_endpoint(listen: str) -> str:
     return f"{proto}/{shown}:{port}"
 
 
-def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text, file=sys.stderr, flush=True),
-       ready_timeout: float = 60.0) -> int:
+def up(
+    launch: LaunchFile,
+    *,
+    stop: threading.Event,
+    say=lambda text: print(text, file=sys.stderr, flush=True),
+    ready_timeout: float = 60.0,
+) -> int:
     """Run the stack until ``stop`` is set; the exit status (0 stopped, 3 a service failed)."""
     run_dir = Path(launch.out) / launch.run
     r = launch.restart
@@ -50,8 +55,9 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
     connect = connect_endpoint(launch.router.listen)
     env = {ORIGIN_ENV: repr(time.time())} if launch.mode == "realtime" else None  # see common.stamps
     with Launcher(run_dir, grace=5.0, env=env) as lx:
-        if not launch_router(lx, launch.run, launch.router.listen, timeout=15.0,
-                             zenoh_config=launch.router.zenoh_config):
+        if not launch_router(
+            lx, launch.run, launch.router.listen, timeout=15.0, zenoh_config=launch.router.zenoh_config
+        ):
             say(f"shipsim up: the router did not start on {launch.router.listen} (see {run_dir}/logs/router.log)")
             return EXIT_INFRA
         with Bus("up", launch.run, BusConfig.joining(connect, launch.observer_config)) as bus:
@@ -62,6 +68,7 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
                 name = keys.service_of_alive_key(key) or ""
                 with lock:
                     (alive.add if up_ else alive.discard)(name)
+
             bus.watch_liveliness(keys.alive_any(launch.run), on_alive)
             local = [s for s in launch.services if s.local]
             env = {"SHIPSIM_RUN": launch.run, "SHIPSIM_CONNECT": connect}
@@ -70,8 +77,11 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
                     lx.start(ProcessSpec(spec.label, argv_of(spec, launch, connect, sys.executable), env=env))
                 elif spec.process not in lx.procs:  # its entries composed in one process
                     group = [s for s in local if s.process == spec.process]
-                    lx.start(ProcessSpec(spec.process, group_argv(spec.process, group, launch, connect,
-                                                                  sys.executable), env=env))
+                    lx.start(
+                        ProcessSpec(
+                            spec.process, group_argv(spec.process, group, launch, connect, sys.executable), env=env
+                        )
+                    )
             processes = list(dict.fromkeys(s.process or s.label for s in local))
             deadline = time.monotonic() + ready_timeout
             while time.monotonic() < deadline and not stop.is_set():
@@ -89,8 +99,10 @@ def up(launch: LaunchFile, *, stop: threading.Event, say=lambda text: print(text
                     say(f"shipsim up: {name} did not come up (see {run_dir}/logs/{name}.log)")
                 return EXIT_INFRA
             bus.announce()
-            say(f"shipsim up: run {launch.run!r}, router {launch.router.listen}, "
-                f"{len(local)} local services alive; services.json in {run_dir}; Ctrl-C stops")
+            say(
+                f"shipsim up: run {launch.run!r}, router {launch.router.listen}, "
+                f"{len(local)} local services alive; services.json in {run_dir}; Ctrl-C stops"
+            )
             for spec in launch.services:
                 if not spec.local:
                     say(f"  waiting for {spec.label} on {spec.host} (not started here)")

@@ -52,13 +52,24 @@ def main(argv: list[str] | None = None) -> int:
         def put(rudder: float, rpm: float) -> None:
             nonlocal seq
             now = states.message or state
-            pub.put(encode({"schema": "shipsim.ActuatorCommand/1", "stamp": now["stamp"], "seq": seq,
-                            "vessel_id": args.vessel,
-                            "actuators": actuators(now["actuators"]["kind"], rudder, rpm)}))
+            pub.put(
+                encode(
+                    {
+                        "schema": "shipsim.ActuatorCommand/1",
+                        "stamp": now["stamp"],
+                        "seq": seq,
+                        "vessel_id": args.vessel,
+                        "actuators": actuators(now["actuators"]["kind"], rudder, rpm),
+                    }
+                )
+            )
             seq += 1
 
-        print(f"driving {args.vessel}: rudder {args.rudder:g} deg, {args.rpm:g} rpm for {args.duration:g} s",
-              file=sys.stderr, flush=True)
+        print(
+            f"driving {args.vessel}: rudder {args.rudder:g} deg, {args.rpm:g} rpm for {args.duration:g} s",
+            file=sys.stderr,
+            flush=True,
+        )
         for _ in range(max(1, round(args.duration * 10))):
             if stop.is_set():
                 break

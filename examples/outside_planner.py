@@ -67,10 +67,21 @@ def main(argv: list[str] | None = None) -> int:
             arrived = math.hypot(goal[0] - state["x"], goal[1] - state["y"]) < mission["acceptance_radius"]
             psi_d = desired_heading(state, scan, goal, args.clear, half_beam=1.5)
             rudder = float(np.clip(1.5 * wrap(psi_d - state["psi"]), -0.6, 0.6))  # rad, 35 deg at most
-            pub.put(encode({"schema": "shipsim.ActuatorCommand/1", "stamp": state["stamp"], "seq": seq,
-                            "vessel_id": args.vessel,
-                            "actuators": {"kind": "rudder_shaft", "rudder_angle": 0.0 if arrived else rudder,
-                                          "shaft_speed": 0.0 if arrived else args.rpm * 2 * math.pi / 60}}))
+            pub.put(
+                encode(
+                    {
+                        "schema": "shipsim.ActuatorCommand/1",
+                        "stamp": state["stamp"],
+                        "seq": seq,
+                        "vessel_id": args.vessel,
+                        "actuators": {
+                            "kind": "rudder_shaft",
+                            "rudder_angle": 0.0 if arrived else rudder,
+                            "shaft_speed": 0.0 if arrived else args.rpm * 2 * math.pi / 60,
+                        },
+                    }
+                )
+            )
             seq += 1
             if arrived:
                 print("outside_planner: at the goal", file=sys.stderr, flush=True)

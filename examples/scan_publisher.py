@@ -88,9 +88,14 @@ class Sensor:
 
 def main(argv: list[str] | None = None) -> int:
     p = arguments(__doc__.splitlines()[0])
-    p.add_argument("--buoy", action="append", default=[], metavar="X,Y,R",
-                   help="one more round obstacle only this sensor sees (north, east, radius, m), repeatable: "
-                        "to try the autonomy on what the world does not have")
+    p.add_argument(
+        "--buoy",
+        action="append",
+        default=[],
+        metavar="X,Y,R",
+        help="one more round obstacle only this sensor sees (north, east, radius, m), repeatable: "
+        "to try the autonomy on what the world does not have",
+    )
     args = p.parse_args(argv)
     try:
         buoys = [tuple(float(v) for v in b.split(",")) for b in args.buoy]
@@ -112,9 +117,13 @@ def main(argv: list[str] | None = None) -> int:
         sensor = Sensor(mine[0] if mine else None)
         edges, circles = world_of(geometry)
         circles = np.vstack([circles, np.array(buoys, dtype=float).reshape(-1, 3)])
-        print(f"scan_publisher: {len(geometry['obstacles'])} obstacles (+{len(buoys)} buoys), "
-              f"{len(sensor.bearings)} rays, "
-              f"range {sensor.range_min:g}..{sensor.range_max:g} m", file=sys.stderr, flush=True)
+        print(
+            f"scan_publisher: {len(geometry['obstacles'])} obstacles (+{len(buoys)} buoys), "
+            f"{len(sensor.bearings)} rays, "
+            f"range {sensor.range_min:g}..{sensor.range_max:g} m",
+            file=sys.stderr,
+            flush=True,
+        )
         states = Latest(session, f"{base}/vessel/{args.vessel}/state")
         pub = session.declare_publisher(f"{base}/vessel/{args.vessel}/scan", encoding=encoding("shipsim.LidarScan/1"))
         seq = 0
@@ -123,12 +132,21 @@ def main(argv: list[str] | None = None) -> int:
             if state is None:
                 continue
             ranges = sensor.scan(edges, circles, state["x"], state["y"], state["psi"]).astype("<f4")
-            pub.put(encode({
-                "schema": "shipsim.LidarScan/1", "stamp": state["stamp"], "seq": seq, "vessel_id": args.vessel,
-                "angle_first": sensor.fov / 2, "angle_increment": -sensor.resolution,
-                "range_min": sensor.range_min, "range_max": sensor.range_max,
-                "ranges": {"dtype": "<f4", "shape": [len(ranges)], "data": ranges.tobytes()},
-            }))
+            pub.put(
+                encode(
+                    {
+                        "schema": "shipsim.LidarScan/1",
+                        "stamp": state["stamp"],
+                        "seq": seq,
+                        "vessel_id": args.vessel,
+                        "angle_first": sensor.fov / 2,
+                        "angle_increment": -sensor.resolution,
+                        "range_min": sensor.range_min,
+                        "range_max": sensor.range_max,
+                        "ranges": {"dtype": "<f4", "shape": [len(ranges)], "data": ranges.tobytes()},
+                    }
+                )
+            )
             seq += 1
             stop.wait(1.0 / sensor.rate)  # at most the sensor's rate
         states.undeclare()

@@ -32,8 +32,11 @@ def main(argv: list[str] | None = None) -> int:
             if s is None or s["stamp"] < last + args.every:
                 continue
             last = s["stamp"]
-            print(f"t {s['stamp']:7.1f} s  x {s['x']:7.2f} m  y {s['y']:7.2f} m  "
-                  f"heading {math.degrees(s['psi']) % 360:6.1f} deg  speed {s['u']:5.2f} m/s", flush=True)
+            print(
+                f"t {s['stamp']:7.1f} s  x {s['x']:7.2f} m  y {s['y']:7.2f} m  "
+                f"heading {math.degrees(s['psi']) % 360:6.1f} deg  speed {s['u']:5.2f} m/s",
+                flush=True,
+            )
             shown += 1
     finally:
         states.undeclare()

@@ -28,8 +28,14 @@ import time
 from pathlib import Path
 
 #: Chromium flags: software WebGL (no GPU here), no sandbox (root in a container).
-CHROMIUM_ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
-                 "--enable-webgl", "--no-sandbox", "--disable-dev-shm-usage"]
+CHROMIUM_ARGS = [
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--ignore-gpu-blocklist",
+    "--enable-webgl",
+    "--no-sandbox",
+    "--disable-dev-shm-usage",
+]
 SHOTS = ("layout", "map", "polar", "bow", "status")
 #: The views of ``map.png`` ... ``status.png`` (names of :func:`shipsim.services.viewer.scene.views`).
 EXIT_USAGE = 2
@@ -56,6 +62,7 @@ def layouts() -> dict:
     def alone(name: str):
         def make(ids, bounds, ranges):
             return rrb.Blueprint(scene.views(ids, bounds, ranges)[name], scene.time_panel(), collapse_panels=True)
+
         return make
 
     return {"layout": scene.blueprint, **{name: alone(name) for name in SHOTS[1:]}}
@@ -87,8 +94,12 @@ def optimized(rrd: Path, out: Path) -> Path:
     """The recording with its chunks merged (``rerun rrd optimize``): the same data in far
     fewer chunks, which a software-rendered browser loads in a fraction of the time; the
     file itself when that fails."""
-    p = subprocess.run([sys.executable, "-m", "rerun", "rrd", "optimize", str(rrd), "-o", str(out)],
-                       stdin=subprocess.DEVNULL, capture_output=True, timeout=300)
+    p = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "optimize", str(rrd), "-o", str(out)],
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        timeout=300,
+    )
     return out if p.returncode == 0 and out.is_file() else rrd
 
 
@@ -98,12 +109,29 @@ def serve(rrd: Path) -> tuple[subprocess.Popen, str]:
     from shipsim.common.ports import free_port, wait_for_port, web_viewer_url
 
     grpc, web = free_port(), free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc),
-                             "--web-viewer-port", str(web), str(rrd)],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)  # its own group: `python -m rerun` runs the viewer as a child
-    if not (wait_for_port("127.0.0.1", grpc, 30.0, alive=lambda: proc.poll() is None)
-            and wait_for_port("127.0.0.1", web, 30.0, alive=lambda: proc.poll() is None)):
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "rerun",
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--port",
+            str(grpc),
+            "--web-viewer-port",
+            str(web),
+            str(rrd),
+        ],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )  # its own group: `python -m rerun` runs the viewer as a child
+    if not (
+        wait_for_port("127.0.0.1", grpc, 30.0, alive=lambda: proc.poll() is None)
+        and wait_for_port("127.0.0.1", web, 30.0, alive=lambda: proc.poll() is None)
+    ):
         stop(proc)
         raise RuntimeError("the rerun web viewer did not come up")
     return proc, web_viewer_url("127.0.0.1", web, grpc)
@@ -146,20 +174,33 @@ def shoot(page, url: str, path: Path, timeout: float, settle: float) -> float:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="scripts/screenshot-view", description=__doc__.split("\n\n")[0])
-    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder (runs/<run-id>) with its "
-                                                                 "recording.mcap")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run folder (runs/<run-id>) with its recording.mcap")
     p.add_argument("out_dir", type=Path, metavar="OUT_DIR", help="where to write the PNGs (created)")
     p.add_argument("--width", type=int, default=1600, help="browser width, px (default %(default)s)")
     p.add_argument("--height", type=int, default=1000, help="browser height, px (default %(default)s)")
     p.add_argument("--timeout", type=float, default=180.0, help="longest wait per screenshot, s (default %(default)s)")
-    p.add_argument("--settle", type=float, default=6.0,
-                   help="seconds between the screenshots compared to tell that the page is still (default %(default)s)")
+    p.add_argument(
+        "--settle",
+        type=float,
+        default=6.0,
+        help="seconds between the screenshots compared to tell that the page is still (default %(default)s)",
+    )
     p.add_argument("--chromium", metavar="PATH", help="the browser (default: chromium on PATH)")
-    p.add_argument("--bow-at", type=float, default=30.0, metavar="S",
-                   help="simulation time of bow.png, s (default %(default)s: underway among the obstacles; "
-                        "the other screenshots show the end of the run)")
-    p.add_argument("--only", action="append", choices=SHOTS, metavar="NAME",
-                   help=f"take only this screenshot (repeatable; one of {', '.join(SHOTS)})")
+    p.add_argument(
+        "--bow-at",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="simulation time of bow.png, s (default %(default)s: underway among the obstacles; "
+        "the other screenshots show the end of the run)",
+    )
+    p.add_argument(
+        "--only",
+        action="append",
+        choices=SHOTS,
+        metavar="NAME",
+        help=f"take only this screenshot (repeatable; one of {', '.join(SHOTS)})",
+    )
     return p
 
 
@@ -170,8 +211,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     chromium = find_chromium(args.chromium)
     if chromium is None:
-        print("screenshot-view: no Chromium found: install Debian's package (apt-get install -y chromium) "
-              "or give --chromium PATH", file=sys.stderr)
+        print(
+            "screenshot-view: no Chromium found: install Debian's package (apt-get install -y chromium) "
+            "or give --chromium PATH",
+            file=sys.stderr,
+        )
         return EXIT_USAGE
     try:
         from playwright.sync_api import Error as PlaywrightError

@@ -115,8 +115,11 @@ class _Agent(Component):
             dt = 0.0 if self._last_t is None else t - self._last_t
             u = self.pid.update(float(action[0]), dt)  # the heading error is the change asked for
             shaft = float(action[1])
-            cmd = (control.rudder_command(u, self.p, shaft) if self.p.actuation == "rudder"
-                   else control.differential_command(u, self.p, shaft))
+            cmd = (
+                control.rudder_command(u, self.p, shaft)
+                if self.p.actuation == "rudder"
+                else control.differential_command(u, self.p, shaft)
+            )
             act = actuators(self.entry.actuator, cmd)
         self._last_t = t
         self.cmd.put(ActuatorCommand(stamp=t, seq=self.cmd.next_seq(), vessel_id=self.vid, actuators=act))
@@ -143,8 +146,9 @@ class NavigateEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, scenario=None, vessel: str = "otter", action: str = "setpoint",
-                 max_time: float | None = None, record=None) -> None:
+    def __init__(
+        self, scenario=None, vessel: str = "otter", action: str = "setpoint", max_time: float | None = None, record=None
+    ) -> None:
         if action not in ("setpoint", "actuators"):
             raise ValueError(f"action must be 'setpoint' or 'actuators', got {action!r}")
         if vessel not in vessels.autonomous_names():
@@ -158,10 +162,15 @@ class NavigateEnv(gym.Env):
         from shipsim.services.lidar.sensor import ray_count
 
         n = ray_count(info.lidar)
-        low = np.concatenate([np.full(n, info.lidar.range_min), [-math.pi, 0.0, -_VELOCITY_CLIP, -_VELOCITY_CLIP,
-                                                                  -_VELOCITY_CLIP]]).astype(np.float32)
-        high = np.concatenate([np.full(n, info.lidar.range_max), [math.pi, _DISTANCE_CLIP, _VELOCITY_CLIP,
-                                                                   _VELOCITY_CLIP, _VELOCITY_CLIP]]).astype(np.float32)
+        low = np.concatenate(
+            [np.full(n, info.lidar.range_min), [-math.pi, 0.0, -_VELOCITY_CLIP, -_VELOCITY_CLIP, -_VELOCITY_CLIP]]
+        ).astype(np.float32)
+        high = np.concatenate(
+            [
+                np.full(n, info.lidar.range_max),
+                [math.pi, _DISTANCE_CLIP, _VELOCITY_CLIP, _VELOCITY_CLIP, _VELOCITY_CLIP],
+            ]
+        ).astype(np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = self._action_space()
 
@@ -170,8 +179,11 @@ class NavigateEnv(gym.Env):
 
         if self.action_mode == "setpoint":
             p = ap.load(self.vessel)
-            return spaces.Box(np.array([-MAX_TURN, 0.0], np.float32), np.array([MAX_TURN, p.shaft_speed_max],
-                                                                               np.float32), dtype=np.float32)
+            return spaces.Box(
+                np.array([-MAX_TURN, 0.0], np.float32),
+                np.array([MAX_TURN, p.shaft_speed_max], np.float32),
+                dtype=np.float32,
+            )
         from shipsim.services.dynamics.vessel import command_limits, load_params
 
         low, high = command_limits(self.vessel, load_params(self.vessel).values)
@@ -212,8 +224,9 @@ class NavigateEnv(gym.Env):
     def step(self, action):
         if self._host is None:
             raise RuntimeError("call reset() before step()")
-        action = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), self.action_space.low,
-                         self.action_space.high)
+        action = np.clip(
+            np.asarray(action, dtype=np.float64).reshape(-1), self.action_space.low, self.action_space.high
+        )
         self.agent.pending = action
         self.agent.driver.poll()
         self._pump()
@@ -225,10 +238,18 @@ class NavigateEnv(gym.Env):
             reward += GOAL_REWARD
         elif outcome == "collision":
             reward += CONTACT_REWARD
-        info = {"outcome": outcome, "t": self.agent.last[0].stamp if self.agent.last else 0.0,
-                "waypoint": self.agent.progress.index}
-        return self._observation(), float(reward), outcome in ("completed", "collision"), \
-            outcome in ("timeout", "stuck"), info
+        info = {
+            "outcome": outcome,
+            "t": self.agent.last[0].stamp if self.agent.last else 0.0,
+            "waypoint": self.agent.progress.index,
+        }
+        return (
+            self._observation(),
+            float(reward),
+            outcome in ("completed", "collision"),
+            outcome in ("timeout", "stuck"),
+            info,
+        )
 
     def _pump(self) -> None:
         host = self._host
@@ -245,16 +266,22 @@ class NavigateEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         state, scan = self.agent.last
         cfg = self._lidar
-        ranges = np.clip(np.nan_to_num(np.asarray(scan.ranges, dtype=np.float64), posinf=cfg.range_max,
-                                       neginf=cfg.range_min), cfg.range_min, cfg.range_max)
+        ranges = np.clip(
+            np.nan_to_num(np.asarray(scan.ranges, dtype=np.float64), posinf=cfg.range_max, neginf=cfg.range_min),
+            cfg.range_min,
+            cfg.range_max,
+        )
         target = self.agent.progress.update(state.x, state.y)
         if target is None:
             bearing, distance = 0.0, 0.0
         else:
             bearing = wrap_angle(math.atan2(target[1] - state.y, target[0] - state.x) - state.psi)
             distance = min(math.dist((state.x, state.y), target), _DISTANCE_CLIP)
-        tail = np.clip([bearing, distance, state.u, state.v, state.r], self.observation_space.low[-5:],
-                       self.observation_space.high[-5:])
+        tail = np.clip(
+            [bearing, distance, state.u, state.v, state.r],
+            self.observation_space.low[-5:],
+            self.observation_space.high[-5:],
+        )
         return np.concatenate([ranges, tail]).astype(np.float32)
 
     def close(self) -> None:

@@ -30,8 +30,11 @@ def draw_views(run_dir: Path, run_id: str, report: bool = True) -> list[Path]:
     from shipsim.services.viewer import replay
 
     rrd = Path(run_dir) / f"{run_id}.rrd"
-    replay.main(argparse.Namespace(run_dir=Path(run_dir), view=False, serve=False, bind="127.0.0.1", web_port=0,
-                                   grpc_port=0, rrd=rrd))
+    replay.main(
+        argparse.Namespace(
+            run_dir=Path(run_dir), view=False, serve=False, bind="127.0.0.1", web_port=0, grpc_port=0, rrd=rrd
+        )
+    )
     paths = [rrd]
     if report:
         try:
@@ -80,11 +83,22 @@ def parse_scenario(text: str, name: str = "<scenario>", files: dict[str, str] | 
     return sc.parse(text, name, files=files or {})
 
 
-def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner: str | None = None,
-        governor: bool | None = None, controller: str | None = None, record: str | Path | None = None,
-        out: str | Path | None = None, max_time: float | None = None,
-        window: int = DEFAULT_WINDOW, run_id: str = "sim", stop: threading.Event | None = None,
-        components=()) -> dict:
+def run(
+    scenario,
+    *,
+    vessel: str | None = None,
+    seed: int | None = None,
+    planner: str | None = None,
+    governor: bool | None = None,
+    controller: str | None = None,
+    record: str | Path | None = None,
+    out: str | Path | None = None,
+    max_time: float | None = None,
+    window: int = DEFAULT_WINDOW,
+    run_id: str = "sim",
+    stop: threading.Event | None = None,
+    components=(),
+) -> dict:
     """Run ``scenario`` composed in this process (lockstep) and return its summary.
 
     Parameters
@@ -136,8 +150,14 @@ def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner
         run_dir.mkdir(parents=True, exist_ok=True)
         record = record or run_dir / "recording.mcap"
     layers = {k: v for k, v in (("governor", governor), ("controller", controller)) if v is not None}
-    settings = RunSettings(scenario=s, max_time=max_time, planner=planner, window=window,
-                           record=Path(record) if record else None, autonomy_overrides=layers)
+    settings = RunSettings(
+        scenario=s,
+        max_time=max_time,
+        planner=planner,
+        window=window,
+        record=Path(record) if record else None,
+        autonomy_overrides=layers,
+    )
     result = run_composed(settings, run_id, stop=stop, extra=components)
     summary = dict(result.summary)
     auto = [v for v in s.spec.vessels if v.autonomous]
@@ -146,8 +166,9 @@ def run(scenario, *, vessel: str | None = None, seed: int | None = None, planner
     summary["compose"] = "all"
     if result.error:
         summary["error"] = result.error
-    summary = {k: summary[k] for k in SUMMARY_FIELDS if k in summary} | {k: v for k, v in summary.items()
-                                                                         if k not in SUMMARY_FIELDS}
+    summary = {k: summary[k] for k in SUMMARY_FIELDS if k in summary} | {
+        k: v for k, v in summary.items() if k not in SUMMARY_FIELDS
+    }
     if run_dir is not None:
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -51,8 +51,13 @@ def procs():
     def start(argv, **kw) -> subprocess.Popen:
         kw.setdefault("stdout", subprocess.PIPE)
         kw.setdefault("stderr", subprocess.PIPE)
-        p = subprocess.Popen(argv, start_new_session=True, stdin=subprocess.DEVNULL,
-                             env={**os.environ, "PYTHONUNBUFFERED": "1", **kw.pop("env", {})}, **kw)
+        p = subprocess.Popen(
+            argv,
+            start_new_session=True,
+            stdin=subprocess.DEVNULL,
+            env={**os.environ, "PYTHONUNBUFFERED": "1", **kw.pop("env", {})},
+            **kw,
+        )
         started.append(p)
         return p
 
@@ -102,9 +107,26 @@ def running_stack(tmp_path: Path, run_id: str, scenario: str, *args: str):
     from shipsim.deploy.launcher import free_port
 
     port = free_port()
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", scenario, *args, "--router-port", str(port),
-                          "--run-id", run_id, "--out", str(tmp_path)], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            scenario,
+            *args,
+            "--router-port",
+            str(port),
+            "--run-id",
+            run_id,
+            "--out",
+            str(tmp_path),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         yield p, f"tcp/127.0.0.1:{port}"
     finally:
@@ -122,9 +144,13 @@ def lockstep_stack(tmp_path: Path, run_id: str, *args: str, scenario: str = "sce
     """``shipsim run SCENARIO`` in lockstep, yielded once its clock ticks (and a second
     more) as ``(process, pid_of)``, ``pid_of(name)`` reading services.json; the run is
     killed at exit if it still runs."""
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", scenario, *args, "--out", str(tmp_path),
-                          "--run-id", run_id], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "shipsim", "run", scenario, *args, "--out", str(tmp_path), "--run-id", run_id],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     clock_log = tmp_path / run_id / "logs" / "clock.log"
     services = tmp_path / run_id / "services.json"
     try:

@@ -97,9 +97,14 @@ def strategy_for(annotation: Any, meta: list | None = None) -> st.SearchStrategy
     if annotation is float:
         lo, hi = b.get("min_value"), b.get("max_value")
         inf_ok = any(isinstance(m, FieldInfo) and m._attributes_set.get("allow_inf_nan") for m in meta)
-        return st.floats(min_value=lo, max_value=hi, exclude_min=b.get("exclude_min", False),
-                         exclude_max=b.get("exclude_max", False), allow_nan=False,
-                         allow_infinity=bool(inf_ok) and (hi is None or math.isinf(hi)))
+        return st.floats(
+            min_value=lo,
+            max_value=hi,
+            exclude_min=b.get("exclude_min", False),
+            exclude_max=b.get("exclude_max", False),
+            allow_nan=False,
+            allow_infinity=bool(inf_ok) and (hi is None or math.isinf(hi)),
+        )
     if annotation is str:
         if "pattern" in b:
             return st.from_regex(b["pattern"], fullmatch=True)
@@ -115,8 +120,10 @@ def model_strategy(model: type[BaseModel]) -> st.SearchStrategy:
     if model.__name__ == "Tick":  # a window ends at or after its first step: drawn as its length
         fields["through"] = st.one_of(st.none(), st.integers(0, 49))
         return st.fixed_dictionaries(fields).map(
-            lambda kw: model(**kw | {"through": None if kw["through"] is None
-                                     else min(kw["step"] + kw["through"], 2**63 - 1)}))
+            lambda kw: model(
+                **kw | {"through": None if kw["through"] is None else min(kw["step"] + kw["through"], 2**63 - 1)}
+            )
+        )
     return st.fixed_dictionaries(fields).map(lambda kw: model(**kw))
 
 

@@ -159,8 +159,10 @@ def test_waypoints_advance_within_the_acceptance_radius_then_complete():
 def test_otter_allocation_inverts_paper_eq_9():
     p = params.load("otter")
     cmd = control.differential_command(20.0, p, 70.0)
-    t = [(p.thrust_k_pos if n > 0 else p.thrust_k_neg) * n * abs(n)
-         for n in (cmd["shaft_speed_port"], cmd["shaft_speed_starboard"])]
+    t = [
+        (p.thrust_k_pos if n > 0 else p.thrust_k_neg) * n * abs(n)
+        for n in (cmd["shaft_speed_port"], cmd["shaft_speed_starboard"])
+    ]
     assert t[0] + t[1] == pytest.approx(2 * p.thrust_k_pos * 70.0**2)
     l1, l2 = -p.propeller_y, p.propeller_y  # port and starboard lever arms
     assert -l1 * t[0] - l2 * t[1] == pytest.approx(20.0)  # tau_N = -l1 T1 - l2 T2
@@ -175,8 +177,14 @@ def test_rudder_command_is_limited():
 
 
 def _pilot(kind="onrt"):
-    return Pilot(params.load(kind), np.zeros((0, 2)), (100.0, 0.0), 3.0, lidar_period=0.1,
-                 governor_params=params.load_governor(kind))
+    return Pilot(
+        params.load(kind),
+        np.zeros((0, 2)),
+        (100.0, 0.0),
+        3.0,
+        lidar_period=0.1,
+        governor_params=params.load_governor(kind),
+    )
 
 
 def test_stale_scan_holds_psi_d_at_steerage_then_stops():
@@ -231,7 +239,7 @@ def _zones_by_loop(planner, ranges, bearings):
             if full_turn:
                 danger[np.arange(i - w, i + w + 1) % n] = True
             else:
-                danger[max(i - w, 0):min(i + w, n - 1) + 1] = True
+                danger[max(i - w, 0) : min(i + w, n - 1) + 1] = True
         zones[danger & (zones == SAFE)] = DANGER
     return zones
 
@@ -246,8 +254,11 @@ def test_vectorised_danger_zones_equal_the_ray_by_ray_marking(fan_deg):
         ranges[rng.random(n) < 0.3] = np.inf
         ranges[rng.random(n) < 0.02] = 0.0  # hull-touching returns: the widest spans, wrapping round
         ranges[rng.random(n) < 0.02] = np.nan
-        planner = PaperPlanner(SimpleNamespace(r_avoid=float(rng.uniform(2, 20)), half_beam=float(rng.uniform(0.1, 2)),
-                                               margin=float(rng.uniform(0, 2))))
+        planner = PaperPlanner(
+            SimpleNamespace(
+                r_avoid=float(rng.uniform(2, 20)), half_beam=float(rng.uniform(0.1, 2)), margin=float(rng.uniform(0, 2))
+            )
+        )
         np.testing.assert_array_equal(planner.zones(ranges, bearings), _zones_by_loop(planner, ranges, bearings))
 
 
@@ -295,8 +306,11 @@ def test_compiled_plan_equals_the_whole_array_numpy_plan_bit_for_bit(fan_deg):
             psi = psi_goal = 0.0
             ranges[np.abs(bearings) < math.radians(rng.integers(1, 30))] = 1.0  # the goal blocked
 
-        planner = PaperPlanner(SimpleNamespace(r_avoid=float(rng.uniform(2, 20)), half_beam=float(rng.uniform(0.1, 2)),
-                                               margin=float(rng.uniform(0, 2))))
+        planner = PaperPlanner(
+            SimpleNamespace(
+                r_avoid=float(rng.uniform(2, 20)), half_beam=float(rng.uniform(0.1, 2)), margin=float(rng.uniform(0, 2))
+            )
+        )
         plan = planner.plan(ranges, bearings, psi, psi_goal)
         psi_d, mode, zones, costs = _plan_by_numpy(planner, ranges, bearings, psi, psi_goal)
         np.testing.assert_array_equal(plan.zones, zones)

@@ -45,8 +45,7 @@ def test_realtime_stale_scan_holds_then_stops_and_no_state_means_no_command(rout
         assert wait_until(lambda: cmds[-1].actuators.shaft_speed == pytest.approx(30.0), 0.5)  # minimum steerage
         assert wait_until(lambda: guidance[-1].mode == "stop", 5.0)
         stop_after = time.monotonic() - t0
-        assert wait_until(lambda: cmds[-1].actuators.shaft_speed == 0.0 and cmds[-1].actuators.rudder_angle == 0.0,
-                          0.5)
+        assert wait_until(lambda: cmds[-1].actuators.shaft_speed == 0.0 and cmds[-1].actuators.rudder_angle == 0.0, 0.5)
         assert hold_after < stop_after < 3.0
         os.killpg(lidar.pid, signal.SIGCONT)
         assert wait_until(lambda: guidance[-1].mode in ("goal", "avoid"), 5.0)  # and it recovers

@@ -23,13 +23,18 @@ from shipsim.services.world.referee import Referee, StuckRule
 
 # ------------------------------------------------------------------ random worlds, levels
 
+
 def test_random_worlds_without_a_level_stay_exactly_as_before():
     """The same scenario documents as the generator wrote before levels existed (the digest
     of the parsed document: tomli-w lays the same document out differently than the former
     hand-written writer, whose files had the byte digests 5f01bbca6608237f, 0c6724866af3b1c6,
     0c6c0e73b441f2bd and 670b2714b9ebabc3)."""
-    before = {(0, 5.0, "onrt"): "b578a9e40266e0ce", (7, 5.0, "otter"): "f1cd67019c08ffdc",
-              (123, 3.0, "onrt"): "340a765b1dab4403", (11, 6.0, "onrt"): "d5ce5ac5761de9f2"}
+    before = {
+        (0, 5.0, "onrt"): "b578a9e40266e0ce",
+        (7, 5.0, "otter"): "f1cd67019c08ffdc",
+        (123, 3.0, "onrt"): "340a765b1dab4403",
+        (11, 6.0, "onrt"): "d5ce5ac5761de9f2",
+    }
     for (seed, density, kind), digest in before.items():
         doc = tomllib.loads(generate.random_scenario(seed, density, kind))
         assert hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16] == digest
@@ -74,7 +79,8 @@ def test_a_trap_is_a_u_shaped_bay_across_the_line_open_toward_the_start():
         shape = dict(sc.obstacles)["trap-bay"]
         first = LineString([start, goal]).intersection(shape)
         assert min(x for x, _ in np.asarray(shapely.get_coordinates(first))) == pytest.approx(
-            b0 - bay.thickness / 2, abs=1e-6)
+            b0 - bay.thickness / 2, abs=1e-6
+        )
         # the bay is closed on its other three sides: from inside it, the way out is back past the mouth
         inside = Point((m0 + b0) / 2, (y0 + y2) / 2)
         for far in ((b0 + 30, inside.y), (inside.x, y0 - 30), (inside.x, y2 + 30)):
@@ -91,6 +97,7 @@ def test_bad_levels_are_refused():
 
 # ------------------------------------------------------------------ shortest paths
 
+
 @pytest.mark.parametrize("radius, clearance, half", [(5.0, 2.0, 30.0), (10.0, 2.54, 25.0), (1.0, 0.5, 50.0)])
 def test_shortest_path_round_one_disc_is_the_tangent_arc_tangent_length(radius, clearance, half):
     rho = radius + clearance
@@ -103,8 +110,9 @@ def test_shortest_path_round_one_disc_is_the_tangent_arc_tangent_length(radius, 
     coarse, _ = paths.shortest_path([("circle", 0.0, 0.0, radius)], (-half, 0.0), (half, 0.0), clearance, quad_segs=2)
     assert coarse >= length  # coarser corners: longer, never shorter
     # a mission ends at the goal's acceptance circle: 3 m short of it on the last, straight leg
-    assert paths.mission_length([("circle", 0.0, 0.0, radius)], [(-half, 0.0), (half, 0.0)], 3.0,
-                                clearance) == pytest.approx(length - 3.0)
+    assert paths.mission_length(
+        [("circle", 0.0, 0.0, radius)], [(-half, 0.0), (half, 0.0)], 3.0, clearance
+    ) == pytest.approx(length - 3.0)
 
 
 def test_shortest_path_is_straight_in_open_water_and_none_when_walled_in():
@@ -142,8 +150,13 @@ RULE = StuckRule(improvement=5.0, window=60.0)
 
 
 def _referee(goal=(200.0, 0.0), waypoints=(), rule=RULE, limit=1000.0):
-    m = Mission(stamp=0.0, vessel_id="own", waypoints=np.array(waypoints, dtype="<f8").reshape(-1, 2),
-                goal=Point2(x=goal[0], y=goal[1]), acceptance_radius=3.0)
+    m = Mission(
+        stamp=0.0,
+        vessel_id="own",
+        waypoints=np.array(waypoints, dtype="<f8").reshape(-1, 2),
+        goal=Point2(x=goal[0], y=goal[1]),
+        acceptance_radius=3.0,
+    )
     return Referee({"own": m}, limit, rule)
 
 
@@ -235,8 +248,25 @@ def test_a_stuck_run_exits_1_at_the_step_of_its_window(tmp_path, compose):
     from shipsim.common.mcapfile import read
 
     f = _immobile(tmp_path, 10.0)
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", str(f), *compose, "--out", str(tmp_path / "runs"),
-                        "--run-id", "r", "--no-rrd", "--no-report"], capture_output=True, text=True, timeout=180)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            str(f),
+            *compose,
+            "--out",
+            str(tmp_path / "runs"),
+            "--run-id",
+            "r",
+            "--no-rrd",
+            "--no-report",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert p.returncode == 1, p.stderr
     s = json.loads((tmp_path / "runs" / "r" / "summary.json").read_text())
     assert s["outcome"] == "stuck" and s["sim_time_s"] == 10.0 and s["contacts"] == 0
@@ -257,6 +287,7 @@ def test_a_bad_stuck_table_is_refused_with_its_field(tmp_path):
 
 # ------------------------------------------------------------------ batch scores
 
+
 def test_the_barn_score_follows_perille_et_al():
     ot = 100.0
     assert barn_score(True, 150.0, ot) == 0.5  # faster than 2 OT: clipped at 2 OT
@@ -269,8 +300,27 @@ def test_the_barn_score_follows_perille_et_al():
 
 
 def test_a_level_batch_reports_scores_per_run_and_in_the_aggregate(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "shipsim", "batch", "--random", "2", "--level", "easy", "--vessel",
-                        "otter", "--workers", "1", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "batch",
+            "--random",
+            "2",
+            "--level",
+            "easy",
+            "--vessel",
+            "otter",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     (batch,) = tmp_path.glob("batch-*")
     doc = json.loads((batch / "batch.json").read_text())
@@ -293,6 +343,7 @@ def test_a_level_batch_reports_scores_per_run_and_in_the_aggregate(tmp_path):
 def test_level_options_are_checked(tmp_path):
     def run(*args):
         return subprocess.run([sys.executable, "-m", "shipsim", *args], capture_output=True, text=True, timeout=60)
+
     p = run("batch", "--level", "easy", "scenario1", "--out", str(tmp_path))
     assert p.returncode == 2 and "--level needs --random" in p.stderr
     p = run("scenario", "random", "--seed", "1", "--level", "trap", "--density", "3", "--out", str(tmp_path / "x"))

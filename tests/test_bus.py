@@ -20,8 +20,9 @@ HELPERS = Path(__file__).parent / "helpers"
 
 
 def cmd(vid="v1", seq=0, port=1.0):
-    return ActuatorCommand(stamp=0.0, seq=seq, vessel_id=vid,
-                           actuators=TwinShaft(shaft_speed_port=port, shaft_speed_starboard=2.0))
+    return ActuatorCommand(
+        stamp=0.0, seq=seq, vessel_id=vid, actuators=TwinShaft(shaft_speed_port=port, shaft_speed_starboard=2.0)
+    )
 
 
 def test_typed_messages_arrive_decoded(peer_config):
@@ -52,13 +53,20 @@ def test_publisher_refuses_other_types(peer_config):
 
 
 def test_bad_payloads_are_counted_and_the_subscriber_keeps_serving(peer_config):
-    bad = [b"", b"\xc1", b"\x93\x01\x02\x03", codec.encode(cmd())[:-3],
-           codec.encode(Health(stamp=0, service="x", state="ok", pid=1, uptime=0, received=0, rejected=0,
-                               published=0)),
-           codec.encode(cmd(vid="other"))]
+    bad = [
+        b"",
+        b"\xc1",
+        b"\x93\x01\x02\x03",
+        codec.encode(cmd())[:-3],
+        codec.encode(Health(stamp=0, service="x", state="ok", pid=1, uptime=0, received=0, rejected=0, published=0)),
+        codec.encode(cmd(vid="other")),
+    ]
     with Bus("a", "r1", peer_config()) as a, Bus("b", "r1", peer_config()) as b:
-        q = b.subscribe_queue(keys.cmd("r1", "v1"), ActuatorCommand,
-                              check=lambda k, m: None if m.vessel_id == "v1" else f"vessel id {m.vessel_id}")
+        q = b.subscribe_queue(
+            keys.cmd("r1", "v1"),
+            ActuatorCommand,
+            check=lambda k, m: None if m.vessel_id == "v1" else f"vessel id {m.vessel_id}",
+        )
         raw = a.session.declare_publisher(keys.cmd("r1", "v1"), congestion_control=zenoh.CongestionControl.BLOCK)
         pub = a.publisher(keys.cmd("r1", "v1"), ActuatorCommand)
         assert wait_until(lambda: (pub.put(cmd(seq=99)), q.qsize() > 0)[1], 5.0)
@@ -88,14 +96,34 @@ def test_every_malformed_payload_of_every_kind_is_counted_rejected_once_without_
     from helpers.malformed import GENERATORS, payloads
     from shipsim.common.messages import LidarScan, Mission, Point2, StepDone, VesselState
 
-    state = VesselState(stamp=1.0, vessel_id="v1", kind="otter", x=0.0, y=0.0, psi=0.0,
-                        actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
-    scan = LidarScan(stamp=1.0, vessel_id="v1", angle_first=np.pi, angle_increment=-np.pi / 180, range_min=0.2,
-                     range_max=40.0, ranges=np.full(360, 10.0, "<f4"))
-    mission = Mission(stamp=0.0, vessel_id="v1", waypoints=np.zeros((2, 2)), goal=Point2(x=1.0, y=2.0),
-                      acceptance_radius=1.0)
-    cases = [(keys.state("r1", "v1"), state), (keys.cmd("r1", "v1"), cmd()), (keys.scan("r1", "v1"), scan),
-             (keys.mission("r1", "v1"), mission), (keys.done("r1", "w1"), StepDone(stamp=1.0, service="w1", step=3))]
+    state = VesselState(
+        stamp=1.0,
+        vessel_id="v1",
+        kind="otter",
+        x=0.0,
+        y=0.0,
+        psi=0.0,
+        actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0),
+    )
+    scan = LidarScan(
+        stamp=1.0,
+        vessel_id="v1",
+        angle_first=np.pi,
+        angle_increment=-np.pi / 180,
+        range_min=0.2,
+        range_max=40.0,
+        ranges=np.full(360, 10.0, "<f4"),
+    )
+    mission = Mission(
+        stamp=0.0, vessel_id="v1", waypoints=np.zeros((2, 2)), goal=Point2(x=1.0, y=2.0), acceptance_radius=1.0
+    )
+    cases = [
+        (keys.state("r1", "v1"), state),
+        (keys.cmd("r1", "v1"), cmd()),
+        (keys.scan("r1", "v1"), scan),
+        (keys.mission("r1", "v1"), mission),
+        (keys.done("r1", "w1"), StepDone(stamp=1.0, service="w1", step=3)),
+    ]
     n = len(GENERATORS) * 30
     with Bus("a", "r1", peer_config()) as a, Bus("b", "r1", peer_config()) as b:
         handled = []
@@ -125,13 +153,21 @@ def test_a_valid_message_on_another_owners_key_is_rejected_and_counted(peer_conf
     assert key_mismatch(keys.cmd("r1", "v1"), cmd(vid="v2")) == "message of vessel 'v2' on the key of 'v1'"
     assert key_mismatch(keys.cmd("r1", "v1"), cmd(vid="v1")) is None
     assert key_mismatch(keys.done("r1", "lidar"), StepDone(stamp=0.0, service="world", step=1))
-    assert key_mismatch(keys.health("r1", "lidar"), Health(stamp=0, service="world", state="ok", pid=1, uptime=0,
-                                                           received=0, rejected=0, published=0))
+    assert key_mismatch(
+        keys.health("r1", "lidar"),
+        Health(stamp=0, service="world", state="ok", pid=1, uptime=0, received=0, rejected=0, published=0),
+    )
     assert key_mismatch("shipsim/r1/world/fleet", cmd(vid="v2")) is None  # keys of nobody in particular
     with Bus("a", "r1", peer_config()) as a, Bus("liar", "r1", peer_config()) as liar:
-        liar.session.declare_queryable(keys.health("r1", "lidar"), lambda q: q.reply(
-            keys.health("r1", "lidar"), codec.encode(Health(stamp=0, service="world", state="ok", pid=1, uptime=0,
-                                                            received=0, rejected=0, published=0))))
+        liar.session.declare_queryable(
+            keys.health("r1", "lidar"),
+            lambda q: q.reply(
+                keys.health("r1", "lidar"),
+                codec.encode(
+                    Health(stamp=0, service="world", state="ok", pid=1, uptime=0, received=0, rejected=0, published=0)
+                ),
+            ),
+        )
         time.sleep(0.3)
         assert a.query(keys.health("r1", "lidar"), Health, timeout=1.0) == []  # a forged reply is not taken
         assert a.counters.rejected == 1 and "service 'world'" in a.counters.last_error

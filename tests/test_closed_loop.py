@@ -24,15 +24,29 @@ def run_closed_loop(tmp_path, router, name, kind, run):
     steps = int(sc.spec.time_limit * sc.spec.control_hz)
     bus = ["--connect", router]
     specs = [
-        ProcessSpec("world", python_module("shipsim.services.world", "--run", run, "--scenario", name,
-                                           "--vessel-kind", kind, *bus)),
+        ProcessSpec(
+            "world",
+            python_module("shipsim.services.world", "--run", run, "--scenario", name, "--vessel-kind", kind, *bus),
+        ),
         ProcessSpec("dynamics", python_module("shipsim.services.dynamics", "--run", run, "--from-world", *bus)),
         ProcessSpec("lidar", python_module("shipsim.services.lidar", "--run", run, *bus)),
         ProcessSpec("autonomy", python_module("shipsim.services.autonomy", "--run", run, "--vessel", "own", *bus)),
-        ProcessSpec("clock", python_module("shipsim.services.clock", "--run", run, "--steps", str(steps),
-                                           "--start-timeout", "90", "--step-timeout", "10",
-                                           *sum((["--participant", p] for p in ("world", "dynamics", "lidar",
-                                                                                 "autonomy")), []), *bus)),
+        ProcessSpec(
+            "clock",
+            python_module(
+                "shipsim.services.clock",
+                "--run",
+                run,
+                "--steps",
+                str(steps),
+                "--start-timeout",
+                "90",
+                "--step-timeout",
+                "10",
+                *sum((["--participant", p] for p in ("world", "dynamics", "lidar", "autonomy")), []),
+                *bus,
+            ),
+        ),
     ]
     result = {"scenario": name, "vessel": kind, "contacts": 0, "min_clearance_m": math.inf}
     with Bus("observer", run, BusConfig(connect=[router])) as obs:
@@ -63,7 +77,8 @@ def run_closed_loop(tmp_path, router, name, kind, run):
     track = [m for m in track if m.stamp <= end]
     result.update(
         outcome="completed" if done else "timeout",
-        sim_time_s=round(end, 1), wall_time_s=round(wall, 1),
+        sim_time_s=round(end, 1),
+        wall_time_s=round(wall, 1),
         waypoints_reached=max(g.active_waypoint for g in guidance),
         contacts=sum(c.event == "begin" for c in contacts),
         min_clearance_m=round(min(c.min_clearance for c in clear if c.stamp <= end), 2),
@@ -83,6 +98,7 @@ def test_paper_planner_completes_the_scenario_without_contact(tmp_path, router, 
     sc = scenario.load(name)
     v = sc.spec.vessels[0]
     assert r["waypoints_reached"] == len(v.mission.waypoints) + 1
-    straight = sum(math.dist(a, b) for a, b in zip([v.start, *v.mission.waypoints],
-                                                   [*v.mission.waypoints, v.mission.goal]))
+    straight = sum(
+        math.dist(a, b) for a, b in zip([v.start, *v.mission.waypoints], [*v.mission.waypoints, v.mission.goal])
+    )
     assert straight < r["path_length_m"] < 1.4 * straight

@@ -22,14 +22,30 @@ ALL = st.sampled_from(MESSAGES).flatmap(model_strategy)
 def scan(n=720, dtype="<f4", **kw):
     ranges = np.linspace(0.5, 40.0, n).astype(dtype)
     ranges[::7] = np.inf
-    base = dict(stamp=1.5, seq=7, vessel_id="otter1", angle_first=math.pi, angle_increment=-math.pi / 360,
-                range_min=0.1, range_max=50.0, ranges=ranges)
+    base = dict(
+        stamp=1.5,
+        seq=7,
+        vessel_id="otter1",
+        angle_first=math.pi,
+        angle_increment=-math.pi / 360,
+        range_min=0.1,
+        range_max=50.0,
+        ranges=ranges,
+    )
     return LidarScan(**{**base, **kw})
 
 
 def state(**kw):
-    base = dict(stamp=0.2, seq=1, vessel_id="v1", kind="otter", x=1.0, y=-2.0, psi=0.3,
-                actuators=TwinShaft(shaft_speed_port=10.0, shaft_speed_starboard=-5.0))
+    base = dict(
+        stamp=0.2,
+        seq=1,
+        vessel_id="v1",
+        kind="otter",
+        x=1.0,
+        y=-2.0,
+        psi=0.3,
+        actuators=TwinShaft(shaft_speed_port=10.0, shaft_speed_starboard=-5.0),
+    )
     return VesselState(**{**base, **kw})
 
 
@@ -115,9 +131,11 @@ def test_field_of_wrong_type_is_rejected(msg, data):
     field = data.draw(st.sampled_from(sorted(k for k in body if k != "schema")))
     original = body[field]
     nullable = type(None) in typing.get_args(type(msg).model_fields[field].annotation)  # Tick.through
-    wrong = data.draw(st.one_of(st.text(max_size=5), st.binary(max_size=5),
-                                st.lists(st.integers(-(2**31), 2**31), max_size=2), st.none())
-                      .filter(lambda w: type(w) is not type(original) and not (w is None and nullable)))
+    wrong = data.draw(
+        st.one_of(
+            st.text(max_size=5), st.binary(max_size=5), st.lists(st.integers(-(2**31), 2**31), max_size=2), st.none()
+        ).filter(lambda w: type(w) is not type(original) and not (w is None and nullable))
+    )
     body[field] = wrong
     with pytest.raises(codec.DecodeError):
         codec.decode(_pack(body), type(msg))
@@ -154,9 +172,15 @@ def test_nan_rejected_in_ranges_but_inf_allowed():
 
 
 def test_nan_rejected_in_finite_arrays():
-    body = {"schema": "shipsim.Mission/1", "stamp": 0.0, "seq": 0, "vessel_id": "a",
-            "waypoints": {"dtype": "<f8", "shape": [1, 2], "data": np.array([[np.inf, 0]]).tobytes()},
-            "goal": {"x": 1.0, "y": 2.0}, "acceptance_radius": 1.0}
+    body = {
+        "schema": "shipsim.Mission/1",
+        "stamp": 0.0,
+        "seq": 0,
+        "vessel_id": "a",
+        "waypoints": {"dtype": "<f8", "shape": [1, 2], "data": np.array([[np.inf, 0]]).tobytes()},
+        "goal": {"x": 1.0, "y": 2.0},
+        "acceptance_radius": 1.0,
+    }
     assert "NaN or Inf" in _reject(_pack(body), Mission)
 
 

@@ -72,8 +72,14 @@ POSITIONALS = {"run": ["scenario1"]}
 
 
 def test_the_id_options_are_the_known_ones():
-    assert {("run", "--run-id"), ("status", "--run"), ("lockstep-check", "--run"), ("keys", "--run"),
-            ("keys", "--vessel"), ("keys", "--service")} == set(ID_OPTIONS)
+    assert {
+        ("run", "--run-id"),
+        ("status", "--run"),
+        ("lockstep-check", "--run"),
+        ("keys", "--run"),
+        ("keys", "--vessel"),
+        ("keys", "--service"),
+    } == set(ID_OPTIONS)
 
 
 @pytest.mark.parametrize(("command", "option"), ID_OPTIONS)
@@ -85,8 +91,12 @@ def test_an_empty_id_is_bad_usage_in_one_line(command, option, capsys, tmp_path)
 
 
 def test_an_empty_run_id_is_refused_by_the_real_command_too():
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--run-id", ""], capture_output=True,
-                       text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim", "run", "scenario1", "--run-id", ""],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "run id ''" in p.stderr, p.stderr
 
 
@@ -94,4 +104,4 @@ def test_the_old_module_level_names_of_the_cli_still_work():
     from shipsim.common.exit_status import ExitStatus
 
     assert cli.EXIT_USAGE == ExitStatus.USAGE == 2 and cli.EXIT_INFRA == ExitStatus.INFRA == 3
-    assert ("shipsim/<run>/clock/tick", ) == tuple(k for k, _ in cli.key_table() if k.endswith("/tick"))
+    assert ("shipsim/<run>/clock/tick",) == tuple(k for k, _ in cli.key_table() if k.endswith("/tick"))

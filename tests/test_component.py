@@ -22,8 +22,9 @@ class _Stepper(Component):
     def start(self, io) -> None:
         self.io = io
         io.subscribe(keys.state(io.run, "own"), VesselState, self._on_state)
-        self.driver = LockstepDriver(io, lambda t, k: t in self.stamps, lambda t, k: self.steps.append(k),
-                                     gated=self.gated)
+        self.driver = LockstepDriver(
+            io, lambda t, k: t in self.stamps, lambda t, k: self.steps.append(k), gated=self.gated
+        )
 
     def _on_state(self, key, msg) -> None:
         if self.driver.admit(key, msg):
@@ -42,13 +43,31 @@ class _Clockish(Component):
         io.subscribe(keys.done_any(io.run), StepDone, lambda k, m: self.done.append(m))
 
     def send_tick(self, step, through=None, final=False):
-        self.tick.put(Tick(stamp=step * 0.1, seq=self.tick.next_seq(), step=step, t=step * 0.1, dt=0.1,
-                           through=through, final=final))
+        self.tick.put(
+            Tick(
+                stamp=step * 0.1,
+                seq=self.tick.next_seq(),
+                step=step,
+                t=step * 0.1,
+                dt=0.1,
+                through=through,
+                final=final,
+            )
+        )
 
     def send_state(self, k, stamp=None):
-        self.state.put(VesselState(stamp=k * 0.1 if stamp is None else stamp, seq=self.state.next_seq(),
-                                   vessel_id="own", kind="otter", x=0.0, y=0.0, psi=0.0,
-                                   actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0)))
+        self.state.put(
+            VesselState(
+                stamp=k * 0.1 if stamp is None else stamp,
+                seq=self.state.next_seq(),
+                vessel_id="own",
+                kind="otter",
+                x=0.0,
+                y=0.0,
+                psi=0.0,
+                actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0),
+            )
+        )
 
 
 def _drain(host: Host) -> None:
@@ -137,6 +156,7 @@ def test_the_host_delivers_in_publication_order_on_one_thread(rig):
 
         def start(self, io):
             io.subscribe(keys.any_vessel(io.run, "state"), VesselState, lambda k, m: seen.append(m.stamp))
+
     host.add(Listener())
     for k in (3, 1, 2):
         clock.send_state(k)
@@ -152,13 +172,16 @@ def test_a_timer_late_by_several_periods_runs_once_and_keeps_its_phase():
     assert not r.due(10.59)
 
 
-@pytest.mark.parametrize("pattern, key, matches", [
-    ("shipsim/r/**", "shipsim/r/vessel/a/state", True),
-    ("shipsim/r/vessel/*/state", "shipsim/r/vessel/a/state", True),
-    ("shipsim/r/vessel/*/state", "shipsim/r/vessel/a/scan", False),
-    ("shipsim/r/svc/*/health", "shipsim/r/svc/a/b/health", False),
-    ("shipsim/r/**/health", "shipsim/r/svc/a/health", True),
-    ("shipsim/r/mission/*", "shipsim/s/mission/a", False),
-])
+@pytest.mark.parametrize(
+    "pattern, key, matches",
+    [
+        ("shipsim/r/**", "shipsim/r/vessel/a/state", True),
+        ("shipsim/r/vessel/*/state", "shipsim/r/vessel/a/state", True),
+        ("shipsim/r/vessel/*/state", "shipsim/r/vessel/a/scan", False),
+        ("shipsim/r/svc/*/health", "shipsim/r/svc/a/b/health", False),
+        ("shipsim/r/**/health", "shipsim/r/svc/a/health", True),
+        ("shipsim/r/mission/*", "shipsim/s/mission/a", False),
+    ],
+)
 def test_key_expressions_match_as_zenoh_matches_them(pattern, key, matches):
     assert key_matches(pattern, key) == matches

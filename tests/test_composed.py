@@ -26,6 +26,7 @@ def host_module_registry():
 
     return [m for m, per_subscriber in h._PER_SUBSCRIBER.items() if not per_subscriber]
 
+
 #: Two Otters whose missions cross: each sees the other's hull, and both are piloted.
 CROSSING = """
 name = "crossing"
@@ -64,8 +65,25 @@ def per_key(path) -> dict[str, list[bytes]]:
 
 def _process_run(tmp_path, scenario, run_id, *extra) -> dict:
     out = tmp_path / ("processes" + "".join(extra).replace("-", "_"))
-    subprocess.run([sys.executable, "-m", "shipsim.cli", "run", scenario, "--out", str(out), "--run-id", run_id,
-                    "--no-report", "--no-rrd", *extra], check=False, capture_output=True, timeout=240)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim.cli",
+            "run",
+            scenario,
+            "--out",
+            str(out),
+            "--run-id",
+            run_id,
+            "--no-report",
+            "--no-rrd",
+            *extra,
+        ],
+        check=False,
+        capture_output=True,
+        timeout=240,
+    )
     return per_key(out / run_id / "recording.mcap")
 
 
@@ -104,8 +122,7 @@ def test_the_simulator_composed_with_the_autonomy_apart_gives_the_same_bytes(tmp
     sim.run("scenario1", vessel="otter", run_id="grp", record=tmp_path / "composed.mcap")
     composed = per_key(tmp_path / "composed.mcap")
     assert composed == _process_run(tmp_path, "scenario1", "grp", "--vessel", "otter", "--compose", "sim")
-    assert composed == _process_run(tmp_path, "scenario1", "grp", "--vessel", "otter", "--compose", "all",
-                                    "--publish")
+    assert composed == _process_run(tmp_path, "scenario1", "grp", "--vessel", "otter", "--compose", "all", "--publish")
 
 
 def test_a_composed_run_twice_is_the_same_run(tmp_path):
@@ -120,8 +137,11 @@ def test_a_composed_run_twice_is_the_same_run(tmp_path):
 def test_the_paper_scenarios_end_as_before_composed():
     """The outcomes and end times of the paper's algorithm as published (no governor, the
     paper's PID; README "Autonomy")."""
-    got = {(v, s): sim.run(s, vessel=v, governor=False, controller="paper")["sim_time_s"] for v in ("onrt", "otter")
-           for s in ("scenario1",)}
+    got = {
+        (v, s): sim.run(s, vessel=v, governor=False, controller="paper")["sim_time_s"]
+        for v in ("onrt", "otter")
+        for s in ("scenario1",)
+    }
     assert got == {("onrt", "scenario1"): 113.8, ("otter", "scenario1"): 88.7}
 
 
@@ -143,8 +163,18 @@ class _Talker(Component):
 
 
 def _fleet() -> Fleet:
-    info = VesselInfo(vessel_id="own", kind="otter", length=2.0, beam=1.08, x=0.0, y=0.0, psi=0.0, u=0.0,
-                      autonomous=True, lidar=LidarConfig())
+    info = VesselInfo(
+        vessel_id="own",
+        kind="otter",
+        length=2.0,
+        beam=1.08,
+        x=0.0,
+        y=0.0,
+        psi=0.0,
+        u=0.0,
+        autonomous=True,
+        lidar=LidarConfig(),
+    )
     return Fleet(stamp=0.0, scenario="s", seed=1, vessels=[info])
 
 
@@ -158,9 +188,21 @@ def test_a_component_receives_what_the_wire_gives_and_nobody_can_change_it():
     for c in (a, b, fa, fb, talker):
         host.add(c)
     zones = np.array([0, 1, 2], dtype=np.int64)  # the model keeps uint8; a float64 array of its own
-    g = Guidance(stamp=1.0, vessel_id="own", planner="paper", mode="goal", psi=0.0, psi_goal=0.0, psi_d=0.0,
-                 active_waypoint=0, distance_to_waypoint=1.0, r_avoid=5.0, bearings=np.array([0.1, 0.0, -0.1]),
-                 zones=zones.astype(np.uint8), costs=np.array([1.0, np.inf, 2.0]))
+    g = Guidance(
+        stamp=1.0,
+        vessel_id="own",
+        planner="paper",
+        mode="goal",
+        psi=0.0,
+        psi_goal=0.0,
+        psi_d=0.0,
+        active_waypoint=0,
+        distance_to_waypoint=1.0,
+        r_avoid=5.0,
+        bearings=np.array([0.1, 0.0, -0.1]),
+        zones=zones.astype(np.uint8),
+        costs=np.array([1.0, np.inf, 2.0]),
+    )
     talker.io.publisher(keys.guidance("w", "own"), Guidance).put(g)
     talker.io.publisher(keys.fleet("w"), Fleet).put(_fleet())
     host.finish(0)  # deliver what is queued, then stop
@@ -206,10 +248,14 @@ def test_the_autonomy_receives_only_what_it_declared(tmp_path):
     assert result.summary["outcome"] == "timeout"
     delivered = set().union(*seen.values())
     assert {keys.state("iso", "own"), keys.scan("iso", "own"), keys.tick("iso")} <= delivered
-    assert not [k for k in delivered if "/world/" in k or "/clearance" in k or "/contact" in k or "/vessel/" in k
-                and k.split("/")[3] != "own"]
+    assert not [
+        k
+        for k in delivered
+        if "/world/" in k or "/clearance" in k or "/contact" in k or "/vessel/" in k and k.split("/")[3] != "own"
+    ]
     assert delivered <= {keys.state("iso", "own"), keys.scan("iso", "own"), keys.tick("iso")} | {
-        k for k in delivered if k.endswith("/alive")}
+        k for k in delivered if k.endswith("/alive")
+    }
 
 
 def test_a_component_that_raises_ends_the_composed_run_naming_it(monkeypatch):
@@ -218,21 +264,29 @@ def test_a_component_that_raises_ends_the_composed_run_naming_it(monkeypatch):
 
     def broken(self, states, vids=None):
         raise RuntimeError("raycaster broke")
+
     monkeypatch.setattr(LidarService, "scan_all", broken)
     result = run_composed(RunSettings(scenario=sc.load("scenario1")), "boom")
     assert result.status == 3 and result.summary["outcome"] == "error"
     assert "lidar" in result.error and "raycaster broke" in result.error
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--compose", "bogus"], "unknown service 'bogus'"),
-    (["--compose", "world,dynamics", "--compose", "world"], "world is in two groups"),
-    (["--compose", "viewer"], "viewer runs as its own process only"),
-    (["--publish"], "--publish goes with --compose all"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--compose", "bogus"], "unknown service 'bogus'"),
+        (["--compose", "world,dynamics", "--compose", "world"], "world is in two groups"),
+        (["--compose", "viewer"], "viewer runs as its own process only"),
+        (["--publish"], "--publish goes with --compose all"),
+    ],
+)
 def test_bad_compose_is_exit_2_with_one_line(tmp_path, argv, message):
-    p = subprocess.run([sys.executable, "-m", "shipsim.cli", "run", "scenario1", "--out", str(tmp_path), *argv],
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim.cli", "run", "scenario1", "--out", str(tmp_path), *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0]
@@ -241,11 +295,18 @@ def test_bad_compose_is_exit_2_with_one_line(tmp_path, argv, message):
 def _same_in_every_way(a, b) -> bool:
     """Equal values, and equal array dtypes, shapes and writability, field by field."""
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype
-                and a.shape == b.shape and a.flags.writeable == b.flags.writeable and np.array_equal(a, b))
+        return (
+            isinstance(a, np.ndarray)
+            and isinstance(b, np.ndarray)
+            and a.dtype == b.dtype
+            and a.shape == b.shape
+            and a.flags.writeable == b.flags.writeable
+            and np.array_equal(a, b)
+        )
     if isinstance(a, pydantic.BaseModel):
-        return type(a) is type(b) and all(_same_in_every_way(getattr(a, f), getattr(b, f))
-                                          for f in type(a).model_fields)
+        return type(a) is type(b) and all(
+            _same_in_every_way(getattr(a, f), getattr(b, f)) for f in type(a).model_fields
+        )
     if isinstance(a, (list, tuple)):
         return type(a) is type(b) and len(a) == len(b) and all(map(_same_in_every_way, a, b))
     return type(a) is type(b) and a == b
@@ -264,6 +325,7 @@ def test_a_message_delivered_as_it_was_built_is_what_its_decode_gives(model):
     @given(model_strategy(model))
     def check(msg):
         assert _same_in_every_way(msg, codec.decode(codec.encode(msg), model))
+
     check()
 
 

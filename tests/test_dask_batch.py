@@ -50,8 +50,12 @@ def _summary(run_dir: Path) -> dict:
 def local_batch(tmp_path_factory):
     """The local (composed) batch of WORLDS: its folder."""
     out = tmp_path_factory.mktemp("local")
-    p = subprocess.run([sys.executable, "-m", "shipsim", "batch", *WORLDS, "--workers", "2", "--out", str(out)],
-                       capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim", "batch", *WORLDS, "--workers", "2", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     (folder,) = out.glob("batch-*")
     return folder
@@ -63,17 +67,48 @@ def scheduler(procs, tmp_path):
     that starts a ``dask worker`` process for it (own process groups, all killed at teardown)."""
     port = free_port()
     log = (tmp_path / "scheduler.log").open("w")
-    p = procs([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
-               "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=log)
+    p = procs(
+        [
+            sys.executable,
+            "-m",
+            "distributed.cli.dask_scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--no-dashboard",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=log,
+    )
     assert wait_for_port("127.0.0.1", port, 60, alive=lambda: p.poll() is None), "the scheduler did not start"
     address = f"tcp://127.0.0.1:{port}"
 
     def worker(name: str, *extra: str, env: dict | None = None) -> subprocess.Popen:
         wlog = (tmp_path / f"worker-{name}.log").open("w")
         nanny = [] if "--nanny" in extra else ["--no-nanny"]  # by default the worker is the process itself
-        return procs([sys.executable, "-m", "distributed.cli.dask_worker", address, "--name", name, "--nthreads", "1",
-                      *nanny, "--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "60", *extra],
-                     stdout=subprocess.DEVNULL, stderr=wlog, env=env or {})
+        return procs(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_worker",
+                address,
+                "--name",
+                name,
+                "--nthreads",
+                "1",
+                *nanny,
+                "--host",
+                "127.0.0.1",
+                "--no-dashboard",
+                "--death-timeout",
+                "60",
+                *extra,
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=wlog,
+            env=env or {},
+        )
 
     yield address, worker
     log.close()
@@ -84,24 +119,47 @@ def _wait_for_workers(address: str, names: set[str], timeout: float = 90) -> dic
     from distributed import Client
 
     with Client(address, timeout=10, set_as_default=False) as c:
+
         def joined():
             return {w["name"]: a for a, w in c.scheduler_info(n_workers=-1)["workers"].items()}
+
         assert wait_until(lambda: names <= set(joined()), timeout, 0.2), f"workers {names} did not join"
         return joined()
 
 
 # --- addresses, exit statuses --------------------------------------------------------------
 
-@pytest.mark.parametrize("text, parsed", [("local:2", ("local", 2)), ("tcp://127.0.0.1:8786", ("remote", None)),
-                                          ("tcp://sim-3.lab.example:8786", ("remote", None)),
-                                          ("tls://[::1]:8786", ("remote", None))])
+
+@pytest.mark.parametrize(
+    "text, parsed",
+    [
+        ("local:2", ("local", 2)),
+        ("tcp://127.0.0.1:8786", ("remote", None)),
+        ("tcp://sim-3.lab.example:8786", ("remote", None)),
+        ("tls://[::1]:8786", ("remote", None)),
+    ],
+)
 def test_addresses_parse(text, parsed):
     kind, where = dask_batch.parse_address(text)
     assert kind == parsed[0] and where == (parsed[1] if kind == "local" else text)
 
 
-@pytest.mark.parametrize("text", ["local:0", "local:", "local:x", "tcp://host", "tcp://:8786", "tcp://h:0",
-                                  "tcp://h:70000", "http://h:8786", "h:8786", "", "tcp://h:8786/x"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "local:0",
+        "local:",
+        "local:x",
+        "tcp://host",
+        "tcp://:8786",
+        "tcp://h:0",
+        "tcp://h:70000",
+        "http://h:8786",
+        "h:8786",
+        "",
+        "tcp://h:8786/x",
+    ],
+)
 def test_malformed_addresses_are_refused(text):
     with pytest.raises(dask_batch.AddressError):
         dask_batch.parse_address(text)
@@ -130,6 +188,7 @@ def test_a_scheduler_that_does_not_answer_is_exit_3_within_seconds(procs, tmp_pa
 
 # --- the same batch on a cluster -------------------------------------------------------------
 
+
 def test_a_local_dask_cluster_writes_the_rows_and_files_of_a_local_batch(procs, tmp_path, local_batch):
     p, folder = _batch(procs, tmp_path, *WORLDS, "--dask", "local:2", "--views")
     assert p.returncode == 0, p.stderr
@@ -148,10 +207,13 @@ def test_a_task_carries_the_scenario_and_its_files_not_paths(tmp_path):
     """The worker needs no file of the client: a scenario importing GeoJSON runs from the
     task alone after both files are gone."""
     (tmp_path / "coast.geojson").write_text(
-        '{"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[40, -30], [40, -10]]}}')
-    (tmp_path / "s.toml").write_text('name = "coast"\n[[obstacles]]\nkind = "geojson"\nid = "coast"\n'
-                                     'file = "coast.geojson"\nthickness = 2\n[[vessels]]\nid = "v"\n'
-                                     'kind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [60, 0]\n')
+        '{"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[40, -30], [40, -10]]}}'
+    )
+    (tmp_path / "s.toml").write_text(
+        'name = "coast"\n[[obstacles]]\nkind = "geojson"\nid = "coast"\n'
+        'file = "coast.geojson"\nthickness = 2\n[[vessels]]\nid = "v"\n'
+        'kind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [60, 0]\n'
+    )
     task = dask_batch.make_task(str(tmp_path / "s.toml"), "coast-0", None, 5.0)
     (tmp_path / "coast.geojson").unlink()
     (tmp_path / "s.toml").unlink()
@@ -174,11 +236,18 @@ def test_a_run_that_raises_is_an_error_row_with_its_message_and_the_batch_goes_o
         return real(scenario, **kw)
 
     monkeypatch.setattr(sim, "run", flaky)
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc, \
-            Client(lc, set_as_default=False) as client:
-        rows, agg = run_batch([("scenario1", "scenario1-0"), ("scenario2", "scenario2-1"), ("scenario1", "again-2")],
-                              tmp_path, 1, max_time=3.0, progress=lambda line: None,
-                              runner=dask_batch.Cluster(client, say=lambda line: None))
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc,
+        Client(lc, set_as_default=False) as client,
+    ):
+        rows, agg = run_batch(
+            [("scenario1", "scenario1-0"), ("scenario2", "scenario2-1"), ("scenario1", "again-2")],
+            tmp_path,
+            1,
+            max_time=3.0,
+            progress=lambda line: None,
+            runner=dask_batch.Cluster(client, say=lambda line: None),
+        )
     by = {r["run_id"]: r for r in rows}
     assert by["scenario2-1"]["outcome"] == "error" and "lost its parameters" in by["scenario2-1"]["error"]
     assert "lost its parameters" in (tmp_path / "scenario2-1.stderr.txt").read_text()
@@ -196,6 +265,7 @@ def test_a_task_for_another_version_is_refused_by_the_worker(monkeypatch):
 
 
 # --- separate processes: a scheduler and workers ---------------------------------------------
+
 
 @pytest.mark.timeout(300)
 def test_workers_of_another_version_are_refused(procs, tmp_path, scheduler):
@@ -223,8 +293,10 @@ def test_a_worker_killed_while_it_holds_a_task_loses_nothing(procs, tmp_path, sc
     doomed = worker("doomed", "--preload", str(HELPERS / "dask_hold.py"), env={"SHIPSIM_TEST_MARKERS": str(markers)})
     worker("survivor")
     _wait_for_workers(address, {"doomed", "survivor"})
-    p = procs([sys.executable, "-m", "shipsim", "batch", *WORLDS, "--dask", address, "--out", str(tmp_path / "out")],
-              text=True)
+    p = procs(
+        [sys.executable, "-m", "shipsim", "batch", *WORLDS, "--dask", address, "--out", str(tmp_path / "out")],
+        text=True,
+    )
     # the doomed worker holds a task: its run wrote the marker (with the worker's pid) and waits
     assert wait_until(lambda: any(markers.iterdir()), 120, 0.1), "the doomed worker never got a task"
     (marker,) = list(markers.iterdir())
@@ -248,11 +320,18 @@ def test_runs_held_by_the_only_worker_go_to_its_restarted_successor(procs, tmp_p
     address, worker = scheduler
     markers = tmp_path / "markers"
     markers.mkdir()
-    worker("only", "--nanny", "--preload", str(HELPERS / "dask_hold.py"),
-           env={"SHIPSIM_TEST_MARKERS": str(markers), "SHIPSIM_TEST_HOLD_ONCE": "1"})
+    worker(
+        "only",
+        "--nanny",
+        "--preload",
+        str(HELPERS / "dask_hold.py"),
+        env={"SHIPSIM_TEST_MARKERS": str(markers), "SHIPSIM_TEST_HOLD_ONCE": "1"},
+    )
     first = _wait_for_workers(address, {"only"})["only"]
-    p = procs([sys.executable, "-m", "shipsim", "batch", *WORLDS, "--dask", address, "--out", str(tmp_path / "out")],
-              text=True)
+    p = procs(
+        [sys.executable, "-m", "shipsim", "batch", *WORLDS, "--dask", address, "--out", str(tmp_path / "out")],
+        text=True,
+    )
     assert wait_until(lambda: any(markers.iterdir()), 120, 0.1), "the worker never got a task"
     (marker,) = list(markers.iterdir())
     os.kill(int(marker.name.rsplit(".", 1)[1]), signal.SIGKILL)  # the worker process, not its nanny
@@ -264,6 +343,7 @@ def test_runs_held_by_the_only_worker_go_to_its_restarted_successor(procs, tmp_p
 
 
 # --- resume ----------------------------------------------------------------------------------
+
 
 def test_resume_skips_the_runs_already_in_batch_csv(procs, tmp_path, local_batch):
     """An interrupted local batch (its last row cut short, one run not in batch.csv) carries
@@ -287,10 +367,22 @@ def test_resume_skips_the_runs_already_in_batch_csv(procs, tmp_path, local_batch
 
 
 def test_resume_of_another_batch_or_no_batch_is_exit_2(procs, tmp_path, local_batch):
-    for args in ([*WORLDS[:-1], "20", "--resume", str(local_batch)],  # another time limit
-                 ["--random", "4", "--seed", "11", "--vessel", "otter", "--max-time", "15", "--resume",
-                  str(local_batch)],  # other runs
-                 [*WORLDS, "--resume", str(tmp_path)]):  # not a batch folder
+    for args in (
+        [*WORLDS[:-1], "20", "--resume", str(local_batch)],  # another time limit
+        [
+            "--random",
+            "4",
+            "--seed",
+            "11",
+            "--vessel",
+            "otter",
+            "--max-time",
+            "15",
+            "--resume",
+            str(local_batch),
+        ],  # other runs
+        [*WORLDS, "--resume", str(tmp_path)],
+    ):  # not a batch folder
         p = procs([sys.executable, "-m", "shipsim", "batch", *args], text=True)
         _, stderr = p.communicate(timeout=60)
         assert p.returncode == 2 and len(stderr.strip().splitlines()) == 1 and "--resume" in stderr, (args, stderr)

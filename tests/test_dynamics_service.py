@@ -24,8 +24,19 @@ def _dynamics(run, router, *args):
 
 
 def _clock(run, router, steps, *participants):
-    argv = [sys.executable, "-m", "shipsim.services.clock", "--run", run, "--connect", router,
-            "--steps", str(steps), "--step-timeout", "10"]
+    argv = [
+        sys.executable,
+        "-m",
+        "shipsim.services.clock",
+        "--run",
+        run,
+        "--connect",
+        router,
+        "--steps",
+        str(steps),
+        "--step-timeout",
+        "10",
+    ]
     for p in participants:
         argv += ["--participant", p]
     return argv
@@ -86,8 +97,11 @@ def test_realtime_failsafe_engages_without_commands_and_health_says_so(router, p
     with Bus("joystick", "dyn2", BusConfig(connect=[router])) as joy:
         latest: list[VesselState] = []
         joy.subscribe(keys.state("dyn2", "o1"), VesselState, lambda k, m: latest.append(m))
-        procs(_dynamics("dyn2", router, "--vessel", "o1:otter", "--mode", "realtime", "--rate", "20",
-                        "--cmd-timeout", "0.5"))
+        procs(
+            _dynamics(
+                "dyn2", router, "--vessel", "o1:otter", "--mode", "realtime", "--rate", "20", "--cmd-timeout", "0.5"
+            )
+        )
         pub = joy.publisher(keys.cmd("dyn2", "o1"), ActuatorCommand)
         assert wait_until(lambda: len(latest) > 3, 30.0)
 
@@ -97,8 +111,11 @@ def test_realtime_failsafe_engages_without_commands_and_health_says_so(router, p
 
         t_end = time.monotonic() + 2.0
         while time.monotonic() < t_end:  # drive at 10 Hz
-            pub.put(ActuatorCommand(stamp=0.0, vessel_id="o1",
-                                    actuators=TwinShaft(shaft_speed_port=100.0, shaft_speed_starboard=100.0)))
+            pub.put(
+                ActuatorCommand(
+                    stamp=0.0, vessel_id="o1", actuators=TwinShaft(shaft_speed_port=100.0, shaft_speed_starboard=100.0)
+                )
+            )
             time.sleep(0.1)
         h = health()
         assert h.state == "ok" and h.details["o1.failsafe"] is False
@@ -112,8 +129,11 @@ def test_realtime_failsafe_engages_without_commands_and_health_says_so(router, p
         assert wait_until(lambda: latest[-1].actuators.shaft_speed_port < 1.0, 3.0)
         # and commands again release it
         for _ in range(5):
-            pub.put(ActuatorCommand(stamp=0.0, vessel_id="o1",
-                                    actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=50.0)))
+            pub.put(
+                ActuatorCommand(
+                    stamp=0.0, vessel_id="o1", actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=50.0)
+                )
+            )
             time.sleep(0.05)
         assert wait_until(lambda: health().state == "ok", 3.0)
 
@@ -123,9 +143,12 @@ def test_commands_of_the_wrong_kind_or_vessel_are_rejected_and_counted(router, p
         procs(_dynamics("dyn3", router, "--vessel", "o1:otter", "--mode", "realtime"))
         pub = stray.publisher(keys.cmd("dyn3", "o1"), ActuatorCommand)
         assert wait_until(lambda: bool(stray.query(keys.health("dyn3", "dynamics"), Health, timeout=1.0)), 30.0)
-        bad = [ActuatorCommand(stamp=0.0, vessel_id="o1", actuators=RudderShaft(rudder_angle=0.1, shaft_speed=50.0)),
-               ActuatorCommand(stamp=0.0, vessel_id="zz", actuators=TwinShaft(shaft_speed_port=1.0,
-                                                                           shaft_speed_starboard=1.0))]
+        bad = [
+            ActuatorCommand(stamp=0.0, vessel_id="o1", actuators=RudderShaft(rudder_angle=0.1, shaft_speed=50.0)),
+            ActuatorCommand(
+                stamp=0.0, vessel_id="zz", actuators=TwinShaft(shaft_speed_port=1.0, shaft_speed_starboard=1.0)
+            ),
+        ]
         for _ in range(10):
             for m in bad:
                 pub.put(m)
@@ -134,28 +157,36 @@ def test_commands_of_the_wrong_kind_or_vessel_are_rejected_and_counted(router, p
         assert "twin_shaft" in h.last_error or "vessel" in h.last_error
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["--vessel", "o1:boat"], "kind must be"),
-    (["--vessel", "o/1:otter"], "vessel id"),
-    (["--vessel", "o1:otter:1,2"], "pose"),
-    (["--vessel", "o1:otter", "--vessel", "o1:onrt"], "unique"),
-    (["--vessel", "o1:otter", "--set", "o1:nope=1"], "unknown parameter"),
-    (["--vessel", "o1:otter", "--params", "o2=x.toml"], "--params"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--vessel", "o1:boat"], "kind must be"),
+        (["--vessel", "o/1:otter"], "vessel id"),
+        (["--vessel", "o1:otter:1,2"], "pose"),
+        (["--vessel", "o1:otter", "--vessel", "o1:onrt"], "unique"),
+        (["--vessel", "o1:otter", "--set", "o1:nope=1"], "unknown parameter"),
+        (["--vessel", "o1:otter", "--params", "o2=x.toml"], "--params"),
+    ],
+)
 def test_bad_command_lines_exit_2(args, fragment):
     import subprocess
 
-    p = subprocess.run([sys.executable, "-m", "shipsim.services.dynamics", "--run", "r", *args],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim.services.dynamics", "--run", "r", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2 and fragment in p.stderr and "Traceback" not in p.stderr
-
 
 
 def test_a_cold_kernel_cache_does_not_cost_the_first_lockstep_step(router, procs, tmp_path):
     """The first compile of the kernels takes seconds: the service does it before it
     announces itself, so step 0 is as quick as any other."""
-    procs(_dynamics("dyn4", router, "--vessel", "o1:otter", "--no-await", "o1"),
-          env={"NUMBA_CACHE_DIR": str(tmp_path / "cold-cache")})
+    procs(
+        _dynamics("dyn4", router, "--vessel", "o1:otter", "--no-await", "o1"),
+        env={"NUMBA_CACHE_DIR": str(tmp_path / "cold-cache")},
+    )
     argv = _clock("dyn4", router, 20, "dynamics")
     argv[argv.index("--step-timeout") + 1] = "2"
     argv += ["--start-timeout", "90"]

@@ -31,8 +31,16 @@ sys.path.insert(0, str(EXAMPLES))
 
 def _example(name: str, *args: str, **kw) -> subprocess.Popen:
     """``python examples/NAME.py ARGS`` from the repository's root, as the README runs it."""
-    return subprocess.Popen([sys.executable, f"examples/{name}.py", *args], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL, start_new_session=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, f"examples/{name}.py", *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+        **kw,
+    )
 
 
 def _stop(p: subprocess.Popen) -> tuple[str, str]:
@@ -96,9 +104,30 @@ def test_the_outside_lidar_replaces_the_builtin_one_and_scenario1_completes_with
     port = free_port()
     lidar = _example("scan_publisher", "--run", "demo", "--vessel", "own", "--connect", f"tcp/127.0.0.1:{port}")
     try:
-        run = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--without",
-                              "lidar", "--router-port", str(port), "--run-id", "demo", "--out", str(tmp_path),
-                              "--no-rrd", "--no-report"], capture_output=True, text=True, timeout=400)
+        run = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "shipsim",
+                "run",
+                "scenario1",
+                "--mode",
+                "realtime",
+                "--without",
+                "lidar",
+                "--router-port",
+                str(port),
+                "--run-id",
+                "demo",
+                "--out",
+                str(tmp_path),
+                "--no-rrd",
+                "--no-report",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=400,
+        )
     finally:
         _, err = _stop(lidar)
     assert "6 obstacles" in err, err
@@ -113,8 +142,9 @@ def stack(tmp_path_factory):
     """A realtime scenario1 without the autonomy (the vessel is the examples' to drive),
     with an observer of its state; yields (router endpoint, states)."""
     tmp = tmp_path_factory.mktemp("examples")
-    with running_stack(tmp, "ex", "scenario1", "--mode", "realtime", "--without", "autonomy", "--no-rrd",
-                       "--no-report") as (p, endpoint):
+    with running_stack(
+        tmp, "ex", "scenario1", "--mode", "realtime", "--without", "autonomy", "--no-rrd", "--no-report"
+    ) as (p, endpoint):
         states: list[VesselState] = []
         with Bus("observer", "ex", BusConfig(connect=[endpoint])) as bus:
             bus.subscribe(keys.state("ex", "own"), VesselState, lambda k, m: states.append(m))
@@ -158,8 +188,9 @@ def test_outside_planner_heads_for_the_goal_clear_of_obstacles(stack):
     start = distance()
     planner = _example("outside_planner", *_args(endpoint))
     try:
-        assert wait_until(lambda: distance() < start - 10.0 or planner.poll() is not None or p.poll() is not None,
-                          120.0)
+        assert wait_until(
+            lambda: distance() < start - 10.0 or planner.poll() is not None or p.poll() is not None, 120.0
+        )
     finally:
         _, err = _stop(planner)
     assert "goal (110.0, 0.0)" in err, err

@@ -9,19 +9,32 @@ from pathlib import Path
 from shipsim.common.exit_status import ExitStatus
 
 ROOT = Path(__file__).parents[1]
-MEANING = {"EXIT_OK": ExitStatus.OK, "EXIT_GOAL": ExitStatus.GOAL_NOT_MET, "EXIT_USAGE": ExitStatus.USAGE,
-           "EXIT_INFRA": ExitStatus.INFRA}
-PACKAGES = {"common": "shipsim.common", "services": "shipsim.services", "deploy": "shipsim.deploy",
-            "shipsim": "shipsim"}
+MEANING = {
+    "EXIT_OK": ExitStatus.OK,
+    "EXIT_GOAL": ExitStatus.GOAL_NOT_MET,
+    "EXIT_USAGE": ExitStatus.USAGE,
+    "EXIT_INFRA": ExitStatus.INFRA,
+}
+PACKAGES = {
+    "common": "shipsim.common",
+    "services": "shipsim.services",
+    "deploy": "shipsim.deploy",
+    "shipsim": "shipsim",
+}
 
 
 def _modules_defining_exit_names():
     for folder, package in PACKAGES.items():
         for path in sorted((ROOT / folder).rglob("*.py")):
             tree = ast.parse(path.read_text())
-            names = {t.id for node in tree.body if isinstance(node, ast.Assign)
-                     for target in node.targets for t in ast.walk(target)
-                     if isinstance(t, ast.Name) and t.id.startswith("EXIT_")}
+            names = {
+                t.id
+                for node in tree.body
+                if isinstance(node, ast.Assign)
+                for target in node.targets
+                for t in ast.walk(target)
+                if isinstance(t, ast.Name) and t.id.startswith("EXIT_")
+            }
             if names:
                 rel = path.relative_to(ROOT / folder).with_suffix("")
                 parts = [p for p in rel.parts if p != "__init__"]

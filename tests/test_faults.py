@@ -49,9 +49,27 @@ def test_a_participant_frozen_while_starting_is_named_within_the_step_timeout(tm
     starter = procs([sys.executable, helper, run, "slowpoke", router], stdout=subprocess.PIPE, text=True)
     assert starter.stdout.readline().strip() == "starting"
     t0 = time.monotonic()
-    clock = procs([sys.executable, "-m", "shipsim.services.clock", "--run", run, "--connect", router,
-                   "--participant", "slowpoke", "--steps", "5", "--step-timeout", "2", "--start-timeout", "60"],
-                  stderr=subprocess.PIPE, text=True)
+    clock = procs(
+        [
+            sys.executable,
+            "-m",
+            "shipsim.services.clock",
+            "--run",
+            run,
+            "--connect",
+            router,
+            "--participant",
+            "slowpoke",
+            "--steps",
+            "5",
+            "--step-timeout",
+            "2",
+            "--start-timeout",
+            "60",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(4.0)
     assert clock.poll() is None, "a participant that still answers while starting is waited for"
     os.kill(starter.pid, signal.SIGSTOP)  # now it freezes

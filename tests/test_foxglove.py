@@ -36,7 +36,7 @@ OLD_RECORDING = REPO / "tests" / "data" / "recordings" / "scenario1-otter-0.5s.m
 FOXGLOVE_SCHEMAS = {"foxglove.LaserScan", "foxglove.SceneUpdate", "foxglove.FrameTransforms"}
 
 # Open water but for one wall 8 m to starboard (east) of a vessel heading north.
-STARBOARD_WALL = '''name = "starboard-wall"
+STARBOARD_WALL = """name = "starboard-wall"
 time_limit = 60.0
 [[obstacles]]
 kind = "rectangle"
@@ -51,7 +51,7 @@ start = [0.0, 0.0]
 heading_deg = 0.0
 [vessels.mission]
 goal = [60.0, 0.0]
-'''
+"""
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +73,10 @@ def test_the_export_has_only_well_known_encodings_and_foxglove_schema_names(expo
         summary = make_reader(f).get_summary()
     kinds = {(ch.message_encoding, summary.schemas[ch.schema_id].encoding) for ch in summary.channels.values()}
     assert kinds <= {("protobuf", "protobuf"), ("json", "jsonschema")}
-    names = {enc: {summary.schemas[ch.schema_id].name for ch in summary.channels.values()
-                   if ch.message_encoding == enc} for enc in ("protobuf", "json")}
+    names = {
+        enc: {summary.schemas[ch.schema_id].name for ch in summary.channels.values() if ch.message_encoding == enc}
+        for enc in ("protobuf", "json")
+    }
     assert names["protobuf"] == FOXGLOVE_SCHEMAS
     assert {"shipsim.VesselState/1", "shipsim.LidarScan/1", "shipsim.WorldGeometry/1"} <= names["json"]
     assert "msgpack" not in {ch.message_encoding for ch in summary.channels.values()}
@@ -125,8 +127,11 @@ def test_a_scan_drawn_in_foxglove_lands_where_the_rerun_view_draws_it(tmp_path):
     scenario.write_text(STARBOARD_WALL)
     sim.run(scenario, max_time=0.3, record=tmp_path / "recording.mcap")
     done = export(tmp_path / "recording.mcap", tmp_path / "fox.mcap")
-    states = {m.stamp: m for m in (codec.decode(r.data) for r in read(tmp_path / "recording.mcap"))
-              if isinstance(m, VesselState)}
+    states = {
+        m.stamp: m
+        for m in (codec.decode(r.data) for r in read(tmp_path / "recording.mcap"))
+        if isinstance(m, VesselState)
+    }
     scans = [m for m in (codec.decode(r.data) for r in read(tmp_path / "recording.mcap")) if isinstance(m, LidarScan)]
     tfs = {}
     fx_scans = []
@@ -142,7 +147,7 @@ def test_a_scan_drawn_in_foxglove_lands_where_the_rerun_view_draws_it(tmp_path):
         _, rerun_hits = scan_hits_world(state.x, state.y, state.psi, sc)
         tf = tfs[round(sc.stamp, 6)]
         q = tf.rotation
-        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y ** 2 + q.z ** 2))
+        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y**2 + q.z**2))
         n = len(fx.ranges)
         angles = fx.start_angle + np.arange(n) * (fx.end_angle - fx.start_angle) / (n - 1)
         r = np.asarray(fx.ranges)
@@ -170,7 +175,8 @@ def test_frames_follow_rep_103():
 def test_a_recording_from_before_the_export_still_exports(tmp_path):
     done = export(OLD_RECORDING, tmp_path / "old.mcap")
     assert done.skipped == 0 and done.counts["/vessel/own/scan"] == sum(
-        1 for r in read(OLD_RECORDING) if r.topic.endswith("/own/scan"))
+        1 for r in read(OLD_RECORDING) if r.topic.endswith("/own/scan")
+    )
     assert json.loads(done.layout.read_text())["configById"]["3D!chase"]["followTf"] == "own"
 
 
@@ -186,12 +192,17 @@ def test_export_command_line(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
     (run / "recording.mcap").write_bytes(OLD_RECORDING.read_bytes())
-    p = subprocess.run([sys.executable, "-m", "shipsim", "export", "foxglove", str(run)], capture_output=True,
-                       text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim", "export", "foxglove", str(run)], capture_output=True, text=True, timeout=120
+    )
     assert p.returncode == 0, p.stderr
     assert (run / "foxglove.mcap").stat().st_size > 0 and (run / "foxglove.layout.json").exists()
-    p = subprocess.run([sys.executable, "-m", "shipsim", "export", "foxglove", str(tmp_path / "nothing")],
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim", "export", "foxglove", str(tmp_path / "nothing")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2 and p.stderr.count("\n") == 1 and "no recording" in p.stderr
 
 
@@ -221,8 +232,11 @@ def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path)
     stop = threading.Event()
     server = FoxgloveServer("127.0.0.1", port)
     result = {}
-    runner = threading.Thread(target=lambda: result.update(sim.run("scenario1", vessel="otter", max_time=600.0,
-                                                                   stop=stop, components=[_Slow(), server])))
+    runner = threading.Thread(
+        target=lambda: result.update(
+            sim.run("scenario1", vessel="otter", max_time=600.0, stop=stop, components=[_Slow(), server])
+        )
+    )
     runner.start()
     try:
         deadline = time.monotonic() + 120
@@ -242,7 +256,7 @@ def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path)
             while True:
                 msg = ws.recv(timeout=60)
                 if isinstance(msg, bytes) and msg[0] == 1:
-                    sub_id, = struct.unpack_from("<I", msg, 1)
+                    (sub_id,) = struct.unpack_from("<I", msg, 1)
                     assert sub_id == 7
                     decoded = _laserscan_class(scan["schema"]).FromString(msg[13:])
                     break
@@ -267,14 +281,51 @@ class _Slow(Component):
 def test_run_with_foxglove_serves_composed_and_plans_the_server_beside_processes(tmp_path):
     from shipsim.deploy.supervisor import RunOptions, plan
 
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--vessel", "otter", "--compose", "all",
-                        "--foxglove", "--foxglove-port", "0", "--max-time", "3", "--no-report", "--no-rrd",
-                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--vessel",
+            "otter",
+            "--compose",
+            "all",
+            "--foxglove",
+            "--foxglove-port",
+            "0",
+            "--max-time",
+            "3",
+            "--no-report",
+            "--no-rrd",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 1, p.stderr  # a timeout at 3 s
     assert "Foxglove live at ws://127.0.0.1:" in p.stderr
     services = plan(RunOptions(scenario="scenario1", run_id="r", autonomous=("own",), foxglove_port=9999))
     assert services["foxglove"] == ("shipsim.services.foxglove", ["--port", "9999"])
     assert "foxglove" not in plan(RunOptions(scenario="scenario1", run_id="r", autonomous=("own",)))
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--foxglove", "--foxglove-port", "70000",
-                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--foxglove",
+            "--foxglove-port",
+            "70000",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2 and "--foxglove-port must be" in p.stderr

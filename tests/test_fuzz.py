@@ -25,12 +25,27 @@ from shipsim.common.zenoh_config import BusConfig
 PER_KEY = 10_000
 RUN = "fz"
 TEMPLATES = {
-    "state": VesselState(stamp=1.0, vessel_id="own", kind="onrt", x=0.0, y=0.0, psi=0.0,
-                         actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0)),
-    "cmd": ActuatorCommand(stamp=1.0, vessel_id="own", actuators=TwinShaft(shaft_speed_port=0.0,
-                                                                           shaft_speed_starboard=0.0)),
-    "scan": LidarScan(stamp=1.0, vessel_id="own", angle_first=np.pi, angle_increment=-np.pi / 180, range_min=0.2,
-                      range_max=40.0, ranges=np.full(360, 10.0, "<f4")),
+    "state": VesselState(
+        stamp=1.0,
+        vessel_id="own",
+        kind="onrt",
+        x=0.0,
+        y=0.0,
+        psi=0.0,
+        actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0),
+    ),
+    "cmd": ActuatorCommand(
+        stamp=1.0, vessel_id="own", actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0)
+    ),
+    "scan": LidarScan(
+        stamp=1.0,
+        vessel_id="own",
+        angle_first=np.pi,
+        angle_increment=-np.pi / 180,
+        range_min=0.2,
+        range_max=40.0,
+        ranges=np.full(360, 10.0, "<f4"),
+    ),
 }
 #: Which services subscribe to which vessel keys (realtime).
 SUBSCRIBERS = {"state": ("world", "lidar", "autonomy", "viewer"), "cmd": ("dynamics",), "scan": ("autonomy", "viewer")}
@@ -53,8 +68,10 @@ def test_malformed_payloads_on_every_subscribed_key_are_counted_and_the_run_goes
     totals = {}
     with running_stack(tmp_path, RUN, "scenario1", "--mode", "realtime", "--max-time", "90") as (p, router):
         with Bus("stray", RUN, BusConfig(connect=[router])) as bus:
+
             def health() -> dict[str, Health]:
                 return {h.service: h for h in bus.query(keys.health_any(RUN), Health, timeout=1.0)}
+
             assert wait_until(lambda: set(SERVICES) <= set(health()), 90.0)
             pids = json.loads((tmp_path / RUN / "services.json").read_text())
             before = health()
@@ -66,9 +83,11 @@ def test_malformed_payloads_on_every_subscribed_key_are_counted_and_the_run_goes
             t0 = time.monotonic()
             n_states, n_guidance = len(states), len(guidance)
             for i, (topic, template) in enumerate(TEMPLATES.items()):
-                pub = bus.session.declare_publisher(keys._vessel(RUN, "own", topic),
-                                                    encoding=zenoh.Encoding(codec.encoding_of(type(template))),
-                                                    congestion_control=zenoh.CongestionControl.BLOCK)
+                pub = bus.session.declare_publisher(
+                    keys._vessel(RUN, "own", topic),
+                    encoding=zenoh.Encoding(codec.encoding_of(type(template))),
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                )
                 for raw in payloads(template, PER_KEY, seed=100 + i):
                     pub.put(raw)
                 pub.undeclare()
@@ -78,15 +97,18 @@ def test_malformed_payloads_on_every_subscribed_key_are_counted_and_the_run_goes
             def counted() -> dict[str, int]:
                 h = health()
                 return {svc: h[svc].rejected - before[svc].rejected for svc in expected if svc in h}
+
             wait_until(lambda: counted() == expected, 60.0)
             got = counted()
             elapsed = time.monotonic() - t0
             during_states, during_guidance = len(states) - n_states, len(guidance) - n_guidance
             after = json.loads((tmp_path / RUN / "services.json").read_text())
-            print(f"\nfuzz: sent {sum(totals.values())} malformed payloads ({PER_KEY} per key on "
-                  f"{', '.join(totals)}); rejected {got}; crashes 0 expected, restarts "
-                  f"{sum(after[s]['pid'] != pids[s]['pid'] for s in expected)}; {elapsed:.1f} s; meanwhile "
-                  f"{during_states} states and {during_guidance} guidance messages")
+            print(
+                f"\nfuzz: sent {sum(totals.values())} malformed payloads ({PER_KEY} per key on "
+                f"{', '.join(totals)}); rejected {got}; crashes 0 expected, restarts "
+                f"{sum(after[s]['pid'] != pids[s]['pid'] for s in expected)}; {elapsed:.1f} s; meanwhile "
+                f"{during_states} states and {during_guidance} guidance messages"
+            )
             assert got == expected  # every rejection counted, per service
             assert all(after[s]["pid"] == pids[s]["pid"] for s in expected), "a service crashed and was restarted"
             assert p.poll() is None, "the run went on"
@@ -101,23 +123,32 @@ def test_malformed_ticks_and_step_reports_in_lockstep_are_counted_and_the_clock_
     run = "fzl"
     participants = ("world", "dynamics", "lidar", "autonomy")
     far = tmp_path / "far.toml"  # a goal the vessel does not reach while the fuzz goes on
-    far.write_text('name = "far"\ntime_limit = 36000.0\n[[obstacles]]\nkind = "circle"\nid = "buoy"\n'
-                   'center = [3000, 3000]\nradius = 1\n[[vessels]]\nid = "own"\nkind = "otter"\nstart = [0, 0]\n'
-                   'heading_deg = 0\n[vessels.mission]\ngoal = [5000, 0]\n')
+    far.write_text(
+        'name = "far"\ntime_limit = 36000.0\n[[obstacles]]\nkind = "circle"\nid = "buoy"\n'
+        'center = [3000, 3000]\nradius = 1\n[[vessels]]\nid = "own"\nkind = "otter"\nstart = [0, 0]\n'
+        "heading_deg = 0\n[vessels.mission]\ngoal = [5000, 0]\n"
+    )
     with running_stack(tmp_path, run, str(far), "--no-rrd", "--no-report") as (p, router):
         with Bus("stray", run, BusConfig(connect=[router])) as bus:
+
             def health() -> dict[str, Health]:
                 return {h.service: h for h in bus.query(keys.health_any(run), Health, timeout=1.0)}
+
             assert wait_until(lambda: {"clock", *participants} <= set(health()), 90.0)
             ticks = []
             bus.subscribe(keys.tick(run), Tick, lambda k, m: ticks.append(m))
             assert wait_until(lambda: len(ticks) > 10, 30.0)
             before = health()
             sent = {}
-            for key, template in ((keys.tick(run), Tick(stamp=1.0, step=10, t=1.0, dt=0.1)),
-                                  (keys.done(run, "world"), StepDone(stamp=1.0, service="world", step=10))):
-                pub = bus.session.declare_publisher(key, encoding=zenoh.Encoding(codec.encoding_of(type(template))),
-                                                    congestion_control=zenoh.CongestionControl.BLOCK)
+            for key, template in (
+                (keys.tick(run), Tick(stamp=1.0, step=10, t=1.0, dt=0.1)),
+                (keys.done(run, "world"), StepDone(stamp=1.0, service="world", step=10)),
+            ):
+                pub = bus.session.declare_publisher(
+                    key,
+                    encoding=zenoh.Encoding(codec.encoding_of(type(template))),
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                )
                 for raw in payloads(template, PER_KEY, seed=7):
                     pub.put(raw)
                 pub.undeclare()
@@ -127,6 +158,7 @@ def test_malformed_ticks_and_step_reports_in_lockstep_are_counted_and_the_clock_
             def counted() -> dict[str, int]:
                 h = health()
                 return {svc: h[svc].rejected - before[svc].rejected for svc in expected if svc in h}
+
             n_ticks = len(ticks)
             wait_until(lambda: counted() == expected, 60.0)
             got = counted()

@@ -36,8 +36,9 @@ def gov(request):
 
 def test_free_range_of_a_wall_across_the_bow_is_its_distance_less_the_bow(gov):
     r = wall_ahead(10.0)
-    ahead, side, back = governor.free_ranges(r, BEARINGS, np.array([0.0, math.pi / 2, math.pi]), gov.half_width,
-                                             gov.bow)
+    ahead, side, back = governor.free_ranges(
+        r, BEARINGS, np.array([0.0, math.pi / 2, math.pi]), gov.half_width, gov.bow
+    )
     assert ahead == pytest.approx(10.0 - gov.bow, abs=1e-6)
     assert side == math.inf and back == math.inf  # the wall is not in those corridors
     # a post just outside the corridor does not count, one just inside does
@@ -111,8 +112,14 @@ def test_the_onrt_cannot_stop_short_it_coasts():
 
 
 def _pilot(kind: str, governor_on: bool = True) -> Pilot:
-    return Pilot(params.load(kind, overrides={"governor": governor_on}), np.zeros((0, 2)), (100.0, 0.0), 3.0,
-                 lidar_period=0.1, governor_params=params.load_governor(kind))
+    return Pilot(
+        params.load(kind, overrides={"governor": governor_on}),
+        np.zeros((0, 2)),
+        (100.0, 0.0),
+        3.0,
+        lidar_period=0.1,
+        governor_params=params.load_governor(kind),
+    )
 
 
 def test_the_otter_brakes_astern_and_the_onrt_slows_to_steerage_before_a_wall():
@@ -126,8 +133,10 @@ def test_the_otter_brakes_astern_and_the_onrt_slows_to_steerage_before_a_wall():
     boxed = _pilot("onrt").step(0.0, 0, 0, 0, np.full(N, 2.0), BEARINGS, 0.0, surge=1.1)
     assert boxed.limit.reason == "no_safe_bearing" and boxed.command["shaft_speed"] == 0.0
     # in open water both run at their cruise shaft speed, as without the governor
-    assert _pilot("otter").step(0.0, 0, 0, 0, np.full(N, np.inf), BEARINGS, 0.0, surge=1.4).command == \
-        _pilot("otter", False).step(0.0, 0, 0, 0, np.full(N, np.inf), BEARINGS, 0.0, surge=1.4).command
+    assert (
+        _pilot("otter").step(0.0, 0, 0, 0, np.full(N, np.inf), BEARINGS, 0.0, surge=1.4).command
+        == _pilot("otter", False).step(0.0, 0, 0, 0, np.full(N, np.inf), BEARINGS, 0.0, surge=1.4).command
+    )
 
 
 def test_the_governed_shaft_rises_no_faster_than_its_rate():
@@ -179,8 +188,11 @@ HARD_SEEDS = (502, 503, 505, 506, 508)
 @pytest.mark.parametrize("world", [("random", s) for s in RANDOM_SEEDS] + [("hard", s) for s in HARD_SEEDS])
 def test_the_governed_otter_never_makes_contact_in_a_static_world(tmp_path, world):
     level, seed = world
-    text = (generate.random_scenario(seed, kind="otter") if level == "random"
-            else generate.level_scenario(seed, level, "otter"))
+    text = (
+        generate.random_scenario(seed, kind="otter")
+        if level == "random"
+        else generate.level_scenario(seed, level, "otter")
+    )
     path = tmp_path / f"{level}-{seed}.toml"
     path.write_text(text)
     s = sim.run(str(path), vessel="otter")

@@ -12,9 +12,22 @@ from shipsim.common import codec, mcapfile
 from shipsim.common.messages import COMPATIBLE, REGISTRY, Guidance
 from shipsim.deploy.runstats import RunStats
 
-BASE = dict(stamp=1.0, seq=3, vessel_id="own", planner="paper", mode="avoid", psi=0.1, psi_goal=0.2, psi_d=0.3,
-            active_waypoint=0, distance_to_waypoint=50.0, r_avoid=11.0, bearings=np.array([0.0, -0.1]),
-            zones=np.array([0, 1], dtype=np.uint8), costs=np.array([1.0, np.inf]))
+BASE = dict(
+    stamp=1.0,
+    seq=3,
+    vessel_id="own",
+    planner="paper",
+    mode="avoid",
+    psi=0.1,
+    psi_goal=0.2,
+    psi_d=0.3,
+    active_waypoint=0,
+    distance_to_waypoint=50.0,
+    r_avoid=11.0,
+    bearings=np.array([0.0, -0.1]),
+    zones=np.array([0, 1], dtype=np.uint8),
+    costs=np.array([1.0, np.inf]),
+)
 
 
 def test_the_papers_configuration_is_encoded_as_version_1_byte_for_byte():
@@ -23,13 +36,29 @@ def test_the_papers_configuration_is_encoded_as_version_1_byte_for_byte():
     assert body["schema"] == "shipsim.Guidance/1"
     assert not {"governor", "controller", "speed_limit", "limit_reason", "free_range"} & set(body)
     # what the version-1 model encoded: the same keys in the same order
-    assert list(body) == ["schema", "stamp", "seq", "vessel_id", "planner", "mode", "psi", "psi_goal", "psi_d",
-                          "active_waypoint", "distance_to_waypoint", "r_avoid", "bearings", "zones", "costs"]
+    assert list(body) == [
+        "schema",
+        "stamp",
+        "seq",
+        "vessel_id",
+        "planner",
+        "mode",
+        "psi",
+        "psi_goal",
+        "psi_d",
+        "active_waypoint",
+        "distance_to_waypoint",
+        "r_avoid",
+        "bearings",
+        "zones",
+        "costs",
+    ]
 
 
 def test_version_2_carries_the_governors_decision_and_round_trips():
-    g = Guidance(**BASE, governor=True, controller="smooth", speed_limit=0.4, limit_reason="range_ahead",
-                 free_range=2.5)
+    g = Guidance(
+        **BASE, governor=True, controller="smooth", speed_limit=0.4, limit_reason="range_ahead", free_range=2.5
+    )
     payload = codec.encode(g)
     assert msgpack.unpackb(payload, raw=False)["schema"] == "shipsim.Guidance/2"
     back = codec.decode(payload, Guidance)
@@ -56,8 +85,9 @@ def test_recordings_of_either_version_replay_and_summarise(tmp_path, governor):
     """A recording with version-1 guidance (as every recording before version 2) and one with
     version 2: both draw their Rerun view and give the summary of the run from the recording."""
     run_dir = tmp_path / "run"
-    summary = sim.run("scenario1", vessel="otter", out=run_dir, governor=governor, controller="paper",
-                      max_time=15.0, run_id="v")
+    summary = sim.run(
+        "scenario1", vessel="otter", out=run_dir, governor=governor, controller="paper", max_time=15.0, run_id="v"
+    )
     schemas = {m.schema for m in mcapfile.read(run_dir / "recording.mcap") if m.topic.endswith("/guidance")}
     payloads = [m.data for m in mcapfile.read(run_dir / "recording.mcap") if m.topic.endswith("/guidance")]
     versions = {msgpack.unpackb(p, raw=False)["schema"] for p in payloads}

@@ -15,8 +15,11 @@ from shipsim.common.mcapfile import read  # noqa: E402
 def test_the_environment_passes_gymnasiums_checker_on_a_scenario_and_on_a_random_world():
     from gymnasium.utils.env_checker import check_env
 
-    for kwargs in ({"scenario": "scenario1", "vessel": "otter"}, {"scenario": None, "vessel": "onrt"},
-                   {"scenario": "scenario1", "vessel": "onrt", "action": "actuators"}):
+    for kwargs in (
+        {"scenario": "scenario1", "vessel": "otter"},
+        {"scenario": None, "vessel": "onrt"},
+        {"scenario": "scenario1", "vessel": "onrt", "action": "actuators"},
+    ):
         env = gym.make(sgym.ENV_ID, **kwargs)
         check_env(env.unwrapped, skip_render_check=True)
         env.close()
@@ -73,8 +76,7 @@ def test_the_paper_pilots_own_commands_give_the_states_of_the_composed_run(tmp_p
 def test_a_vector_of_environments_in_other_processes_steps_them_all():
     from gymnasium.vector import AsyncVectorEnv
 
-    envs = AsyncVectorEnv([sgym.make_env(scenario="scenario1", vessel="otter") for _ in range(2)],
-                          context="spawn")
+    envs = AsyncVectorEnv([sgym.make_env(scenario="scenario1", vessel="otter") for _ in range(2)], context="spawn")
     try:
         obs, _ = envs.reset(seed=[1, 2])
         assert obs.shape == (2, *envs.single_observation_space.shape)

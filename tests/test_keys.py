@@ -69,7 +69,7 @@ def test_readme_key_table_matches_the_key_module():
 def test_readme_key_table_is_the_one_generated_from_the_registry():
     text = README.read_text()
     begin = text.index("<!-- key table:")
-    block = text[text.index("\n", begin) + 1:text.index("<!-- end of key table -->")]
+    block = text[text.index("\n", begin) + 1 : text.index("<!-- end of key table -->")]
     assert block == keys.markdown_table(), "README key table differs from common/keys.py KEYS: run scripts/readme-keys"
 
 
@@ -97,6 +97,12 @@ def test_a_concrete_key_is_found_in_the_registry():
     for spec in keys.KEYS:
         assert keys.spec_of(spec.key("r1", vid="v1", svc="s1")) is spec
     assert keys.spec_of("shipsim/r1/vessel/v1/state").message == "VesselState"
-    for other in ("shipsim/r1/vessel/v1/nope", "shipsim/r*/world/geometry", "other/r1/clock/tick",
-                  "shipsim/r1/vessel/v*/state", "shipsim/r1/clock/tick/extra", "shipsim"):
+    for other in (
+        "shipsim/r1/vessel/v1/nope",
+        "shipsim/r*/world/geometry",
+        "other/r1/clock/tick",
+        "shipsim/r1/vessel/v*/state",
+        "shipsim/r1/clock/tick/extra",
+        "shipsim",
+    ):
         assert keys.spec_of(other) is None, other

@@ -15,12 +15,13 @@ from shipsim.deploy.launcher import Launcher, ProcessFailure, ProcessSpec
 SLEEPER = [sys.executable, "-c", "import time; time.sleep(60)"]
 # A process that starts a grandchild of its own and ignores SIGTERM: only SIGKILL of the
 # whole process group stops both.
-STUBBORN = [sys.executable, "-c",
-            "import signal, subprocess, sys, time; signal.signal(signal.SIGTERM, signal.SIG_IGN);"
-            "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']);"
-            "print(c.pid, flush=True); time.sleep(60)"]
-
-
+STUBBORN = [
+    sys.executable,
+    "-c",
+    "import signal, subprocess, sys, time; signal.signal(signal.SIGTERM, signal.SIG_IGN);"
+    "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']);"
+    "print(c.pid, flush=True); time.sleep(60)",
+]
 
 
 def test_main_exit_status_is_returned_and_services_json_lists_every_pid(tmp_path):
@@ -72,8 +73,25 @@ def test_duplicate_names_are_refused(tmp_path):
 
 @pytest.mark.integration
 def test_lockstep_check_runs_the_stack_as_processes_and_cleans_up(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "shipsim", "lockstep-check", "--participants", "3", "--steps", "200",
-                        "--out", str(tmp_path), "--run", "lc1"], capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "lockstep-check",
+            "--participants",
+            "3",
+            "--steps",
+            "200",
+            "--out",
+            str(tmp_path),
+            "--run",
+            "lc1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout)
     assert summary["outcome"] == "completed" and summary["steps"] == 200
@@ -86,15 +104,22 @@ def test_lockstep_check_runs_the_stack_as_processes_and_cleans_up(tmp_path):
 
 
 def test_a_process_given_a_longer_grace_may_finish_before_it_is_killed(tmp_path):
-    code = ("import signal, sys, time\n"
-            "signal.signal(signal.SIGTERM, lambda *a: (time.sleep(1.0), sys.exit(0)))\n"
-            "print('ready', flush=True)\n"
-            "time.sleep(60)\n")
+    code = (
+        "import signal, sys, time\n"
+        "signal.signal(signal.SIGTERM, lambda *a: (time.sleep(1.0), sys.exit(0)))\n"
+        "print('ready', flush=True)\n"
+        "time.sleep(60)\n"
+    )
     with Launcher(tmp_path, grace=0.2) as lx:
         slow = lx.start(ProcessSpec("slow", [sys.executable, "-c", code], grace=5.0))
         quick = lx.start(ProcessSpec("quick", [sys.executable, "-c", code]))
-        assert wait_until(lambda: (tmp_path / "logs" / "slow.log").read_text().startswith("ready")
-                          and (tmp_path / "logs" / "quick.log").read_text().startswith("ready"), 30.0)
+        assert wait_until(
+            lambda: (
+                (tmp_path / "logs" / "slow.log").read_text().startswith("ready")
+                and (tmp_path / "logs" / "quick.log").read_text().startswith("ready")
+            ),
+            30.0,
+        )
         lx.stop()
     assert slow.returncode == 0  # it finished its work (a viewer finishing its .rrd)
     assert quick.returncode == -9  # the launcher's own 0.2 s grace: killed

@@ -60,13 +60,25 @@ def test_deploy_imports_no_service_code():
 
 
 #: Imports that put a module on the transport.
-TRANSPORT = ("zenoh", "socket", "shipsim.common.bus", "shipsim.common.host", "shipsim.common.service",
-             "shipsim.common.zenoh_config", "shipsim.deploy.launcher")
+TRANSPORT = (
+    "zenoh",
+    "socket",
+    "shipsim.common.bus",
+    "shipsim.common.host",
+    "shipsim.common.service",
+    "shipsim.common.zenoh_config",
+    "shipsim.deploy.launcher",
+)
 #: What a module's "May touch:" line says about itself -> the imports that would break the claim.
-CLAIMS = {r"\bno zenoh\b": TRANSPORT, r"\bno transport\b": TRANSPORT, r"(^|\. |\()pure\b": TRANSPORT + ("time",),
-          r"\bno clock\b": ("time",), r"may touch: nothing\b(?! but)": TRANSPORT + ("time",),
-          r"may touch: nothing but\b": TRANSPORT,
-          r"may touch: math only\b": TRANSPORT + ("time",)}
+CLAIMS = {
+    r"\bno zenoh\b": TRANSPORT,
+    r"\bno transport\b": TRANSPORT,
+    r"(^|\. |\()pure\b": TRANSPORT + ("time",),
+    r"\bno clock\b": ("time",),
+    r"may touch: nothing\b(?! but)": TRANSPORT + ("time",),
+    r"may touch: nothing but\b": TRANSPORT,
+    r"may touch: math only\b": TRANSPORT + ("time",),
+}
 
 
 def _modules() -> list[Path]:
@@ -82,8 +94,9 @@ def _may_touch(path: Path) -> str:
 
 
 def test_every_core_module_says_what_it_may_touch():
-    missing = [str(f.relative_to(ROOT)) for f in _modules()
-               if f.parts[-2] != "commands" and not _may_touch(f)]  # commands: the CLI's own table
+    missing = [
+        str(f.relative_to(ROOT)) for f in _modules() if f.parts[-2] != "commands" and not _may_touch(f)
+    ]  # commands: the CLI's own table
     assert not missing, f"no 'May touch:' in the first docstring of {missing}"
 
 
@@ -108,8 +121,12 @@ def test_every_package_folder_is_installed():
     import tomllib
 
     declared = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    mapping = {"common": "shipsim.common", "services": "shipsim.services", "deploy": "shipsim.deploy",
-               "shipsim": "shipsim"}
+    mapping = {
+        "common": "shipsim.common",
+        "services": "shipsim.services",
+        "deploy": "shipsim.deploy",
+        "shipsim": "shipsim",
+    }
     for init in ROOT.rglob("__init__.py"):
         rel = init.parent.relative_to(ROOT).parts
         if rel[0] not in mapping or ".venv" in rel:
@@ -122,7 +139,11 @@ def test_every_data_file_is_shipped():
     import tomllib
 
     data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
-    for folder, pattern in (("services/dynamics", "data/*.toml"), ("services/world", "scenarios/*.toml"),
-                            ("services/autonomy", "data/*.toml"), ("deploy", "zenoh/*.json5")):
+    for folder, pattern in (
+        ("services/dynamics", "data/*.toml"),
+        ("services/world", "scenarios/*.toml"),
+        ("services/autonomy", "data/*.toml"),
+        ("deploy", "zenoh/*.json5"),
+    ):
         assert list((ROOT / folder).glob(pattern)), folder
         assert pattern in data["shipsim." + folder.replace("/", ".")], folder

@@ -63,6 +63,7 @@ class _FakeBus:
 
             def qsize(self):
                 return bus.ticks.qsize()
+
         return Q()
 
     def publisher(self, key, message_type):
@@ -74,6 +75,7 @@ class _FakeBus:
 
             def put(self, msg):
                 bus.done.append(msg)
+
         return P()
 
 
@@ -115,6 +117,7 @@ def test_a_window_stopped_on_the_way_reports_nothing():
         seen.append(tick.step)
         if tick.step == 2:
             stop.set()  # SIGINT in the middle of a window
+
     part = Participant(bus, on_tick)
     bus.ticks.put(_tick(0, through=9))
     part.serve_one(1.0, stop)
@@ -128,6 +131,7 @@ def test_a_stop_during_the_last_step_of_a_window_reports_nothing():
         seen.append(tick.step)
         if tick.step == 4:
             stop.set()  # SIGTERM while the last step waits for its inputs: it returns undone
+
     part = Participant(bus, on_tick)
     bus.ticks.put(_tick(0, through=4))
     part.serve_one(1.0, stop)
@@ -152,8 +156,18 @@ def test_work_ahead_follows_the_window_end():
 
 
 def _echo(run, name, router, *extra):
-    return [sys.executable, "-m", "shipsim.services.clock.echo", "--run", run, "--name", name,
-            "--connect", router, *extra]
+    return [
+        sys.executable,
+        "-m",
+        "shipsim.services.clock.echo",
+        "--run",
+        run,
+        "--name",
+        name,
+        "--connect",
+        router,
+        *extra,
+    ]
 
 
 def _clock(run, router, names, *extra):
@@ -178,8 +192,9 @@ def test_ticks_advance_only_when_every_participant_is_done(router, procs, tmp_pa
     for n in names:
         procs(_echo(run, n, router, "--work-ms", str(work[n]), "--journal", str(tmp_path / f"{n}.txt")))
     summary = tmp_path / "summary.json"
-    clock = procs(_clock(run, router, names, "--steps", str(steps), "--window", str(window),
-                         "--summary", str(summary)), text=True)
+    clock = procs(
+        _clock(run, router, names, "--steps", str(steps), "--window", str(window), "--summary", str(summary)), text=True
+    )
     clock.wait(timeout=60)
     assert clock.returncode == 0, clock.stderr.read()
     s = json.loads(summary.read_text())
@@ -200,8 +215,7 @@ def _single_step_participant(router: str, run: str, name: str, tick_model):
     for its first step only, as one written before windows would."""
     with Bus(name, run, BusConfig(connect=[router])) as bus:
         done = bus.publisher(keys.done(run, name), StepDone)
-        bus.subscribe(keys.tick(run), tick_model, lambda k, t: done.put(StepDone(stamp=t.t, service=name,
-                                                                               step=t.step)))
+        bus.subscribe(keys.tick(run), tick_model, lambda k, t: done.put(StepDone(stamp=t.t, service=name, step=t.step)))
         bus.announce()
         yield
 
@@ -223,8 +237,9 @@ def test_a_window_slower_than_the_step_timeout_goes_on_while_everyone_answers(ro
     timeout per step and the run completes."""
     for n in ("a", "b"):
         procs(_echo("ls6", n, router, "--work-ms", "40"))
-    clock = procs(_clock("ls6", router, ["a", "b"], "--steps", "30", "--window", "10", "--step-timeout", "0.3"),
-                  text=True)
+    clock = procs(
+        _clock("ls6", router, ["a", "b"], "--steps", "30", "--window", "10", "--step-timeout", "0.3"), text=True
+    )
     _, err = clock.communicate(timeout=60)
     assert clock.returncode == 0, err
 
@@ -258,9 +273,11 @@ def test_a_participant_that_stops_answering_ends_the_run_naming_it(router, procs
     summary = tmp_path / "summary.json"
     clock = procs(_clock("ls2", router, names, "--step-timeout", "1.5", "--summary", str(summary)), text=True)
     with Bus("probe", "ls2", BusConfig(mode="peer", connect=[router])) as probe:
+
         def step():
             replies = probe.query(keys.health("ls2", "clock"), Health, timeout=1.0)
             return replies[0].details.get("step", 0) if replies else 0
+
         assert wait_until(lambda: step() > 20, 30.0), "the clock is ticking"
         os.killpg(echoes["lidar"].pid, signal.SIGSTOP)  # frozen: alive but silent
         clock.wait(timeout=15)

@@ -19,13 +19,29 @@ from shipsim.common.messages import MAX_DISTANCE, MAX_STAMP, MESSAGES
 from shipsim.common.schema import json_schema
 from strategies import model_strategy
 
-HOSTILE_STAMPS = [2**64 - 1, 1e11, MAX_STAMP * (1 + 1e-15) + 1.0, 1e308, -1e-9, -1.0, math.nan, math.inf,
-                  -math.inf, "1.0", None, True, [1.0]]
+HOSTILE_STAMPS = [
+    2**64 - 1,
+    1e11,
+    MAX_STAMP * (1 + 1e-15) + 1.0,
+    1e308,
+    -1e-9,
+    -1.0,
+    math.nan,
+    math.inf,
+    -math.inf,
+    "1.0",
+    None,
+    True,
+    [1.0],
+]
 #: Numbers that may stay unbounded on one side: +inf is a valid clearance ("nothing near"),
 #: and free-form health details and parameter overrides are bounded by their own readers
 #: (the dynamics' parameter checks) and never computed with by anyone else.
-UNBOUNDED = {("Clearance", "properties/min_clearance"), ("Health", "properties/details"),
-             ("Fleet", "$defs/VesselInfo/properties/overrides")}
+UNBOUNDED = {
+    ("Clearance", "properties/min_clearance"),
+    ("Health", "properties/details"),
+    ("Fleet", "$defs/VesselInfo/properties/overrides"),
+}
 
 
 def test_the_largest_stamp_fits_mcap_time():
@@ -72,13 +88,31 @@ def test_every_number_in_every_schema_has_both_bounds(m):
 
 
 def _state(**fields):
-    base = dict(stamp=1.0, vessel_id="own", kind="otter", x=0.0, y=0.0, psi=0.0,
-                actuators={"kind": "twin_shaft", "shaft_speed_port": 0.0, "shaft_speed_starboard": 0.0})
+    base = dict(
+        stamp=1.0,
+        vessel_id="own",
+        kind="otter",
+        x=0.0,
+        y=0.0,
+        psi=0.0,
+        actuators={"kind": "twin_shaft", "shaft_speed_port": 0.0, "shaft_speed_starboard": 0.0},
+    )
     return msgpack.packb({"schema": messages.VesselState.SCHEMA, **base, **fields}, use_bin_type=True)
 
 
-@pytest.mark.parametrize("field,value", [("x", 1e300), ("y", -2 * MAX_DISTANCE), ("z", 1e8), ("psi", 1e6),
-                                         ("u", 1e5), ("v", -1e4), ("r", 1e9), ("phi", -1e4)])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("x", 1e300),
+        ("y", -2 * MAX_DISTANCE),
+        ("z", 1e8),
+        ("psi", 1e6),
+        ("u", 1e5),
+        ("v", -1e4),
+        ("r", 1e9),
+        ("phi", -1e4),
+    ],
+)
 def test_a_state_far_away_or_impossibly_fast_is_rejected(field, value):
     with pytest.raises(codec.DecodeError, match=field):
         codec.decode(_state(**{field: value}), messages.VesselState)
@@ -90,8 +124,9 @@ def test_waypoints_and_obstacles_far_away_are_rejected():
     ok = np.array([[0.0, 0.0], [MAX_DISTANCE, -MAX_DISTANCE]])
     goal = messages.Point2(x=0.0, y=0.0)
     assert messages.Mission(stamp=0.0, vessel_id="own", waypoints=ok, goal=goal, acceptance_radius=1.0)
-    doc = msgpack.unpackb(codec.encode(messages.Mission(stamp=0.0, vessel_id="own", waypoints=ok, goal=goal,
-                                                        acceptance_radius=1.0)))
+    doc = msgpack.unpackb(
+        codec.encode(messages.Mission(stamp=0.0, vessel_id="own", waypoints=ok, goal=goal, acceptance_radius=1.0))
+    )
     doc["waypoints"]["data"] = far.astype("<f8").tobytes()
     with pytest.raises(codec.DecodeError, match="beyond"):
         codec.decode(msgpack.packb(doc), messages.Mission)

@@ -143,8 +143,7 @@ def test_onrt_roll_decays_with_the_models_damping():
     p = load_params("onrt").values
     v, u0 = _onrt()
     v.set_state(phi=math.radians(5.0))
-    traj = maneuvers.run_schedule(v, [(0.0, {"rudder_angle": 0.0, "shaft_speed": p.approach_shaft_speed})],
-                                  10.0, 0.02)
+    traj = maneuvers.run_schedule(v, [(0.0, {"rudder_angle": 0.0, "shaft_speed": p.approach_shaft_speed})], 10.0, 0.02)
     phi = traj["phi"]
     peaks = [i for i in range(1, len(phi) - 1) if phi[i] > phi[i - 1] and phi[i] >= phi[i + 1] and phi[i] > 0]
     assert len(peaks) >= 2

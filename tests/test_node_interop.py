@@ -26,10 +26,12 @@ def _examples() -> list:
     """One drawn example of every message (deterministic: hypothesis' example database off)."""
     out = []
     for m in MESSAGES:
+
         @settings(max_examples=1, database=None, derandomize=True, suppress_health_check=list(HealthCheck))
         @given(model_strategy(m))
         def draw(x):
             out.append(x)
+
         draw()
     return out
 
@@ -52,16 +54,32 @@ def test_node_decodes_and_validates_python_payloads(tmp_path):
             for i, raw in enumerate(draw_payloads(schema, 8, vessel_id="own")):
                 (payloads / f"fuzz{i}-{name.replace('/', '.')}.msgpack").write_bytes(raw)
     ranges = np.array([1.5, np.inf, 0.25, 39.0], dtype="<f4")
-    scan = LidarScan(stamp=0.5, vessel_id="onrt", angle_first=math.pi, angle_increment=-math.pi / 2,
-                     range_min=0.1, range_max=40.0, ranges=ranges)
+    scan = LidarScan(
+        stamp=0.5,
+        vessel_id="onrt",
+        angle_first=math.pi,
+        angle_increment=-math.pi / 2,
+        range_min=0.1,
+        range_max=40.0,
+        ranges=ranges,
+    )
     (payloads / "LidarScan.msgpack").write_bytes(codec.encode(scan))
     (payloads / "LidarScan.expected.json").write_text(
-        json.dumps({"ranges": [None if math.isinf(r) else float(r) for r in ranges]}))
-    state = VesselState(stamp=0.5, vessel_id="otter", kind="otter", x=1.0, y=2.0, psi=0.5,
-                        actuators=TwinShaft(shaft_speed_port=3.0, shaft_speed_starboard=4.0))
+        json.dumps({"ranges": [None if math.isinf(r) else float(r) for r in ranges]})
+    )
+    state = VesselState(
+        stamp=0.5,
+        vessel_id="otter",
+        kind="otter",
+        x=1.0,
+        y=2.0,
+        psi=0.5,
+        actuators=TwinShaft(shaft_speed_port=3.0, shaft_speed_starboard=4.0),
+    )
     (payloads / "VesselState.msgpack").write_bytes(codec.encode(state))
     env = {**os.environ, "SHIPSIM_SCHEMAS": str(schemas), "SHIPSIM_PAYLOADS": str(payloads)}
-    p = subprocess.run(["node", "--test", "validate.test.mjs"], cwd=NODE_DIR, env=env, capture_output=True,
-                       text=True, timeout=120)
+    p = subprocess.run(
+        ["node", "--test", "validate.test.mjs"], cwd=NODE_DIR, env=env, capture_output=True, text=True, timeout=120
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "# fail 0" in p.stdout and "# pass 4" in p.stdout

@@ -29,8 +29,7 @@ def _reference(name):
 
 def _simulate(name, method="euler", dt=0.02, **overrides):
     schedule, vc, beta = SCHEDULES[name]
-    ps = load_params("otter", overrides={"payload_kg": 25, "current_speed": vc, "current_direction": beta,
-                                         **overrides})
+    ps = load_params("otter", overrides={"payload_kg": 25, "current_speed": vc, "current_direction": beta, **overrides})
     v = Vessel("otter", ps, method=method, dt=dt)
     ref = _reference(name)
     out = [v.state()]
@@ -140,8 +139,9 @@ def test_shaft_speed_follows_command_with_its_time_constant():
 
 
 def test_current_carries_a_stopped_vessel_along():
-    ps = load_params("otter", overrides={"current_speed": 0.5, "current_direction": math.pi / 2,
-                                         "payload_weight_load": False})
+    ps = load_params(
+        "otter", overrides={"current_speed": 0.5, "current_direction": math.pi / 2, "payload_weight_load": False}
+    )
     v = Vessel("otter", ps)
     v.step(60.0)
     y60 = v.state()["y"]
@@ -158,17 +158,20 @@ def test_interpreted_and_compiled_kernels_are_one_implementation():
     import subprocess
     import sys
 
-    code = ("import json; from shipsim.services.dynamics.vessel import Vessel, load_params\n"
-            "out = {}\n"
-            "for kind, cmd in (('otter', {'shaft_speed_port': 90.0, 'shaft_speed_starboard': 40.0}),"
-            " ('onrt', {'rudder_angle': 0.3, 'shaft_speed': 56.34})):\n"
-            "    v = Vessel(kind, load_params(kind)); v.set_state(u=1.0); v.command(cmd); v.step(4.0)\n"
-            "    out[kind] = v.x.tolist()\n"
-            "print(json.dumps(out))")
+    code = (
+        "import json; from shipsim.services.dynamics.vessel import Vessel, load_params\n"
+        "out = {}\n"
+        "for kind, cmd in (('otter', {'shaft_speed_port': 90.0, 'shaft_speed_starboard': 40.0}),"
+        " ('onrt', {'rudder_angle': 0.3, 'shaft_speed': 56.34})):\n"
+        "    v = Vessel(kind, load_params(kind)); v.set_state(u=1.0); v.command(cmd); v.step(4.0)\n"
+        "    out[kind] = v.x.tolist()\n"
+        "print(json.dumps(out))"
+    )
     runs = []
     for env in ({}, {"SHIPSIM_NO_JIT": "1"}):
-        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                           env={**os.environ, **env})
+        p = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env={**os.environ, **env}
+        )
         assert p.returncode == 0, p.stderr
         runs.append(json.loads(p.stdout))
     for kind in ("otter", "onrt"):

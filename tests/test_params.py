@@ -49,7 +49,12 @@ def test_unknown_tables_and_values_are_refused(tmp_path):
 
 def test_parse_overrides_types():
     assert params.parse_overrides(["a=1", "b=2.5", "c=true", "d=exponential", "e=-3"]) == {
-        "a": 1, "b": 2.5, "c": True, "d": "exponential", "e": -3}
+        "a": 1,
+        "b": 2.5,
+        "c": True,
+        "d": "exponential",
+        "e": -3,
+    }
     with pytest.raises(params.ParamsError):
         params.parse_overrides(["novalue"])
 
@@ -132,8 +137,11 @@ def test_the_autonomys_nominal_speed_is_the_models_steady_speed_at_cruise_shaft_
     a = autonomy_params.load(kind)
     v = Vessel(kind, load_params(kind))
     n = a.cruise_shaft_speed
-    v.command({"shaft_speed_port": n, "shaft_speed_starboard": n} if kind == "otter"
-              else {"rudder_angle": 0.0, "shaft_speed": n})
+    v.command(
+        {"shaft_speed_port": n, "shaft_speed_starboard": n}
+        if kind == "otter"
+        else {"rudder_angle": 0.0, "shaft_speed": n}
+    )
     v.step(150.0)
     u1 = v.state()["u"]
     v.step(50.0)

@@ -33,14 +33,17 @@ def test_a_planner_by_import_path_is_resolved_and_built(examples_on_path):
     assert plan.psi_d == pytest.approx(0.5, abs=math.radians(1)) and plan.mode == "goal"
 
 
-@pytest.mark.parametrize("path, why", [
-    ("no_such_module_xyz:Planner", "cannot import 'no_such_module_xyz'"),
-    ("math:NoSuchPlanner", "has no 'NoSuchPlanner'"),
-    ("math:pi", "is not a class with a plan"),
-    ("json:JSONDecoder", "is not a class with a plan"),
-    ("potential-field", "unknown planner"),
-    (":Planner", "an import path is package.module:Class"),
-])
+@pytest.mark.parametrize(
+    "path, why",
+    [
+        ("no_such_module_xyz:Planner", "cannot import 'no_such_module_xyz'"),
+        ("math:NoSuchPlanner", "has no 'NoSuchPlanner'"),
+        ("math:pi", "is not a class with a plan"),
+        ("json:JSONDecoder", "is not a class with a plan"),
+        ("potential-field", "unknown planner"),
+        (":Planner", "an import path is package.module:Class"),
+    ],
+)
 def test_a_bad_planner_is_one_clear_line(path, why):
     with pytest.raises(ValueError, match=why.replace("(", r"\(")) as exc:
         planners.resolve(path)
@@ -48,9 +51,24 @@ def test_a_bad_planner_is_one_clear_line(path, why):
 
 
 def test_shipsim_run_with_a_bad_planner_path_is_exit_2_with_one_line(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--compose", "all", "--out",
-                           str(tmp_path), "--planner", "nowhere_at_all:Planner"], capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--compose",
+            "all",
+            "--out",
+            str(tmp_path),
+            "--planner",
+            "nowhere_at_all:Planner",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "nowhere_at_all" in lines[0], proc.stderr
@@ -59,10 +77,35 @@ def test_shipsim_run_with_a_bad_planner_path_is_exit_2_with_one_line(tmp_path):
 
 def test_shipsim_run_takes_the_example_planner_and_the_layers(tmp_path):
     env = {**__import__("os").environ, "PYTHONPATH": str(EXAMPLES)}
-    proc = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--compose", "all", "--out",
-                           str(tmp_path), "--run-id", "gap", "--no-rrd", "--no-report", "--vessel", "otter",
-                           "--planner", "gap_planner:GapPlanner", "--governor", "off", "--controller", "smooth"],
-                          capture_output=True, text=True, timeout=300, env=env)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--compose",
+            "all",
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "gap",
+            "--no-rrd",
+            "--no-report",
+            "--vessel",
+            "otter",
+            "--planner",
+            "gap_planner:GapPlanner",
+            "--governor",
+            "off",
+            "--controller",
+            "smooth",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
     summary = json.loads((tmp_path / "gap" / "summary.json").read_text())
     assert (summary["planner"], summary["governor"], summary["controller"]) == ("gap", False, "smooth")
     assert proc.returncode == (0 if summary["outcome"] == "completed" else 1)
@@ -85,8 +128,10 @@ def test_the_smooth_controller_has_no_derivative_kick_and_a_bounded_rate():
 
 def test_the_smooth_controller_settles_on_the_setpoint_like_the_paper_pid():
     """A first-order yaw model (T r' + r = K u): both controllers bring psi to psi_d."""
-    for ctl in (HeadingPID(1.2, 0.02, 2.0, 0.61, 0.1),
-                SmoothHeadingPID(1.2, 0.02, 2.0, 0.61, 0.1, setpoint_rate=1.0, derivative_tau=0.2, output_rate=0.61)):
+    for ctl in (
+        HeadingPID(1.2, 0.02, 2.0, 0.61, 0.1),
+        SmoothHeadingPID(1.2, 0.02, 2.0, 0.61, 0.1, setpoint_rate=1.0, derivative_tau=0.2, output_rate=0.61),
+    ):
         psi, r = 0.0, 0.0
         for _ in range(600):
             u = ctl.heading(1.0, psi, 0.1)

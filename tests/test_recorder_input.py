@@ -24,8 +24,16 @@ RECEIVED = 1_700_000_000_000_000_000  # a wall-clock receive time, ns
 
 
 def _state(stamp: float = 1.0) -> VesselState:
-    return VesselState(stamp=stamp, seq=3, vessel_id="own", kind="otter", x=0.0, y=0.0, psi=0.0,
-                       actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+    return VesselState(
+        stamp=stamp,
+        seq=3,
+        vessel_id="own",
+        kind="otter",
+        x=0.0,
+        y=0.0,
+        psi=0.0,
+        actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0),
+    )
 
 
 def _with(**fields) -> bytes:
@@ -111,20 +119,32 @@ def test_the_recorder_process_survives_hostile_stamps_on_any_key(tmp_path, route
     """Through Zenoh: the 21-byte ``{"stamp": 1e11}`` that crashed it, and the rest, on keys
     under shipsim/<run>/; it keeps its pid, counts them, and the file holds them all."""
     out = tmp_path / "h.mcap"
-    rec = procs([sys.executable, "-m", "shipsim.services.recorder", "--run", "h", "--out", str(out),
-                 "--connect", router])
-    scan = LidarScan(stamp=1.0, vessel_id="own", angle_first=np.pi, angle_increment=-np.pi / 180, range_min=0.2,
-                     range_max=40.0, ranges=np.full(360, 10.0, "<f4"))
+    rec = procs(
+        [sys.executable, "-m", "shipsim.services.recorder", "--run", "h", "--out", str(out), "--connect", router]
+    )
+    scan = LidarScan(
+        stamp=1.0,
+        vessel_id="own",
+        angle_first=np.pi,
+        angle_increment=-np.pi / 180,
+        range_min=0.2,
+        range_max=40.0,
+        ranges=np.full(360, 10.0, "<f4"),
+    )
     with Bus("probe", "h", BusConfig(connect=[router])) as probe:
+
         def health() -> Health | None:
             got = probe.query(keys.health("h", "recorder"), Health, timeout=0.5)
             return got[0] if got else None
+
         alive = []  # its token comes after its subscription: then nothing sent is missed
         probe.watch_liveliness(keys.alive("h", "recorder"), lambda key, up: alive.append(up))
         assert wait_until(lambda: True in alive, 30.0), "the recorder is up"
         sent = 0
-        pubs = {k: probe.session.declare_publisher(k, congestion_control=zenoh.CongestionControl.BLOCK)
-                for k in (keys.state("h", "own"), keys.cmd("h", "own"), "shipsim/h/anything/at/all")}
+        pubs = {
+            k: probe.session.declare_publisher(k, congestion_control=zenoh.CongestionControl.BLOCK)
+            for k in (keys.state("h", "own"), keys.cmd("h", "own"), "shipsim/h/anything/at/all")
+        }
         for i, payload in enumerate([*UNREPRESENTABLE.values(), *UNSTAMPED.values(), codec.encode(scan)]):
             list(pubs.values())[i % 3].put(payload)
             sent += 1
@@ -151,10 +171,25 @@ def test_the_report_figures_draw_a_recording_that_holds_what_a_stray_client_sent
     key = keys.state("h", "own")
     for i in range(5):
         rec.add(key, codec.encode(_state(float(i))), codec.encoding_of(VesselState), RECEIVED + i)
-    odd = VesselState(stamp=5.0, vessel_id="own", kind="otter", x=1e7, y=-1e7, psi=999.0, u=1e3,
-                      actuators=RudderShaft(rudder_angle=3.0, shaft_speed=-1e4))
-    intruder = VesselState(stamp=6.0, vessel_id="intruder", kind="otter", x=0.0, y=0.0, psi=0.0,
-                           actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+    odd = VesselState(
+        stamp=5.0,
+        vessel_id="own",
+        kind="otter",
+        x=1e7,
+        y=-1e7,
+        psi=999.0,
+        u=1e3,
+        actuators=RudderShaft(rudder_angle=3.0, shaft_speed=-1e4),
+    )
+    intruder = VesselState(
+        stamp=6.0,
+        vessel_id="intruder",
+        kind="otter",
+        x=0.0,
+        y=0.0,
+        psi=0.0,
+        actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0),
+    )
     for msg in (odd, intruder):
         rec.add(key, codec.encode(msg), codec.encoding_of(VesselState), RECEIVED + 9)
     geometry = WorldGeometry(stamp=0.0, obstacles=[], x_min=-1e7, x_max=1e7, y_min=-1e7, y_max=1e7)

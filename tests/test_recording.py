@@ -22,9 +22,27 @@ pytestmark = pytest.mark.integration
 
 
 def _run(tmp_path, run_id, *extra):
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--vessel", "otter", "--max-time", "15",
-                        "--out", str(tmp_path), "--run-id", run_id, *extra], capture_output=True, text=True,
-                       timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--vessel",
+            "otter",
+            "--max-time",
+            "15",
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            run_id,
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 1, p.stderr  # a timeout by --max-time
     by_topic = defaultdict(list)
     for m in read(tmp_path / run_id / "recording.mcap"):
@@ -35,8 +53,15 @@ def _run(tmp_path, run_id, *extra):
 def test_same_scenario_and_seed_give_the_same_recording_message_by_message(tmp_path):
     a = _run(tmp_path, "det-a")
     b = _run(tmp_path, "det-b")
-    assert set(a) == set(b) and {"vessel/own/state", "vessel/own/scan", "vessel/own/cmd", "vessel/own/guidance",
-                                 "vessel/own/clearance", "clock/tick", "world/geometry"} <= set(a)
+    assert set(a) == set(b) and {
+        "vessel/own/state",
+        "vessel/own/scan",
+        "vessel/own/cmd",
+        "vessel/own/guidance",
+        "vessel/own/clearance",
+        "clock/tick",
+        "world/geometry",
+    } <= set(a)
     for served in ("world/geometry", "world/fleet", "mission/own"):
         assert len(a[served]) == len(b[served]) == 1, served  # exactly once, never lost
     for topic in a:
@@ -77,17 +102,21 @@ def test_every_message_is_kept_as_sent_with_its_schema(tmp_path):
 
 def test_served_messages_published_before_the_recorder_started_are_recorded_once(tmp_path, router, procs):
     from shipsim.common.messages import WorldGeometry
+
     out = tmp_path / "late.mcap"
     geometry = WorldGeometry(stamp=0.0, seq=0, obstacles=[], x_min=0.0, x_max=10.0, y_min=0.0, y_max=10.0)
     with Bus("world", "late", BusConfig(connect=[router])) as world:
         world.serve(keys.geometry("late"), geometry)  # its one publication goes to nobody
         world.announce()
-        rec = procs([sys.executable, "-m", "shipsim.services.recorder", "--run", "late", "--out", str(out),
-                     "--connect", router])
+        rec = procs(
+            [sys.executable, "-m", "shipsim.services.recorder", "--run", "late", "--out", str(out), "--connect", router]
+        )
         with Bus("probe", "late", BusConfig(connect=[router])) as probe:
+
             def recorded() -> int:
                 h = probe.query(keys.health("late", "recorder"), Health, timeout=0.5)
                 return h[0].details.get("recorded", 0) if h else 0
+
             assert wait_until(lambda: recorded() >= 1, 30.0)
             world.publisher(keys.geometry("late"), WorldGeometry).put(geometry)  # the same again: deduplicated
             time.sleep(0.5)
@@ -99,16 +128,27 @@ def test_served_messages_published_before_the_recorder_started_are_recorded_once
 
 def test_a_killed_recorder_leaves_a_readable_file(tmp_path, router, procs):
     out = tmp_path / "r.mcap"
-    rec = procs([sys.executable, "-m", "shipsim.services.recorder", "--run", "rk", "--out", str(out),
-                 "--connect", router])
+    rec = procs(
+        [sys.executable, "-m", "shipsim.services.recorder", "--run", "rk", "--out", str(out), "--connect", router]
+    )
     with Bus("talker", "rk", BusConfig(connect=[router])) as bus:
         assert wait_until(lambda: bool(bus.query(keys.health("rk", "recorder"), Health, timeout=0.5)), 30.0)
         pub = bus.publisher(keys.state("rk", "v"), VesselState)
         sent = 0
         t0 = time.monotonic()
         while time.monotonic() - t0 < 3.0:
-            pub.put(VesselState(stamp=sent * 0.01, seq=sent, vessel_id="v", kind="otter", x=float(sent), y=0.0,
-                                psi=0.0, actuators=TwinShaft(shaft_speed_port=1.0, shaft_speed_starboard=1.0)))
+            pub.put(
+                VesselState(
+                    stamp=sent * 0.01,
+                    seq=sent,
+                    vessel_id="v",
+                    kind="otter",
+                    x=float(sent),
+                    y=0.0,
+                    psi=0.0,
+                    actuators=TwinShaft(shaft_speed_port=1.0, shaft_speed_starboard=1.0),
+                )
+            )
             sent += 1
             time.sleep(0.01)
         os.killpg(rec.pid, signal.SIGKILL)

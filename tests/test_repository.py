@@ -42,8 +42,9 @@ _NOT_YET = {"deploy/launcher.py": "the issue asks", "common/lockstep.py": "desig
 
 
 def test_nothing_refers_to_what_a_reader_of_the_repository_cannot_see():
-    hidden = re.compile(r"\bissue \d+|\(issue\b|\bdesign (contract|card)\b|\bshared/(reference|seed)\b|\bthe issue\b",
-                        re.I)
+    hidden = re.compile(
+        r"\bissue \d+|\(issue\b|\bdesign (contract|card)\b|\bshared/(reference|seed)\b|\bthe issue\b", re.I
+    )
     import subprocess
 
     listed = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True)
@@ -52,8 +53,12 @@ def test_nothing_refers_to_what_a_reader_of_the_repository_cannot_see():
     found = []
     for rel in sorted(listed.stdout.split("\0")):
         path = ROOT / rel
-        if (not rel or not path.is_file() or rel == "tests/test_repository.py"
-                or path.suffix not in (".py", ".md", ".toml", ".json5", ".mjs", ".cff", "")):
+        if (
+            not rel
+            or not path.is_file()
+            or rel == "tests/test_repository.py"
+            or path.suffix not in (".py", ".md", ".toml", ".json5", ".mjs", ".cff", "")
+        ):
             continue
         for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
             m = hidden.search(line)

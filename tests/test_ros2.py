@@ -34,8 +34,10 @@ LASER = "sensor_msgs/msg/LaserScan"
 
 def test_type_hashes_are_the_published_ones_and_rosbags_computes_them():
     # design.md's own example: std_msgs/String on Jazzy
-    assert convert.STORE.hash_rihs01("std_msgs/msg/String") == \
-        "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+    assert (
+        convert.STORE.hash_rihs01("std_msgs/msg/String")
+        == "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+    )
     for ros_type, (dds, type_hash) in wire.TYPES.items():
         assert convert.STORE.hash_rihs01(ros_type) == type_hash, ros_type
         pkg, _, name = ros_type.split("/")
@@ -56,8 +58,10 @@ def test_data_keys_and_liveliness_tokens_have_rmw_zenohs_layout():
     assert wire.data_key(0, "/own/scan", LASER) == f"0/own/scan/sensor_msgs::msg::dds_::LaserScan_/{h}"
     assert wire.data_key(7, "/tf/", "tf2_msgs/msg/TFMessage").startswith("7/tf/tf2_msgs::msg::dds_::TFMessage_/")
     # a node token as `ros2 topic echo` declares one: @ros2_lv/0/<zid>/0/0/NN/%/%/_ros2cli_1106
-    assert wire.node_token(0, "22363ddafe5dc19901b95b42cce0393b", 0, "/", "_ros2cli_1106") == \
-        "@ros2_lv/0/22363ddafe5dc19901b95b42cce0393b/0/0/NN/%/%/_ros2cli_1106"
+    assert (
+        wire.node_token(0, "22363ddafe5dc19901b95b42cce0393b", 0, "/", "_ros2cli_1106")
+        == "@ros2_lv/0/22363ddafe5dc19901b95b42cce0393b/0/0/NN/%/%/_ros2cli_1106"
+    )
     token = wire.endpoint_token(0, "ab12", 3, 5, "MP", "/", "own", "/own/scan", LASER, wire.SENSOR_DATA)
     parts = token.split("/")
     assert parts[:9] == ["@ros2_lv", "0", "ab12", "3", "5", "MP", "%", "%", "own"]
@@ -80,8 +84,10 @@ def test_the_attachment_is_33_bytes_and_the_gid_is_xxh3_128_of_the_token():
     assert wire.gid("") == bytes.fromhex("7f498d4624c30160") + bytes.fromhex("d8984701d306aa99")
 
 
-@pytest.mark.parametrize("name, ok", [("own", True), ("intruder_2", True), ("_x", True), ("2nd", False),
-                                      ("a-b", False), ("a__b", False), ("", False)])
+@pytest.mark.parametrize(
+    "name, ok",
+    [("own", True), ("intruder_2", True), ("_x", True), ("2nd", False), ("a-b", False), ("a__b", False), ("", False)],
+)
 def test_only_ros_names_can_be_nodes(name, ok):
     assert (wire.ros_name_problem(name) is None) == ok
 
@@ -97,8 +103,16 @@ def _scan_with_obstacle_to_starboard(cfg: LidarConfig, distance: float) -> Lidar
     ranges = np.full(n, np.inf, dtype=np.float32)
     k = int(np.argmin(np.abs(bearings - math.pi / 2)))
     ranges[k] = distance
-    return LidarScan(stamp=12.5, seq=3, vessel_id="own", angle_first=cfg.fov / 2, angle_increment=-cfg.resolution,
-                     range_min=cfg.range_min, range_max=cfg.range_max, ranges=ranges)
+    return LidarScan(
+        stamp=12.5,
+        seq=3,
+        vessel_id="own",
+        angle_first=cfg.fov / 2,
+        angle_increment=-cfg.resolution,
+        range_min=cfg.range_min,
+        range_max=cfg.range_max,
+        ranges=ranges,
+    )
 
 
 def test_an_obstacle_to_starboard_is_to_the_right_in_ros_frames():
@@ -116,8 +130,15 @@ def test_an_obstacle_to_starboard_is_to_the_right_in_ros_frames():
     assert a == pytest.approx(-math.pi / 2, abs=cfg.resolution)
     bx, by = ros.ranges[k] * math.cos(a), ros.ranges[k] * math.sin(a)
     assert by == pytest.approx(-5.0, abs=0.01)  # FLU: to the right
-    state = VesselState(stamp=12.5, vessel_id="own", kind="otter", x=100.0, y=-20.0, psi=0.0,
-                        actuators={"kind": "twin_shaft", "shaft_speed_port": 0.0, "shaft_speed_starboard": 0.0})
+    state = VesselState(
+        stamp=12.5,
+        vessel_id="own",
+        kind="otter",
+        x=100.0,
+        y=-20.0,
+        psi=0.0,
+        actuators={"kind": "twin_shaft", "shaft_speed_port": 0.0, "shaft_speed_starboard": 0.0},
+    )
     odom = convert.odometry(state)
     p, q = odom.pose.pose.position, odom.pose.pose.orientation
     yaw = 2 * math.atan2(q.z, q.w)
@@ -126,18 +147,35 @@ def test_an_obstacle_to_starboard_is_to_the_right_in_ros_frames():
 
 
 def test_odometry_is_enu_flu_and_a_starboard_turn_is_negative_angular_z():
-    state = VesselState(stamp=3.25, vessel_id="own", kind="onrt", x=10.0, y=4.0, z=0.1, phi=0.05, theta=0.02,
-                        psi=0.3, u=1.1, v=0.1, w=0.0, p=0.01, q=0.0, r=0.2,
-                        actuators={"kind": "rudder_shaft", "rudder_angle": 0.1, "shaft_speed": 56.0})
-    odom = convert.deserialize(convert.serialize(convert.odometry(state), "nav_msgs/msg/Odometry"),
-                               "nav_msgs/msg/Odometry")
+    state = VesselState(
+        stamp=3.25,
+        vessel_id="own",
+        kind="onrt",
+        x=10.0,
+        y=4.0,
+        z=0.1,
+        phi=0.05,
+        theta=0.02,
+        psi=0.3,
+        u=1.1,
+        v=0.1,
+        w=0.0,
+        p=0.01,
+        q=0.0,
+        r=0.2,
+        actuators={"kind": "rudder_shaft", "rudder_angle": 0.1, "shaft_speed": 56.0},
+    )
+    odom = convert.deserialize(
+        convert.serialize(convert.odometry(state), "nav_msgs/msg/Odometry"), "nav_msgs/msg/Odometry"
+    )
     assert (odom.header.frame_id, odom.child_frame_id) == ("map", "own/base_link")
     pos = odom.pose.pose.position
     assert (pos.x, pos.y, pos.z) == pytest.approx((4.0, 10.0, -0.1))
     q = odom.pose.pose.orientation
     assert (q.x, q.y, q.z, q.w) == pytest.approx(frames.quaternion(0.05, 0.02, 0.3))
-    assert math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y ** 2 + q.z ** 2)) == pytest.approx(
-        math.pi / 2 - 0.3, abs=2e-3)
+    assert math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y**2 + q.z**2)) == pytest.approx(
+        math.pi / 2 - 0.3, abs=2e-3
+    )
     tw = odom.twist.twist
     assert (tw.linear.x, tw.linear.y, tw.angular.z) == pytest.approx((1.1, -0.1, -0.2))
 
@@ -180,8 +218,9 @@ class _RosSide:
         def ros(s):
             with self.lock:
                 att = s.attachment
-                self.samples.append((str(s.key_expr), s.payload.to_bytes(), None if att is None else att.to_bytes(),
-                                     time.time_ns()))
+                self.samples.append(
+                    (str(s.key_expr), s.payload.to_bytes(), None if att is None else att.to_bytes(), time.time_ns())
+                )
 
         def ours(s):
             with self.lock:
@@ -192,9 +231,12 @@ class _RosSide:
                 if s.kind == zenoh.SampleKind.PUT:
                     self.tokens.add(str(s.key_expr))
                 (self.alive.add if s.kind == zenoh.SampleKind.PUT else self.alive.discard)(str(s.key_expr))
-        self._decl = [self.session.declare_subscriber("0/**", ros),
-                      self.session.declare_subscriber(keys.run_all(run), ours),
-                      self.session.liveliness().declare_subscriber("@ros2_lv/**", token, history=True)]
+
+        self._decl = [
+            self.session.declare_subscriber("0/**", ros),
+            self.session.declare_subscriber(keys.run_all(run), ours),
+            self.session.liveliness().declare_subscriber("@ros2_lv/**", token, history=True),
+        ]
 
     def close(self) -> None:
         self.session.close()
@@ -209,8 +251,12 @@ def test_a_lockstep_run_is_on_the_wire_exactly_as_rmw_zenoh_writes_it(router):
     try:
         time.sleep(0.5)  # the subscriptions reach the router
         t0 = time.time_ns()
-        result = run_composed(RunSettings(scenario=sim.load_scenario("scenario1"), max_time=3.0), "w1",
-                              publish=BusConfig(connect=[router]), extra=[Ros2Bridge(0)])
+        result = run_composed(
+            RunSettings(scenario=sim.load_scenario("scenario1"), max_time=3.0),
+            "w1",
+            publish=BusConfig(connect=[router]),
+            extra=[Ros2Bridge(0)],
+        )
         t1 = time.time_ns()
         assert result.status == 1 and result.summary["outcome"] == "timeout"  # cut short at 3 s
         time.sleep(0.5)
@@ -218,9 +264,15 @@ def test_a_lockstep_run_is_on_the_wire_exactly_as_rmw_zenoh_writes_it(router):
             samples, ours, tokens, alive = list(side.samples), list(side.shipsim), set(side.tokens), set(side.alive)
     finally:
         side.close()
-    type_of = {wire.data_key(0, topic, t): t for topic, t in (
-        ("/own/scan", LASER), ("/own/odom", "nav_msgs/msg/Odometry"), ("/tf", "tf2_msgs/msg/TFMessage"),
-        ("/clock", "rosgraph_msgs/msg/Clock"))}
+    type_of = {
+        wire.data_key(0, topic, t): t
+        for topic, t in (
+            ("/own/scan", LASER),
+            ("/own/odom", "nav_msgs/msg/Odometry"),
+            ("/tf", "tf2_msgs/msg/TFMessage"),
+            ("/clock", "rosgraph_msgs/msg/Clock"),
+        )
+    }
     assert {k for k, *_ in samples} == set(type_of)
     # the publishers' tokens (reliable depth 10 for odom, SensorDataQoS for the scan, tf2's depth 100)
     pubs = {t.split("/")[9]: t for t in tokens if t.split("/")[5] == "MP"}
@@ -234,8 +286,9 @@ def test_a_lockstep_run_is_on_the_wire_exactly_as_rmw_zenoh_writes_it(router):
     gid_of_key = {}
     for topic, token in pubs.items():
         nid, eid = token.split("/")[3:5]
-        assert f"{token.split('/')[1]}/{token.split('/')[2]}/{nid}/{nid}/NN/%/%/{token.split('/')[8]}" in \
-            {n.split("/", 1)[1] for n in nodes}  # the endpoint's node is declared
+        assert f"{token.split('/')[1]}/{token.split('/')[2]}/{nid}/{nid}/NN/%/%/{token.split('/')[8]}" in {
+            n.split("/", 1)[1] for n in nodes
+        }  # the endpoint's node is declared
         dds, type_hash = token.split("/")[10:12]
         gid_of_key[f"0/{topic.replace('%', '/').strip('/')}/{dds}/{type_hash}"] = wire.gid(token)
     # every sample: CDR with its encapsulation header, a 33-byte attachment with the GID of its
@@ -326,8 +379,11 @@ def test_an_off_centre_lidar_frame_reaches_a_late_tf_static_subscriber(router, t
         key = wire.data_key(0, "/tf_static", "tf2_msgs/msg/TFMessage")
         tokens = [str(r.ok.key_expr) for r in side.liveliness().get("@ros2_lv/0/**", timeout=2.0) if r.ok]
         sub = zenoh.ext.declare_advanced_subscriber(
-            side, key, lambda s: got.append(s.payload.to_bytes()),
-            history=zenoh.ext.HistoryConfig(detect_late_publishers=True))
+            side,
+            key,
+            lambda s: got.append(s.payload.to_bytes()),
+            history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
+        )
         deadline = time.monotonic() + 10
         while not got and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -337,8 +393,12 @@ def test_an_off_centre_lidar_frame_reaches_a_late_tf_static_subscriber(router, t
         stop.set()
         serving.join(timeout=10)
         host.close()
-    assert any(t.endswith("/%tf_static/tf2_msgs::msg::dds_::TFMessage_/" + wire.TYPES["tf2_msgs/msg/TFMessage"][1]
-                          + "/:1:,1:,:,:,,") for t in tokens), tokens
+    assert any(
+        t.endswith(
+            "/%tf_static/tf2_msgs::msg::dds_::TFMessage_/" + wire.TYPES["tf2_msgs/msg/TFMessage"][1] + "/:1:,1:,:,:,,"
+        )
+        for t in tokens
+    ), tokens
     assert got, "a late subscriber gets /tf_static from the cache"
     (t,) = convert.deserialize(got[0], "tf2_msgs/msg/TFMessage").transforms
     assert (t.header.frame_id, t.child_frame_id) == ("own/base_link", "own/lidar")
@@ -357,20 +417,35 @@ def test_a_cmd_vel_sent_the_ros2_way_moves_the_vessel_and_bad_ones_are_counted(t
 
     T, V = convert.STORE.types["geometry_msgs/msg/Twist"], convert.Vector3
     key = wire.data_key(0, "/own/cmd_vel", "geometry_msgs/msg/Twist")
-    with running_stack(tmp_path, "cv", "scenario1", "--mode", "realtime", "--vessel", "otter", "--ros2",
-                       "--cmd-vel", "--max-time", "40", "--no-rrd", "--no-report") as (p, endpoint):
+    with running_stack(
+        tmp_path,
+        "cv",
+        "scenario1",
+        "--mode",
+        "realtime",
+        "--vessel",
+        "otter",
+        "--ros2",
+        "--cmd-vel",
+        "--max-time",
+        "40",
+        "--no-rrd",
+        "--no-report",
+    ) as (p, endpoint):
         from shipsim.deploy.launcher import wait_for_port
 
         assert wait_for_port("127.0.0.1", int(endpoint.rsplit(":", 1)[1]), 60.0), p.stderr
         session = zenoh.open(BusConfig(mode="peer", connect=[endpoint]).build())
         try:
             odom: list = []
-            session.declare_subscriber(wire.data_key(0, "/own/odom", "nav_msgs/msg/Odometry"),
-                                       lambda s: odom.append(convert.deserialize(s.payload.to_bytes(),
-                                                                                 "nav_msgs/msg/Odometry")))
+            session.declare_subscriber(
+                wire.data_key(0, "/own/odom", "nav_msgs/msg/Odometry"),
+                lambda s: odom.append(convert.deserialize(s.payload.to_bytes(), "nav_msgs/msg/Odometry")),
+            )
             zid = str(session.info.zid())
-            token = wire.endpoint_token(0, zid, 0, 1, "MP", "/", "teleop", "/own/cmd_vel", "geometry_msgs/msg/Twist",
-                                        wire.RELIABLE_10)
+            token = wire.endpoint_token(
+                0, zid, 0, 1, "MP", "/", "teleop", "/own/cmd_vel", "geometry_msgs/msg/Twist", wire.RELIABLE_10
+            )
             session.liveliness().declare_token(wire.node_token(0, zid, 0, "/", "teleop"))
             session.liveliness().declare_token(token)
             pub = session.declare_publisher(key)
@@ -378,20 +453,26 @@ def test_a_cmd_vel_sent_the_ros2_way_moves_the_vessel_and_bad_ones_are_counted(t
             while not odom and time.monotonic() < deadline and p.poll() is None:
                 time.sleep(0.2)
             assert odom, "no odometry from the run"
-            twist = convert.serialize(T(linear=V(1.0, 0.0, 0.0), angular=V(0.0, 0.0, 0.15)),
-                                      "geometry_msgs/msg/Twist")
+            twist = convert.serialize(T(linear=V(1.0, 0.0, 0.0), angular=V(0.0, 0.0, 0.15)), "geometry_msgs/msg/Twist")
             start = len(odom)
             for seq in range(1, 81):  # 8 s at 10 Hz
                 pub.put(twist, attachment=wire.attachment(seq, time.time_ns(), wire.gid(token)))
                 time.sleep(0.1)
-            session.put(key, b"\x00\x01\x00\x00\x01", attachment=wire.attachment(81, time.time_ns(),
-                                                                                  wire.gid(token)))  # cut short
+            session.put(
+                key, b"\x00\x01\x00\x00\x01", attachment=wire.attachment(81, time.time_ns(), wire.gid(token))
+            )  # cut short
             session.put(key, twist)  # no attachment
-            session.put(wire.data_key(0, "/ghost/cmd_vel", "geometry_msgs/msg/Twist"), twist,
-                        attachment=wire.attachment(1, time.time_ns(), wire.gid(token)))
+            session.put(
+                wire.data_key(0, "/ghost/cmd_vel", "geometry_msgs/msg/Twist"),
+                twist,
+                attachment=wire.attachment(1, time.time_ns(), wire.gid(token)),
+            )
             time.sleep(1.0)
-            replies = [codec.decode(r.ok.payload.to_bytes(), Health)
-                       for r in session.get(keys.health("cv", "ros2"), timeout=3.0) if r.ok is not None]
+            replies = [
+                codec.decode(r.ok.payload.to_bytes(), Health)
+                for r in session.get(keys.health("cv", "ros2"), timeout=3.0)
+                if r.ok is not None
+            ]
         finally:
             session.close()
     assert replies, "the ros2 service answers its health"
@@ -401,10 +482,10 @@ def test_a_cmd_vel_sent_the_ros2_way_moves_the_vessel_and_bad_ones_are_counted(t
     moved = odom[start:]
     yaws = [2 * math.atan2(m.pose.pose.orientation.z, m.pose.pose.orientation.w) for m in moved]
     turned = math.remainder(yaws[-1] - yaws[0], 2 * math.pi)
-    speeds = [m.twist.twist.linear.x for m in moved[len(moved) // 2:]]
+    speeds = [m.twist.twist.linear.x for m in moved[len(moved) // 2 :]]
     assert np.mean(speeds) > 0.6, np.mean(speeds)  # under way at about the set-point
     assert turned > 0.4, turned  # counter-clockwise (to port) as angular.z > 0 asks
-    rates = [m.twist.twist.angular.z for m in moved[len(moved) // 2:]]
+    rates = [m.twist.twist.angular.z for m in moved[len(moved) // 2 :]]
     assert np.mean(rates) == pytest.approx(0.15, abs=0.06)  # the yaw-rate set-point is held
 
 
@@ -415,15 +496,22 @@ def _run(*args: str, tmp_path):
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-m", "shipsim", "run", *args, "--out", str(tmp_path)],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "shipsim", "run", *args, "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
-@pytest.mark.parametrize("args, says", [
-    (("--ros2", "233"), "domain id must be 0 .. 232"),
-    (("--ros2", "--cmd-vel"), "--cmd-vel needs --ros2 and --mode realtime"),
-    (("--cmd-vel", "--mode", "realtime"), "--cmd-vel needs --ros2"),
-])
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (("--ros2", "233"), "domain id must be 0 .. 232"),
+        (("--ros2", "--cmd-vel"), "--cmd-vel needs --ros2 and --mode realtime"),
+        (("--cmd-vel", "--mode", "realtime"), "--cmd-vel needs --ros2"),
+    ],
+)
 def test_bad_ros2_usage_is_exit_2_with_one_line(tmp_path, args, says):
     p = _run("scenario1", *args, tmp_path=tmp_path)
     assert p.returncode == 2 and says in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
@@ -447,6 +535,7 @@ def test_help_names_the_ros2_options():
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-m", "shipsim", "run", "--help"], capture_output=True, text=True,
-                         timeout=60).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "shipsim", "run", "--help"], capture_output=True, text=True, timeout=60
+    ).stdout
     assert "--ros2 [DOMAIN]" in out and "--cmd-vel" in out and "rmw_zenoh" in out

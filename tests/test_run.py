@@ -15,19 +15,34 @@ pytestmark = pytest.mark.integration
 
 
 def shipsim_run(tmp_path, *args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "shipsim", "run", *args, "--out", str(tmp_path)],
-                          capture_output=True, text=True, timeout=timeout)
-
-
+    return subprocess.run(
+        [sys.executable, "-m", "shipsim", "run", *args, "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def test_scenario1_completes_and_writes_the_summary(tmp_path):
     p = shipsim_run(tmp_path, "scenario1", "--vessel", "otter", "--run-id", "r1")
     assert p.returncode == 0, p.stderr
     s = json.loads((tmp_path / "r1" / "summary.json").read_text())
-    for key in ("scenario", "vessel", "mode", "seed", "outcome", "waypoints_reached", "waypoints_total", "contacts",
-                "min_clearance_m", "sim_time_s", "wall_time_s", "real_time_factor", "path_length_m",
-                "mean_abs_heading_error_deg"):
+    for key in (
+        "scenario",
+        "vessel",
+        "mode",
+        "seed",
+        "outcome",
+        "waypoints_reached",
+        "waypoints_total",
+        "contacts",
+        "min_clearance_m",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "path_length_m",
+        "mean_abs_heading_error_deg",
+    ):
         assert key in s, key
     assert (s["scenario"], s["vessel"], s["mode"], s["outcome"]) == ("scenario1", "otter", "lockstep", "completed")
     assert s["contacts"] == 0 and s["waypoints_reached"] == s["waypoints_total"] == 1
@@ -42,11 +57,13 @@ def test_scenario1_completes_and_writes_the_summary(tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     # and from the recording alone
     (tmp_path / "r1" / "report" / "heading.png").unlink()
-    again = subprocess.run([sys.executable, "-m", "shipsim", "report", str(tmp_path / "r1")], capture_output=True,
-                           text=True, timeout=120)
+    again = subprocess.run(
+        [sys.executable, "-m", "shipsim", "report", str(tmp_path / "r1")], capture_output=True, text=True, timeout=120
+    )
     assert again.returncode == 0 and (tmp_path / "r1" / "report" / "heading.png").exists()
-    bad = subprocess.run([sys.executable, "-m", "shipsim", "report", str(tmp_path / "nope")], capture_output=True,
-                         text=True, timeout=60)
+    bad = subprocess.run(
+        [sys.executable, "-m", "shipsim", "report", str(tmp_path / "nope")], capture_output=True, text=True, timeout=60
+    )
     assert bad.returncode == 2 and "recording.mcap not found" in bad.stderr
 
 
@@ -168,9 +185,26 @@ def test_run_serve_shows_the_live_view_on_loopback_and_keeps_it_until_ctrl_c(tmp
     import signal
     import urllib.request
 
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--max-time", "3", "--serve",
-                          "--out", str(tmp_path), "--run-id", "srv"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--max-time",
+            "3",
+            "--serve",
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "srv",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     lines = []
     try:
         while not any("stays served" in line for line in lines):
@@ -198,15 +232,42 @@ def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):
     from shipsim.common.mcapfile import read
 
     example = Path(__file__).parents[1] / "examples" / "scan_publisher.py"
-    assert "shipsim" not in "".join(line for line in example.read_text().splitlines()
-                                    if line.startswith(("import", "from")))
+    assert "shipsim" not in "".join(
+        line for line in example.read_text().splitlines() if line.startswith(("import", "from"))
+    )
     port = free_port()
-    ext = subprocess.Popen([sys.executable, str(example), "--run", "ext", "--vessel", "own", "--connect",
-                            f"tcp/127.0.0.1:{port}", "--buoy", "20,0.8,2.5"], stdout=subprocess.DEVNULL,
-                           stderr=subprocess.PIPE, text=True)
+    ext = subprocess.Popen(
+        [
+            sys.executable,
+            str(example),
+            "--run",
+            "ext",
+            "--vessel",
+            "own",
+            "--connect",
+            f"tcp/127.0.0.1:{port}",
+            "--buoy",
+            "20,0.8,2.5",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
-        p = shipsim_run(tmp_path, "scenario1", "--mode", "realtime", "--without", "lidar", "--max-time", "6",
-                        "--router-port", str(port), "--run-id", "ext")
+        p = shipsim_run(
+            tmp_path,
+            "scenario1",
+            "--mode",
+            "realtime",
+            "--without",
+            "lidar",
+            "--max-time",
+            "6",
+            "--router-port",
+            str(port),
+            "--run-id",
+            "ext",
+        )
     finally:
         ext.terminate()
         ext.wait(timeout=10)
@@ -215,8 +276,9 @@ def test_an_outside_scan_publisher_replaces_the_lidar_in_realtime(tmp_path):
     from shipsim.common import codec
 
     scans = [codec.decode(m.data) for m in read(tmp_path / "ext" / "recording.mcap") if m.topic.endswith("/scan")]
-    guidance = [codec.decode(m.data) for m in read(tmp_path / "ext" / "recording.mcap")
-                if m.topic.endswith("/guidance")]
+    guidance = [
+        codec.decode(m.data) for m in read(tmp_path / "ext" / "recording.mcap") if m.topic.endswith("/guidance")
+    ]
     assert len(scans) > 20 and all(s.ranges.dtype.str == "<f4" for s in scans)
     assert any(np.isfinite(s.ranges).any() for s in scans)  # it sees its buoy
     assert guidance and guidance[-1].mode in ("goal", "avoid")  # the autonomy steers by it: not stale
@@ -229,9 +291,25 @@ def test_a_supervisor_killed_with_sigkill_leaves_no_service_running(tmp_path):
 
     from conftest import wait_until
 
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--no-rrd",
-                          "--out", str(tmp_path), "--run-id", "k9"], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--mode",
+            "realtime",
+            "--no-rrd",
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "k9",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     services = tmp_path / "k9" / "services.json"
     try:
         assert wait_until(lambda: services.exists() and "autonomy" in services.read_text(), 60.0)

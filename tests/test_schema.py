@@ -25,14 +25,28 @@ def test_registry_holds_every_message_once_with_name_and_version():
 
 
 def test_the_minimum_set_of_the_design_contract_is_there():
-    wanted = {"Tick", "StepDone", "VesselState", "ActuatorCommand", "LidarScan", "Mission", "WorldGeometry",
-              "Guidance", "Clearance", "Contact", "Health"}
+    wanted = {
+        "Tick",
+        "StepDone",
+        "VesselState",
+        "ActuatorCommand",
+        "LidarScan",
+        "Mission",
+        "WorldGeometry",
+        "Guidance",
+        "Clearance",
+        "Contact",
+        "Health",
+    }
     assert wanted <= {m.__name__ for m in MESSAGES}
 
 
 def test_every_message_subclass_is_registered():
-    found = {obj for obj in vars(messages).values()
-             if isinstance(obj, type) and issubclass(obj, Message) and obj is not Message}
+    found = {
+        obj
+        for obj in vars(messages).values()
+        if isinstance(obj, type) and issubclass(obj, Message) and obj is not Message
+    }
     assert found == set(MESSAGES)
 
 
@@ -67,8 +81,16 @@ def _submodels(annotation):
 
 @pytest.mark.parametrize("m", MESSAGES, ids=lambda m: m.__name__)
 def test_vessel_messages_carry_a_vessel_id(m):
-    vessel_specific = {"VesselState", "ActuatorCommand", "LidarScan", "Mission", "Guidance", "SetPoint", "Clearance",
-                       "Contact"}
+    vessel_specific = {
+        "VesselState",
+        "ActuatorCommand",
+        "LidarScan",
+        "Mission",
+        "Guidance",
+        "SetPoint",
+        "Clearance",
+        "Contact",
+    }
     assert ("vessel_id" in m.model_fields) == (m.__name__ in vessel_specific)
 
 
@@ -92,8 +114,9 @@ def test_array_fields_are_described_as_dtype_shape_bytes():
 
 def test_shipsim_schema_cli_writes_one_file_per_message(tmp_path):
     out = tmp_path / "schemas"
-    p = subprocess.run([sys.executable, "-m", "shipsim", "schema", "--out", str(out)], capture_output=True,
-                       text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim", "schema", "--out", str(out)], capture_output=True, text=True, timeout=60
+    )
     assert p.returncode == 0, p.stderr
     files = sorted(out.glob("*.schema.json"))
     assert len(files) == len(MESSAGES) + 1  # and the scenario file format

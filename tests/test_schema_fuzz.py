@@ -21,8 +21,15 @@ import pytest
 import zenoh
 
 from conftest import running_stack, wait_until
-from helpers.schema_payloads import (RUN_SERVICES, draw_payloads, expected_in_realtime, expected_rejection,
-                                     load_schemas, realtime_subscriptions, sendable)
+from helpers.schema_payloads import (
+    RUN_SERVICES,
+    draw_payloads,
+    expected_in_realtime,
+    expected_rejection,
+    load_schemas,
+    realtime_subscriptions,
+    sendable,
+)
 from shipsim.common import codec, keys
 from shipsim.common.bus import Bus
 from shipsim.common.messages import Health, Verdict
@@ -49,8 +56,9 @@ def _payloads(schema: dict, n: int) -> list[bytes]:
 @pytest.fixture(scope="module")
 def schemas(tmp_path_factory) -> dict[str, dict]:
     out = tmp_path_factory.mktemp("schemas")
-    p = subprocess.run([sys.executable, "-m", "shipsim", "schema", "--out", str(out)], capture_output=True, text=True,
-                       timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim", "schema", "--out", str(out)], capture_output=True, text=True, timeout=60
+    )
     assert p.returncode == 0, p.stderr
     return load_schemas(out)
 
@@ -100,8 +108,9 @@ class _Fuzzer:
         """Wait for every service (its liveliness token: it comes after its subscriptions;
         the supervisor has none, and subscribes before it starts the autonomy); the pids."""
         alive: set[str] = set()
-        self.bus.watch_liveliness(keys.alive_any(self.bus.run),
-                                  lambda key, up: up and alive.add(keys.service_of_alive_key(key) or ""))
+        self.bus.watch_liveliness(
+            keys.alive_any(self.bus.run), lambda key, up: up and alive.add(keys.service_of_alive_key(key) or "")
+        )
         assert wait_until(lambda: set(self.services) - {"supervisor"} <= alive, 60.0), "the stack is up"
         assert wait_until(lambda: set(self.services) <= set(self.health()), 30.0), "every service answers"
         self.before = self.health()
@@ -117,10 +126,16 @@ class _Fuzzer:
         whatever else it holds, as long as its stamp is far from the run's clock (a stamp near
         it would depend on the guard's state: those few are not sent)."""
         for topic, key, message_type, subscribers in phase:
-            payloads = [p for p in _payloads(self.schemas[message_type.SCHEMA], PER_KEY)
-                        if sendable(p, message_type, self.clock())]
-            pub = self.bus.session.declare_publisher(key, encoding=zenoh.Encoding(codec.encoding_of(message_type)),
-                                                     congestion_control=zenoh.CongestionControl.BLOCK)
+            payloads = [
+                p
+                for p in _payloads(self.schemas[message_type.SCHEMA], PER_KEY)
+                if sendable(p, message_type, self.clock())
+            ]
+            pub = self.bus.session.declare_publisher(
+                key,
+                encoding=zenoh.Encoding(codec.encoding_of(message_type)),
+                congestion_control=zenoh.CongestionControl.BLOCK,
+            )
             for payload in payloads:
                 pub.put(payload)
                 for svc, check in subscribers.items():
@@ -142,8 +157,10 @@ def _no_traceback(run_dir) -> None:
 @pytest.mark.integration
 def test_schema_valid_extremes_on_every_subscribed_key_are_handled_or_counted(schemas, tmp_path):
     """``shipsim run`` in realtime (the supervisor is a subscriber too): phase 1, then phase 2."""
-    with running_stack(tmp_path, RUN, "scenario1", "--vessel", "otter", "--mode", "realtime",
-                       "--max-time", "120") as (p, router):
+    with running_stack(tmp_path, RUN, "scenario1", "--vessel", "otter", "--mode", "realtime", "--max-time", "120") as (
+        p,
+        router,
+    ):
         run_dir = tmp_path / RUN
         with Bus("stray", RUN, BusConfig(connect=[router])) as bus:
             fz = _Fuzzer(bus, schemas, SERVICES)
@@ -178,14 +195,14 @@ def test_schema_valid_states_guidance_and_contacts_are_handled_or_counted_by_a_s
     launch.write_text(f"""
 run = "{run}"
 mode = "realtime"
-out = "{tmp_path / 'runs'}"
+out = "{tmp_path / "runs"}"
 [router]
 listen = "{endpoint}"
 [restart]
 limit = 5
 [[services]]
 service = "recorder"
-args = ["--out", "{tmp_path / 'rec.mcap'}"]
+args = ["--out", "{tmp_path / "rec.mcap"}"]
 [[services]]
 service = "world"
 args = ["--scenario", "scenario1", "--vessel-kind", "otter"]
@@ -198,12 +215,17 @@ service = "autonomy"
 vessels = ["{VID}"]
 [[services]]
 service = "viewer"
-args = ["--rrd", "{tmp_path / 'view.rrd'}"]
+args = ["--rrd", "{tmp_path / "view.rrd"}"]
 """)
     services = tuple(s for s in SERVICES if s != "supervisor")
     _, phase2 = realtime_subscriptions(run, VID, actuators="twin_shaft")
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", str(launch)], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "shipsim", "up", str(launch)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     run_dir = tmp_path / "runs" / run
     try:
         assert wait_for_port("127.0.0.1", port, 30), "the router listens"

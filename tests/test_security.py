@@ -25,17 +25,32 @@ from shipsim.common.zenoh_config import BusConfig
 from shipsim.deploy.launcher import free_port, wait_for_port
 
 DEPLOY = Path(__file__).parents[1] / "deploy" / "zenoh"
-USERS = {"autonomy": "a-secret", "dynamics": "d-secret", "viewer": "v-secret", "world": "w-secret",
-         "lidar": "l-secret", "clock": "c-secret", "operator": "o-secret", "ros2": "r-secret",
-         "ros2-cmd": "rc-secret", "ros2-node": "rn-secret"}
+USERS = {
+    "autonomy": "a-secret",
+    "dynamics": "d-secret",
+    "viewer": "v-secret",
+    "world": "w-secret",
+    "lidar": "l-secret",
+    "clock": "c-secret",
+    "operator": "o-secret",
+    "ros2": "r-secret",
+    "ros2-cmd": "rc-secret",
+    "ros2-node": "rn-secret",
+}
 
 
 def _cert(subject: str, issuer_key, issuer_name, key, *, ca: bool, sans=(), usage=None):
     now = datetime.datetime.now(datetime.UTC)
-    b = (x509.CertificateBuilder().subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
-         .issuer_name(issuer_name).public_key(key.public_key()).serial_number(x509.random_serial_number())
-         .not_valid_before(now - datetime.timedelta(minutes=5)).not_valid_after(now + datetime.timedelta(days=1))
-         .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True))
+    b = (
+        x509.CertificateBuilder()
+        .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
+        .issuer_name(issuer_name)
+        .public_key(key.public_key())
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(now - datetime.timedelta(minutes=5))
+        .not_valid_after(now + datetime.timedelta(days=1))
+        .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True)
+    )
     if sans:
         b = b.add_extension(x509.SubjectAlternativeName(list(sans)), critical=False)
     if usage is not None:
@@ -50,21 +65,34 @@ def certs(tmp_path_factory):
     ca_name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "shipsim test CA")])
     ca = _cert("shipsim test CA", ca_key, ca_name, ca_key, ca=True)
     key = ec.generate_private_key(ec.SECP256R1())
-    router = _cert("localhost", ca_key, ca_name, key, ca=False,
-                   sans=[x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))],
-                   usage=x509.oid.ExtendedKeyUsageOID.SERVER_AUTH)
+    router = _cert(
+        "localhost",
+        ca_key,
+        ca_name,
+        key,
+        ca=False,
+        sans=[x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))],
+        usage=x509.oid.ExtendedKeyUsageOID.SERVER_AUTH,
+    )
     (d / "ca.pem").write_bytes(ca.public_bytes(serialization.Encoding.PEM))
     (d / "router.pem").write_bytes(router.public_bytes(serialization.Encoding.PEM))
-    (d / "router-key.pem").write_bytes(key.private_bytes(serialization.Encoding.PEM,
-                                                         serialization.PrivateFormat.PKCS8,
-                                                         serialization.NoEncryption()))
+    (d / "router-key.pem").write_bytes(
+        key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
+    )
     ckey = ec.generate_private_key(ec.SECP256R1())
-    client = _cert("autonomy", ca_key, ca_name, ckey, ca=False, sans=[x509.DNSName("autonomy")],
-                   usage=x509.oid.ExtendedKeyUsageOID.CLIENT_AUTH)
+    client = _cert(
+        "autonomy",
+        ca_key,
+        ca_name,
+        ckey,
+        ca=False,
+        sans=[x509.DNSName("autonomy")],
+        usage=x509.oid.ExtendedKeyUsageOID.CLIENT_AUTH,
+    )
     (d / "client.pem").write_bytes(client.public_bytes(serialization.Encoding.PEM))
-    (d / "client-key.pem").write_bytes(ckey.private_bytes(serialization.Encoding.PEM,
-                                                          serialization.PrivateFormat.PKCS8,
-                                                          serialization.NoEncryption()))
+    (d / "client-key.pem").write_bytes(
+        ckey.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
+    )
     (d / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in USERS.items()))
     return d
 
@@ -78,12 +106,16 @@ def _config(template: str, certs: Path, **inserts: str) -> zenoh.Config:
 
 def _router(certs: Path, **extra: str):
     port = free_port()
-    conf = _config("secure-router.json5", certs, **extra,
-                   listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
-                   transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
-                   transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
-                   transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
-                   transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt")))
+    conf = _config(
+        "secure-router.json5",
+        certs,
+        **extra,
+        listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
+        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+        transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
+        transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
+        transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt")),
+    )
     return zenoh.open(conf), port
 
 
@@ -96,14 +128,19 @@ def secure_router(certs):
         session.close()
 
 
-def _client(certs: Path, port: int, user: str | None, password: str | None = None, *,
-            client_cert: bool = False) -> zenoh.Session:
-    inserts = dict(connect__endpoints=json.dumps([f"tls/localhost:{port}"]),
-                   transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")))
+def _client(
+    certs: Path, port: int, user: str | None, password: str | None = None, *, client_cert: bool = False
+) -> zenoh.Session:
+    inserts = dict(
+        connect__endpoints=json.dumps([f"tls/localhost:{port}"]),
+        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+    )
     if client_cert:
-        inserts.update(transport__link__tls__enable_mtls="true",
-                       transport__link__tls__connect_private_key=json.dumps(str(certs / "client-key.pem")),
-                       transport__link__tls__connect_certificate=json.dumps(str(certs / "client.pem")))
+        inserts.update(
+            transport__link__tls__enable_mtls="true",
+            transport__link__tls__connect_private_key=json.dumps(str(certs / "client-key.pem")),
+            transport__link__tls__connect_certificate=json.dumps(str(certs / "client.pem")),
+        )
     conf = _config("secure-client.json5", certs, **inserts)
     if user is None:
         conf.insert_json5("transport/auth/usrpwd", "{}")
@@ -175,10 +212,14 @@ def test_the_ros2_identity_puts_only_the_ros2_keys_it_owns_and_set_points_only_w
     """The ros2 service's identity: its ROS 2 keys (as rmw_zenoh spells them) and nothing else;
     with commands on (ros2-cmd) also vessel/<vid>/setpoint; never vessel/<vid>/cmd. An outside
     ROS 2 node's identity may put cmd_vel, not forge a scan."""
-    ros_scan = "0/own/scan/sensor_msgs::msg::dds_::LaserScan_/" \
+    ros_scan = (
+        "0/own/scan/sensor_msgs::msg::dds_::LaserScan_/"
         "RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828"
-    cmd_vel = "0/own/cmd_vel/geometry_msgs::msg::dds_::Twist_/" \
+    )
+    cmd_vel = (
+        "0/own/cmd_vel/geometry_msgs::msg::dds_::Twist_/"
         "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a"
+    )
     users = ("ros2", "ros2-cmd", "ros2-node", "viewer", "dynamics", "autonomy")
     ros2, ros2_cmd, node, viewer, dynamics, autonomy = (_client(certs, secure_router, u) for u in users)
     try:
@@ -198,8 +239,9 @@ def test_the_ros2_identity_puts_only_the_ros2_keys_it_owns_and_set_points_only_w
 
 
 def test_nobody_but_its_owner_can_forge_a_scan_a_mission_or_a_served_state(certs, secure_router):
-    lidar, world, viewer, autonomy = (_client(certs, secure_router, u) for u in ("lidar", "world", "viewer",
-                                                                                "autonomy"))
+    lidar, world, viewer, autonomy = (
+        _client(certs, secure_router, u) for u in ("lidar", "world", "viewer", "autonomy")
+    )
     try:
         assert _delivered(lidar, autonomy, keys.scan("sec", "own"))
         assert not _delivered(viewer, autonomy, keys.scan("sec", "own"))  # a fake obstacle ahead: refused
@@ -234,6 +276,7 @@ def _tokens(watcher: zenoh.Session, key: str):
     def on_sample(sample) -> None:
         with lock:
             (alive.add if sample.kind == zenoh.SampleKind.PUT else alive.discard)(str(sample.key_expr))
+
     sub = watcher.liveliness().declare_subscriber(key, on_sample, history=True)
     return alive, sub
 
@@ -268,20 +311,32 @@ def test_a_killed_service_is_reported_gone_while_an_attacker_holds_its_token(cer
     import sys
 
     endpoint = f"tls/localhost:{secure_router}"
-    identity = _config_file(tmp_path / "autonomy.json5", _config(
-        "secure-client.json5", certs, connect__endpoints=json.dumps([endpoint]),
-        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
-        transport__auth__usrpwd__user=json.dumps("autonomy"),
-        transport__auth__usrpwd__password=json.dumps(USERS["autonomy"])))
-    code = ("import sys, time\n"
-            "from shipsim.common.bus import Bus\n"
-            "from shipsim.common.zenoh_config import BusConfig\n"
-            "bus = Bus('autonomy', 'sec', BusConfig.joining(sys.argv[1], sys.argv[2]))\n"
-            "bus.announce()\n"
-            "time.sleep(120)\n")
+    identity = _config_file(
+        tmp_path / "autonomy.json5",
+        _config(
+            "secure-client.json5",
+            certs,
+            connect__endpoints=json.dumps([endpoint]),
+            transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+            transport__auth__usrpwd__user=json.dumps("autonomy"),
+            transport__auth__usrpwd__password=json.dumps(USERS["autonomy"]),
+        ),
+    )
+    code = (
+        "import sys, time\n"
+        "from shipsim.common.bus import Bus\n"
+        "from shipsim.common.zenoh_config import BusConfig\n"
+        "bus = Bus('autonomy', 'sec', BusConfig.joining(sys.argv[1], sys.argv[2]))\n"
+        "bus.announce()\n"
+        "time.sleep(120)\n"
+    )
     viewer, clock = (_client(certs, secure_router, u) for u in ("viewer", "clock"))
-    p = subprocess.Popen([sys.executable, "-c", code, endpoint, identity], start_new_session=True,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(
+        [sys.executable, "-c", code, endpoint, identity],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         alive, sub = _tokens(clock, keys.alive_any("sec"))
         assert wait_until(lambda: keys.alive("sec", "autonomy") in alive, 30.0), "the autonomy is up"
@@ -305,20 +360,23 @@ def test_a_killed_service_is_reported_gone_while_an_attacker_holds_its_token(cer
 #: its own token, and two puts on a key it may not command.
 _ACL = "\x1b[2mzenoh::net::routing::interceptor::access_control\x1b[0m\x1b[2m:\x1b[0m "
 _SUBJ = "1efc on Interface(lo)+Username(viewer)+Transport(Tcp)+1efc"
-TRACE = [f"\x1b[2m2026-12-15T13:25:24.6Z\x1b[0m \x1b[35mTRACE\x1b[0m rx-0 ThreadId(08) {_ACL}{text}" for text in (
-    "ACL (ingress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
-    f"{_SUBJ} is unauthorized to Reply (ingress) on shipsim/r/svc/autonomy/alive",
-    f"{_SUBJ} is unauthorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
-    f"{_SUBJ} is authorized to Declare Liveliness Subscriber (ingress) on shipsim/r/svc/autonomy/alive",
-    "ACL (egress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
-    f"{_SUBJ} is unauthorized to Delete (egress) on shipsim/r/svc/autonomy/alive",
-    "Using cached result: 1efc is unauthorized to Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
-    "ACL (ingress): caching permissions for `shipsim/r/svc/viewer/alive` ...",
-    f"{_SUBJ} is authorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
-    "Using cached result: 1efc is authorized to Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
-    f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
-    f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
-)]
+TRACE = [
+    f"\x1b[2m2026-12-15T13:25:24.6Z\x1b[0m \x1b[35mTRACE\x1b[0m rx-0 ThreadId(08) {_ACL}{text}"
+    for text in (
+        "ACL (ingress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
+        f"{_SUBJ} is unauthorized to Reply (ingress) on shipsim/r/svc/autonomy/alive",
+        f"{_SUBJ} is unauthorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
+        f"{_SUBJ} is authorized to Declare Liveliness Subscriber (ingress) on shipsim/r/svc/autonomy/alive",
+        "ACL (egress): caching permissions for `shipsim/r/svc/autonomy/alive` ...",
+        f"{_SUBJ} is unauthorized to Delete (egress) on shipsim/r/svc/autonomy/alive",
+        "Using cached result: 1efc is unauthorized to Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive",
+        "ACL (ingress): caching permissions for `shipsim/r/svc/viewer/alive` ...",
+        f"{_SUBJ} is authorized to Declare/Undeclare Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
+        "Using cached result: 1efc is authorized to Liveliness Token (ingress) on shipsim/r/svc/viewer/alive",
+        f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
+        f"{_SUBJ} is unauthorized to Put (ingress) on shipsim/r/vessel/own/cmd",
+    )
+]
 
 
 def test_denied_operations_are_told_apart_from_the_permission_cache_and_reported_at_a_bounded_rate():
@@ -346,8 +404,9 @@ def test_denied_operations_are_told_apart_from_the_permission_cache_and_reported
     assert len(records) == 1 and "viewer: Liveliness Token (ingress) on shipsim/r/svc/autonomy/alive" in records[0]
     now[0] = 10.0
     report.flush()
-    assert len(records) == 2 and records[1] == ("access control denied 10000 operations: viewer: Put (ingress) "
-                                                "on shipsim/r/vessel/own/cmd x10000")
+    assert len(records) == 2 and records[1] == (
+        "access control denied 10000 operations: viewer: Put (ingress) on shipsim/r/vessel/own/cmd x10000"
+    )
     logger.removeHandler(handler)
 
 
@@ -360,16 +419,37 @@ def test_the_router_logs_what_it_denies_at_a_bounded_rate(certs, tmp_path):
     import sys
 
     port = free_port()
-    router = _config_file(tmp_path / "router.json5", _config(
-        "secure-router.json5", certs, listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
-        transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
-        transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
-        transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
-        transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt"))))
+    router = _config_file(
+        tmp_path / "router.json5",
+        _config(
+            "secure-router.json5",
+            certs,
+            listen__endpoints=json.dumps([f"tls/localhost:{port}"]),
+            transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")),
+            transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
+            transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
+            transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt")),
+        ),
+    )
     env = {k: v for k, v in os.environ.items() if k != "RUST_LOG"}
-    p = subprocess.Popen([sys.executable, "-m", "shipsim.deploy.router", "--run", "sec", "--zenoh-config", router,
-                          "--denial-interval", "3600"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=env, start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "shipsim.deploy.router",
+            "--run",
+            "sec",
+            "--zenoh-config",
+            router,
+            "--denial-interval",
+            "3600",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
     try:
         assert wait_for_port("127.0.0.1", port, 30), "the router listens"
         viewer = _client(certs, port, "viewer")
@@ -416,43 +496,73 @@ def test_the_whole_stack_runs_under_the_secure_config(certs, tmp_path):
     port = free_port()
     endpoint = f"tls/localhost:{port}"
     tls = dict(transport__link__tls__root_ca_certificate=json.dumps(str(certs / "ca.pem")))
-    router = _config_file(tmp_path / "router.json5", _config(
-        "secure-router.json5", certs, **tls,
-        transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
-        transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
-        transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt"))))
+    router = _config_file(
+        tmp_path / "router.json5",
+        _config(
+            "secure-router.json5",
+            certs,
+            **tls,
+            transport__link__tls__listen_private_key=json.dumps(str(certs / "router-key.pem")),
+            transport__link__tls__listen_certificate=json.dumps(str(certs / "router.pem")),
+            transport__auth__usrpwd__dictionary_file=json.dumps(str(certs / "users.txt")),
+        ),
+    )
 
     def identity(user: str) -> str:
-        return _config_file(tmp_path / f"{user}.json5", _config(
-            "secure-client.json5", certs, **tls, connect__endpoints=json.dumps([endpoint]),
-            transport__auth__usrpwd__user=json.dumps(user),
-            transport__auth__usrpwd__password=json.dumps(USERS[user])))
-    services = "".join(f"""
+        return _config_file(
+            tmp_path / f"{user}.json5",
+            _config(
+                "secure-client.json5",
+                certs,
+                **tls,
+                connect__endpoints=json.dumps([endpoint]),
+                transport__auth__usrpwd__user=json.dumps(user),
+                transport__auth__usrpwd__password=json.dumps(USERS[user]),
+            ),
+        )
+
+    services = "".join(
+        f"""
 [[services]]
 service = "{name}"
 zenoh_config = "{identity(name)}"
 {extra}
-""" for name, extra in (("world", 'args = ["--scenario", "scenario1"]'), ("dynamics", ""), ("lidar", ""),
-                        ("autonomy", 'vessels = ["own"]')))
+"""
+        for name, extra in (
+            ("world", 'args = ["--scenario", "scenario1"]'),
+            ("dynamics", ""),
+            ("lidar", ""),
+            ("autonomy", 'vessels = ["own"]'),
+        )
+    )
     launch = tmp_path / "secure.toml"
     launch.write_text(f"""
 run = "sec-stack"
-out = "{tmp_path / 'runs'}"
-observer_config = "{identity('operator')}"
+out = "{tmp_path / "runs"}"
+observer_config = "{identity("operator")}"
 [router]
 listen = "{endpoint}"
 zenoh_config = "{router}"
 {services}""")
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", str(launch)], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "shipsim", "up", str(launch)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     states: list[VesselState] = []
     try:
         assert wait_for_port("127.0.0.1", port, 30), "the secure router listens"
         with Bus("operator", "sec-stack", BusConfig.joining(endpoint, identity("operator"))) as operator:
             operator.subscribe(keys.state("sec-stack", "own"), VesselState, lambda k, m: states.append(m))
             assert wait_until(lambda: states and states[-1].x > 1.0, 90.0), "the vessel got under way"
-        st = subprocess.run([sys.executable, "-m", "shipsim", "status", str(launch), "--json"], capture_output=True,
-                            text=True, timeout=60)  # joins with the launch file's observer identity
+        st = subprocess.run(
+            [sys.executable, "-m", "shipsim", "status", str(launch), "--json"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )  # joins with the launch file's observer identity
         assert st.returncode == 0, st.stderr
         assert {"world", "dynamics", "lidar", "autonomy"} <= {row["service"] for row in json.loads(st.stdout)}
         p.send_signal(signal.SIGINT)
@@ -501,10 +611,12 @@ def test_ids_that_could_carry_a_wildcard_or_a_path_are_rejected_everywhere(bad):
     with pytest.raises(keys.InvalidIdError):
         keys.tick(bad)
     with pytest.raises(ValidationError):
-        ActuatorCommand(stamp=0.0, vessel_id=bad, actuators=TwinShaft(shaft_speed_port=0.0,
-                                                                       shaft_speed_starboard=0.0))
-    good = codec.encode(ActuatorCommand(stamp=0.0, vessel_id="own", actuators=TwinShaft(
-        shaft_speed_port=0.0, shaft_speed_starboard=0.0)))
+        ActuatorCommand(stamp=0.0, vessel_id=bad, actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+    good = codec.encode(
+        ActuatorCommand(
+            stamp=0.0, vessel_id="own", actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0)
+        )
+    )
     import msgpack
 
     doc = msgpack.unpackb(good)

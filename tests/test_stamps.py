@@ -69,8 +69,9 @@ def _health(bus, name: str):
     from shipsim.common.messages import Health
 
     got: list = []
-    assert wait_until(lambda: got.extend(bus.query(keys.health(bus.run, name), Health, timeout=1.0)) or got,
-                      20.0), f"{name} does not answer its health"
+    assert wait_until(lambda: got.extend(bus.query(keys.health(bus.run, name), Health, timeout=1.0)) or got, 20.0), (
+        f"{name} does not answer its health"
+    )
     return got[0]
 
 
@@ -84,15 +85,35 @@ def test_one_valid_state_stamped_far_ahead_neither_ends_a_realtime_run_nor_goes_
     from shipsim.common.messages import Health, TwinShaft, VesselState
     from shipsim.common.zenoh_config import BusConfig
 
-    with running_stack(tmp_path, "lie", "scenario1", "--mode", "realtime", "--vessel", "otter", "--max-time", "8",
-                       "--no-rrd", "--no-report") as (p, router):
+    with running_stack(
+        tmp_path,
+        "lie",
+        "scenario1",
+        "--mode",
+        "realtime",
+        "--vessel",
+        "otter",
+        "--max-time",
+        "8",
+        "--no-rrd",
+        "--no-report",
+    ) as (p, router):
         with Bus("liar", "lie", BusConfig(connect=[router])) as liar:
             every = {"world", "lidar", "autonomy", "dynamics"}  # subscribed, all of them (a loaded machine is slow)
-            assert wait_until(lambda: every <= {h.service for h in liar.query(keys.health_any("lie"), Health,
-                                                                               timeout=0.5)}, 90.0)
+            assert wait_until(
+                lambda: every <= {h.service for h in liar.query(keys.health_any("lie"), Health, timeout=0.5)}, 90.0
+            )
             time.sleep(1.0)  # the run is under way
-            lie = VesselState(stamp=1e6, seq=10**6, vessel_id="own", kind="otter", x=0.0, y=0.0, psi=0.0,
-                              actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+            lie = VesselState(
+                stamp=1e6,
+                seq=10**6,
+                vessel_id="own",
+                kind="otter",
+                x=0.0,
+                y=0.0,
+                psi=0.0,
+                actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0),
+            )
             liar.publisher(keys.state("lie", "own"), VesselState).put(lie)
             time.sleep(0.5)
             health = {name: _health(liar, name) for name in ("world", "lidar", "autonomy", "supervisor")}

@@ -17,14 +17,17 @@ from shipsim.deploy.status import Target
 
 def _client_file(tmp_path, endpoint: str, mode: str = "client"):
     path = tmp_path / f"{mode}.json5"
-    path.write_text(f'{{ mode: "{mode}", connect: {{ endpoints: ["{endpoint}"] }}, listen: {{ endpoints: [] }},\n'
-                    '  scouting: { multicast: { enabled: false } } }\n')
+    path.write_text(
+        f'{{ mode: "{mode}", connect: {{ endpoints: ["{endpoint}"] }}, listen: {{ endpoints: [] }},\n'
+        "  scouting: { multicast: { enabled: false } } }\n"
+    )
     return path
 
 
 def _status(*args):
-    return subprocess.run([sys.executable, "-m", "shipsim", "status", *args], capture_output=True, text=True,
-                          timeout=60)
+    return subprocess.run(
+        [sys.executable, "-m", "shipsim", "status", *args], capture_output=True, text=True, timeout=60
+    )
 
 
 def test_a_target_takes_the_endpoints_of_its_config_file(tmp_path):

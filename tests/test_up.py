@@ -18,8 +18,6 @@ from shipsim.deploy import launchfile
 from shipsim.deploy.launcher import Keeper, Launcher, ProcessSpec, RestartPolicy, free_port
 
 
-
-
 def test_a_crashing_process_is_restarted_fast_then_with_backoff_then_given_up(tmp_path):
     policy = RestartPolicy(first_delay=0.1, factor=2.0, max_delay=10.0, limit=3)
     events, pids, times = [], [], []
@@ -56,7 +54,7 @@ def _launch(tmp_path, port: int, extra: str = "") -> str:
     f = tmp_path / "stack.toml"
     f.write_text(f"""
 run = "uptest"
-out = "{tmp_path / 'runs'}"
+out = "{tmp_path / "runs"}"
 [router]
 listen = "tcp/127.0.0.1:{port}"
 [restart]
@@ -76,19 +74,25 @@ vessels = ["own"]
     return str(f)
 
 
-@pytest.mark.parametrize("body, expected", [
-    ("run = 'r'\n[[services]]\nservice = 'world'\ncolour = 'red'\n", "services.0.colour: unknown field"),
-    ("run = 'r'\n[[services]]\nservice = 'autonomy'\n", "names the vessels it pilots"),
-    ("run = 'r'\n[[services]]\nservice = 'lidar'\n[[services]]\nservice = 'lidar'\n", "unique"),
-    ("run = 'bad id!'\n[[services]]\nservice = 'world'\n", "run:"),
-    ("run = 'r'\n[restart]\nfirst_delay_s = 2.0\n[[services]]\nservice = 'world'\n", "restart.first_delay_s"),
-    ("run = 'r'\nservices = []\n", "services:"),
-    ("run = 'r'\n[[services]]\ncommand = ['true']\n", "needs a `name`"),
-    ("run = 'r'\n[[services]]\nservice = 'viewer'\nprocess = 'p'\n", "composes shipsim services"),
-    ("run = 'r'\n[[services]]\nservice = 'lidar'\nprocess = 'p'\nhost = 'boat'\n", "for local entries"),
-    ("run = 'r'\n[[services]]\nservice = 'lidar'\nprocess = 'p'\n[[services]]\nservice = 'lidar'\nname = 'l2'\n"
-     "process = 'p'\n", "holds lidar twice"),
-])
+@pytest.mark.parametrize(
+    "body, expected",
+    [
+        ("run = 'r'\n[[services]]\nservice = 'world'\ncolour = 'red'\n", "services.0.colour: unknown field"),
+        ("run = 'r'\n[[services]]\nservice = 'autonomy'\n", "names the vessels it pilots"),
+        ("run = 'r'\n[[services]]\nservice = 'lidar'\n[[services]]\nservice = 'lidar'\n", "unique"),
+        ("run = 'bad id!'\n[[services]]\nservice = 'world'\n", "run:"),
+        ("run = 'r'\n[restart]\nfirst_delay_s = 2.0\n[[services]]\nservice = 'world'\n", "restart.first_delay_s"),
+        ("run = 'r'\nservices = []\n", "services:"),
+        ("run = 'r'\n[[services]]\ncommand = ['true']\n", "needs a `name`"),
+        ("run = 'r'\n[[services]]\nservice = 'viewer'\nprocess = 'p'\n", "composes shipsim services"),
+        ("run = 'r'\n[[services]]\nservice = 'lidar'\nprocess = 'p'\nhost = 'boat'\n", "for local entries"),
+        (
+            "run = 'r'\n[[services]]\nservice = 'lidar'\nprocess = 'p'\n[[services]]\nservice = 'lidar'\nname = 'l2'\n"
+            "process = 'p'\n",
+            "holds lidar twice",
+        ),
+    ],
+)
 def test_a_bad_launch_file_is_exit_2_with_one_line_per_problem(tmp_path, body, expected):
     f = tmp_path / "bad.toml"
     f.write_text(body)
@@ -112,8 +116,12 @@ def test_shipped_launch_files_are_valid():
 def test_up_runs_the_stack_restarts_a_killed_service_and_stops_clean_on_sigint(tmp_path):
     port = free_port()
     remote = '[[services]]\nservice = "recorder"\nname = "logger"\nhost = "elsewhere"\n'
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", _launch(tmp_path, port, remote)],
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "shipsim", "up", _launch(tmp_path, port, remote)],
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     lines: list[str] = []
     try:
         while not any("waiting for logger on elsewhere" in line for line in lines):  # after "alive"
@@ -124,8 +132,22 @@ def test_up_runs_the_stack_restarts_a_killed_service_and_stops_clean_on_sigint(t
         table_file = tmp_path / "runs" / "uptest" / "services.json"
         table = json.loads(table_file.read_text())
         assert {"router", "world", "dynamics", "lidar", "autonomy"} == set(table)
-        st = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
-                             "--run", "uptest", "--json"], capture_output=True, text=True, timeout=60)
+        st = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "shipsim",
+                "status",
+                "--connect",
+                f"tcp/127.0.0.1:{port}",
+                "--run",
+                "uptest",
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert st.returncode == 0, st.stderr
         alive = {r["service"]: r for r in json.loads(st.stdout)}
         assert {"router", "world", "dynamics", "lidar", "autonomy"} <= set(alive)
@@ -144,8 +166,12 @@ def test_up_runs_the_stack_restarts_a_killed_service_and_stops_clean_on_sigint(t
     assert p.returncode == 0, rest
     assert "stopped" in rest
     assert not [pid for pid in pids if pid_alive(pid)], "no process left behind"
-    nobody = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
-                             "--timeout", "0.5"], capture_output=True, text=True, timeout=60)
+    nobody = subprocess.run(
+        [sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}", "--timeout", "0.5"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert nobody.returncode == 1 and "nothing answered" in nobody.stderr
 
 
@@ -165,8 +191,9 @@ def test_up_composes_the_entries_of_one_process_and_restarts_it_whole(tmp_path):
     for name in ("world", "dynamics", "lidar"):
         text = text.replace(f'service = "{name}"', f'service = "{name}"\nprocess = "sim"')
     Path(f).write_text(text)
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "up", f], stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "shipsim", "up", f], stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         lines: list[str] = []
         while not any("local services alive" in line for line in lines):
@@ -176,8 +203,22 @@ def test_up_composes_the_entries_of_one_process_and_restarts_it_whole(tmp_path):
         table_file = tmp_path / "runs" / "uptest" / "services.json"
         table = json.loads(table_file.read_text())
         assert {"router", "sim", "autonomy"} == set(table)
-        st = subprocess.run([sys.executable, "-m", "shipsim", "status", "--connect", f"tcp/127.0.0.1:{port}",
-                             "--run", "uptest", "--json"], capture_output=True, text=True, timeout=60)
+        st = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "shipsim",
+                "status",
+                "--connect",
+                f"tcp/127.0.0.1:{port}",
+                "--run",
+                "uptest",
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         alive = {r["service"]: r for r in json.loads(st.stdout)}
         assert {"world", "dynamics", "lidar", "autonomy"} <= set(alive)
         assert alive["world"]["pid"] == alive["lidar"]["pid"] == table["sim"]["pid"] != alive["autonomy"]["pid"]
@@ -198,9 +239,27 @@ def test_up_composes_the_entries_of_one_process_and_restarts_it_whole(tmp_path):
 
 @pytest.mark.integration
 def test_a_realtime_run_restarts_a_killed_lidar_and_goes_on(tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "shipsim", "run", "scenario1", "--mode", "realtime", "--max-time", "6",
-                          "--no-rrd", "--out", str(tmp_path), "--run-id", "rt"], stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--mode",
+            "realtime",
+            "--max-time",
+            "6",
+            "--no-rrd",
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "rt",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         table = tmp_path / "rt" / "services.json"
         assert wait_until(lambda: table.exists() and "lidar" in json.loads(table.read_text()), 60.0)
@@ -238,8 +297,10 @@ def test_a_killed_router_is_restarted_and_the_realtime_run_resumes(tmp_path):
 
     table = tmp_path / "rr" / "services.json"
     states: list[VesselState] = []
-    with running_stack(tmp_path, "rr", "scenario1", "--mode", "realtime", "--max-time", "20",
-                       "--no-rrd") as (p, router):
+    with running_stack(tmp_path, "rr", "scenario1", "--mode", "realtime", "--max-time", "20", "--no-rrd") as (
+        p,
+        router,
+    ):
         with Bus("probe", "rr", BusConfig(connect=[router])) as bus:
             bus.subscribe(keys.state("rr", "own"), VesselState, lambda k, m: states.append(m))
             assert wait_until(lambda: len(states) > 20, 60.0)
@@ -271,10 +332,11 @@ def test_a_router_port_taken_by_another_process_is_told_apart(tmp_path, monkeypa
             table = json.loads((tmp_path / "services.json").read_text())
             assert set(table) == {"router"} and table["router"]["pid"] == lx.procs["router"].pid
         f = tmp_path / "taken.toml"
-        f.write_text(f'run = "t"\nout = "{tmp_path}"\n[router]\nlisten = "tcp/127.0.0.1:{taken.getsockname()[1]}"\n'
-                     '[[services]]\nservice = "world"\nargs = ["--scenario", "scenario1"]\n')
-        p = subprocess.run([sys.executable, "-m", "shipsim", "up", str(f)], capture_output=True, text=True,
-                           timeout=60)
+        f.write_text(
+            f'run = "t"\nout = "{tmp_path}"\n[router]\nlisten = "tcp/127.0.0.1:{taken.getsockname()[1]}"\n'
+            '[[services]]\nservice = "world"\nargs = ["--scenario", "scenario1"]\n'
+        )
+        p = subprocess.run([sys.executable, "-m", "shipsim", "up", str(f)], capture_output=True, text=True, timeout=60)
         assert p.returncode == 3 and "the router did not start" in p.stderr
     finally:
         taken.close()
@@ -289,8 +351,10 @@ def test_a_restarted_dynamics_resumes_from_the_last_state_and_the_failsafe_holds
 
     table = tmp_path / "res" / "services.json"
     states: list[VesselState] = []
-    with running_stack(tmp_path, "res", "scenario1", "--mode", "realtime", "--max-time", "30",
-                       "--no-rrd") as (p, router):
+    with running_stack(tmp_path, "res", "scenario1", "--mode", "realtime", "--max-time", "30", "--no-rrd") as (
+        p,
+        router,
+    ):
         with Bus("probe", "res", BusConfig(connect=[router])) as bus:
             bus.subscribe(keys.state("res", "own"), VesselState, lambda k, m: states.append(m))
             assert wait_until(lambda: states and states[-1].x > 8.0, 60.0), "the vessel got under way"
@@ -336,8 +400,15 @@ acceptance_radius = 2.0
             bus.subscribe(keys.guidance("legs", "own"), Guidance, lambda k, m: guidance.append(m))
             bus.subscribe(keys.state("legs", "own"), VesselState, lambda k, m: states.append(m))
             # past the first waypoint and well clear of it: a fresh pilot would turn back to it
-            assert wait_until(lambda: guidance and guidance[-1].active_waypoint == 1 and states
-                              and math.dist((states[-1].x, states[-1].y), (6.0, 0.0)) > 6.0, 60.0)
+            assert wait_until(
+                lambda: (
+                    guidance
+                    and guidance[-1].active_waypoint == 1
+                    and states
+                    and math.dist((states[-1].x, states[-1].y), (6.0, 0.0)) > 6.0
+                ),
+                60.0,
+            )
             os.kill(json.loads(table.read_text())["autonomy"]["pid"], signal.SIGKILL)
             n = len(guidance)
             assert wait_until(lambda: any(g.seq == 0 for g in guidance[n:]), 30.0), "guidance again after the restart"
@@ -353,7 +424,7 @@ def test_a_command_entry_is_ready_when_running_and_one_that_may_not_restart_stop
     f = tmp_path / "cmd.toml"
     f.write_text(f"""
 run = "cmd"
-out = "{tmp_path / 'runs'}"
+out = "{tmp_path / "runs"}"
 [router]
 listen = "tcp/127.0.0.1:{port}"
 [[services]]

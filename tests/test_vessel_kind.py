@@ -19,8 +19,14 @@ TOY = Path(__file__).parent / "toykind"
 @pytest.fixture
 def toy(monkeypatch):
     monkeypatch.syspath_prepend(str(TOY))
-    kind = vessels.VesselKind("toy", "toy_model", TOY / "toy.toml", "rudder_shaft", TOY / "toy_autonomy.toml",
-                              "first-order surge and Nomoto yaw (a test kind)")
+    kind = vessels.VesselKind(
+        "toy",
+        "toy_model",
+        TOY / "toy.toml",
+        "rudder_shaft",
+        TOY / "toy_autonomy.toml",
+        "first-order surge and Nomoto yaw (a test kind)",
+    )
     monkeypatch.setitem(vessels.KINDS, "toy", kind)
     return kind
 
@@ -94,12 +100,16 @@ acceptance_radius = 3
     summary = sim.run(str(f), run_id="toy", record=tmp_path / "toy.mcap")
     assert summary["outcome"] == "completed" and summary["contacts"] == 0, summary
     assert summary["min_clearance_m"] > 0.5  # it went round the buoy on its path
-    states = [m for m in map(codec.decode, (r.data for r in read(tmp_path / "toy.mcap")))
-              if type(m).__name__ == "VesselState"]
+    states = [
+        m for m in map(codec.decode, (r.data for r in read(tmp_path / "toy.mcap"))) if type(m).__name__ == "VesselState"
+    ]
     assert states and {m.kind for m in states} == {"toy"}
     assert max(abs(m.y) for m in states) > 2.0  # it turned away from the buoy
-    commands = [m for m in map(codec.decode, (r.data for r in read(tmp_path / "toy.mcap")))
-                if type(m).__name__ == "ActuatorCommand"]
+    commands = [
+        m
+        for m in map(codec.decode, (r.data for r in read(tmp_path / "toy.mcap")))
+        if type(m).__name__ == "ActuatorCommand"
+    ]
     assert commands and {c.actuators.kind for c in commands} == {"rudder_shaft"}
 
 
@@ -107,8 +117,9 @@ def test_a_kind_that_is_not_registered_is_one_clear_error(tmp_path):
     from shipsim.services.world import scenario as sc
 
     f = tmp_path / "bad.toml"
-    f.write_text('name = "bad"\n[[vessels]]\nid = "own"\nkind = "toy"\nstart = [0, 0]\n[vessels.mission]\n'
-                 'goal = [40, 0]\n')
+    f.write_text(
+        'name = "bad"\n[[vessels]]\nid = "own"\nkind = "toy"\nstart = [0, 0]\n[vessels.mission]\ngoal = [40, 0]\n'
+    )
     with pytest.raises(sc.ScenarioError, match=r"kind: .*unknown vessel kind 'toy'; one of onrt, otter, kvlcc2"):
         sc.load(str(f))
 
@@ -116,8 +127,11 @@ def test_a_kind_that_is_not_registered_is_one_clear_error(tmp_path):
 def test_the_readme_table_of_kinds_is_the_registry():
     text = (Path(__file__).parents[1] / "README.md").read_text()
     section = text.split("## Adding a vessel kind", 1)[1].split("\n## ", 1)[0]
-    rows = {line.split("|")[1].strip(" `"): [c.strip(" `") for c in line.split("|")[3:-1]]
-            for line in section.splitlines() if line.startswith("| `")}
+    rows = {
+        line.split("|")[1].strip(" `"): [c.strip(" `") for c in line.split("|")[3:-1]]
+        for line in section.splitlines()
+        if line.startswith("| `")
+    }
     kinds = list(vessels.KINDS.values())
     assert rows["name"] == [k.name for k in kinds]
     assert rows["actuator"] == [k.actuator for k in kinds]

@@ -20,8 +20,20 @@ import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
 from shipsim.common.geometry import hull_outline
-from shipsim.common.messages import (Clearance, Fleet, Guidance, LidarConfig, LidarScan, Mission, Point2,
-                                     PolygonObstacle, TwinShaft, VesselInfo, VesselState, WorldGeometry)
+from shipsim.common.messages import (
+    Clearance,
+    Fleet,
+    Guidance,
+    LidarConfig,
+    LidarScan,
+    Mission,
+    Point2,
+    PolygonObstacle,
+    TwinShaft,
+    VesselInfo,
+    VesselState,
+    WorldGeometry,
+)
 from shipsim.services.viewer import draw
 from shipsim.services.viewer import scene as scene_module
 from shipsim.services.viewer.scene import Scene
@@ -62,10 +74,17 @@ def test_extruded_concave_wall_is_a_closed_solid_of_the_right_volume():
     assert abs(_volume(verts, tris) - area * draw.FREEBOARD_FRACTION * beam) < 1e-9
 
 
-@pytest.mark.parametrize("outline", [[[0.0, 0.0], [1.0, 1.0]], [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]],
-                                     [[0.0, 0.0]] * 5, [[0, 0], [1, 1], [1, 0], [0, 1]],
-                                     [[0.0, 0.0], [1e7, 0.0], [1e7, 5e-324]]],
-                         ids=["two points", "collinear", "one point", "bow tie", "sliver"])
+@pytest.mark.parametrize(
+    "outline",
+    [
+        [[0.0, 0.0], [1.0, 1.0]],
+        [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]],
+        [[0.0, 0.0]] * 5,
+        [[0, 0], [1, 1], [1, 0], [0, 1]],
+        [[0.0, 0.0], [1e7, 0.0], [1e7, 5e-324]],
+    ],
+    ids=["two points", "collinear", "one point", "bow tie", "sliver"],
+)
 def test_an_outline_that_bounds_no_area_has_no_solid_and_no_error(outline):
     verts, tris = draw.prism(np.asarray(outline, dtype=float), 0.0, 1.5)
     assert len(tris) == 0 or (len(verts) and tris.max() < len(verts))
@@ -101,26 +120,66 @@ def test_lidar_map_cells_are_the_cells_of_the_points_anywhere_in_the_world():
 def _messages(n: int = 30):
     wall = PolygonObstacle(id="wall", vertices=np.array([[20.0, -5.0], [21.0, -5.0], [21.0, 5.0], [20.0, 5.0]]))
     yield WorldGeometry(stamp=0.0, obstacles=[wall], x_min=-10, x_max=40, y_min=-20, y_max=20)
-    yield Fleet(stamp=0.0, scenario="t", seed=0, vessels=[
-        VesselInfo(vessel_id=vid, kind="otter", length=2.0, beam=1.08, x=0.0, y=dy, psi=0.0, lidar=LidarConfig())
-        for vid, dy in (("a", 0.0), ("b", 5.0))])
+    yield Fleet(
+        stamp=0.0,
+        scenario="t",
+        seed=0,
+        vessels=[
+            VesselInfo(vessel_id=vid, kind="otter", length=2.0, beam=1.08, x=0.0, y=dy, psi=0.0, lidar=LidarConfig())
+            for vid, dy in (("a", 0.0), ("b", 5.0))
+        ],
+    )
     for vid in ("a", "b"):
-        yield Mission(stamp=0.0, vessel_id=vid, waypoints=np.array([[10.0, 0.0]]), goal=Point2(x=30.0, y=0.0),
-                      acceptance_radius=2.0)
+        yield Mission(
+            stamp=0.0,
+            vessel_id=vid,
+            waypoints=np.array([[10.0, 0.0]]),
+            goal=Point2(x=30.0, y=0.0),
+            acceptance_radius=2.0,
+        )
     bearings = np.pi - np.arange(360) * (np.pi / 180)
     for k in range(n):
         t = k * 0.1
         for vid, dy in (("a", 0.0), ("b", 5.0)):
-            yield VesselState(stamp=t, seq=k, vessel_id=vid, kind="otter", x=t, y=dy, psi=0.0, u=1.0,
-                              actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=50.0))
+            yield VesselState(
+                stamp=t,
+                seq=k,
+                vessel_id=vid,
+                kind="otter",
+                x=t,
+                y=dy,
+                psi=0.0,
+                u=1.0,
+                actuators=TwinShaft(shaft_speed_port=50.0, shaft_speed_starboard=50.0),
+            )
             ranges = np.full(360, np.inf)
             ranges[170:190] = 20.0 - t
-            yield LidarScan(stamp=t, seq=k, vessel_id=vid, angle_first=np.pi, angle_increment=-np.pi / 180,
-                            range_min=0.2, range_max=40.0, ranges=ranges)
-            yield Guidance(stamp=t, seq=k, vessel_id=vid, planner="paper", mode="goal" if k < n // 2 else "avoid",
-                           psi=0.0, psi_goal=0.0, psi_d=0.1, active_waypoint=0, distance_to_waypoint=10.0 - t,
-                           r_avoid=11.0, bearings=bearings, zones=np.zeros(360, np.uint8),
-                           costs=np.zeros(360))
+            yield LidarScan(
+                stamp=t,
+                seq=k,
+                vessel_id=vid,
+                angle_first=np.pi,
+                angle_increment=-np.pi / 180,
+                range_min=0.2,
+                range_max=40.0,
+                ranges=ranges,
+            )
+            yield Guidance(
+                stamp=t,
+                seq=k,
+                vessel_id=vid,
+                planner="paper",
+                mode="goal" if k < n // 2 else "avoid",
+                psi=0.0,
+                psi_goal=0.0,
+                psi_d=0.1,
+                active_waypoint=0,
+                distance_to_waypoint=10.0 - t,
+                r_avoid=11.0,
+                bearings=bearings,
+                zones=np.zeros(360, np.uint8),
+                costs=np.zeros(360),
+            )
             yield Clearance(stamp=t, seq=k, vessel_id=vid, min_clearance=19.0 - t)
 
 
@@ -146,9 +205,18 @@ def test_scene_draws_every_view_for_every_vessel(tmp_path):
     stream.disconnect()
     rows = _entities(rrd)
     for vid in ("a", "b"):
-        for path in ("map/{v}/hull", "map/{v}/heading", "map/{v}/scan", "polar/{v}/rays", "polar/{v}/arrows",
-                     "world3d/{v}", "ts/speed/{v}", "ts/heading/{v}/psi_d",
-                     "ts/min_distance/{v}/ground_truth", "ts/min_distance/{v}/lidar"):
+        for path in (
+            "map/{v}/hull",
+            "map/{v}/heading",
+            "map/{v}/scan",
+            "polar/{v}/rays",
+            "polar/{v}/arrows",
+            "world3d/{v}",
+            "ts/speed/{v}",
+            "ts/heading/{v}/psi_d",
+            "ts/min_distance/{v}/ground_truth",
+            "ts/min_distance/{v}/lidar",
+        ):
             assert rows[f"/{path.format(v=vid)}"] == 30, path.format(v=vid)  # one row per step
         for path in ("map/{v}/route", "map/{v}/goal", "world3d/{v}/hull", "polar/{v}/circles"):
             assert f"/{path.format(v=vid)}" in rows, path
@@ -184,8 +252,11 @@ def test_a_scan_that_arrives_before_its_state_is_drawn_at_the_pose_it_was_taken_
 
     poses = []
     real = scene_module.scan_hits_world
-    monkeypatch.setattr(scene_module, "scan_hits_world", lambda x, y, psi, sc, mount: (poses.append((x, sc.stamp)),
-                                                                                        real(x, y, psi, sc, mount))[1])
+    monkeypatch.setattr(
+        scene_module,
+        "scan_hits_world",
+        lambda x, y, psi, sc, mount: (poses.append((x, sc.stamp)), real(x, y, psi, sc, mount))[1],
+    )
     stream = rr.RecordingStream("shipsim", recording_id="order")
     stream.memory_recording()
     scene = Scene(stream)
@@ -216,8 +287,15 @@ def test_messages_of_an_unknown_vessel_are_not_drawn():
     stream = rr.RecordingStream("shipsim", recording_id="unknown")
     stream.memory_recording()
     scene = Scene(stream)
-    st = VesselState(stamp=0.0, vessel_id="ghost", kind="otter", x=0.0, y=0.0, psi=0.0,
-                     actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0))
+    st = VesselState(
+        stamp=0.0,
+        vessel_id="ghost",
+        kind="otter",
+        x=0.0,
+        y=0.0,
+        psi=0.0,
+        actuators=TwinShaft(shaft_speed_port=0.0, shaft_speed_starboard=0.0),
+    )
     assert not scene.handle(st) and scene.logged == 0
 
 
@@ -227,11 +305,17 @@ def test_messages_of_an_unknown_vessel_are_not_drawn():
 def test_viewer_without_a_sink_or_display_is_refused_at_once(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     t0 = time.monotonic()
-    p = subprocess.run([sys.executable, "-m", "shipsim.services.viewer", "--run", "r", "--spawn"], env=env,
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim.services.viewer", "--run", "r", "--spawn"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2 and "no display" in p.stderr and time.monotonic() - t0 < 20
-    p = subprocess.run([sys.executable, "-m", "shipsim.services.viewer", "--run", "r"], capture_output=True,
-                       text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim.services.viewer", "--run", "r"], capture_output=True, text=True, timeout=60
+    )
     assert p.returncode == 2 and "--rrd" in p.stderr
 
 
@@ -249,21 +333,50 @@ def _other_address() -> str | None:
 @pytest.mark.integration
 def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    p = subprocess.run([sys.executable, "-m", "shipsim", "run", "scenario1", "--vessel", "otter", "--max-time", "12",
-                        "--out", str(tmp_path), "--run-id", "vw", "--view"], env=env, capture_output=True, text=True,
-                       timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "shipsim",
+            "run",
+            "scenario1",
+            "--vessel",
+            "otter",
+            "--max-time",
+            "12",
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "vw",
+            "--view",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 1, p.stderr  # a timeout by --max-time
     assert "no display" in p.stderr  # --view without a display: said, and the run goes on
     rows = _entities(tmp_path / "vw" / "vw.rrd")
     steps = round(12 / 0.1) + 1
-    for path in ("/map/own/hull", "/world3d/own", "/ts/speed/own", "/ts/min_distance/own/ground_truth",
-                 "/ts/heading/own/psi_d", "/polar/own/rays"):
+    for path in (
+        "/map/own/hull",
+        "/world3d/own",
+        "/ts/speed/own",
+        "/ts/min_distance/own/ground_truth",
+        "/ts/heading/own/psi_d",
+        "/polar/own/rays",
+    ):
         assert steps - 3 <= rows[path] <= steps, (path, rows[path])  # one row per control step
     assert "/map/obstacles" in rows and "/map/own/route" in rows and "/world3d/own/hull" in rows
 
     again = tmp_path / "again.rrd"
-    p = subprocess.run([sys.executable, "-m", "shipsim", "replay", str(tmp_path / "vw"), "--rrd", str(again)],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", "shipsim", "replay", str(tmp_path / "vw"), "--rrd", str(again)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     replayed = _entities(again)
     fixed = lambda r: {k for k in r if not re.search(r"/(track|lidar_map)/\d+$", k)}  # noqa: E731
@@ -274,8 +387,12 @@ def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp
     for path in ("/map/own/hull", "/map/own/scan", "/polar/own/rays"):
         assert abs(replayed[path] - rows[path]) <= 3, path
 
-    proc = subprocess.Popen([sys.executable, "-m", "shipsim", "replay", str(tmp_path / "vw"), "--serve"],
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "shipsim", "replay", str(tmp_path / "vw"), "--serve"],
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         url = None
         deadline = time.monotonic() + 60
@@ -298,11 +415,13 @@ def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp
 
 
 def test_the_viewer_lowers_the_priority_of_every_thread_it_has():
-    code = ("import os, rerun\n"
-            "from shipsim.services.viewer.node import lower_priority\n"
-            "base = os.getpriority(os.PRIO_PROCESS, 0)\n"
-            "lower_priority(3)\n"
-            "print(base, sorted({os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir('/proc/self/task')}))\n")
+    code = (
+        "import os, rerun\n"
+        "from shipsim.services.viewer.node import lower_priority\n"
+        "base = os.getpriority(os.PRIO_PROCESS, 0)\n"
+        "lower_priority(3)\n"
+        "print(base, sorted({os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir('/proc/self/task')}))\n"
+    )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     base, prios = p.stdout.split(" ", 1)
@@ -335,11 +454,27 @@ def test_the_default_layout_has_every_view_with_its_contents():
     bp = scene_module.blueprint(["own", "two"], (0.0, 130.0, -30.0, 30.0), {"own": 40.0, "two": 40.0})
     views = _views(bp)
     kinds = Counter(type(v).__name__ for v in views.values())
-    assert kinds == {"Spatial2DView": 3, "Spatial3DView": 2, "TimeSeriesView": 4, "TextDocumentView": 2,
-                     "TextLogView": 1}, kinds
+    assert kinds == {
+        "Spatial2DView": 3,
+        "Spatial3DView": 2,
+        "TimeSeriesView": 4,
+        "TextDocumentView": 2,
+        "TextLogView": 1,
+    }, kinds
     origins = {str(v.origin) for v in views.values()}
-    assert {"map", "world3d", "polar/own", "polar/two", "status/own", "status/two", "events", "ts/min_distance",
-            "ts/heading", "ts/actuators", "ts/speed"} <= origins
+    assert {
+        "map",
+        "world3d",
+        "polar/own",
+        "polar/two",
+        "status/own",
+        "status/two",
+        "events",
+        "ts/min_distance",
+        "ts/heading",
+        "ts/actuators",
+        "ts/speed",
+    } <= origins
     assert any("bow up" in name for name in views if name.startswith("Polar own"))
     assert any("north up" in name for name in views)
     for name, v in views.items():  # units in every time-series title
@@ -392,9 +527,20 @@ def test_the_tracked_entities_are_drawn_and_the_bow_camera_looks_ahead(tmp_path)
         assert any("Pinhole" in c for c in found[f"/world3d/a/{cam}"]), cam
         assert any("Transform3D:translation" in c for c in found[f"/world3d/a/{cam}"]), cam
     assert any("Transform3D" in c for c in found["/world3d/a"])  # the vessel they ride on: moves each step
-    for path in ("/world3d/water", "/world3d/obstacles", "/world3d/goals/a", "/world3d/lidar/a", "/map/grid/lines",
-                 "/map/a/marker", "/map/a/labels", "/polar/a/ticks", "/polar/a/rings",
-                 "/polar/a/legend", "/polar/a/arrow_labels", "/status/a"):
+    for path in (
+        "/world3d/water",
+        "/world3d/obstacles",
+        "/world3d/goals/a",
+        "/world3d/lidar/a",
+        "/map/grid/lines",
+        "/map/a/marker",
+        "/map/a/labels",
+        "/polar/a/ticks",
+        "/polar/a/rings",
+        "/polar/a/legend",
+        "/polar/a/arrow_labels",
+        "/status/a",
+    ):
         assert path in found, path
     assert any("vertex_normals" in c for c in found["/world3d/obstacles"])  # shaded
 
@@ -421,18 +567,22 @@ def test_events_log_waypoints_governor_interventions_and_restarts():
     last = [m for m in msgs if isinstance(m, Guidance) and m.vessel_id == "a"][-1]
     step = lambda t, seq, **kw: last.model_copy(update={"stamp": t, "seq": seq, **kw})  # noqa: E731
     scene.handle(step(0.5, 5, active_waypoint=1))
-    scene.handle(step(0.6, 6, active_waypoint=1, governor=True, speed_limit=0.4, limit_reason="range_ahead",
-                      free_range=6.5))
-    scene.handle(step(0.7, 7, active_waypoint=1, governor=True, speed_limit=0.4, limit_reason="range_ahead",
-                      free_range=6.0))
+    scene.handle(
+        step(0.6, 6, active_waypoint=1, governor=True, speed_limit=0.4, limit_reason="range_ahead", free_range=6.5)
+    )
+    scene.handle(
+        step(0.7, 7, active_waypoint=1, governor=True, speed_limit=0.4, limit_reason="range_ahead", free_range=6.0)
+    )
     scene.handle(step(0.8, 8, active_waypoint=1, governor=True, speed_limit=1.5, limit_reason="clear"))
     scene.handle(step(0.9, 0, active_waypoint=1))  # a new autonomy: its counter starts again
     scene.handle(step(1.0, 1, active_waypoint=2, mode="complete"))
     events = _texts(logged, "events/a")
     assert "a: waypoint 1 of 2 reached" in events and "a: goal reached" in events
     governor = [e for e in events if "governor" in e]
-    assert governor == ["a: governor: speed limit 0.40 m/s (range ahead, free range 6.5 m)",
-                        "a: governor: clear (cruise speed)"]  # once per intervention, not per step
+    assert governor == [
+        "a: governor: speed limit 0.40 m/s (range ahead, free range 6.5 m)",
+        "a: governor: clear (cruise speed)",
+    ]  # once per intervention, not per step
     assert any("autonomy restarted" in e for e in events)
     assert events.index("a: mode avoid -> complete") > events.index("a: waypoint 1 of 2 reached")
     scene.service_liveliness("autonomy", True)
@@ -510,8 +660,7 @@ def test_one_colour_per_vessel_in_both_viewers():
         assert np.allclose(np.array(fs.color(info.vessel_id)) * 255, palette.color_of(i), atol=0.6)
     scene, _ = _scene()
     scene.handle(fleet)
-    assert [scene.vessels[info.vessel_id].color for info in fleet.vessels] == [palette.color_of(0),
-                                                                               palette.color_of(1)]
+    assert [scene.vessels[info.vessel_id].color for info in fleet.vessels] == [palette.color_of(0), palette.color_of(1)]
     assert len(set(palette.PALETTE)) == len(palette.PALETTE)
 
 

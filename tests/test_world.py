@@ -61,7 +61,8 @@ def test_every_obstacle_kind_becomes_geometry(tmp_path):
     (tmp_path / "coast.geojson").write_text(
         '{"type": "FeatureCollection", "features": ['
         '{"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[50, -20], [55, 20]]}},'
-        '{"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [[[70, 0], [75, 0], [75, 5], [70, 0]]]}}]}')
+        '{"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [[[70, 0], [75, 0], [75, 5], [70, 0]]]}}]}'
+    )
     text = """
 name = "all-kinds"
 [[obstacles]]
@@ -109,24 +110,44 @@ goal = [90, 0]
     assert wall.area == pytest.approx(10 * 1) and sc.shapes()[4].area == pytest.approx(2 * math.hypot(5, 40))
 
 
-@pytest.mark.parametrize("text, fragments", [
-    ('name = "x"\n', ["vessels: required field is missing"]),
-    ('name = "x"\nspeed = 3\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [9, 9]\n',
-     ["speed: unknown field"]),
-    ('name = "x"\n[[obstacles]]\nkind = "blob"\nid = "b"\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n'
-     '[vessels.mission]\ngoal = [9, 9]\n', ["obstacles.0"]),
-    ('name = "x"\n[[obstacles]]\nkind = "circle"\nid = "c"\ncenter = [0, 0]\nradius = 3\n[[vessels]]\nid = "v"\n'
-     'kind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [0, 1]\n',
-     ["start: the hull", "goal: [0.0, 1.0] lies inside an obstacle"]),
-    ('name = "x"\n[[obstacles]]\nkind = "polygon"\nid = "bow"\nvertices = [[0, 0], [5, 5], [5, 0], [0, 5]]\n'
-     '[[vessels]]\nid = "v"\nkind = "otter"\nstart = [50, 0]\n[vessels.mission]\ngoal = [90, 0]\n',
-     ["not a simple polygon"]),
-    ('name = "x"\n[[obstacles]]\nkind = "geojson"\nid = "g"\nfile = "nope.json"\n[[vessels]]\nid = "v"\n'
-     'kind = "otter"\nstart = [50, 0]\n[vessels.mission]\ngoal = [90, 0]\n', ["does not exist"]),
-    ('name = "x"\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [9, 9]\n'
-     '[vessels.lidar]\nfov_deg = 100\nresolution_deg = 3\n', ["whole number"]),
-    ("name = [", ["not valid TOML"]),
-])
+@pytest.mark.parametrize(
+    "text, fragments",
+    [
+        ('name = "x"\n', ["vessels: required field is missing"]),
+        (
+            'name = "x"\nspeed = 3\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n'
+            "[vessels.mission]\ngoal = [9, 9]\n",
+            ["speed: unknown field"],
+        ),
+        (
+            'name = "x"\n[[obstacles]]\nkind = "blob"\nid = "b"\n'
+            '[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n'
+            "[vessels.mission]\ngoal = [9, 9]\n",
+            ["obstacles.0"],
+        ),
+        (
+            'name = "x"\n[[obstacles]]\nkind = "circle"\nid = "c"\ncenter = [0, 0]\nradius = 3\n[[vessels]]\nid = "v"\n'
+            'kind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [0, 1]\n',
+            ["start: the hull", "goal: [0.0, 1.0] lies inside an obstacle"],
+        ),
+        (
+            'name = "x"\n[[obstacles]]\nkind = "polygon"\nid = "bow"\nvertices = [[0, 0], [5, 5], [5, 0], [0, 5]]\n'
+            '[[vessels]]\nid = "v"\nkind = "otter"\nstart = [50, 0]\n[vessels.mission]\ngoal = [90, 0]\n',
+            ["not a simple polygon"],
+        ),
+        (
+            'name = "x"\n[[obstacles]]\nkind = "geojson"\nid = "g"\nfile = "nope.json"\n[[vessels]]\nid = "v"\n'
+            'kind = "otter"\nstart = [50, 0]\n[vessels.mission]\ngoal = [90, 0]\n',
+            ["does not exist"],
+        ),
+        (
+            'name = "x"\n[[vessels]]\nid = "v"\nkind = "otter"\nstart = [0, 0]\n[vessels.mission]\ngoal = [9, 9]\n'
+            "[vessels.lidar]\nfov_deg = 100\nresolution_deg = 3\n",
+            ["whole number"],
+        ),
+        ("name = [", ["not valid TOML"]),
+    ],
+)
 def test_bad_files_give_one_clear_line_per_problem(text, fragments):
     with pytest.raises(scenario.ScenarioError) as info:
         scenario.parse(text, "bad.toml")
@@ -143,6 +164,7 @@ def test_random_scenarios_are_seeded_mixed_and_free_at_start_and_goal():
         assert len({o.kind for o in sc.spec.obstacles}) >= 3 and len(sc.obstacles) >= 15
         v = sc.spec.vessels[0]
         from shapely.geometry import Point
+
         for p in (v.start, v.mission.goal):
             assert min(s.distance(Point(p)) for s in sc.shapes()) >= generate.FREE_RADIUS - 1e-6
     with pytest.raises(ValueError):
@@ -154,19 +176,30 @@ def test_scenario_toml_is_written_by_tomli_w_with_numpy_values_made_plain_and_ro
 
     import numpy as np
 
-    doc = {"name": 'q"uote\\', "seed": np.int64(7), "autonomous": np.bool_(True),
-           "area": {"x_min": np.float64(-1.23456)},
-           "vessels": [{"id": "a", "start": [np.float32(1.5), 2], "mission": {"goal": (3.0004, 4.0)}}]}
+    doc = {
+        "name": 'q"uote\\',
+        "seed": np.int64(7),
+        "autonomous": np.bool_(True),
+        "area": {"x_min": np.float64(-1.23456)},
+        "vessels": [{"id": "a", "start": [np.float32(1.5), 2], "mission": {"goal": (3.0004, 4.0)}}],
+    }
     back = tomllib.loads(generate.to_toml(doc))
-    assert back == {"name": 'q"uote\\', "seed": 7, "autonomous": True, "area": {"x_min": -1.235},
-                    "vessels": [{"id": "a", "start": [1.5, 2], "mission": {"goal": [3.0, 4.0]}}]}
+    assert back == {
+        "name": 'q"uote\\',
+        "seed": 7,
+        "autonomous": True,
+        "area": {"x_min": -1.235},
+        "vessels": [{"id": "a", "start": [1.5, 2], "mission": {"goal": [3.0, 4.0]}}],
+    }
     assert type(back["seed"]) is int and type(back["vessels"][0]["start"][1]) is int
 
 
 def test_scenario_command_line(tmp_path):
     def run(*args):
-        return subprocess.run([sys.executable, "-m", "shipsim", "scenario", *args], capture_output=True, text=True,
-                              timeout=60)
+        return subprocess.run(
+            [sys.executable, "-m", "shipsim", "scenario", *args], capture_output=True, text=True, timeout=60
+        )
+
     p = run("list")
     assert p.returncode == 0 and "scenario1" in p.stdout and "scenario2" in p.stdout
     p = run("show", "scenario1")
@@ -188,15 +221,20 @@ def test_scenario_command_line(tmp_path):
 
 
 def _judge(text_obstacles: str):
-    text = 'name = "j"\n' + text_obstacles + (
-        '[[vessels]]\nid = "a"\nkind = "onrt"\nstart = [-50, -50]\n[vessels.mission]\ngoal = [-60, -60]\n')
+    text = (
+        'name = "j"\n'
+        + text_obstacles
+        + ('[[vessels]]\nid = "a"\nkind = "onrt"\nstart = [-50, -50]\n[vessels.mission]\ngoal = [-60, -60]\n')
+    )
     sc = scenario.parse(text)
     return Judge(sc.geometry(), {"a": (3.147, 0.384), "b": (2.0, 1.08)})
 
 
 def test_clearance_is_exact_to_circles_and_polygons():
-    j = _judge('[[obstacles]]\nkind = "circle"\nid = "c"\ncenter = [20, 0]\nradius = 2.5\n'
-               '[[obstacles]]\nkind = "rectangle"\nid = "r"\ncenter = [0, 20]\nlength = 4\nwidth = 4\n')
+    j = _judge(
+        '[[obstacles]]\nkind = "circle"\nid = "c"\ncenter = [20, 0]\nradius = 2.5\n'
+        '[[obstacles]]\nkind = "rectangle"\nid = "r"\ncenter = [0, 20]\nlength = 4\nwidth = 4\n'
+    )
     a, _ = j.assess({"a": (10.0, 0.0, 0.0)})  # bow at x = 11.5735
     assert a["a"].min_clearance == pytest.approx(20 - 2.5 - 11.5735, abs=1e-9) and a["a"].nearest_id == "c"
     a, _ = j.assess({"a": (0.0, 10.0, 0.0)})  # beam side 0.192 from the centreline, box from y = 18
@@ -221,12 +259,15 @@ def test_vessels_judge_each_other():
     a, ev = j.assess({"a": (0.0, 0.0, 0.0), "b": (0.0, 0.5, 0.0)})
     assert a["a"].in_contact and a["b"].in_contact
     assert {(e.vessel_id, e.other_id, e.other_kind, e.event) for e in ev} == {
-        ("a", "b", "vessel", "begin"), ("b", "a", "vessel", "begin")}
+        ("a", "b", "vessel", "begin"),
+        ("b", "a", "vessel", "begin"),
+    }
 
 
 def _random_obstacles(rng):
     """Convex polygons (rings, counter-clockwise) and circles scattered over 40 m x 40 m."""
     import shapely
+
     rings = []
     for _ in range(rng.integers(1, 5)):
         pts = rng.uniform(-20, 20, 2) + rng.uniform(-5, 5, (rng.integers(3, 9), 2))
@@ -252,9 +293,12 @@ def test_compiled_clearances_equal_shapely_to_the_last_bit():
         rings, circ = _random_obstacles(rng)
         hull = hull_footprint(*rng.uniform(-20, 20, 2), rng.uniform(-4, 4), 3.0, 1.0)
         starts = np.concatenate([[0], np.cumsum([len(r) for r in rings])]).astype(np.int64)
-        boxes = np.vstack([np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()]
-                                     for r in rings]).reshape(-1, 4),
-                           np.column_stack([circ[:, :2] - circ[:, 2:], circ[:, :2] + circ[:, 2:]])])
+        boxes = np.vstack(
+            [
+                np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()] for r in rings]).reshape(-1, 4),
+                np.column_stack([circ[:, :2] - circ[:, 2:], circ[:, :2] + circ[:, 2:]]),
+            ]
+        )
         out = np.empty(len(boxes))
         clearances(hull, np.vstack(rings), starts, boxes, circ, np.inf, out)  # every one measured
         h = shapely.polygons(hull)
@@ -301,8 +345,7 @@ def test_builtin_scenario_file_paths_are_inside_the_package():
 
 
 def test_an_autonomous_vessel_needs_autonomy_parameters():
-    text = ('name = "k"\n[[vessels]]\nid = "big"\nkind = "kvlcc2"\nstart = [0, 0]\n[vessels.mission]\n'
-            'goal = [100, 0]\n')
+    text = 'name = "k"\n[[vessels]]\nid = "big"\nkind = "kvlcc2"\nstart = [0, 0]\n[vessels.mission]\ngoal = [100, 0]\n'
     with pytest.raises(scenario.ScenarioError, match="autonomous = false"):
         scenario.parse(text, "k.toml")
     assert scenario.parse(text.replace('kind = "kvlcc2"', 'kind = "kvlcc2"\nautonomous = false'), "k.toml")

@@ -14,8 +14,18 @@ import pytest
 from shipsim.common import keys
 from shipsim.common.bus import Bus
 from shipsim.common.geometry import primitives
-from shipsim.common.messages import (Verdict, ActuatorCommand, Clearance, Contact, Fleet, LidarScan, Mission, TwinShaft,
-                                     VesselState, WorldGeometry)
+from shipsim.common.messages import (
+    Verdict,
+    ActuatorCommand,
+    Clearance,
+    Contact,
+    Fleet,
+    LidarScan,
+    Mission,
+    TwinShaft,
+    VesselState,
+    WorldGeometry,
+)
 from shipsim.common.zenoh_config import BusConfig
 from shipsim.services.lidar.raycast import Grid
 from shipsim.services.lidar.sensor import Lidar
@@ -33,8 +43,9 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
     procs(_svc("shipsim.services.world", run, router, "--scenario", "scenario1", "--vessel-kind", "otter"))
     procs(_svc("shipsim.services.lidar", run, router))
     procs(_svc("shipsim.services.dynamics", run, router, "--from-world"))
-    clock_argv = _svc("shipsim.services.clock", run, router, "--steps", str(steps), "--step-timeout", "10",
-                      "--start-timeout", "60")
+    clock_argv = _svc(
+        "shipsim.services.clock", run, router, "--steps", str(steps), "--step-timeout", "10", "--start-timeout", "60"
+    )
     for p in ("world", "lidar", "dynamics"):
         clock_argv += ["--participant", p]
     with Bus("pilot", run, BusConfig(connect=[router])) as pilot:
@@ -58,8 +69,13 @@ def test_straight_into_the_buoy_seen_by_lidar_judged_by_the_world(router, procs)
             if isinstance(m, VesselState):
                 if m.stamp not in states:
                     states[m.stamp] = m
-                    cmd.put(ActuatorCommand(stamp=m.stamp, vessel_id="own", actuators=TwinShaft(
-                        shaft_speed_port=100.0, shaft_speed_starboard=100.0)))
+                    cmd.put(
+                        ActuatorCommand(
+                            stamp=m.stamp,
+                            vessel_id="own",
+                            actuators=TwinShaft(shaft_speed_port=100.0, shaft_speed_starboard=100.0),
+                        )
+                    )
             else:
                 scans[m.stamp] = m
         clock.wait(timeout=60)
@@ -126,8 +142,20 @@ def _two_vessel_run(router, procs, tmp_path, run, mode):
     extra = ["--mode", mode]
     procs(_svc("shipsim.services.world", run, router, "--scenario", str(f), *extra))
     procs(_svc("shipsim.services.lidar", run, router, *extra))
-    procs(_svc("shipsim.services.dynamics", run, router, "--from-world", "--no-await", "a", "--no-await", "b",
-               *extra, *(["--cmd-timeout", "30"] if mode == "realtime" else [])))
+    procs(
+        _svc(
+            "shipsim.services.dynamics",
+            run,
+            router,
+            "--from-world",
+            "--no-await",
+            "a",
+            "--no-await",
+            "b",
+            *extra,
+            *(["--cmd-timeout", "30"] if mode == "realtime" else []),
+        )
+    )
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

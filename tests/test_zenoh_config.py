@@ -43,15 +43,18 @@ def test_bad_mode_and_endpoint_are_clear_errors():
 
 def test_config_file_and_environment(tmp_path, monkeypatch):
     f = tmp_path / "z.json5"
-    f.write_text('{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7999"] }, '
-                 'scouting: { multicast: { enabled: false } } }')
+    f.write_text(
+        '{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7999"] }, '
+        "scouting: { multicast: { enabled: false } } }"
+    )
     conf = BusConfig(mode="client", config_file=str(f)).build()
     assert _get(conf, "connect/endpoints") == ["tcp/127.0.0.1:7999"]
     monkeypatch.setenv("ZENOH_CONFIG", str(f))
     assert _get(BusConfig(mode="client").build(), "connect/endpoints") == ["tcp/127.0.0.1:7999"]
     # explicit --connect still wins over the file
-    assert _get(BusConfig(mode="client", connect=["tcp/127.0.0.1:7000"]).build(),
-                "connect/endpoints") == ["tcp/127.0.0.1:7000"]
+    assert _get(BusConfig(mode="client", connect=["tcp/127.0.0.1:7000"]).build(), "connect/endpoints") == [
+        "tcp/127.0.0.1:7000"
+    ]
 
 
 def test_missing_or_broken_config_file(tmp_path):
@@ -94,8 +97,10 @@ def test_a_config_file_keeps_its_own_mode_unless_the_command_line_says_otherwise
     from shipsim.common.zenoh_config import add_bus_arguments, bus_config_from_args
 
     f = tmp_path / "client.json5"
-    f.write_text('{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7447"] }, '
-                 'scouting: { multicast: { enabled: false } } }')
+    f.write_text(
+        '{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7447"] }, '
+        "scouting: { multicast: { enabled: false } } }"
+    )
     p = argparse.ArgumentParser()
     add_bus_arguments(p)
     mode = lambda *argv: json.loads(bus_config_from_args(p.parse_args(list(argv))).build().get_json("mode"))  # noqa: E731

@@ -41,15 +41,20 @@ def test_its_cache_reaches_advanced_subscribers_but_not_a_plain_query(router):
         pub = zx.declare_advanced_publisher(pub_s, KEY, cache=zx.CacheConfig(max_samples=1), publisher_detection=True)
         pub.put(b"geometry")
         got = []
-        sub = zx.declare_advanced_subscriber(sub_s, KEY, lambda s: got.append(s.payload.to_bytes()),
-                                             history=zx.HistoryConfig(detect_late_publishers=True, max_samples=1))
+        sub = zx.declare_advanced_subscriber(
+            sub_s,
+            KEY,
+            lambda s: got.append(s.payload.to_bytes()),
+            history=zx.HistoryConfig(detect_late_publishers=True, max_samples=1),
+        )
         assert wait_until(lambda: got, 5.0) and got == [b"geometry"]  # the late joiner has the history
         # What a client with plain zenoh (any language, no zenoh-ext) does: it gets nothing.
         assert [r for r in plain_s.get(KEY, timeout=1.0) if r.ok is not None] == []
         assert [r for r in plain_s.get(KEY + "/**", timeout=1.0) if r.ok is not None] == []
         # The cache lives under verbatim '@adv' chunks, which 'shipsim/**' (our ACL rules) does not match.
-        tokens = [str(r.ok.key_expr) for r in plain_s.liveliness().get(KEY + "/@adv/**", timeout=1.0)
-                  if r.ok is not None]
+        tokens = [
+            str(r.ok.key_expr) for r in plain_s.liveliness().get(KEY + "/@adv/**", timeout=1.0) if r.ok is not None
+        ]
         assert tokens and all(t.startswith(KEY + "/@adv/pub/") for t in tokens)
         assert not [r for r in plain_s.liveliness().get("shipsim/**", timeout=1.0) if r.ok is not None]
         sub.undeclare()
@@ -65,8 +70,10 @@ def test_our_served_message_answers_a_plain_query(router):
         world.serve(KEY, geometry)
         plain = _session(router, timestamping=False)
         try:
+
             def answered():
                 return [r.ok.payload.to_bytes() for r in plain.get(KEY, timeout=1.0) if r.ok is not None]
+
             assert wait_until(answered, 5.0)
         finally:
             plain.close()

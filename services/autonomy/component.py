@@ -40,8 +40,11 @@ def layers(pilot: Pilot, d: Decision) -> dict:
         return {}
     out: dict = {"governor": pilot.p.governor, "controller": pilot.p.controller}
     if d.limit is not None:
-        out.update(speed_limit=d.limit.speed, limit_reason=d.limit.reason,
-                   free_range=d.limit.free_range if math.isfinite(d.limit.free_range) else None)
+        out.update(
+            speed_limit=d.limit.speed,
+            limit_reason=d.limit.reason,
+            free_range=d.limit.free_range if math.isfinite(d.limit.free_range) else None,
+        )
     return out
 
 
@@ -53,9 +56,20 @@ class Autonomy(Component):
 
     name = "autonomy"
 
-    def __init__(self, vessels: list[str], mode: str = "lockstep", *, lidar_rate: float = 10.0, rate: float = 10.0,
-                 overrides: dict | None = None, params_file=None, planner: str | None = None,
-                 governor_file=None, mission_timeout: float = 60.0, setpoint: bool = False) -> None:
+    def __init__(
+        self,
+        vessels: list[str],
+        mode: str = "lockstep",
+        *,
+        lidar_rate: float = 10.0,
+        rate: float = 10.0,
+        overrides: dict | None = None,
+        params_file=None,
+        planner: str | None = None,
+        governor_file=None,
+        mission_timeout: float = 60.0,
+        setpoint: bool = False,
+    ) -> None:
         if setpoint and mode != "realtime":
             raise ValueError("set-point mode is realtime only (in lockstep outside set-points have no step)")
         self.setpoint = setpoint
@@ -86,12 +100,14 @@ class Autonomy(Component):
         for vid in self.vids:
             m = io.query_until(keys.mission(io.run, vid), Mission, self.mission_timeout)
             if m is None:
-                raise StartFailure(f"no mission for {vid} on {keys.mission(io.run, vid)} within "
-                                   f"{self.mission_timeout:g} s")
+                raise StartFailure(
+                    f"no mission for {vid} on {keys.mission(io.run, vid)} within {self.mission_timeout:g} s"
+                )
             self.missions[vid] = m
         if self.mode == "realtime":  # a restart goes on where the crashed one was
-            self.resume = {vid: g[0] for vid in self.vids
-                           if (g := io.query(keys.guidance(io.run, vid), Guidance, timeout=1.0))}
+            self.resume = {
+                vid: g[0] for vid in self.vids if (g := io.query(keys.guidance(io.run, vid), Guidance, timeout=1.0))
+            }
         self.cmd = {vid: io.publisher(keys.cmd(io.run, vid), ActuatorCommand) for vid in self.vids}
         self.guid = {vid: io.publisher(keys.guidance(io.run, vid), Guidance) for vid in self.vids}
         for vid in self.vids:
@@ -99,17 +115,21 @@ class Autonomy(Component):
             io.subscribe(keys.scan(io.run, vid), LidarScan, self._on_scan, check=for_vessel(vid))
             if self.setpoint:
                 io.subscribe(keys.setpoint(io.run, vid), SetPoint, self._on_setpoint, check=for_vessel(vid))
-        io.set_details(lambda: {f"{vid}.mode": self.modes[vid] for vid in self.vids}
-                       | {f"{vid}.waypoint": (self.pilots[vid].wm.index if vid in self.pilots else 0)
-                          for vid in self.vids})
+        io.set_details(
+            lambda: (
+                {f"{vid}.mode": self.modes[vid] for vid in self.vids}
+                | {f"{vid}.waypoint": (self.pilots[vid].wm.index if vid in self.pilots else 0) for vid in self.vids}
+            )
+        )
         if self.mode == "lockstep":
             self.driver = LockstepDriver(io, self._ready, self._step)
         elif self.setpoint:
             io.every(1.0 / self.rate, self._realtime_setpoint)
         else:
             io.every(1.0 / self.rate, self._realtime)
-        io.log.info("piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)"
-                                             for vid, m in self.missions.items()))
+        io.log.info(
+            "piloting %s", ", ".join(f"{vid} ({len(m.waypoints)} waypoints)" for vid, m in self.missions.items())
+        )
 
     def _on_state(self, key: str, msg: VesselState) -> None:
         if self.driver is not None and not self.driver.admit(key, msg):
@@ -138,16 +158,27 @@ class Autonomy(Component):
             if vid not in self.sp_pilots:
                 over = dict(self.overrides)
                 self.kinds[vid] = state.kind
-                self.sp_pilots[vid] = spm.SetpointPilot(ap.load(state.kind, self.params_file, over),
-                                                        spm.load(state.kind))
+                self.sp_pilots[vid] = spm.SetpointPilot(
+                    ap.load(state.kind, self.params_file, over), spm.load(state.kind)
+                )
             sp, seen = self.setpoints.get(vid, (None, -1e9))
             pilot = self.sp_pilots[vid]
-            cmd = pilot.step(state.stamp, state.u, state.r, sp.speed if sp else None, sp.yaw_rate if sp else None,
-                             now - seen)
+            cmd = pilot.step(
+                state.stamp, state.u, state.r, sp.speed if sp else None, sp.yaw_rate if sp else None, now - seen
+            )
             fresh = sp is not None and now - seen <= pilot.sp.timeout
             self.io.sim_time = state.stamp
-            d = Decision(cmd, "setpoint" if fresh else "stop", state.psi, state.psi, state.psi, 0, 0.0,
-                         np.zeros(0, dtype=np.uint8), np.zeros(0))
+            d = Decision(
+                cmd,
+                "setpoint" if fresh else "stop",
+                state.psi,
+                state.psi,
+                state.psi,
+                0,
+                0.0,
+                np.zeros(0, dtype=np.uint8),
+                np.zeros(0),
+            )
             self.publish(vid, d, state.stamp, np.zeros(0), planner="setpoint")
 
     def pilot(self, vid: str, kind: str) -> Pilot:
@@ -164,8 +195,13 @@ class Autonomy(Component):
             g = self.resume.get(vid)
             if g is not None:  # its active waypoint; every one done if the mission was complete
                 pilot.wm.index = pilot.wm.total if g.mode == "complete" else min(g.active_waypoint, pilot.wm.total)
-                self.io.log.info("%s: resuming at waypoint %d of %d (the world's last guidance, t = %.1f s)", vid,
-                                 pilot.wm.index, pilot.wm.total, g.stamp)
+                self.io.log.info(
+                    "%s: resuming at waypoint %d of %d (the world's last guidance, t = %.1f s)",
+                    vid,
+                    pilot.wm.index,
+                    pilot.wm.total,
+                    g.stamp,
+                )
             self.pilots[vid] = pilot
         return self.pilots[vid]
 
@@ -173,8 +209,9 @@ class Autonomy(Component):
         pilot = self.pilot(state.vessel_id, state.kind)
         if scan is not None:
             bearings = scan.angle_first + scan.angle_increment * np.arange(len(scan.ranges))
-            d = pilot.step(t, state.x, state.y, state.psi, np.asarray(scan.ranges, dtype=float), bearings, age,
-                           surge=state.u)
+            d = pilot.step(
+                t, state.x, state.y, state.psi, np.asarray(scan.ranges, dtype=float), bearings, age, surge=state.u
+            )
         else:
             bearings = np.zeros(0)
             d = pilot.step(t, state.x, state.y, state.psi, None, None, age, surge=state.u)
@@ -186,16 +223,36 @@ class Autonomy(Component):
         pub = self.cmd[vid]
         pub.put(ActuatorCommand(stamp=t, seq=pub.next_seq(), vessel_id=vid, actuators=act))
         if self.modes[vid] != d.mode:
-            self.io.log.info("t = %.1f s: %s %s (waypoint %d of %d)", t, vid, d.mode, d.active_waypoint,
-                             self.pilots[vid].wm.total if vid in self.pilots else 0)
+            self.io.log.info(
+                "t = %.1f s: %s %s (waypoint %d of %d)",
+                t,
+                vid,
+                d.mode,
+                d.active_waypoint,
+                self.pilots[vid].wm.total if vid in self.pilots else 0,
+            )
         self.modes[vid] = d.mode
         g = self.guid[vid]
         pilot = self.pilots.get(vid) or self.sp_pilots[vid]
-        g.put(Guidance(stamp=t, seq=g.next_seq(), vessel_id=vid, planner=planner or pilot.planner.name, mode=d.mode,
-                       psi=d.psi, psi_goal=d.psi_goal, psi_d=d.psi_d, active_waypoint=d.active_waypoint,
-                       distance_to_waypoint=d.distance, r_avoid=pilot.p.r_avoid,
-                       bearings=bearings, zones=d.zones.astype(np.uint8), costs=d.costs.astype(float),
-                       **(layers(pilot, d) if planner is None else {})))  # set-point mode: no planner, no layers
+        g.put(
+            Guidance(
+                stamp=t,
+                seq=g.next_seq(),
+                vessel_id=vid,
+                planner=planner or pilot.planner.name,
+                mode=d.mode,
+                psi=d.psi,
+                psi_goal=d.psi_goal,
+                psi_d=d.psi_d,
+                active_waypoint=d.active_waypoint,
+                distance_to_waypoint=d.distance,
+                r_avoid=pilot.p.r_avoid,
+                bearings=bearings,
+                zones=d.zones.astype(np.uint8),
+                costs=d.costs.astype(float),
+                **(layers(pilot, d) if planner is None else {}),
+            )
+        )  # set-point mode: no planner, no layers
 
     def _ready(self, t: float, k: int) -> bool:
         return self.states.has(self.vids, t) and self.scans.has(self.vids, t)

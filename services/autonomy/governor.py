@@ -52,8 +52,9 @@ class Limit:
     free_range: float
 
 
-def free_ranges(ranges: np.ndarray, bearings: np.ndarray, directions: np.ndarray, half_width: float,
-                bow: float) -> np.ndarray:
+def free_ranges(
+    ranges: np.ndarray, bearings: np.ndarray, directions: np.ndarray, half_width: float, bow: float
+) -> np.ndarray:
     """Free range along each body-frame direction (rad), m: the least along-track distance of a
     return whose lateral offset from the direction's line is within ``half_width`` m, less
     ``bow`` m; ``inf`` where no return lies in the corridor. A return nearer than the sensor's
@@ -134,8 +135,12 @@ def speed_limit(ranges: np.ndarray, bearings: np.ndarray, desired: float, g) -> 
     creep = need(np.array([g.creep_speed]), g)[0] + g.buffer
     # boxed in when no direction has room for the creep speed: the heading or the desired one,
     # else every ray's bearing (the full check only when both of those are short)
-    if not (d_ahead >= creep or d_desired >= creep or len(bearings) and np.any(
-            free_ranges(ranges, bearings, bearings, g.half_width, g.bow) >= creep)):
+    if not (
+        d_ahead >= creep
+        or d_desired >= creep
+        or len(bearings)
+        and np.any(free_ranges(ranges, bearings, bearings, g.half_width, g.bow) >= creep)
+    ):
         return Limit(0.0, "no_safe_bearing", float(min(d_ahead, d_desired)))
     turn = room_to_turn(ranges, bearings, g)
     v_ahead, v_desired = fastest_within(d_ahead, g, turn), fastest_within(d_desired, g, turn)
@@ -153,4 +158,3 @@ def shaft_for(speed: float, g, cruise_shaft: float) -> float:
     if speed >= g.max_speed:
         return cruise_shaft
     return float(min(cruise_shaft, np.interp(speed, g.speeds, g.steady_shafts)))
-

@@ -101,13 +101,17 @@ def load(kind: str, path: str | Path | None = None, overrides: dict | None = Non
     except ValueError as exc:
         raise ParamsError(str(exc)) from None
     if path is None and entry.autonomy is None:
-        raise ParamsError(f"vessel kind {kind!r} is not autonomous (its registry entry names no autonomy "
-                          f"parameter file; autonomous kinds: {', '.join(vessels.autonomous_names())})")
+        raise ParamsError(
+            f"vessel kind {kind!r} is not autonomous (its registry entry names no autonomy "
+            f"parameter file; autonomous kinds: {', '.join(vessels.autonomous_names())})"
+        )
     path = Path(path) if path else entry.autonomy
     values = _load(kind, AutonomyParams, path, overrides).values
     if ACTUATION[values.actuation] != entry.actuator:
-        raise ParamsError(f"{path}: actuation {values.actuation!r} drives {ACTUATION[values.actuation]} actuators; "
-                          f"a {kind} has {entry.actuator}")
+        raise ParamsError(
+            f"{path}: actuation {values.actuation!r} drives {ACTUATION[values.actuation]} actuators; "
+            f"a {kind} has {entry.actuator}"
+        )
     return values
 
 
@@ -177,7 +181,9 @@ def load_governor(kind: str, path: str | Path | None = None, overrides: dict | N
         except ValueError as exc:
             raise ParamsError(str(exc)) from None
         if path is None:
-            raise ParamsError(f"vessel kind {kind!r} has no governor parameters (its registry entry names no "
-                              "governor file): run it with the governor off (--governor off, or governor = false "
-                              "in its autonomy parameters), or measure its stopping and turning into one")
+            raise ParamsError(
+                f"vessel kind {kind!r} has no governor parameters (its registry entry names no "
+                "governor file): run it with the governor off (--governor off, or governor = false "
+                "in its autonomy parameters), or measure its stopping and turning into one"
+            )
     return _load(kind, GovernorParams, Path(path), overrides).values

@@ -50,8 +50,16 @@ class Decision:
 def make_controller(p: AutonomyParams) -> HeadingPID | SmoothHeadingPID:
     """The heading controller the parameters name (``paper`` or ``smooth``)."""
     if p.controller == "smooth":
-        return SmoothHeadingPID(p.kp, p.ki, p.kd, p.output_limit, p.integral_limit, setpoint_rate=p.setpoint_rate,
-                                derivative_tau=p.derivative_tau, output_rate=p.output_rate)
+        return SmoothHeadingPID(
+            p.kp,
+            p.ki,
+            p.kd,
+            p.output_limit,
+            p.integral_limit,
+            setpoint_rate=p.setpoint_rate,
+            derivative_tau=p.derivative_tau,
+            output_rate=p.output_rate,
+        )
     return HeadingPID(p.kp, p.ki, p.kd, p.output_limit, p.integral_limit)
 
 
@@ -59,8 +67,15 @@ class Pilot:
     """Parameters: the vessel's :class:`AutonomyParams`, its mission, its LiDAR period, and
     its :class:`GovernorParams` (required when ``params.governor`` is on)."""
 
-    def __init__(self, params: AutonomyParams, waypoints, goal, radius: float, lidar_period: float,
-                 governor_params: GovernorParams | None = None) -> None:
+    def __init__(
+        self,
+        params: AutonomyParams,
+        waypoints,
+        goal,
+        radius: float,
+        lidar_period: float,
+        governor_params: GovernorParams | None = None,
+    ) -> None:
         self.p = params
         self.planner = planners.make(params.planner, params)
         if params.governor and governor_params is None:
@@ -97,16 +112,26 @@ class Pilot:
             shaft = max(shaft, min(g.steerage_shaft, self.p.cruise_shaft_speed))
         return shaft
 
-    def step(self, t: float, x: float, y: float, psi: float, ranges: np.ndarray | None,
-             bearings: np.ndarray | None, scan_age: float, surge: float = 0.0) -> Decision:
+    def step(
+        self,
+        t: float,
+        x: float,
+        y: float,
+        psi: float,
+        ranges: np.ndarray | None,
+        bearings: np.ndarray | None,
+        scan_age: float,
+        surge: float = 0.0,
+    ) -> Decision:
         """Decide at time ``t`` (s) from the pose, the surge speed ``surge`` (m/s, for the
         governor) and the latest scan, ``scan_age`` s old."""
         dt = 0.0 if self.last_t is None else t - self.last_t
         self.last_t = t
         target = self.wm.update(x, y)
         if target is None:
-            return Decision(control.stopped(self.p), "complete", psi, psi, psi, self.wm.total, 0.0,
-                            self._empty, np.zeros(0))
+            return Decision(
+                control.stopped(self.p), "complete", psi, psi, psi, self.wm.total, 0.0, self._empty, np.zeros(0)
+            )
         psi_goal, dist = self.wm.bearing(x, y)
         limit = None
         stale = ranges is None or scan_age > self.p.stale_scan_periods * self.lidar_period
@@ -125,11 +150,22 @@ class Pilot:
             zones, costs = self._empty, np.zeros(0)
         else:
             self.pid.reset()
-            return Decision(control.stopped(self.p), "stop", psi, psi_goal, psi, self.wm.index, dist,
-                            self._empty, np.zeros(0))
+            return Decision(
+                control.stopped(self.p), "stop", psi, psi_goal, psi, self.wm.index, dist, self._empty, np.zeros(0)
+            )
         u = self.pid.heading(psi_d, psi, dt)
-        return Decision(self._command(u, shaft), mode, psi, float(wrap(psi_goal)), float(wrap(psi_d)),
-                        self.wm.index, dist, zones, costs, limit)
+        return Decision(
+            self._command(u, shaft),
+            mode,
+            psi,
+            float(wrap(psi_goal)),
+            float(wrap(psi_d)),
+            self.wm.index,
+            dist,
+            zones,
+            costs,
+            limit,
+        )
 
 
 def safe_fraction(decision: Decision) -> float:

@@ -74,8 +74,9 @@ class SetpointPilot:
         self.pid = HeadingPID(sp.kp_rate, sp.ki_rate, 0.0, params.output_limit, sp.integral_limit)
         self.last_t: float | None = None
 
-    def step(self, t: float, u: float, r: float, speed: float | None, yaw_rate: float | None,
-             age: float) -> dict[str, float]:
+    def step(
+        self, t: float, u: float, r: float, speed: float | None, yaw_rate: float | None, age: float
+    ) -> dict[str, float]:
         """Actuator command at time ``t`` (s) for surge ``u`` (m/s), yaw rate ``r`` (rad/s,
         clockwise) and the set-points (m/s, rad/s clockwise) received ``age`` s ago (None:
         none yet)."""

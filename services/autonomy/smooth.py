@@ -39,8 +39,18 @@ class SmoothHeadingPID:
         Fastest change of the output, its unit per s.
     """
 
-    def __init__(self, kp: float, ki: float, kd: float, limit: float, integral_limit: float, *,
-                 setpoint_rate: float, derivative_tau: float, output_rate: float) -> None:
+    def __init__(
+        self,
+        kp: float,
+        ki: float,
+        kd: float,
+        limit: float,
+        integral_limit: float,
+        *,
+        setpoint_rate: float,
+        derivative_tau: float,
+        output_rate: float,
+    ) -> None:
         self.kp, self.ki, self.kd = kp, ki, kd
         self.limit = limit
         self.integral_limit = integral_limit

@@ -54,9 +54,18 @@ class Clock(Component):
 
     name = "clock"
 
-    def __init__(self, participants: list[str], dt: float, *, steps: int | None = None, window: int = 1,
-                 step_timeout: float = 5.0, start_timeout: float = 30.0, resend: float = 0.5,
-                 summary_path=None) -> None:
+    def __init__(
+        self,
+        participants: list[str],
+        dt: float,
+        *,
+        steps: int | None = None,
+        window: int = 1,
+        step_timeout: float = 5.0,
+        start_timeout: float = 30.0,
+        resend: float = 0.5,
+        summary_path=None,
+    ) -> None:
         if not 1 <= window <= MAX_WINDOW:
             raise ValueError(f"window must be 1 .. {MAX_WINDOW} steps, got {window}")
         self.barrier = StepBarrier(participants)
@@ -82,8 +91,9 @@ class Clock(Component):
         io.subscribe(keys.done_any(io.run), StepDone, self._on_done, check=_done_matches_key)
         io.subscribe(keys.verdict(io.run), Verdict, self._on_verdict)
         self._tick = io.publisher(keys.tick(io.run), Tick)
-        io.set_details(lambda: {"step": self.step, "t": self.step * self.dt,
-                                "waiting_for": ",".join(self.barrier.missing())[:200]})
+        io.set_details(
+            lambda: {"step": self.step, "t": self.step * self.dt, "waiting_for": ",".join(self.barrier.missing())[:200]}
+        )
         self._since = self._created = io.now()
         self._probed = -float("inf")
         self._answered: dict[str, float] = {}  # participant -> last time it answered health while starting
@@ -109,9 +119,11 @@ class Clock(Component):
         if tick is None or self.outcome != "stopped":
             return
         if tick.last > tick.step and done.step == tick.step and done.service in self.barrier.participants:
-            self._fail(f"participant {done.service} answered tick {tick.step} for step {tick.step} alone, not for "
-                       f"the window {tick.step}-{tick.last}: it does not know windowed ticks (Tick.through); run "
-                       "with --window 1")
+            self._fail(
+                f"participant {done.service} answered tick {tick.step} for step {tick.step} alone, not for "
+                f"the window {tick.step}-{tick.last}: it does not know windowed ticks (Tick.through); run "
+                "with --window 1"
+            )
             return
         if self.barrier.mark_done(done.service, done.step) and self.barrier.complete:
             self._advance()
@@ -154,8 +166,9 @@ class Clock(Component):
     def _send(self, k: int, last: int, *, final: bool) -> None:
         t = k * self.dt
         self.step = k
-        self._tick_msg = Tick(stamp=t, seq=self._tick.next_seq(), step=k, t=t, dt=self.dt, final=final,
-                              through=last if last > k else None)
+        self._tick_msg = Tick(
+            stamp=t, seq=self._tick.next_seq(), step=k, t=t, dt=self.dt, final=final, through=last if last > k else None
+        )
         self.barrier.begin(last)
         self.io.sim_time = t
         self._since = self._sent = self.io.now()
@@ -188,8 +201,10 @@ class Clock(Component):
         now = self.io.now()
         frozen = [p for p in missing if p in self._answered and now - self._answered[p] > self.step_timeout]
         if frozen:  # it answered while starting, then fell silent: it will not come up
-            raise LockstepFailure(f"participant {', '.join(frozen)} stopped answering health queries while starting "
-                                  f"(frozen or hung): silent for {self.step_timeout:g} s")
+            raise LockstepFailure(
+                f"participant {', '.join(frozen)} stopped answering health queries while starting "
+                f"(frozen or hung): silent for {self.step_timeout:g} s"
+            )
 
     def _watch_step(self, now: float) -> None:
         tick = self._tick_msg
@@ -201,7 +216,8 @@ class Clock(Component):
                 if h is not None and "clock/tick" in h.last_error:
                     raise LockstepFailure(
                         f"participant {name} rejects the ticks ({h.last_error[:200]}): a participant that predates "
-                        "windowed ticks cannot decode them; run with --window 1")
+                        "windowed ticks cannot decode them; run with --window 1"
+                    )
             if not self._deadline_extended and n > 1 and all(h is not None for h in health.values()):
                 self._deadline_extended = True  # all answer: slow, not stuck
                 return
@@ -220,8 +236,10 @@ class Clock(Component):
 
     def _timeout(self, tick: Tick, waited: float, health: dict[str, Health | None]) -> LockstepFailure:
         k, last, missing = tick.step, tick.last, list(health)
-        text = (f"lockstep timeout at step {k if last == k else f'{k}-{last}'} (t = {tick.t:.3f} s): no StepDone "
-                f"from {', '.join(missing)} within {waited:g} s")
+        text = (
+            f"lockstep timeout at step {k if last == k else f'{k}-{last}'} (t = {tick.t:.3f} s): no StepDone "
+            f"from {', '.join(missing)} within {waited:g} s"
+        )
         silent = [name for name, h in health.items() if h is None]
         if silent and not (len(silent) == len(missing) == 1):
             text += f"; not answering health queries (frozen or hung): {', '.join(silent)}"
@@ -243,8 +261,9 @@ class Clock(Component):
         if not hasattr(self, "io"):
             return
         s = self.summary()
-        self.io.log.info("%s after %d steps, %.3f s simulated in %.3f s", s["outcome"], s["steps"], s["sim_time_s"],
-                         s["wall_time_s"])
+        self.io.log.info(
+            "%s after %d steps, %.3f s simulated in %.3f s", s["outcome"], s["steps"], s["sim_time_s"], s["wall_time_s"]
+        )
         if self.summary_path:
             Path(self.summary_path).write_text(json.dumps(s, indent=2) + "\n")
 
@@ -253,8 +272,16 @@ class Clock(Component):
         steps = (self._tick_msg.last + 1) if self.outcome == "completed" and self._tick_msg else self.step
         sim = steps * self.dt
         wall = (self.finished or self.io.now()) - self.started if self.started is not None else 0.0
-        return {"participants": list(self.barrier.participants), "dt": self.dt, "window": self.window,
-                "outcome": self.outcome, "error": self.error, "steps": steps, "sim_time_s": sim,
-                "wall_time_s": wall, "real_time_factor": sim / wall if wall > 0 else None,
-                "ended_by": self.end.outcome if self.end is not None else None,
-                "end_step": self.end.step if self.end is not None else None}
+        return {
+            "participants": list(self.barrier.participants),
+            "dt": self.dt,
+            "window": self.window,
+            "outcome": self.outcome,
+            "error": self.error,
+            "steps": steps,
+            "sim_time_s": sim,
+            "wall_time_s": wall,
+            "real_time_factor": sim / wall if wall > 0 else None,
+            "ended_by": self.end.outcome if self.end is not None else None,
+            "end_step": self.end.step if self.end is not None else None,
+        }

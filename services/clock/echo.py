@@ -22,8 +22,10 @@ from shipsim.common.zenoh_config import add_bus_arguments
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m shipsim.services.clock.echo",
-                                description="Lockstep participant that only reports each step done.")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.clock.echo",
+        description="Lockstep participant that only reports each step done.",
+    )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--name", required=True, help="participant (service) name")
     p.add_argument("--work-ms", type=float, default=0.0, help="busy time per step, ms (default 0)")
@@ -39,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     journal = args.journal.open("a", buffering=1) if args.journal else None
     bus = open_bus(args.name, args.run, args)
     try:
+
         def on_tick(tick: Tick) -> None:
             received = time.monotonic()
             if args.work_ms:

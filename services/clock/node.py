@@ -26,23 +26,45 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m shipsim.services.clock",
         description="Lockstep clock: publishes the next tick only when every participant reported StepDone for the "
-                    "last step of the current one.",
+        "last step of the current one.",
     )
     p.add_argument("--run", required=True, help="run id (namespace shipsim/<run>/)")
-    p.add_argument("--participant", action="append", required=True, metavar="NAME",
-                   help="service that must report every step (repeatable)")
+    p.add_argument(
+        "--participant",
+        action="append",
+        required=True,
+        metavar="NAME",
+        help="service that must report every step (repeatable)",
+    )
     p.add_argument("--dt", type=float, default=0.1, help="control period, s (default %(default)s)")
     p.add_argument("--steps", type=int, default=None, help="stop after this many steps (default: run until stopped)")
-    p.add_argument("--step-timeout", type=float, default=5.0,
-                   help="end the run (exit 3) if a tick is not done within this, s (per step of a window when the "
-                        "missing participants still answer their health) (default %(default)s)")
-    p.add_argument("--start-timeout", type=float, default=30.0,
-                   help="longest wait for every participant to come up, s (default %(default)s)")
-    p.add_argument("--resend", type=float, default=0.5,
-                   help="re-send the current tick after this long without progress, s (default %(default)s)")
-    p.add_argument("--window", type=int, default=1, metavar="STEPS",
-                   help=f"steps granted per tick, 1 .. {MAX_WINDOW}: fewer ticks and StepDones, same outputs "
-                        "(default %(default)s)")
+    p.add_argument(
+        "--step-timeout",
+        type=float,
+        default=5.0,
+        help="end the run (exit 3) if a tick is not done within this, s (per step of a window when the "
+        "missing participants still answer their health) (default %(default)s)",
+    )
+    p.add_argument(
+        "--start-timeout",
+        type=float,
+        default=30.0,
+        help="longest wait for every participant to come up, s (default %(default)s)",
+    )
+    p.add_argument(
+        "--resend",
+        type=float,
+        default=0.5,
+        help="re-send the current tick after this long without progress, s (default %(default)s)",
+    )
+    p.add_argument(
+        "--window",
+        type=int,
+        default=1,
+        metavar="STEPS",
+        help=f"steps granted per tick, 1 .. {MAX_WINDOW}: fewer ticks and StepDones, same outputs "
+        "(default %(default)s)",
+    )
     p.add_argument("--summary", type=Path, default=None, help="write a JSON summary of the run here")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
@@ -59,8 +81,11 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         problems.append(f"--window must be 1 .. {MAX_WINDOW} steps")
     if args.steps is not None and args.steps < 0:
         problems.append("--steps must be >= 0")
-    for name, value in (("--step-timeout", args.step_timeout), ("--start-timeout", args.start_timeout),
-                        ("--resend", args.resend)):
+    for name, value in (
+        ("--step-timeout", args.step_timeout),
+        ("--start-timeout", args.start_timeout),
+        ("--resend", args.resend),
+    ):
         if not (math.isfinite(value) and value > 0):
             problems.append(f"{name} must be a positive number of seconds")
     for name in args.participant:
@@ -70,8 +95,16 @@ def hosted(argv: list[str] | None = None) -> Hosted:
             problems.append(str(exc))
     if problems:
         raise UsageError([f"clock: {line}" for line in problems])
-    clock = Clock(args.participant, args.dt, steps=args.steps, window=args.window, step_timeout=args.step_timeout,
-                  start_timeout=args.start_timeout, resend=args.resend, summary_path=args.summary)
+    clock = Clock(
+        args.participant,
+        args.dt,
+        steps=args.steps,
+        window=args.window,
+        step_timeout=args.step_timeout,
+        start_timeout=args.start_timeout,
+        resend=args.resend,
+        summary_path=args.summary,
+    )
     return Hosted(clock, args.run, args)
 
 

@@ -43,9 +43,15 @@ def actuators_message(vessel: Vessel):
 def state_message(vid: str, vessel: Vessel, t: float, seq: int) -> VesselState:
     """The VesselState of a vessel at simulation time ``t`` (psi wrapped to (-pi, pi])."""
     s = vessel.state()
-    return VesselState(stamp=t, seq=seq, vessel_id=vid, kind=vessel.kind,
-                       **{k: s[k] for k in ("x", "y", "z", "phi", "theta", "u", "v", "w", "p", "q", "r")},
-                       psi=wrap_angle(s["psi"]), actuators=actuators_message(vessel))
+    return VesselState(
+        stamp=t,
+        seq=seq,
+        vessel_id=vid,
+        kind=vessel.kind,
+        **{k: s[k] for k in ("x", "y", "z", "phi", "theta", "u", "v", "w", "p", "q", "r")},
+        psi=wrap_angle(s["psi"]),
+        actuators=actuators_message(vessel),
+    )
 
 
 def vessels_from_fleet(fleet: Fleet, integrator: str = "rk4", dt: float | None = None) -> dict[str, Vessel]:
@@ -82,9 +88,19 @@ class Dynamics(Component):
 
     name = "dynamics"
 
-    def __init__(self, vessels: dict[str, Vessel] | None = None, mode: str = "lockstep", *, no_await=(),
-                 cmd_timeout: float = 1.0, rate: float = 10.0, integrator: str = "rk4", dt: float | None = None,
-                 world_timeout: float = 60.0, resend: float = 0.5) -> None:
+    def __init__(
+        self,
+        vessels: dict[str, Vessel] | None = None,
+        mode: str = "lockstep",
+        *,
+        no_await=(),
+        cmd_timeout: float = 1.0,
+        rate: float = 10.0,
+        integrator: str = "rk4",
+        dt: float | None = None,
+        world_timeout: float = 60.0,
+        resend: float = 0.5,
+    ) -> None:
         self.vessels = vessels
         self.resend = resend
         self._last: dict[str, VesselState] = {}
@@ -112,8 +128,9 @@ class Dynamics(Component):
         if from_world:
             fleet = io.query_until(keys.fleet(io.run), Fleet, self.world_timeout)
             if fleet is None:
-                raise StartFailure(f"no fleet on {keys.fleet(io.run)} within {self.world_timeout:g} s: is the world "
-                                   "service running?")
+                raise StartFailure(
+                    f"no fleet on {keys.fleet(io.run)} within {self.world_timeout:g} s: is the world service running?"
+                )
             try:
                 self.vessels = vessels_from_fleet(fleet, self.integrator, self.dt)
             except ParamsError as exc:
@@ -132,6 +149,7 @@ class Dynamics(Component):
                 if msg.actuators.kind != want:
                     return f"{vid} takes {want} commands, got {msg.actuators.kind}"
                 return None
+
             io.subscribe(keys.cmd(io.run, vid), ActuatorCommand, self._on_cmd, check=check)
         io.set_details(self.details)
         self._warm_up()
@@ -149,8 +167,9 @@ class Dynamics(Component):
             self._steps = {vid: 0 for vid in self.vessels}
             self._publish_rate = Rate(1.0 / self.rate, self._t0)
             io.every(min(min(v.dt for v in self.vessels.values()), 1.0 / self.rate), self._realtime)
-        io.log.info("%s: %s", self.mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)"
-                                                   for vid, v in self.vessels.items()))
+        io.log.info(
+            "%s: %s", self.mode, ", ".join(f"{vid} ({v.kind}, dt {v.dt:g} s)" for vid, v in self.vessels.items())
+        )
 
     def _warm_up(self) -> None:
         """Compile the model kernels now (a first compile takes seconds), not in step 0."""
@@ -166,12 +185,14 @@ class Dynamics(Component):
             st = got[0] if got else None
             if st is None or st.vessel_id != vid or st.kind != vessel.kind:
                 continue
-            vessel.set_state(**{k: getattr(st, k) for k in ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w",
-                                                            "p", "q", "r")})
+            vessel.set_state(
+                **{k: getattr(st, k) for k in ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")}
+            )
             vessel.set_state(**{f: getattr(st.actuators, f) for f in vessel.fields if hasattr(st.actuators, f)})
             self.time_offset = max(self.time_offset, st.stamp)
-            self.io.log.info("%s: resuming from its last state (t = %.2f s, x = %.1f m, y = %.1f m)", vid, st.stamp,
-                             st.x, st.y)
+            self.io.log.info(
+                "%s: resuming from its last state (t = %.2f s, x = %.1f m, y = %.1f m)", vid, st.stamp, st.x, st.y
+            )
 
     def details(self) -> dict:
         d: dict = {"t": self.t, "stale_commands": self.stale}
@@ -281,8 +302,9 @@ class Dynamics(Component):
             if not self.failsafe[vid] and now - max(self.last_cmd[vid], self._t0) > self.cmd_timeout:
                 self.failsafe[vid] = True
                 vessel.stop_actuators()
-                self.io.log.warning("%s: no command for %.1f s: failsafe (propellers stopped, rudder amidships)", vid,
-                                    self.cmd_timeout)
+                self.io.log.warning(
+                    "%s: no command for %.1f s: failsafe (propellers stopped, rudder amidships)", vid, self.cmd_timeout
+                )
                 self.io.set_state("failsafe")
             target = int((now - self._t0) / vessel.dt)
             if target > self._steps[vid]:

@@ -118,8 +118,7 @@ def for_model(model: types.ModuleType):
     digest = hashlib.sha256(Path(source).read_bytes() if source else model.__name__.encode()).hexdigest()[:12]
     name = f"integrate_{model.__name__.replace('.', '_')}_{digest}"
     code = integrate.__code__.replace(co_name=name, co_qualname=name)
-    env = {**globals(), "kinetics": model.kinetics, "pose_rate": model.pose_rate,
-           "actuator_step": model.actuator_step}
+    env = {**globals(), "kinetics": model.kinetics, "pose_rate": model.pose_rate, "actuator_step": model.actuator_step}
     fn = types.FunctionType(code, env, name)
     fn.__doc__ = integrate.__doc__
     return njit(fn)

@@ -39,10 +39,18 @@ def eta_dot(eta, nu, out):
 
 def rotation_zyx(phi: float, theta: float, psi: float) -> np.ndarray:
     """Rotation matrix R_zyx from BODY to NED (Fossen eq. 2.18)."""
-    cphi, sphi, cth, sth, cpsi, spsi = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
-                                        math.cos(psi), math.sin(psi))
-    return np.array([
-        [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
-        [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
-        [-sth, cth * sphi, cth * cphi],
-    ])
+    cphi, sphi, cth, sth, cpsi, spsi = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(theta),
+        math.sin(theta),
+        math.cos(psi),
+        math.sin(psi),
+    )
+    return np.array(
+        [
+            [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
+            [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
+            [-sth, cth * sphi, cth * cphi],
+        ]
+    )

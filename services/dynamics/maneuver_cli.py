@@ -29,37 +29,85 @@ class UsageError(Exception):
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--vessel", required=True, choices=vessels.names(),
-                   help="vessel model: " + "; ".join(f"{k.name}: {k.description}" for k in vessels.KINDS.values()))
-    p.add_argument("--params", type=Path, default=None, metavar="FILE",
-                   help="parameter file (TOML) to use instead of the built-in one (see services/dynamics/data/)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one parameter by name, repeatable (e.g. payload_kg=25)")
+    p.add_argument(
+        "--vessel",
+        required=True,
+        choices=vessels.names(),
+        help="vessel model: " + "; ".join(f"{k.name}: {k.description}" for k in vessels.KINDS.values()),
+    )
+    p.add_argument(
+        "--params",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="parameter file (TOML) to use instead of the built-in one (see services/dynamics/data/)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one parameter by name, repeatable (e.g. payload_kg=25)",
+    )
     p.add_argument("--dt", type=float, default=None, metavar="S", help="integration step, s (default: the model's)")
-    p.add_argument("--integrator", choices=("rk4", "euler"), default="rk4",
-                   help="rk4 (default) or forward Euler as in Fossen's simulator")
-    p.add_argument("--sample", type=float, default=None, metavar="S",
-                   help="output interval, s, a multiple of the step (default 0.1 s, or the step if larger)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="simulated time, s (default: schedule's last time + 30 s; turning circle 300 s; zigzag 200 s)")
+    p.add_argument(
+        "--integrator",
+        choices=("rk4", "euler"),
+        default="rk4",
+        help="rk4 (default) or forward Euler as in Fossen's simulator",
+    )
+    p.add_argument(
+        "--sample",
+        type=float,
+        default=None,
+        metavar="S",
+        help="output interval, s, a multiple of the step (default 0.1 s, or the step if larger)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time, s (default: schedule's last time + 30 s; turning circle 300 s; zigzag 200 s)",
+    )
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--schedule", type=Path, metavar="FILE.csv",
-                   help="commands over time: a column t (s) and one column per command field "
-                        "(Otter: shaft_speed_port, shaft_speed_starboard in rad/s; MMG ships: rudder_angle "
-                        "in rad, shaft_speed in rad/s); each row holds until the next; starts at rest at the "
-                        "origin heading north")
-    g.add_argument("--turning-circle", type=float, metavar="DEG",
-                   help="turning circle with this rudder angle (positive: to starboard) from steady approach")
+    g.add_argument(
+        "--schedule",
+        type=Path,
+        metavar="FILE.csv",
+        help="commands over time: a column t (s) and one column per command field "
+        "(Otter: shaft_speed_port, shaft_speed_starboard in rad/s; MMG ships: rudder_angle "
+        "in rad, shaft_speed in rad/s); each row holds until the next; starts at rest at the "
+        "origin heading north",
+    )
+    g.add_argument(
+        "--turning-circle",
+        type=float,
+        metavar="DEG",
+        help="turning circle with this rudder angle (positive: to starboard) from steady approach",
+    )
     g.add_argument("--zigzag", metavar="A/B", help="zigzag test, rudder A deg, heading change B deg (e.g. 20/20)")
-    p.add_argument("--out", type=Path, required=True, metavar="FILE.csv",
-                   help="trajectory CSV: t,x,y,z,phi,theta,psi,u,v,w,p,q,r, then the actual actuator states "
-                        "(psi is continuous, not wrapped)")
-    p.add_argument("--plot", type=Path, default=None, metavar="FILE.png",
-                   help="also draw trajectory, heading and actuators (needs matplotlib: pip install shipsim[report])")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="FILE.csv",
+        help="trajectory CSV: t,x,y,z,phi,theta,psi,u,v,w,p,q,r, then the actual actuator states "
+        "(psi is continuous, not wrapped)",
+    )
+    p.add_argument(
+        "--plot",
+        type=Path,
+        default=None,
+        metavar="FILE.png",
+        help="also draw trajectory, heading and actuators (needs matplotlib: pip install shipsim[report])",
+    )
 
 
-DESCRIPTION = ("Simulate one vessel model: a command schedule, a turning circle or a zigzag test. "
-               "Writes the trajectory as CSV; turning circle and zigzag print their metrics as JSON.")
+DESCRIPTION = (
+    "Simulate one vessel model: a command schedule, a turning circle or a zigzag test. "
+    "Writes the trajectory as CSV; turning circle and zigzag print their metrics as JSON."
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -161,14 +209,20 @@ def _run(args: argparse.Namespace) -> int:
             schedule.insert(0, (0.0, {f: 0.0 for f in vessel.fields}))
         duration = args.duration if args.duration is not None else schedule[-1][0] + 30.0
         traj = maneuvers.run_schedule(vessel, schedule, duration, sample)
-        result = {"vessel": args.vessel, "duration_s": duration, "rows": len(traj.data),
-                  "saturated_commands": vessel.saturated,
-                  "final": {k: float(traj[k][-1]) for k in ("t", "x", "y", "psi", "u", "v", "r")}}
+        result = {
+            "vessel": args.vessel,
+            "duration_s": duration,
+            "rows": len(traj.data),
+            "saturated_commands": vessel.saturated,
+            "final": {k: float(traj[k][-1]) for k in ("t", "x", "y", "psi", "u", "v", "r")},
+        }
         title = f"{args.vessel}: schedule {args.schedule.name}"
     else:
         if not rudder:
-            raise UsageError(f"the {args.vessel} has no rudder: --turning-circle and --zigzag need one; "
-                             "use --schedule with shaft_speed_port and shaft_speed_starboard")
+            raise UsageError(
+                f"the {args.vessel} has no rudder: --turning-circle and --zigzag need one; "
+                "use --schedule with shaft_speed_port and shaft_speed_starboard"
+            )
         u0 = maneuvers.approach(vessel)
         if args.turning_circle is not None:
             if not 0 < abs(args.turning_circle) <= ps.values.rudder_max_deg:

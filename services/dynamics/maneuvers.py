@@ -50,8 +50,9 @@ def _steps_per(vessel: Vessel, seconds: float, what: str) -> int:
     return n
 
 
-def run_schedule(vessel: Vessel, schedule: list[tuple[float, dict[str, float]]], duration: float,
-                 sample: float) -> Trajectory:
+def run_schedule(
+    vessel: Vessel, schedule: list[tuple[float, dict[str, float]]], duration: float, sample: float
+) -> Trajectory:
     """Piecewise-constant commands: each ``(t, command)`` holds until the next ``t``.
 
     Command changes take effect at the first integration step at or after their time.
@@ -104,12 +105,12 @@ def approach(vessel: Vessel, speed: float | None = None, shaft_speed: float | No
 def turning_circle(vessel: Vessel, rudder_deg: float, duration: float, sample: float) -> Trajectory:
     """From steady straight running, rudder to ``rudder_deg`` at t = 0 (positive: starboard)."""
     n = vessel.parameters.values.approach_shaft_speed
-    return run_schedule(vessel, [(0.0, {"rudder_angle": math.radians(rudder_deg), "shaft_speed": n})],
-                        duration, sample)
+    return run_schedule(vessel, [(0.0, {"rudder_angle": math.radians(rudder_deg), "shaft_speed": n})], duration, sample)
 
 
-def zigzag(vessel: Vessel, rudder_deg: float, heading_deg: float, duration: float,
-           sample: float) -> tuple[Trajectory, list[float]]:
+def zigzag(
+    vessel: Vessel, rudder_deg: float, heading_deg: float, duration: float, sample: float
+) -> tuple[Trajectory, list[float]]:
     """Zigzag rudder_deg/heading_deg, first to starboard if rudder_deg > 0.
 
     Returns the trajectory and the times of the rudder executes (first at t = 0).
@@ -190,8 +191,9 @@ def turning_metrics(traj: Trajectory, length: float) -> dict:
     return out
 
 
-def zigzag_metrics(traj: Trajectory, executes: list[float], heading_deg: float, length: float,
-                   approach_speed: float) -> dict:
+def zigzag_metrics(
+    traj: Trajectory, executes: list[float], heading_deg: float, length: float, approach_speed: float
+) -> dict:
     """First and second overshoot angles (deg), time to second execute (s, and
     non-dimensional t U / L)."""
     b = abs(heading_deg)

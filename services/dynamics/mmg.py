@@ -201,10 +201,72 @@ class MMGParams(ParamsBase):
 #: The parameter class of this model (the registry loads parameter files with it).
 Params = MMGParams
 
-(_L, _D, _M, _XG, _RHO, _G, _MX, _MY, _IZ, _ROLL, _IX, _GM, _ZH, _ZHR, _KP, _KPHI, _YPHI, _NPHI, _RFORM,
- _R0, _XVV, _XVR, _XRR, _XVVVV, _YV, _YR, _YVVV, _YVVR, _YVRR, _YRRR, _NV, _NR, _NVVV, _NVVR, _NVRR,
- _NRRR, _NP, _DP, _TP, _WP0, _XP, _K0, _K1, _K2, _WAKE, _C1, _C2P, _C2N, _AR, _ETA, _FA, _EPS, _KAPPA,
- _TR, _AH, _XH, _XR, _GRN, _GRP, _LR, _DMAX, _DRATE, _NMAX, _TN) = range(64)
+(
+    _L,
+    _D,
+    _M,
+    _XG,
+    _RHO,
+    _G,
+    _MX,
+    _MY,
+    _IZ,
+    _ROLL,
+    _IX,
+    _GM,
+    _ZH,
+    _ZHR,
+    _KP,
+    _KPHI,
+    _YPHI,
+    _NPHI,
+    _RFORM,
+    _R0,
+    _XVV,
+    _XVR,
+    _XRR,
+    _XVVVV,
+    _YV,
+    _YR,
+    _YVVV,
+    _YVVR,
+    _YVRR,
+    _YRRR,
+    _NV,
+    _NR,
+    _NVVV,
+    _NVVR,
+    _NVRR,
+    _NRRR,
+    _NP,
+    _DP,
+    _TP,
+    _WP0,
+    _XP,
+    _K0,
+    _K1,
+    _K2,
+    _WAKE,
+    _C1,
+    _C2P,
+    _C2N,
+    _AR,
+    _ETA,
+    _FA,
+    _EPS,
+    _KAPPA,
+    _TR,
+    _AH,
+    _XH,
+    _XR,
+    _GRN,
+    _GRP,
+    _LR,
+    _DMAX,
+    _DRATE,
+    _NMAX,
+    _TN,
+) = range(64)
 N_CONSTANTS = 64
 _WAKES = {"yasukawa2015": 0, "exponential": 1, "constant": 2}
 
@@ -219,22 +281,70 @@ def constants(p: MMGParams) -> np.ndarray:
     i_zg = p.mass * (p.yaw_gyration_over_length * p.length) ** 2
     i_xx = p.mass * (p.roll_gyration_over_beam * p.beam) ** 2
     values = {
-        _L: p.length, _D: p.draft, _M: p.mass, _XG: p.x_g, _RHO: p.rho, _G: p.g,
-        _MX: p.m_x * half_l2d, _MY: p.m_y * half_l2d, _IZ: i_zg + p.x_g**2 * p.mass + p.j_z * half_l4d,
-        _ROLL: 1.0 if p.roll else 0.0, _IX: i_xx + p.j_x * half_l4d, _GM: p.gm,
-        _ZH: p.z_h_over_draft * p.draft, _ZHR: p.z_hr_over_draft * p.draft,
-        _KP: p.k_p, _KPHI: p.k_phi, _YPHI: p.y_phi, _NPHI: p.n_phi,
-        _RFORM: 0.0 if p.resistance_form == "U2" else 1.0, _R0: p.r_0,
-        _XVV: p.x_vv, _XVR: p.x_vr, _XRR: p.x_rr, _XVVVV: p.x_vvvv,
-        _YV: p.y_v, _YR: y_r, _YVVV: p.y_vvv, _YVVR: p.y_vvr, _YVRR: p.y_vrr, _YRRR: p.y_rrr,
-        _NV: p.n_v, _NR: p.n_r, _NVVV: p.n_vvv, _NVVR: p.n_vvr, _NVRR: p.n_vrr, _NRRR: p.n_rrr,
-        _NP: p.propellers, _DP: p.propeller_diameter, _TP: p.t_p, _WP0: p.w_p0, _XP: p.x_p,
-        _K0: p.k_0, _K1: p.k_1, _K2: p.k_2, _WAKE: _WAKES[p.wake_model], _C1: p.wake_c1,
-        _C2P: p.wake_c2_pos, _C2N: p.wake_c2_neg, _AR: p.rudder_area, _ETA: p.rudder_eta,
-        _FA: p.f_alpha, _EPS: p.epsilon, _KAPPA: p.kappa, _TR: p.t_r, _AH: p.a_h,
-        _XH: p.x_h * p.length, _XR: p.x_r * p.length, _GRN: p.gamma_r_neg, _GRP: p.gamma_r_pos,
-        _LR: p.l_r, _DMAX: math.radians(p.rudder_max_deg), _DRATE: math.radians(p.rudder_rate_deg_s),
-        _NMAX: p.shaft_speed_max, _TN: p.shaft_time_constant,
+        _L: p.length,
+        _D: p.draft,
+        _M: p.mass,
+        _XG: p.x_g,
+        _RHO: p.rho,
+        _G: p.g,
+        _MX: p.m_x * half_l2d,
+        _MY: p.m_y * half_l2d,
+        _IZ: i_zg + p.x_g**2 * p.mass + p.j_z * half_l4d,
+        _ROLL: 1.0 if p.roll else 0.0,
+        _IX: i_xx + p.j_x * half_l4d,
+        _GM: p.gm,
+        _ZH: p.z_h_over_draft * p.draft,
+        _ZHR: p.z_hr_over_draft * p.draft,
+        _KP: p.k_p,
+        _KPHI: p.k_phi,
+        _YPHI: p.y_phi,
+        _NPHI: p.n_phi,
+        _RFORM: 0.0 if p.resistance_form == "U2" else 1.0,
+        _R0: p.r_0,
+        _XVV: p.x_vv,
+        _XVR: p.x_vr,
+        _XRR: p.x_rr,
+        _XVVVV: p.x_vvvv,
+        _YV: p.y_v,
+        _YR: y_r,
+        _YVVV: p.y_vvv,
+        _YVVR: p.y_vvr,
+        _YVRR: p.y_vrr,
+        _YRRR: p.y_rrr,
+        _NV: p.n_v,
+        _NR: p.n_r,
+        _NVVV: p.n_vvv,
+        _NVVR: p.n_vvr,
+        _NVRR: p.n_vrr,
+        _NRRR: p.n_rrr,
+        _NP: p.propellers,
+        _DP: p.propeller_diameter,
+        _TP: p.t_p,
+        _WP0: p.w_p0,
+        _XP: p.x_p,
+        _K0: p.k_0,
+        _K1: p.k_1,
+        _K2: p.k_2,
+        _WAKE: _WAKES[p.wake_model],
+        _C1: p.wake_c1,
+        _C2P: p.wake_c2_pos,
+        _C2N: p.wake_c2_neg,
+        _AR: p.rudder_area,
+        _ETA: p.rudder_eta,
+        _FA: p.f_alpha,
+        _EPS: p.epsilon,
+        _KAPPA: p.kappa,
+        _TR: p.t_r,
+        _AH: p.a_h,
+        _XH: p.x_h * p.length,
+        _XR: p.x_r * p.length,
+        _GRN: p.gamma_r_neg,
+        _GRP: p.gamma_r_pos,
+        _LR: p.l_r,
+        _DMAX: math.radians(p.rudder_max_deg),
+        _DRATE: math.radians(p.rudder_rate_deg_s),
+        _NMAX: p.shaft_speed_max,
+        _TN: p.shaft_time_constant,
     }
     for k, v in values.items():
         c[k] = v
@@ -323,15 +433,23 @@ def kinetics(x, u, c, out):
         beta = 0.0
         r_prime = 0.0
     x_h = half * (x0 + c[_XVV] * v * v + c[_XVR] * v * rl + c[_XRR] * rl * rl + c[_XVVVV] * v4_u2)
-    y_lat = half * (c[_YV] * v * big_u + c[_YR] * rl * big_u
-                    + (c[_YVVV] * v**3 + c[_YVVR] * v * v * rl + c[_YVRR] * v * rl * rl + c[_YRRR] * rl**3) * inv_u)
-    n_lat = half * length * (c[_NV] * v * big_u + c[_NR] * rl * big_u
-                             + (c[_NVVV] * v**3 + c[_NVVR] * v * v * rl + c[_NVRR] * v * rl * rl
-                                + c[_NRRR] * rl**3) * inv_u)
+    y_lat = half * (
+        c[_YV] * v * big_u
+        + c[_YR] * rl * big_u
+        + (c[_YVVV] * v**3 + c[_YVVR] * v * v * rl + c[_YVRR] * v * rl * rl + c[_YRRR] * rl**3) * inv_u
+    )
+    n_lat = (
+        half
+        * length
+        * (
+            c[_NV] * v * big_u
+            + c[_NR] * rl * big_u
+            + (c[_NVVV] * v**3 + c[_NVVR] * v * v * rl + c[_NVRR] * v * rl * rl + c[_NRRR] * rl**3) * inv_u
+        )
+    )
     y_h = y_lat + half * c[_YPHI] * big_u * big_u * phi
     n_h = n_lat + half * length * c[_NPHI] * big_u * big_u * phi
-    k_h = (-c[_ZH] * y_lat + half * c[_KP] * big_u * length * length * p
-           + half * length * c[_KPHI] * big_u * big_u * phi)
+    k_h = -c[_ZH] * y_lat + half * c[_KP] * big_u * length * length * p + half * length * c[_KPHI] * big_u * big_u * phi
 
     # Propeller(s).
     beta_p = beta - c[_XP] * r_prime

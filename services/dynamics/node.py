@@ -42,34 +42,74 @@ class VesselSpec:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m shipsim.services.dynamics",
-                                description="Vessel dynamics service: publishes vessel/<id>/state, takes "
-                                            "vessel/<id>/cmd.")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.dynamics",
+        description="Vessel dynamics service: publishes vessel/<id>/state, takes vessel/<id>/cmd.",
+    )
     p.add_argument("--run", required=True, help="run id")
-    p.add_argument("--name", default=SERVICE,
-                   help="service name: health, liveliness and lockstep done keys (default %(default)s; give each "
-                        "dynamics process of a run its own)")
-    p.add_argument("--from-world", action="store_true",
-                   help="take the vessels (kind, start state, parameter overrides) from the world's fleet")
-    p.add_argument("--world-timeout", type=float, default=60.0,
-                   help="with --from-world: longest wait for the fleet, s (default %(default)s)")
-    p.add_argument("--vessel", action="append", default=[], metavar="ID:KIND[:x,y,psi_deg[,u]]",
-                   help=f"a vessel to simulate (repeatable): id, kind ({', '.join(vessels.names())}), optional start "
-                        "pose in m and degrees from north and surge speed in m/s")
-    p.add_argument("--params", action="append", default=[], metavar="ID=FILE",
-                   help="parameter file of one vessel (default: the built-in one of its kind)")
-    p.add_argument("--set", action="append", default=[], metavar="ID:KEY=VALUE",
-                   help="override one parameter of one vessel, repeatable")
+    p.add_argument(
+        "--name",
+        default=SERVICE,
+        help="service name: health, liveliness and lockstep done keys (default %(default)s; give each "
+        "dynamics process of a run its own)",
+    )
+    p.add_argument(
+        "--from-world",
+        action="store_true",
+        help="take the vessels (kind, start state, parameter overrides) from the world's fleet",
+    )
+    p.add_argument(
+        "--world-timeout",
+        type=float,
+        default=60.0,
+        help="with --from-world: longest wait for the fleet, s (default %(default)s)",
+    )
+    p.add_argument(
+        "--vessel",
+        action="append",
+        default=[],
+        metavar="ID:KIND[:x,y,psi_deg[,u]]",
+        help=f"a vessel to simulate (repeatable): id, kind ({', '.join(vessels.names())}), optional start "
+        "pose in m and degrees from north and surge speed in m/s",
+    )
+    p.add_argument(
+        "--params",
+        action="append",
+        default=[],
+        metavar="ID=FILE",
+        help="parameter file of one vessel (default: the built-in one of its kind)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="ID:KEY=VALUE",
+        help="override one parameter of one vessel, repeatable",
+    )
     p.add_argument("--integrator", choices=("rk4", "euler"), default="rk4")
     p.add_argument("--dt", type=float, default=None, help="integration step, s (default: each model's)")
-    p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep",
-                   help="clock mode (default %(default)s)")
+    p.add_argument(
+        "--mode",
+        dest="clock_mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="clock mode (default %(default)s)",
+    )
     p.add_argument("--rate", type=float, default=10.0, help="realtime state rate, Hz (default %(default)s)")
-    p.add_argument("--cmd-timeout", type=float, default=1.0,
-                   help="realtime failsafe: no command for this long stops the vessel, s (default %(default)s)")
-    p.add_argument("--no-await", action="append", default=[], metavar="ID",
-                   help="lockstep: do not wait for commands of this vessel (nobody commands it; with --from-world "
-                        "the fleet's vessels that are not autonomous are not waited for either)")
+    p.add_argument(
+        "--cmd-timeout",
+        type=float,
+        default=1.0,
+        help="realtime failsafe: no command for this long stops the vessel, s (default %(default)s)",
+    )
+    p.add_argument(
+        "--no-await",
+        action="append",
+        default=[],
+        metavar="ID",
+        help="lockstep: do not wait for commands of this vessel (nobody commands it; with --from-world "
+        "the fleet's vessels that are not autonomous are not waited for either)",
+    )
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     return p
@@ -120,10 +160,24 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         keys.check_id(args.name, "--name")
     except (ValueError, ParamsError) as exc:  # InvalidIdError is a ValueError
         raise UsageError([f"dynamics: {exc}"]) from None
-    node = Dynamics(vessels or None, args.clock_mode, no_await=args.no_await, cmd_timeout=args.cmd_timeout,
-                    rate=args.rate, integrator=args.integrator, dt=args.dt, world_timeout=args.world_timeout)
-    return Hosted(node, args.run, args, name=args.name, strict=args.clock_mode == "lockstep",
-                  realtime=args.clock_mode == "realtime")
+    node = Dynamics(
+        vessels or None,
+        args.clock_mode,
+        no_await=args.no_await,
+        cmd_timeout=args.cmd_timeout,
+        rate=args.rate,
+        integrator=args.integrator,
+        dt=args.dt,
+        world_timeout=args.world_timeout,
+    )
+    return Hosted(
+        node,
+        args.run,
+        args,
+        name=args.name,
+        strict=args.clock_mode == "lockstep",
+        realtime=args.clock_mode == "realtime",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -146,10 +146,54 @@ Params = OtterParams
 
 # Hoerner's 2-D cross-flow drag coefficient of a rectangular section versus B/(2T)
 # (Hoerner 1965, as tabulated in Fossen's MSS toolbox). Interpolated linearly.
-HOERNER_B_2T = np.array([0.0109, 0.1766, 0.3530, 0.4519, 0.4728, 0.4929, 0.4933, 0.5585, 0.6464, 0.8336,
-                         0.9880, 1.3081, 1.6392, 1.8600, 2.3129, 2.6000, 3.0088, 3.4508, 3.7379, 4.0031])
-HOERNER_CD = np.array([1.9661, 1.9657, 1.8976, 1.7872, 1.5837, 1.2786, 1.2108, 1.0836, 0.9986, 0.8796,
-                       0.8284, 0.7599, 0.6914, 0.6571, 0.6307, 0.5962, 0.5868, 0.5859, 0.5599, 0.5593])
+HOERNER_B_2T = np.array(
+    [
+        0.0109,
+        0.1766,
+        0.3530,
+        0.4519,
+        0.4728,
+        0.4929,
+        0.4933,
+        0.5585,
+        0.6464,
+        0.8336,
+        0.9880,
+        1.3081,
+        1.6392,
+        1.8600,
+        2.3129,
+        2.6000,
+        3.0088,
+        3.4508,
+        3.7379,
+        4.0031,
+    ]
+)
+HOERNER_CD = np.array(
+    [
+        1.9661,
+        1.9657,
+        1.8976,
+        1.7872,
+        1.5837,
+        1.2786,
+        1.2108,
+        1.0836,
+        0.9986,
+        0.8796,
+        0.8284,
+        0.7599,
+        0.6914,
+        0.6571,
+        0.6307,
+        0.5962,
+        0.5868,
+        0.5859,
+        0.5599,
+        0.5593,
+    ]
+)
 
 
 def skew(a) -> np.ndarray:
@@ -167,8 +211,28 @@ def transform_h(r) -> np.ndarray:
 # Offsets into the constant vector of the kernel.
 _MINV, _G = 0, 36
 _MA, _DLIN, _IG, _RG, _RP = 72, 78, 84, 93, 96
-(_MTOT, _MP, _GRAV, _KPOS, _KNEG, _L1, _L2, _NMIN, _NMAX, _TN, _NQ, _RHOCF, _DRAFT, _BPONT, _LEN,
- _CD, _NSTRIP, _VC, _BETAC, _PLOAD) = range(99, 119)
+(
+    _MTOT,
+    _MP,
+    _GRAV,
+    _KPOS,
+    _KNEG,
+    _L1,
+    _L2,
+    _NMIN,
+    _NMAX,
+    _TN,
+    _NQ,
+    _RHOCF,
+    _DRAFT,
+    _BPONT,
+    _LEN,
+    _CD,
+    _NSTRIP,
+    _VC,
+    _BETAC,
+    _PLOAD,
+) = range(99, 119)
 N_CONSTANTS = 119
 
 
@@ -195,9 +259,16 @@ def constants(p: OtterParams) -> np.ndarray:
     mrb_cg[3:6, 3:6] = ig
     h_rg = transform_h(rg)
     mrb = h_rg.T @ mrb_cg @ h_rg
-    ma = -np.array([p.added_mass_surge * m, p.added_mass_sway * m, p.added_mass_heave * m,
-                    p.added_inertia_roll * ig[0, 0], p.added_inertia_pitch * ig[1, 1],
-                    p.added_inertia_yaw * ig[2, 2]])
+    ma = -np.array(
+        [
+            p.added_mass_surge * m,
+            p.added_mass_sway * m,
+            p.added_mass_heave * m,
+            p.added_inertia_roll * ig[0, 0],
+            p.added_inertia_pitch * ig[1, 1],
+            p.added_inertia_yaw * ig[2, 2],
+        ]
+    )
     mass = mrb + np.diag(ma)
 
     # Hydrostatics of two pontoons (Fossen 2021 ch. 4).
@@ -205,8 +276,10 @@ def constants(p: OtterParams) -> np.ndarray:
     draft = nabla / (2 * p.pontoon_cb * p.pontoon_beam * p.length)
     aw_pont = p.pontoon_cw * p.length * p.pontoon_beam
     cw = p.pontoon_cw
-    i_t = (2 * (1 / 12) * p.length * p.pontoon_beam**3 * (6 * cw**3 / ((1 + cw) * (1 + 2 * cw)))
-           + 2 * aw_pont * p.pontoon_y**2)
+    i_t = (
+        2 * (1 / 12) * p.length * p.pontoon_beam**3 * (6 * cw**3 / ((1 + cw) * (1 + 2 * cw)))
+        + 2 * aw_pont * p.pontoon_y**2
+    )
     i_l = p.longitudinal_inertia_scale * 2 * (1 / 12) * p.pontoon_beam * p.length**3
     kb = (1 / 3) * (5 * draft / 2 - 0.5 * nabla / (p.length * p.pontoon_beam))
     kg = draft - rg[2]
@@ -220,30 +293,48 @@ def constants(p: OtterParams) -> np.ndarray:
 
     # Linear damping.
     w3, w4, w5 = math.sqrt(g33 / mass[2, 2]), math.sqrt(g44 / mass[3, 3]), math.sqrt(g55 / mass[4, 4])
-    d_lin = -np.array([
-        -p.max_thrust_ahead_kgf * p.g / p.u_max,
-        -mass[1, 1] / p.t_sway,
-        -2 * p.zeta_heave * w3 * mass[2, 2],
-        -2 * p.zeta_roll * w4 * mass[3, 3],
-        -2 * p.zeta_pitch * w5 * mass[4, 4],
-        -mass[5, 5] / p.t_yaw,
-    ])
+    d_lin = -np.array(
+        [
+            -p.max_thrust_ahead_kgf * p.g / p.u_max,
+            -mass[1, 1] / p.t_sway,
+            -2 * p.zeta_heave * w3 * mass[2, 2],
+            -2 * p.zeta_roll * w4 * mass[3, 3],
+            -2 * p.zeta_pitch * w5 * mass[4, 4],
+            -mass[5, 5] / p.t_yaw,
+        ]
+    )
 
     c = np.zeros(N_CONSTANTS)
-    c[_MINV:_MINV + 36] = np.linalg.inv(mass).ravel()
-    c[_G:_G + 36] = g_co.ravel()
-    c[_MA:_MA + 6] = ma
-    c[_DLIN:_DLIN + 6] = d_lin
-    c[_IG:_IG + 9] = ig.ravel()
-    c[_RG:_RG + 3] = rg
-    c[_RP:_RP + 3] = rp
+    c[_MINV : _MINV + 36] = np.linalg.inv(mass).ravel()
+    c[_G : _G + 36] = g_co.ravel()
+    c[_MA : _MA + 6] = ma
+    c[_DLIN : _DLIN + 6] = d_lin
+    c[_IG : _IG + 9] = ig.ravel()
+    c[_RG : _RG + 3] = rg
+    c[_RP : _RP + 3] = rp
     n_max, n_min = shaft_limits(p)
     c[[_MTOT, _MP, _GRAV, _KPOS, _KNEG, _L1, _L2, _NMIN, _NMAX, _TN, _NQ]] = [
-        m_tot, mp, p.g, p.k_pos, p.k_neg, -p.propeller_y, p.propeller_y, n_min, n_max,
-        p.shaft_time_constant, p.yaw_quadratic_factor]
+        m_tot,
+        mp,
+        p.g,
+        p.k_pos,
+        p.k_neg,
+        -p.propeller_y,
+        p.propeller_y,
+        n_min,
+        n_max,
+        p.shaft_time_constant,
+        p.yaw_quadratic_factor,
+    ]
     c[[_RHOCF, _DRAFT, _BPONT, _LEN, _NSTRIP, _VC, _BETAC]] = [
-        p.rho_crossflow, draft, p.pontoon_beam, p.length, p.crossflow_strips, p.current_speed,
-        p.current_direction]
+        p.rho_crossflow,
+        draft,
+        p.pontoon_beam,
+        p.length,
+        p.crossflow_strips,
+        p.current_speed,
+        p.current_direction,
+    ]
     c[_PLOAD] = 1.0 if p.payload_weight_load else 0.0
     c[_CD] = float(np.interp(p.pontoon_beam / (2 * draft), HOERNER_B_2T, HOERNER_CD))
     return c
@@ -297,19 +388,19 @@ def kinetics(x, u, c, out):
     nu_r = x[NU:ACT].copy()
     nu_r[0] -= u_c
     nu_r[1] -= v_c
-    omega = x[NU + 3:ACT]
+    omega = x[NU + 3 : ACT]
 
     # Rigid-body Coriolis C_RB(nu) applied to nu_r: C_RB = H(rg)^T C_RB^CG H(rg),
     # C_RB^CG = diag(m S(omega), -S(I_g omega)) (Fossen eq. 3.64, moved from CG to CO).
-    rg = c[_RG:_RG + 3]
-    ig = c[_IG:_IG + 9].reshape(3, 3)
+    rg = c[_RG : _RG + 3]
+    ig = c[_IG : _IG + 9].reshape(3, 3)
     v_lin = nu_r[0:3] + np.cross(nu_r[3:6], rg)  # H(rg) nu_r, linear part
     f_rb = c[_MTOT] * np.cross(omega, v_lin)
     n_rb = np.cross(nu_r[3:6], ig @ omega)
     m_rb = np.cross(rg, f_rb) + n_rb
 
     # Added-mass Coriolis C_A(nu_r) nu_r (Fossen eq. 6.43, diagonal M_A).
-    ma = c[_MA:_MA + 6]
+    ma = c[_MA : _MA + 6]
     a1 = ma[0:3] * nu_r[0:3]
     a2 = ma[3:6] * nu_r[3:6]
     f_a = np.cross(nu_r[3:6], a1)
@@ -320,7 +411,7 @@ def kinetics(x, u, c, out):
     cth, sth = math.cos(x[THETA]), math.sin(x[THETA])
     wp = c[_MP] * c[_GRAV] * c[_PLOAD]
     f_p = np.array([-sth * wp, cth * sphi * wp, cth * cphi * wp])
-    m_p = np.cross(c[_RP:_RP + 3], f_p)
+    m_p = np.cross(c[_RP : _RP + 3], f_p)
 
     # Propellers: saturate the actual shaft speed, thrust k n|n| (paper eqs. 7-9).
     n1 = min(max(x[N_PORT], c[_NMIN]), c[_NMAX])
@@ -343,8 +434,8 @@ def kinetics(x, u, c, out):
         n_cf -= k_cf * xl * ucf
 
     # Sum of forces: tau + damping + cross-flow - C nu_r - G eta + g_0.
-    d_lin = c[_DLIN:_DLIN + 6]
-    g_mat = c[_G:_G + 36].reshape(6, 6)
+    d_lin = c[_DLIN : _DLIN + 6]
+    g_mat = c[_G : _G + 36].reshape(6, 6)
     g_eta = g_mat @ x[ETA:NU]
     tau = np.empty(6)
     tau[0] = t1 + t2 - d_lin[0] * nu_r[0] - f_rb[0] - f_a[0] + f_p[0]
@@ -352,12 +443,20 @@ def kinetics(x, u, c, out):
     tau[2] = -d_lin[2] * nu_r[2] - f_rb[2] - f_a[2] + f_p[2]
     tau[3] = -d_lin[3] * nu_r[3] - m_rb[0] - m_a[0] + m_p[0]
     tau[4] = -d_lin[4] * nu_r[4] - m_rb[1] - m_a[1] + m_p[1]
-    tau[5] = (-c[_L1] * t1 - c[_L2] * t2 - d_lin[5] * nu_r[5]
-              - c[_NQ] * d_lin[5] * abs(nu_r[5]) * nu_r[5] + n_cf - m_rb[2] - m_a[2] + m_p[2])
+    tau[5] = (
+        -c[_L1] * t1
+        - c[_L2] * t2
+        - d_lin[5] * nu_r[5]
+        - c[_NQ] * d_lin[5] * abs(nu_r[5]) * nu_r[5]
+        + n_cf
+        - m_rb[2]
+        - m_a[2]
+        + m_p[2]
+    )
     for i in range(6):
         tau[i] -= g_eta[i]
 
-    minv = c[_MINV:_MINV + 36].reshape(6, 6)
+    minv = c[_MINV : _MINV + 36].reshape(6, 6)
     nu_dot = minv @ tau
     r = x[R]
     nu_dot[0] += r * v_c  # d/dt nu_c in BODY

@@ -26,7 +26,8 @@ def builtin_path(kind: str) -> Path:
         raise ParamsError(str(exc)) from None
 
 
-def load(kind: str, params_class: type[ParamsBase], path: Path | str | None = None,
-         overrides: dict[str, Any] | None = None) -> ParameterSet:
+def load(
+    kind: str, params_class: type[ParamsBase], path: Path | str | None = None, overrides: dict[str, Any] | None = None
+) -> ParameterSet:
     """Load the built-in file of ``kind`` (or ``path``), with overrides, validated."""
     return _load(kind, params_class, path or builtin_path(kind), overrides)

@@ -61,8 +61,13 @@ class FoxgloveServer(Component):
         self.context = foxglove.Context()
         self.sink = Sink(self.context)
         try:
-            self.server = foxglove.start_server(name=f"shipsim {io.run}", host=self.bind, port=self.requested_port,
-                                                context=self.context, server_listener=_Latecomers(self.sink))
+            self.server = foxglove.start_server(
+                name=f"shipsim {io.run}",
+                host=self.bind,
+                port=self.requested_port,
+                context=self.context,
+                server_listener=_Latecomers(self.sink),
+            )
         except Exception as exc:  # the port is taken, the address is not this host's...
             raise StartFailure(f"cannot serve Foxglove on {self.bind}:{self.requested_port}: {exc}") from None
         self.port = self.server.port

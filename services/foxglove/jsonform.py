@@ -26,8 +26,10 @@ from shipsim.common.schema import json_schema
 #: The JSON form of +inf and -inf.
 POS_INF, NEG_INF = "+inf", "-inf"
 
-_NUMBER = {"anyOf": [{"type": "number"}, {"enum": [POS_INF, NEG_INF]}],
-           "description": "a number; +inf and -inf are the strings \"+inf\" and \"-inf\""}
+_NUMBER = {
+    "anyOf": [{"type": "number"}, {"enum": [POS_INF, NEG_INF]}],
+    "description": 'a number; +inf and -inf are the strings "+inf" and "-inf"',
+}
 
 
 def _value(v):
@@ -66,8 +68,11 @@ def _array_schema(node: dict) -> dict:
     dims = node["properties"]["shape"]["prefixItems"]
     item: dict = _NUMBER
     for dim in reversed(dims[1:]):
-        item = {"type": "array", "items": item,
-                **({"minItems": dim["const"], "maxItems": dim["const"]} if "const" in dim else {})}
+        item = {
+            "type": "array",
+            "items": item,
+            **({"minItems": dim["const"], "maxItems": dim["const"]} if "const" in dim else {}),
+        }
     first = dims[0]
     out = {"type": "array", "items": item, "description": node.get("description", "numeric array")}
     if "const" in first:
@@ -80,8 +85,11 @@ def _convert(node):
         if _is_array_map(node):
             return _array_schema(node)
         if node.get("type") == "number":
-            rest = {k: v for k, v in node.items() if k not in ("type", "minimum", "maximum", "exclusiveMinimum",
-                                                                "exclusiveMaximum")}
+            rest = {
+                k: v
+                for k, v in node.items()
+                if k not in ("type", "minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")
+            }
             return {**rest, "anyOf": copy.deepcopy(_NUMBER["anyOf"])}
         return {k: _convert(v) for k, v in node.items()}
     if isinstance(node, list):
@@ -94,6 +102,7 @@ def json_form_schema(message_type: type[Message]) -> dict:
     see ``shipsim schema``)."""
     schema = _convert(json_schema(message_type))
     schema["$id"] = schema["$id"].replace(".schema.json", ".json-form.schema.json")
-    schema["description"] = (schema.get("description", "") + " (JSON form: arrays as JSON arrays, +/-inf as "
-                             "the strings \"+inf\"/\"-inf\")").strip()
+    schema["description"] = (
+        schema.get("description", "") + ' (JSON form: arrays as JSON arrays, +/-inf as the strings "+inf"/"-inf")'
+    ).strip()
     return schema

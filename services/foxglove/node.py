@@ -16,9 +16,11 @@ SERVICE = "foxglove"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m shipsim.services.foxglove",
-                                description="Serve a run live on a Foxglove WebSocket server (open "
-                                            "ws://HOST:PORT in Foxglove: Open connection, Foxglove WebSocket).")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.foxglove",
+        description="Serve a run live on a Foxglove WebSocket server (open "
+        "ws://HOST:PORT in Foxglove: Open connection, Foxglove WebSocket).",
+    )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--bind", default="127.0.0.1", help="address to serve on (default %(default)s)")
     p.add_argument("--port", type=int, default=8765, help="TCP port (default %(default)s; 0: a free one)")

@@ -90,17 +90,28 @@ def laser_scan(scan: LidarScan, mount: tuple[float, float] = (0.0, 0.0)) -> fm.L
     if rev:
         ranges = ranges[::-1]
     mx, my, mz = frames.body_point(mount[0], mount[1])
-    return fm.LaserScan(timestamp=timestamp(scan.stamp), frame_id=scan.vessel_id, pose=_pose(mx, my, mz),
-                        start_angle=start, end_angle=end, ranges=ranges.tolist(), intensities=[])
+    return fm.LaserScan(
+        timestamp=timestamp(scan.stamp),
+        frame_id=scan.vessel_id,
+        pose=_pose(mx, my, mz),
+        start_angle=start,
+        end_angle=end,
+        ranges=ranges.tolist(),
+        intensities=[],
+    )
 
 
 def frame_transform(state: VesselState) -> fm.FrameTransform:
     """``world`` -> the vessel's frame at its state."""
     x, y, z = frames.world_point(state.x, state.y, state.z)
     q = frames.quaternion(state.phi, state.theta, state.psi)
-    return fm.FrameTransform(timestamp=timestamp(state.stamp), parent_frame_id=WORLD, child_frame_id=state.vessel_id,
-                             translation=fm.Vector3(x=x, y=y, z=z),
-                             rotation=fm.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+    return fm.FrameTransform(
+        timestamp=timestamp(state.stamp),
+        parent_frame_id=WORLD,
+        child_frame_id=state.vessel_id,
+        translation=fm.Vector3(x=x, y=y, z=z),
+        rotation=fm.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+    )
 
 
 def _extruded(ring: np.ndarray, height: float, color: fm.Color) -> fm.TriangleListPrimitive:
@@ -126,20 +137,41 @@ def obstacles(geometry: WorldGeometry) -> fm.SceneUpdate:
         if isinstance(ob, CircleObstacle):
             cx, cy, _ = frames.world_point(ob.center.x, ob.center.y)
             d = 2 * ob.radius
-            ent = fm.SceneEntity(frame_id=WORLD, id=f"obstacle/{ob.id}", timestamp=timestamp(geometry.stamp),
-                                 cylinders=[fm.CylinderPrimitive(pose=_pose(cx, cy, OBSTACLE_HEIGHT / 2),
-                                                                 size=fm.Vector3(x=d, y=d, z=OBSTACLE_HEIGHT),
-                                                                 bottom_scale=1.0, top_scale=1.0, color=grey)],
-                                 metadata=[fm.KeyValuePair(key="id", value=ob.id)])
+            ent = fm.SceneEntity(
+                frame_id=WORLD,
+                id=f"obstacle/{ob.id}",
+                timestamp=timestamp(geometry.stamp),
+                cylinders=[
+                    fm.CylinderPrimitive(
+                        pose=_pose(cx, cy, OBSTACLE_HEIGHT / 2),
+                        size=fm.Vector3(x=d, y=d, z=OBSTACLE_HEIGHT),
+                        bottom_scale=1.0,
+                        top_scale=1.0,
+                        color=grey,
+                    )
+                ],
+                metadata=[fm.KeyValuePair(key="id", value=ob.id)],
+            )
         else:
             ring = np.array([frames.world_point(vx, vy)[:2] for vx, vy in np.asarray(ob.vertices)])
             ring = ring[::-1]  # NED counter-clockwise is ENU clockwise: keep the outline's orientation CCW
-            ent = fm.SceneEntity(frame_id=WORLD, id=f"obstacle/{ob.id}", timestamp=timestamp(geometry.stamp),
-                                 triangles=[_extruded(ring, OBSTACLE_HEIGHT, grey)],
-                                 lines=[fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineLoop, pose=_pose(),
-                                                         thickness=2.0, scale_invariant=True,
-                                                         points=[_p3((x, y, 0.02)) for x, y in ring], color=edge)],
-                                 metadata=[fm.KeyValuePair(key="id", value=ob.id)])
+            ent = fm.SceneEntity(
+                frame_id=WORLD,
+                id=f"obstacle/{ob.id}",
+                timestamp=timestamp(geometry.stamp),
+                triangles=[_extruded(ring, OBSTACLE_HEIGHT, grey)],
+                lines=[
+                    fm.LinePrimitive(
+                        type=fm.LinePrimitiveLineType.LineLoop,
+                        pose=_pose(),
+                        thickness=2.0,
+                        scale_invariant=True,
+                        points=[_p3((x, y, 0.02)) for x, y in ring],
+                        color=edge,
+                    )
+                ],
+                metadata=[fm.KeyValuePair(key="id", value=ob.id)],
+            )
         entities.append(ent)
     return fm.SceneUpdate(entities=entities)
 
@@ -149,16 +181,32 @@ def hull(vessel_id: str, length: float, beam: float, rgb, stamp: float) -> fm.Sc
     outline = [frames.body_point(bx, by) for bx, by in hull_outline(length, beam)]
     fill = shapely.constrained_delaunay_triangles(shapely.Polygon([p[:2] for p in outline]))
     tris = [_p3((vx, vy, 0.05)) for tri in shapely.get_parts(fill) for vx, vy in list(tri.exterior.coords)[:3]]
-    arrow = fm.ArrowPrimitive(pose=_pose(length / 2, 0.0, 0.1), shaft_length=max(1.0, length / 2),
-                              shaft_diameter=max(0.05, beam / 8), head_length=max(0.3, length / 6),
-                              head_diameter=max(0.15, beam / 3), color=_color(rgb))
-    ent = fm.SceneEntity(frame_id=vessel_id, id=f"hull/{vessel_id}", timestamp=timestamp(stamp), frame_locked=True,
-                         triangles=[fm.TriangleListPrimitive(pose=_pose(), points=tris, color=_color(rgb, 0.85))],
-                         lines=[fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineLoop, pose=_pose(), thickness=2.0,
-                                                 scale_invariant=True,
-                                                 points=[_p3((x, y, 0.06)) for x, y, _ in outline],
-                                                 color=fm.Color(r=0.1, g=0.1, b=0.1, a=1.0))],
-                         arrows=[arrow])
+    arrow = fm.ArrowPrimitive(
+        pose=_pose(length / 2, 0.0, 0.1),
+        shaft_length=max(1.0, length / 2),
+        shaft_diameter=max(0.05, beam / 8),
+        head_length=max(0.3, length / 6),
+        head_diameter=max(0.15, beam / 3),
+        color=_color(rgb),
+    )
+    ent = fm.SceneEntity(
+        frame_id=vessel_id,
+        id=f"hull/{vessel_id}",
+        timestamp=timestamp(stamp),
+        frame_locked=True,
+        triangles=[fm.TriangleListPrimitive(pose=_pose(), points=tris, color=_color(rgb, 0.85))],
+        lines=[
+            fm.LinePrimitive(
+                type=fm.LinePrimitiveLineType.LineLoop,
+                pose=_pose(),
+                thickness=2.0,
+                scale_invariant=True,
+                points=[_p3((x, y, 0.06)) for x, y, _ in outline],
+                color=fm.Color(r=0.1, g=0.1, b=0.1, a=1.0),
+            )
+        ],
+        arrows=[arrow],
+    )
     return fm.SceneUpdate(entities=[ent])
 
 
@@ -166,21 +214,55 @@ def mission(m: Mission, rgb) -> fm.SceneUpdate:
     """Waypoints (spheres, numbered), the route through them and the goal."""
     wps = [frames.world_point(float(x), float(y)) for x, y in np.asarray(m.waypoints)]
     goal = frames.world_point(m.goal.x, m.goal.y)
-    spheres = [fm.SpherePrimitive(pose=_pose(*p), size=fm.Vector3(x=0.8, y=0.8, z=0.8), color=_color(rgb, 0.8))
-               for p in wps]
-    texts = [fm.TextPrimitive(pose=_pose(p[0], p[1], 1.5), billboard=True, font_size=14.0, scale_invariant=True,
-                              color=fm.Color(r=0.1, g=0.1, b=0.1, a=1.0), text=f"WP{i + 1}")
-             for i, p in enumerate(wps)]
-    texts.append(fm.TextPrimitive(pose=_pose(goal[0], goal[1], 2.5), billboard=True, font_size=16.0,
-                                  scale_invariant=True, color=fm.Color(r=0.0, g=0.5, b=0.0, a=1.0), text="goal"))
+    spheres = [
+        fm.SpherePrimitive(pose=_pose(*p), size=fm.Vector3(x=0.8, y=0.8, z=0.8), color=_color(rgb, 0.8)) for p in wps
+    ]
+    texts = [
+        fm.TextPrimitive(
+            pose=_pose(p[0], p[1], 1.5),
+            billboard=True,
+            font_size=14.0,
+            scale_invariant=True,
+            color=fm.Color(r=0.1, g=0.1, b=0.1, a=1.0),
+            text=f"WP{i + 1}",
+        )
+        for i, p in enumerate(wps)
+    ]
+    texts.append(
+        fm.TextPrimitive(
+            pose=_pose(goal[0], goal[1], 2.5),
+            billboard=True,
+            font_size=16.0,
+            scale_invariant=True,
+            color=fm.Color(r=0.0, g=0.5, b=0.0, a=1.0),
+            text="goal",
+        )
+    )
     d = 2 * m.acceptance_radius
-    goal_disc = fm.CylinderPrimitive(pose=_pose(goal[0], goal[1], 0.02), size=fm.Vector3(x=d, y=d, z=0.04),
-                                     bottom_scale=1.0, top_scale=1.0, color=fm.Color(r=0.0, g=0.7, b=0.0, a=0.35))
-    route = fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineStrip, pose=_pose(), thickness=1.5,
-                             scale_invariant=True, points=[_p3(p) for p in wps] or [_p3(goal)],
-                             color=_color(rgb, 0.5))
-    ent = fm.SceneEntity(frame_id=WORLD, id=f"mission/{m.vessel_id}", timestamp=timestamp(m.stamp),
-                         spheres=spheres, texts=texts, cylinders=[goal_disc], lines=[route])
+    goal_disc = fm.CylinderPrimitive(
+        pose=_pose(goal[0], goal[1], 0.02),
+        size=fm.Vector3(x=d, y=d, z=0.04),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        color=fm.Color(r=0.0, g=0.7, b=0.0, a=0.35),
+    )
+    route = fm.LinePrimitive(
+        type=fm.LinePrimitiveLineType.LineStrip,
+        pose=_pose(),
+        thickness=1.5,
+        scale_invariant=True,
+        points=[_p3(p) for p in wps] or [_p3(goal)],
+        color=_color(rgb, 0.5),
+    )
+    ent = fm.SceneEntity(
+        frame_id=WORLD,
+        id=f"mission/{m.vessel_id}",
+        timestamp=timestamp(m.stamp),
+        spheres=spheres,
+        texts=texts,
+        cylinders=[goal_disc],
+        lines=[route],
+    )
     return fm.SceneUpdate(entities=[ent])
 
 
@@ -215,8 +297,12 @@ class Scene:
         if isinstance(message, VesselState):
             return [("/tf", fm.FrameTransforms(transforms=[frame_transform(message)])), *self._track_of(message)]
         if isinstance(message, LidarScan):
-            return [(f"/vessel/{message.vessel_id}/scan", laser_scan(message, self.mounts.get(message.vessel_id,
-                                                                                            (0.0, 0.0))))]
+            return [
+                (
+                    f"/vessel/{message.vessel_id}/scan",
+                    laser_scan(message, self.mounts.get(message.vessel_id, (0.0, 0.0))),
+                )
+            ]
         if isinstance(message, WorldGeometry):
             return [("/world/obstacles", obstacles(message))]
         if isinstance(message, Fleet):
@@ -226,8 +312,12 @@ class Scene:
                 self.mounts[v.vessel_id] = (v.lidar.mount_x, v.lidar.mount_y)
                 if v.vessel_id not in self._sized:
                     self._sized.add(v.vessel_id)
-                    out.append((f"/vessel/{v.vessel_id}/hull",
-                                hull(v.vessel_id, v.length, v.beam, self.color(v.vessel_id), message.stamp)))
+                    out.append(
+                        (
+                            f"/vessel/{v.vessel_id}/hull",
+                            hull(v.vessel_id, v.length, v.beam, self.color(v.vessel_id), message.stamp),
+                        )
+                    )
             return out
         if isinstance(message, Mission):
             return [(f"/vessel/{message.vessel_id}/mission", mission(message, self.color(message.vessel_id)))]
@@ -248,12 +338,21 @@ class Scene:
         return out
 
     def _track_piece(self, vid: str, piece: int, pts: list, stamp: float) -> tuple[str, fm.SceneUpdate]:
-        line = fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineStrip, pose=_pose(), thickness=2.0,
-                                scale_invariant=True, points=[_p3(p) for p in pts], color=_color(self.color(vid)))
+        line = fm.LinePrimitive(
+            type=fm.LinePrimitiveLineType.LineStrip,
+            pose=_pose(),
+            thickness=2.0,
+            scale_invariant=True,
+            points=[_p3(p) for p in pts],
+            color=_color(self.color(vid)),
+        )
         ent = fm.SceneEntity(frame_id=WORLD, id=f"track/{vid}/{piece}", timestamp=timestamp(stamp), lines=[line])
         return f"/vessel/{vid}/track", fm.SceneUpdate(entities=[ent])
 
     def finish(self) -> list[tuple[str, object]]:
         """The last, unfinished piece of every track."""
-        return [self._track_piece(vid, self._piece[vid], pts, self._last[vid]) for vid, pts in self._track.items()
-                if len(pts) > 1]
+        return [
+            self._track_piece(vid, self._piece[vid], pts, self._last[vid])
+            for vid, pts in self._track.items()
+            if len(pts) > 1
+        ]

@@ -24,8 +24,11 @@ from .scene import Scene
 
 #: Scene topics that hold the static world (latched).
 STATIC_SCENE = ("/world/obstacles",)
-_TYPED = {fm.LaserScan: fc.LaserScanChannel, fm.SceneUpdate: fc.SceneUpdateChannel,
-          fm.FrameTransforms: fc.FrameTransformsChannel}
+_TYPED = {
+    fm.LaserScan: fc.LaserScanChannel,
+    fm.SceneUpdate: fc.SceneUpdateChannel,
+    fm.FrameTransforms: fc.FrameTransformsChannel,
+}
 
 
 def json_topic(key: str) -> str:
@@ -71,10 +74,12 @@ class Sink:
         topic = json_topic(key)
         ch = self._json.get(topic)
         if ch is None:
-            schema = foxglove.Schema(name=message.SCHEMA, encoding="jsonschema",
-                                     data=json.dumps(json_form_schema(type(message))).encode())
-            ch = self._json[topic] = foxglove.Channel(topic, schema=schema, message_encoding="json",
-                                                      context=self.context)
+            schema = foxglove.Schema(
+                name=message.SCHEMA, encoding="jsonschema", data=json.dumps(json_form_schema(type(message))).encode()
+            )
+            ch = self._json[topic] = foxglove.Channel(
+                topic, schema=schema, message_encoding="json", context=self.context
+            )
         data = json.dumps(to_json(message), allow_nan=False).encode()
         ch.log(data, log_time=t)
         self.counts[topic] = self.counts.get(topic, 0) + 1

@@ -40,8 +40,10 @@ class LidarService(Component):
         geometry = io.query_until(keys.geometry(io.run), WorldGeometry, self.world_timeout)
         fleet = io.query_until(keys.fleet(io.run), Fleet, self.world_timeout) if geometry else None
         if geometry is None or fleet is None:
-            raise StartFailure(f"no world geometry and fleet on {keys.geometry(io.run)} within "
-                               f"{self.world_timeout:g} s: is the world service running?")
+            raise StartFailure(
+                f"no world geometry and fleet on {keys.geometry(io.run)} within "
+                f"{self.world_timeout:g} s: is the world service running?"
+            )
         seg, circ = primitives(geometry)
         self.grid = Grid(seg, circ)
         self.grid.cast(0.0, 0.0, np.zeros(1), 1.0)  # compile the kernel now, not in step 0
@@ -51,17 +53,25 @@ class LidarService(Component):
         self.pubs = {vid: io.publisher(keys.scan(io.run, vid), LidarScan) for vid in self.vessels}
         for vid in self.vessels:
             io.subscribe(keys.state(io.run, vid), VesselState, self._on_state, check=for_vessel(vid))
-        io.set_details(lambda: {"scans": self.scans, "primitives": len(seg) + len(circ),
-                                "grid_cells": self.grid.nx * self.grid.ny})
+        io.set_details(
+            lambda: {"scans": self.scans, "primitives": len(seg) + len(circ), "grid_cells": self.grid.nx * self.grid.ny}
+        )
         if self.mode == "lockstep":
-            self.driver = LockstepDriver(io, lambda t, k: self.inbox.has(self.vids, t),
-                                         lambda t, k: self.scan_all(self.inbox.get(self.vids, t)))
+            self.driver = LockstepDriver(
+                io, lambda t, k: self.inbox.has(self.vids, t), lambda t, k: self.scan_all(self.inbox.get(self.vids, t))
+            )
         else:
             self.driver = None
             for vid, v in self.vessels.items():  # each LiDAR at its own rate
                 io.every(1.0 / v.lidar.rate, lambda vid=vid: self._realtime(vid))
-        io.log.info("%d vessels, %d primitives in %d x %d cells of %.1f m", len(self.vessels), len(seg) + len(circ),
-                    self.grid.nx, self.grid.ny, self.grid.cell)
+        io.log.info(
+            "%d vessels, %d primitives in %d x %d cells of %.1f m",
+            len(self.vessels),
+            len(seg) + len(circ),
+            self.grid.nx,
+            self.grid.ny,
+            self.grid.cell,
+        )
 
     def _on_state(self, key: str, msg: VesselState) -> None:
         if self.driver is not None and not self.driver.admit(key, msg):
@@ -72,8 +82,14 @@ class LidarService(Component):
 
     def scan_all(self, states: dict[str, VesselState], vids=None) -> None:
         """Cast and publish the scans of ``vids`` (default: all) from these states."""
-        hulls = {vid: hull_segments(s.x, s.y, s.psi, self.vessels[vid].length, self.vessels[vid].beam)
-                 for vid, s in states.items()} if len(states) > 1 else {}  # alone: no other hull to see
+        hulls = (
+            {
+                vid: hull_segments(s.x, s.y, s.psi, self.vessels[vid].length, self.vessels[vid].beam)
+                for vid, s in states.items()
+            }
+            if len(states) > 1
+            else {}
+        )  # alone: no other hull to see
         for vid in vids or states:
             s = states[vid]
             others = [h for other, h in hulls.items() if other != vid]
@@ -82,9 +98,18 @@ class LidarService(Component):
             ranges = lidar.scan(self.grid, s.x, s.y, s.psi, moving)
             cfg = lidar.cfg
             pub = self.pubs[vid]
-            pub.put(LidarScan(stamp=s.stamp, seq=pub.next_seq(), vessel_id=vid, angle_first=float(lidar.bearings[0]),
-                              angle_increment=-cfg.resolution, range_min=cfg.range_min, range_max=cfg.range_max,
-                              ranges=ranges))
+            pub.put(
+                LidarScan(
+                    stamp=s.stamp,
+                    seq=pub.next_seq(),
+                    vessel_id=vid,
+                    angle_first=float(lidar.bearings[0]),
+                    angle_increment=-cfg.resolution,
+                    range_min=cfg.range_min,
+                    range_max=cfg.range_max,
+                    ranges=ranges,
+                )
+            )
             self.scans += 1
 
     def _realtime(self, vid: str) -> None:

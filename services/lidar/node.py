@@ -17,14 +17,24 @@ SERVICE = LidarService.name
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m shipsim.services.lidar",
-                                description="2-D raycast LiDAR for every vessel of the world's fleet.")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.lidar", description="2-D raycast LiDAR for every vessel of the world's fleet."
+    )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
-    p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep",
-                   help="clock mode (default %(default)s)")
-    p.add_argument("--world-timeout", type=float, default=60.0,
-                   help="longest wait for the world's geometry and fleet, s (default %(default)s)")
+    p.add_argument(
+        "--mode",
+        dest="clock_mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="clock mode (default %(default)s)",
+    )
+    p.add_argument(
+        "--world-timeout",
+        type=float,
+        default=60.0,
+        help="longest wait for the world's geometry and fleet, s (default %(default)s)",
+    )
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     return p
@@ -33,9 +43,14 @@ def build_parser() -> argparse.ArgumentParser:
 def hosted(argv: list[str] | None = None) -> Hosted:
     """The LiDAR component from its command line."""
     args = build_parser().parse_args(argv)
-    return Hosted(LidarService(args.clock_mode, args.world_timeout), args.run, args, name=args.name,
-                  strict=args.clock_mode == "lockstep",
-                  realtime=args.clock_mode == "realtime")
+    return Hosted(
+        LidarService(args.clock_mode, args.world_timeout),
+        args.run,
+        args,
+        name=args.name,
+        strict=args.clock_mode == "lockstep",
+        realtime=args.clock_mode == "realtime",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -42,14 +42,26 @@ class Grid:
     def __init__(self, segments: np.ndarray, circles: np.ndarray, cell: float | None = None) -> None:
         self.segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 4)
         self.circles = np.ascontiguousarray(circles, dtype=np.float64).reshape(-1, 3)
-        boxes = np.vstack([
-            np.column_stack([np.minimum(self.segments[:, 0], self.segments[:, 2]),
-                             np.minimum(self.segments[:, 1], self.segments[:, 3]),
-                             np.maximum(self.segments[:, 0], self.segments[:, 2]),
-                             np.maximum(self.segments[:, 1], self.segments[:, 3])]),
-            np.column_stack([self.circles[:, 0] - self.circles[:, 2], self.circles[:, 1] - self.circles[:, 2],
-                             self.circles[:, 0] + self.circles[:, 2], self.circles[:, 1] + self.circles[:, 2]]),
-        ])
+        boxes = np.vstack(
+            [
+                np.column_stack(
+                    [
+                        np.minimum(self.segments[:, 0], self.segments[:, 2]),
+                        np.minimum(self.segments[:, 1], self.segments[:, 3]),
+                        np.maximum(self.segments[:, 0], self.segments[:, 2]),
+                        np.maximum(self.segments[:, 1], self.segments[:, 3]),
+                    ]
+                ),
+                np.column_stack(
+                    [
+                        self.circles[:, 0] - self.circles[:, 2],
+                        self.circles[:, 1] - self.circles[:, 2],
+                        self.circles[:, 0] + self.circles[:, 2],
+                        self.circles[:, 1] + self.circles[:, 2],
+                    ]
+                ),
+            ]
+        )
         n_items = len(boxes)
         if n_items == 0:
             boxes = np.array([[0.0, 0.0, 1.0, 1.0]])
@@ -98,21 +110,52 @@ class Grid:
                     out.append(i * self.ny + j)
         return out
 
-    def cast(self, ox: float, oy: float, angles: np.ndarray, r_max: float,
-             moving: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+    def cast(
+        self,
+        ox: float,
+        oy: float,
+        angles: np.ndarray,
+        r_max: float,
+        moving: np.ndarray | None = None,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Ranges of rays from (ox, oy) in world directions ``angles`` (rad), m; +inf where
         nothing is met within ``r_max``. ``moving``: extra segments (P, 4) tested by every ray."""
         angles = np.asarray(angles, dtype=np.float64)
         return self.cast_dirs(ox, oy, np.cos(angles), np.sin(angles), r_max, moving, out)
 
-    def cast_dirs(self, ox: float, oy: float, dx: np.ndarray, dy: np.ndarray, r_max: float,
-                  moving: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+    def cast_dirs(
+        self,
+        ox: float,
+        oy: float,
+        dx: np.ndarray,
+        dy: np.ndarray,
+        r_max: float,
+        moving: np.ndarray | None = None,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
         """As :meth:`cast`, with the unit direction vectors (dx north, dy east) given."""
         if out is None:
             out = np.empty(len(dx))
         mov = _NO_SEGMENTS if moving is None else np.ascontiguousarray(moving, dtype=np.float64).reshape(-1, 4)
-        cast_rays(float(ox), float(oy), dx, dy, float(r_max), self.segments, self.circles, self.x0, self.y0,
-                  self.cell, self.nx, self.ny, self.start, self.items, mov, out)
+        cast_rays(
+            float(ox),
+            float(oy),
+            dx,
+            dy,
+            float(r_max),
+            self.segments,
+            self.circles,
+            self.x0,
+            self.y0,
+            self.cell,
+            self.nx,
+            self.ny,
+            self.start,
+            self.items,
+            mov,
+            out,
+        )
         return out
 
 

@@ -21,8 +21,9 @@ def ray_count(cfg: LidarConfig) -> int:
     ratio = cfg.fov / cfg.resolution
     n = round(ratio)
     if abs(ratio - n) > 1e-6 * max(1.0, ratio):
-        raise ValueError(f"fov {math.degrees(cfg.fov):g} deg is not a whole number of "
-                         f"{math.degrees(cfg.resolution):g} deg steps")
+        raise ValueError(
+            f"fov {math.degrees(cfg.fov):g} deg is not a whole number of {math.degrees(cfg.resolution):g} deg steps"
+        )
     full = abs(cfg.fov - 2 * math.pi) < 1e-9
     return n if full else n + 1
 

@@ -65,9 +65,15 @@ class Recorder(Component):
         io.subscribe_raw(keys.run_all(io.run), self._on_sample)
         io.watch_liveliness(keys.alive_any(io.run), self._on_alive)
         self._failure_log = RateLimitedLog(io.log, 5.0)
-        io.set_details(lambda: {"recorded": self.rec.count, "repeated": self.repeated,
-                                "unrepresentable_stamps": self.rec.unrepresentable_stamps,
-                                "unstamped": self.rec.unstamped, "failed": self.failed})
+        io.set_details(
+            lambda: {
+                "recorded": self.rec.count,
+                "repeated": self.repeated,
+                "unrepresentable_stamps": self.rec.unrepresentable_stamps,
+                "unstamped": self.rec.unstamped,
+                "failed": self.failed,
+            }
+        )
         io.every(1.0, self.rec.flush)
         io.log.info("recording %s to %s", keys.run_all(io.run), self.rec.path)
 

@@ -22,8 +22,9 @@ SERVICE = Recorder.name
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m shipsim.services.recorder",
-                                description="Record every message of a run into an MCAP file.")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.recorder", description="Record every message of a run into an MCAP file."
+    )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap", help="recording to write")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")

@@ -29,8 +29,7 @@ import numpy as np
 from shipsim.common import codec, keys
 from shipsim.common.exit_status import ExitStatus
 from shipsim.common.geometry import scan_hits_world
-from shipsim.common.messages import (CircleObstacle, Clearance, Guidance, LidarScan, Mission, VesselState,
-                                     WorldGeometry)
+from shipsim.common.messages import CircleObstacle, Clearance, Guidance, LidarScan, Mission, VesselState, WorldGeometry
 
 from shipsim.common.mcapfile import read
 
@@ -38,8 +37,14 @@ EXIT_USAGE = ExitStatus.USAGE
 
 
 #: The key (after ``shipsim/<run>/``) each message the figures use must come on.
-_TOPIC = {VesselState: "vessel/{}/state", LidarScan: "vessel/{}/scan", Guidance: "vessel/{}/guidance",
-          Clearance: "vessel/{}/clearance", Mission: "mission/{}", WorldGeometry: "world/geometry"}
+_TOPIC = {
+    VesselState: "vessel/{}/state",
+    LidarScan: "vessel/{}/scan",
+    Guidance: "vessel/{}/guidance",
+    Clearance: "vessel/{}/clearance",
+    Mission: "mission/{}",
+    WorldGeometry: "world/geometry",
+}
 
 
 def _on_its_key(topic: str, msg) -> bool:
@@ -50,8 +55,14 @@ def _on_its_key(topic: str, msg) -> bool:
 def load(run_dir: Path) -> dict:
     """Decode the messages of a recording that the figures need, by vessel (those on their
     own key only)."""
-    data: dict = {"geometry": None, "missions": {}, "states": defaultdict(dict), "scans": defaultdict(dict),
-                  "guidance": defaultdict(list), "clearance": defaultdict(list)}
+    data: dict = {
+        "geometry": None,
+        "missions": {},
+        "states": defaultdict(dict),
+        "scans": defaultdict(dict),
+        "guidance": defaultdict(list),
+        "clearance": defaultdict(list),
+    }
     for m in read(run_dir / "recording.mcap"):
         try:
             msg = codec.decode(m.data)
@@ -99,8 +110,12 @@ def figures(run_dir: Path) -> list[Path]:
     paths = []
     vids = sorted(d["states"])
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for name, draw in (("trajectory", _trajectory), ("min_distance", _min_distance), ("heading", _heading),
-                       ("actuators", _actuators)):
+    for name, draw in (
+        ("trajectory", _trajectory),
+        ("min_distance", _min_distance),
+        ("heading", _heading),
+        ("actuators", _actuators),
+    ):
         try:
             fig = draw(plt, d, vids, colours)
             paths.append(_save(fig, out / f"{name}.png"))
@@ -146,8 +161,14 @@ def _min_distance(plt, d: dict, vids: list, colours: list):
         ts = sorted(scans)
         ax.plot(ts, [_min_range(scans[t]) for t in ts], color=c, lw=1.0, label=f"{vid}: minimum LiDAR range")
         cl = d["clearance"][vid]
-        ax.plot([x.stamp for x in cl], [x.min_clearance for x in cl], color=c, lw=1.0, ls="--",
-                label=f"{vid}: ground-truth hull clearance")
+        ax.plot(
+            [x.stamp for x in cl],
+            [x.min_clearance for x in cl],
+            color=c,
+            lw=1.0,
+            ls="--",
+            label=f"{vid}: ground-truth hull clearance",
+        )
     ax.set(xlabel="time (s)", ylabel="distance (m)", title="minimum distance to obstacles")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)

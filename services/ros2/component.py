@@ -32,15 +32,21 @@ CLOCK_NODE = "shipsim"
 class _Publisher:
     """One ROS 2 publisher: its data key, liveliness token, GID and sequence numbers (from 1)."""
 
-    def __init__(self, io, domain: int, zid: str, nid: int, eid: int, node: str, topic: str, ros_type: str,
-                 qos: wire.QoS) -> None:
+    def __init__(
+        self, io, domain: int, zid: str, nid: int, eid: int, node: str, topic: str, ros_type: str, qos: wire.QoS
+    ) -> None:
         self.ros_type = ros_type
         self.key = wire.data_key(domain, topic, ros_type)
         self.token = wire.endpoint_token(domain, zid, nid, eid, "MP", "/", node, topic, ros_type, qos)
         self.gid = wire.gid(self.token)
         self.seq = 0
-        self.pub = io.raw_publisher(self.key, reliable=qos.reliability == wire.RELIABLE, block=False, express=False,
-                                    cache=qos.depth if qos.durability == wire.TRANSIENT_LOCAL else None)
+        self.pub = io.raw_publisher(
+            self.key,
+            reliable=qos.reliability == wire.RELIABLE,
+            block=False,
+            express=False,
+            cache=qos.depth if qos.durability == wire.TRANSIENT_LOCAL else None,
+        )
         io.declare_token(self.token)
 
     def put(self, message) -> None:
@@ -79,8 +85,12 @@ class Ros2Bridge(Component):
         # service started after it).
         io.subscribe(keys.fleet(io.run), Fleet, lambda key, fleet: self._setup(fleet))
         io.watch_liveliness(keys.alive(io.run, "world"), self._on_world)
-        io.set_details(lambda: dict(self.counts) | {"domain": self.domain, "commands": self.commands,
-                                                    "nodes": len(self.vids) + (1 if self.vids else 0)})
+        io.set_details(
+            lambda: (
+                dict(self.counts)
+                | {"domain": self.domain, "commands": self.commands, "nodes": len(self.vids) + (1 if self.vids else 0)}
+            )
+        )
 
     def _on_world(self, key: str, alive: bool) -> None:
         if alive and not self.vids:
@@ -102,32 +112,54 @@ class Ros2Bridge(Component):
         for vid in self.vids:
             nid = next(ids)
             io.declare_token(wire.node_token(d, zid, nid, "/", vid))
-            self.scan_pub[vid] = _Publisher(io, d, zid, nid, next(ids), vid, f"/{vid}/scan",
-                                            "sensor_msgs/msg/LaserScan", wire.SENSOR_DATA)
-            self.odom_pub[vid] = _Publisher(io, d, zid, nid, next(ids), vid, f"/{vid}/odom", "nav_msgs/msg/Odometry",
-                                            wire.RELIABLE_10)
+            self.scan_pub[vid] = _Publisher(
+                io, d, zid, nid, next(ids), vid, f"/{vid}/scan", "sensor_msgs/msg/LaserScan", wire.SENSOR_DATA
+            )
+            self.odom_pub[vid] = _Publisher(
+                io, d, zid, nid, next(ids), vid, f"/{vid}/odom", "nav_msgs/msg/Odometry", wire.RELIABLE_10
+            )
             self.tf_pub[vid] = _Publisher(io, d, zid, nid, next(ids), vid, "/tf", "tf2_msgs/msg/TFMessage", wire.TF)
             mine = convert.tf_static(0.0, {vid: self.lidars[vid]})
             if mine is not None:  # transient local: a late subscriber still gets it
-                _Publisher(io, d, zid, nid, next(ids), vid, "/tf_static", "tf2_msgs/msg/TFMessage",
-                           wire.STATIC).put(mine)
+                _Publisher(io, d, zid, nid, next(ids), vid, "/tf_static", "tf2_msgs/msg/TFMessage", wire.STATIC).put(
+                    mine
+                )
                 static.append(vid)
             if self.commands:
-                io.declare_token(wire.endpoint_token(d, zid, nid, next(ids), "MS", "/", vid, f"/{vid}/cmd_vel",
-                                                     "geometry_msgs/msg/Twist", wire.RELIABLE_10))
+                io.declare_token(
+                    wire.endpoint_token(
+                        d,
+                        zid,
+                        nid,
+                        next(ids),
+                        "MS",
+                        "/",
+                        vid,
+                        f"/{vid}/cmd_vel",
+                        "geometry_msgs/msg/Twist",
+                        wire.RELIABLE_10,
+                    )
+                )
                 self.setpoint_pub[vid] = io.publisher(keys.setpoint(io.run, vid), SetPoint)
             io.subscribe(keys.state(io.run, vid), VesselState, self._on_state, check=for_vessel(vid))
             io.subscribe(keys.scan(io.run, vid), LidarScan, self._on_scan, check=for_vessel(vid))
         nid = next(ids)
         io.declare_token(wire.node_token(d, zid, nid, "/", CLOCK_NODE))
-        self.clock_pub = _Publisher(io, d, zid, nid, next(ids), CLOCK_NODE, "/clock", "rosgraph_msgs/msg/Clock",
-                                    wire.CLOCK)
+        self.clock_pub = _Publisher(
+            io, d, zid, nid, next(ids), CLOCK_NODE, "/clock", "rosgraph_msgs/msg/Clock", wire.CLOCK
+        )
         if self.commands:  # every vessel's cmd_vel, so a command for an unknown one is seen and counted
             dds, type_hash = wire.TYPES["geometry_msgs/msg/Twist"]
             io.subscribe_attached(f"{d}/*/cmd_vel/{dds}/{type_hash}", self._on_cmd_vel)
-        io.log.info("ROS 2 domain %d (rmw_zenoh, session %s): nodes %s and /%s; LiDAR frames on /tf_static: %s; "
-                    "cmd_vel %s", d, zid, ", ".join(f"/{v}" for v in self.vids), CLOCK_NODE,
-                    ", ".join(static) or "none", "in" if self.commands else "off")
+        io.log.info(
+            "ROS 2 domain %d (rmw_zenoh, session %s): nodes %s and /%s; LiDAR frames on /tf_static: %s; cmd_vel %s",
+            d,
+            zid,
+            ", ".join(f"/{v}" for v in self.vids),
+            CLOCK_NODE,
+            ", ".join(static) or "none",
+            "in" if self.commands else "off",
+        )
 
     def _on_state(self, key: str, s: VesselState) -> None:
         if s.stamp > self.last_clock:
@@ -138,8 +170,9 @@ class Ros2Bridge(Component):
 
     def _on_scan(self, key: str, scan: LidarScan) -> None:
         cfg = self.lidars[scan.vessel_id]
-        self.scan_pub[scan.vessel_id].put(convert.laser_scan(scan, convert.lidar_frame(scan.vessel_id, cfg),
-                                                             1.0 / cfg.rate))
+        self.scan_pub[scan.vessel_id].put(
+            convert.laser_scan(scan, convert.lidar_frame(scan.vessel_id, cfg), 1.0 / cfg.rate)
+        )
 
     def _reject(self, key: str, reason: str) -> None:
         self.counts["cmd_vel_rejected"] += 1

@@ -77,9 +77,16 @@ def laser_scan(scan: LidarScan, frame_id: str, scan_time: float):
     a0 = -scan.angle_first
     return _T["sensor_msgs/msg/LaserScan"](
         header=Header(stamp=stamp(scan.stamp), frame_id=frame_id),
-        angle_min=a0, angle_max=a0 + (n - 1) * inc, angle_increment=inc, time_increment=0.0, scan_time=scan_time,
-        range_min=scan.range_min, range_max=scan.range_max, ranges=np.asarray(scan.ranges, dtype=np.float32),
-        intensities=np.zeros(0, dtype=np.float32))
+        angle_min=a0,
+        angle_max=a0 + (n - 1) * inc,
+        angle_increment=inc,
+        time_increment=0.0,
+        scan_time=scan_time,
+        range_min=scan.range_min,
+        range_max=scan.range_max,
+        ranges=np.asarray(scan.ranges, dtype=np.float32),
+        intensities=np.zeros(0, dtype=np.float32),
+    )
 
 
 def odometry(s: VesselState):
@@ -88,19 +95,27 @@ def odometry(s: VesselState):
     M = _T
     cov = np.zeros(36, dtype=np.float64)  # ground truth
     return M["nav_msgs/msg/Odometry"](
-        header=Header(stamp=stamp(s.stamp), frame_id=MAP), child_frame_id=base_link(s.vessel_id),
-        pose=M["geometry_msgs/msg/PoseWithCovariance"](pose=M["geometry_msgs/msg/Pose"](
-            position=position, orientation=orientation), covariance=cov),
-        twist=M["geometry_msgs/msg/TwistWithCovariance"](twist=M["geometry_msgs/msg/Twist"](
-            linear=Vector3(*frames.body_point(s.u, s.v, s.w)), angular=Vector3(*frames.body_point(s.p, s.q, s.r))),
-            covariance=cov.copy()))
+        header=Header(stamp=stamp(s.stamp), frame_id=MAP),
+        child_frame_id=base_link(s.vessel_id),
+        pose=M["geometry_msgs/msg/PoseWithCovariance"](
+            pose=M["geometry_msgs/msg/Pose"](position=position, orientation=orientation), covariance=cov
+        ),
+        twist=M["geometry_msgs/msg/TwistWithCovariance"](
+            twist=M["geometry_msgs/msg/Twist"](
+                linear=Vector3(*frames.body_point(s.u, s.v, s.w)), angular=Vector3(*frames.body_point(s.p, s.q, s.r))
+            ),
+            covariance=cov.copy(),
+        ),
+    )
 
 
 def _transform(t: float, parent: str, child: str, xyz, q):
     M = _T
     return M["geometry_msgs/msg/TransformStamped"](
-        header=Header(stamp=stamp(t), frame_id=parent), child_frame_id=child,
-        transform=M["geometry_msgs/msg/Transform"](translation=Vector3(*xyz), rotation=Quaternion(*q)))
+        header=Header(stamp=stamp(t), frame_id=parent),
+        child_frame_id=child,
+        transform=M["geometry_msgs/msg/Transform"](translation=Vector3(*xyz), rotation=Quaternion(*q)),
+    )
 
 
 def tf(states: list[VesselState]):
@@ -108,17 +123,22 @@ def tf(states: list[VesselState]):
     out = []
     for s in states:
         position, q = _pose(s)
-        out.append(_transform(s.stamp, MAP, base_link(s.vessel_id), (position.x, position.y, position.z),
-                              (q.x, q.y, q.z, q.w)))
+        out.append(
+            _transform(s.stamp, MAP, base_link(s.vessel_id), (position.x, position.y, position.z), (q.x, q.y, q.z, q.w))
+        )
     return _T["tf2_msgs/msg/TFMessage"](transforms=out)
 
 
 def tf_static(t: float, lidars: dict[str, LidarConfig]):
     """``tf2_msgs/TFMessage`` for ``/tf_static``: ``<vid>/base_link`` -> ``<vid>/lidar`` of
     every LiDAR mounted off its body origin (None if there is none)."""
-    out = [_transform(t, base_link(vid), lidar_frame(vid, cfg), frames.body_point(cfg.mount_x, cfg.mount_y),
-                      (0.0, 0.0, 0.0, 1.0))
-           for vid, cfg in lidars.items() if lidar_frame(vid, cfg) != base_link(vid)]
+    out = [
+        _transform(
+            t, base_link(vid), lidar_frame(vid, cfg), frames.body_point(cfg.mount_x, cfg.mount_y), (0.0, 0.0, 0.0, 1.0)
+        )
+        for vid, cfg in lidars.items()
+        if lidar_frame(vid, cfg) != base_link(vid)
+    ]
     return _T["tf2_msgs/msg/TFMessage"](transforms=out) if out else None
 
 

@@ -19,12 +19,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m shipsim.services.ros2",
         description="Every vessel of a run a ROS 2 node over rmw_zenoh (no ROS install, no bridge): "
-                    "/<vid>/scan, /<vid>/odom, /tf, /tf_static, /clock, and with --cmd-vel /<vid>/cmd_vel in.")
+        "/<vid>/scan, /<vid>/odom, /tf, /tf_static, /clock, and with --cmd-vel /<vid>/cmd_vel in.",
+    )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--domain", type=int, default=0, help="ROS 2 domain id, ROS_DOMAIN_ID (default %(default)s)")
-    p.add_argument("--cmd-vel", action="store_true",
-                   help="take geometry_msgs/Twist on /<vid>/cmd_vel as set-points for the autonomy in set-point "
-                        "mode (realtime)")
+    p.add_argument(
+        "--cmd-vel",
+        action="store_true",
+        help="take geometry_msgs/Twist on /<vid>/cmd_vel as set-points for the autonomy in set-point mode (realtime)",
+    )
     p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
     p.add_argument("--log-level", default="INFO")
@@ -43,8 +46,14 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         from .component import Ros2Bridge
     except ImportError as exc:
         raise UsageError([f"ros2: needs the ros2 extra (pip install 'shipsim[ros2]'): {exc}"]) from None
-    return Hosted(Ros2Bridge(args.domain, commands=args.cmd_vel), args.run, args, name=args.name, strict=False,
-                  realtime=args.clock_mode == "realtime")
+    return Hosted(
+        Ros2Bridge(args.domain, commands=args.cmd_vel),
+        args.run,
+        args,
+        name=args.name,
+        strict=False,
+        realtime=args.clock_mode == "realtime",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -37,16 +37,26 @@ ADMIN_SPACE = "@ros2_lv"
 #: the published ones (Jazzy, Kilted and Rolling agree; Humble has none); a test checks that
 #: rosbags' message definitions give the same.
 TYPES: dict[str, tuple[str, str]] = {
-    "sensor_msgs/msg/LaserScan": ("sensor_msgs::msg::dds_::LaserScan_",
-                                  "RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828"),
-    "nav_msgs/msg/Odometry": ("nav_msgs::msg::dds_::Odometry_",
-                              "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0"),
-    "tf2_msgs/msg/TFMessage": ("tf2_msgs::msg::dds_::TFMessage_",
-                               "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"),
-    "rosgraph_msgs/msg/Clock": ("rosgraph_msgs::msg::dds_::Clock_",
-                                "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564"),
-    "geometry_msgs/msg/Twist": ("geometry_msgs::msg::dds_::Twist_",
-                                "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a"),
+    "sensor_msgs/msg/LaserScan": (
+        "sensor_msgs::msg::dds_::LaserScan_",
+        "RIHS01_64c191398013af96509d518dac71d5164f9382553fce5c1f8cca5be7924bd828",
+    ),
+    "nav_msgs/msg/Odometry": (
+        "nav_msgs::msg::dds_::Odometry_",
+        "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0",
+    ),
+    "tf2_msgs/msg/TFMessage": (
+        "tf2_msgs::msg::dds_::TFMessage_",
+        "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+    ),
+    "rosgraph_msgs/msg/Clock": (
+        "rosgraph_msgs::msg::dds_::Clock_",
+        "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+    ),
+    "geometry_msgs/msg/Twist": (
+        "geometry_msgs::msg::dds_::Twist_",
+        "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a",
+    ),
 }
 
 # rmw enums (rmw/types.h): reliability 1 reliable, 2 best effort; durability 1 transient
@@ -99,8 +109,11 @@ def qos_string(q: QoS) -> str:
 
     def f(value: int, default: int) -> str:
         return "" if value == default else str(value)
-    return (f"{f(q.reliability, d.reliability)}:{f(q.durability, d.durability)}:"
-            f"{f(q.history, d.history)},{f(q.depth, d.depth)}:,:,:,,")
+
+    return (
+        f"{f(q.reliability, d.reliability)}:{f(q.durability, d.durability)}:"
+        f"{f(q.history, d.history)},{f(q.depth, d.depth)}:,:,:,,"
+    )
 
 
 def mangle(name: str) -> str:
@@ -119,14 +132,27 @@ def node_token(domain: int, zid: str, nid: int, namespace: str, name: str, encla
     return f"{ADMIN_SPACE}/{domain}/{zid}/{nid}/{nid}/NN/{mangle(enclave)}/{mangle(namespace)}/{mangle(name)}"
 
 
-def endpoint_token(domain: int, zid: str, nid: int, eid: int, kind: str, namespace: str, name: str, topic: str,
-                   ros_type: str, qos: QoS, enclave: str = "/") -> str:
+def endpoint_token(
+    domain: int,
+    zid: str,
+    nid: int,
+    eid: int,
+    kind: str,
+    namespace: str,
+    name: str,
+    topic: str,
+    ros_type: str,
+    qos: QoS,
+    enclave: str = "/",
+) -> str:
     """The liveliness key of a publisher (``MP``) or subscription (``MS``)."""
     if kind not in ("MP", "MS"):
         raise ValueError(f"endpoint kind must be MP or MS, got {kind!r}")
     dds, type_hash = TYPES[ros_type]
-    return (f"{ADMIN_SPACE}/{domain}/{zid}/{nid}/{eid}/{kind}/{mangle(enclave)}/{mangle(namespace)}/{mangle(name)}/"
-            f"{mangle(topic)}/{dds}/{type_hash}/{qos_string(qos)}")
+    return (
+        f"{ADMIN_SPACE}/{domain}/{zid}/{nid}/{eid}/{kind}/{mangle(enclave)}/{mangle(namespace)}/{mangle(name)}/"
+        f"{mangle(topic)}/{dds}/{type_hash}/{qos_string(qos)}"
+    )
 
 
 def gid(token: str) -> bytes:

@@ -171,8 +171,9 @@ def nice_step(extent: float, lines: int = 8) -> float:
     return next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw)
 
 
-def grid_lines(x_min: float, x_max: float, y_min: float, y_max: float, step: float,
-               label_gap: float = 0.0) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
+def grid_lines(
+    x_min: float, x_max: float, y_min: float, y_max: float, step: float, label_gap: float = 0.0
+) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
     """A metric grid over the world box (x north, y east, m) in map-view axes: the lines
     (one strip each, at every multiple of ``step``), and label anchors with their texts
     (``N <x> m`` west of the west edge, ``E <y> m`` south of the south edge, both
@@ -189,8 +190,9 @@ def grid_lines(x_min: float, x_max: float, y_min: float, y_max: float, step: flo
     return strips, np.asarray(anchors, dtype=float).reshape(-1, 2), texts
 
 
-def map_bounds(x_min: float, x_max: float, y_min: float, y_max: float,
-               margin: float = 0.05) -> tuple[tuple[float, float], tuple[float, float]]:
+def map_bounds(
+    x_min: float, x_max: float, y_min: float, y_max: float, margin: float = 0.05
+) -> tuple[tuple[float, float], tuple[float, float]]:
     """The map-view ranges (u, v) that fit the world box with a ``margin`` (fraction of
     the larger side) around it, wider west and south where the grid labels are."""
     pad = margin * max(x_max - x_min, y_max - y_min)
@@ -210,8 +212,9 @@ def label_offset(anchor_ne: np.ndarray, away_from_ne: np.ndarray, distance: floa
     return a + distance * (0.8 * side + 0.6 * unit)
 
 
-def bearing_ticks(radius: float, every_deg: float = 30.0,
-                  tick: float = 0.06) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
+def bearing_ticks(
+    radius: float, every_deg: float = 30.0, tick: float = 0.06
+) -> tuple[list[np.ndarray], np.ndarray, list[str]]:
     """Bearing ticks round the polar view's range circle (0 = bow, positive to starboard):
     one short strip per tick outside ``radius``, label anchors beyond them and the labels
     (degrees, ``0`` at the bow, ``180`` astern, negative to port)."""
@@ -235,9 +238,12 @@ def range_rings(range_max: float, rings: int = 4) -> tuple[list[np.ndarray], np.
     return circles, anchors, [f"{r:g} m" for r in radii]
 
 
-def flat_shaded(verts: np.ndarray, tris: np.ndarray, color: tuple[int, int, int],
-                sun: tuple[float, float, float] = (-0.4, -0.6, 0.7)) -> tuple[np.ndarray, np.ndarray,
-                                                                             np.ndarray, np.ndarray]:
+def flat_shaded(
+    verts: np.ndarray,
+    tris: np.ndarray,
+    color: tuple[int, int, int],
+    sun: tuple[float, float, float] = (-0.4, -0.6, 0.7),
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A mesh split into separate triangles (no shared vertices), each with its face normal
     and a colour lit by a fixed ``sun`` (direction toward it, 3-D view axes; Lambert, with
     40 % ambient): walls facing away are darker than roofs, so extruded shapes read as
@@ -253,12 +259,17 @@ def flat_shaded(verts: np.ndarray, tris: np.ndarray, color: tuple[int, int, int]
     light = 0.4 + 0.6 * np.clip(nrm @ s, 0.0, 1.0)
     rgb = np.clip(np.asarray(color, dtype=float)[None, :] * light[:, None], 0, 255).astype(np.uint8)
     n = len(tris)
-    return (p.reshape(-1, 3), np.repeat(nrm, 3, axis=0), np.repeat(rgb, 3, axis=0),
-            np.arange(3 * n, dtype=np.uint32).reshape(-1, 3))
+    return (
+        p.reshape(-1, 3),
+        np.repeat(nrm, 3, axis=0),
+        np.repeat(rgb, 3, axis=0),
+        np.arange(3 * n, dtype=np.uint32).reshape(-1, 3),
+    )
 
 
-def water_plane(x_min: float, x_max: float, y_min: float, y_max: float,
-                margin: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+def water_plane(
+    x_min: float, x_max: float, y_min: float, y_max: float, margin: float = 0.25
+) -> tuple[np.ndarray, np.ndarray]:
     """A rectangle at height 0 covering the world box (x north, y east) with a ``margin``
     (fraction of the larger side) beyond it, in 3-D view axes: vertices and two triangles
     facing up."""

@@ -74,9 +74,11 @@ def lower_priority(n: int) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m shipsim.services.viewer",
-                                description="Draw a run live with Rerun: write an .rrd, open a viewer window, "
-                                            "or serve the web viewer on loopback.")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.viewer",
+        description="Draw a run live with Rerun: write an .rrd, open a viewer window, "
+        "or serve the web viewer on loopback.",
+    )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--rrd", type=Path, metavar="FILE.rrd", help="write the view to this file")
     p.add_argument("--spawn", action="store_true", help="open a native viewer window (needs a display)")
@@ -84,11 +86,21 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--bind", default="127.0.0.1", help="address to serve on (default %(default)s: this machine only)")
     p.add_argument("--grpc-port", type=int, default=0, help="gRPC port when serving (default: a free one)")
     p.add_argument("--web-port", type=int, default=0, help="web viewer port when serving (default: a free one)")
-    p.add_argument("--drain", type=float, default=30.0, metavar="S",
-                   help="at stop, seconds allowed to log what is still queued (default %(default)s)")
-    p.add_argument("--nice", type=int, default=DEFAULT_NICE, metavar="N",
-                   help="lower this process's CPU priority by N, 0 .. 19 (default %(default)s): the view takes "
-                        "what the simulation leaves, and catches up when it can")
+    p.add_argument(
+        "--drain",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="at stop, seconds allowed to log what is still queued (default %(default)s)",
+    )
+    p.add_argument(
+        "--nice",
+        type=int,
+        default=DEFAULT_NICE,
+        metavar="N",
+        help="lower this process's CPU priority by N, 0 .. 19 (default %(default)s): the view takes "
+        "what the simulation leaves, and catches up when it can",
+    )
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
@@ -110,8 +122,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         keys.check_id(args.run, "run id")
         rrd = unused_path(args.rrd) if args.rrd else None  # a restart writes beside the first file
-        sinks = open_sinks("shipsim", args.run, rrd=rrd, spawn=args.spawn, serve=args.serve, bind=args.bind,
-                           grpc_port=args.grpc_port, web_port=args.web_port)
+        sinks = open_sinks(
+            "shipsim",
+            args.run,
+            rrd=rrd,
+            spawn=args.spawn,
+            serve=args.serve,
+            bind=args.bind,
+            grpc_port=args.grpc_port,
+            web_port=args.web_port,
+        )
     except (SinkError, keys.InvalidIdError, OSError) as exc:
         print(f"viewer: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -131,10 +151,10 @@ def main(argv: list[str] | None = None) -> int:
         origin = run_origin()  # a realtime run's: stamps far from its clock are not drawn
         guard = StampGuard(origin=origin) if origin is not None else None
         for topic, message_type in TOPICS.items():  # the right type on each key, of the key's vessel
-            bus.subscribe(keys.any_vessel(args.run, topic), message_type, put, check=vessel_of_the_key,
-                          guard=guard)
+            bus.subscribe(keys.any_vessel(args.run, topic), message_type, put, check=vessel_of_the_key, guard=guard)
         for key, message_type in zip(keys.served_any(args.run), SERVED_MESSAGES):
             bus.subscribe(key, message_type, put)
+
         def liveliness(key: str, alive: bool) -> None:  # a Zenoh callback: store only
             inbox.put(_Liveliness(str(key).rsplit("/", 2)[-2], alive))
             if alive:

@@ -67,11 +67,22 @@ def main(args: argparse.Namespace) -> int:
             view = True
         else:
             rrd = args.run_dir / "replay.rrd"
-            print(f"shipsim replay: no display here; writing {rrd} (open it with `rerun {rrd}`, "
-                  f"or use --serve for the web viewer)", file=sys.stderr)
+            print(
+                f"shipsim replay: no display here; writing {rrd} (open it with `rerun {rrd}`, "
+                f"or use --serve for the web viewer)",
+                file=sys.stderr,
+            )
     try:
-        sinks = open_sinks("shipsim", args.run_dir.name, rrd=rrd, spawn=view, serve=args.serve, bind=args.bind,
-                           grpc_port=args.grpc_port, web_port=args.web_port)
+        sinks = open_sinks(
+            "shipsim",
+            args.run_dir.name,
+            rrd=rrd,
+            spawn=view,
+            serve=args.serve,
+            bind=args.bind,
+            grpc_port=args.grpc_port,
+            web_port=args.web_port,
+        )
     except (SinkError, OSError) as exc:
         print(f"shipsim replay: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -51,8 +51,20 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from shipsim.common.geometry import hull_footprint, hull_outline, scan_hits_world
-from shipsim.common.messages import (CircleObstacle, Clearance, Contact, Fleet, Guidance, LidarScan, Message,
-                                     Mission, RudderShaft, VesselInfo, VesselState, WorldGeometry)
+from shipsim.common.messages import (
+    CircleObstacle,
+    Clearance,
+    Contact,
+    Fleet,
+    Guidance,
+    LidarScan,
+    Message,
+    Mission,
+    RudderShaft,
+    VesselInfo,
+    VesselState,
+    WorldGeometry,
+)
 
 from . import draw
 
@@ -142,8 +154,11 @@ class _Rows:
     fields: dict = field(default_factory=dict)
 
 
-def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
-          ranges: dict[str, float] | None = None) -> dict[str, object]:
+def views(
+    vessel_ids: list[str],
+    bounds: tuple[float, float, float, float] | None = None,
+    ranges: dict[str, float] | None = None,
+) -> dict[str, object]:
     """The views of the default layout by name: ``map``, ``bow``, ``chase``, ``polar`` (tabs
     when several vessels), ``status`` (the status panels over the events log) and ``series``
     (the four time series in a 2 x 2 grid).
@@ -158,15 +173,21 @@ def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | Non
     sky = (190, 215, 235)
     out: dict[str, object] = {}
     if first:
-        out["bow"] = rrb.Spatial3DView(origin="world3d", name=f"Bow camera {first}",
-                                       line_grid=rrb.LineGrid3D(visible=False), background=sky,
-                                       eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson,
-                                                                      tracking_entity=f"world3d/{first}/bow"))
+        out["bow"] = rrb.Spatial3DView(
+            origin="world3d",
+            name=f"Bow camera {first}",
+            line_grid=rrb.LineGrid3D(visible=False),
+            background=sky,
+            eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson, tracking_entity=f"world3d/{first}/bow"),
+        )
     track = f"world3d/{first}/chase" if first else None
-    out["chase"] = rrb.Spatial3DView(origin="world3d", name=f"Chase camera {first}".strip(),
-                                     line_grid=rrb.LineGrid3D(visible=False), background=sky,
-                                     eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson,
-                                                                    tracking_entity=track))
+    out["chase"] = rrb.Spatial3DView(
+        origin="world3d",
+        name=f"Chase camera {first}".strip(),
+        line_grid=rrb.LineGrid3D(visible=False),
+        background=sky,
+        eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.FirstPerson, tracking_entity=track),
+    )
     fit = {}
     if bounds is not None:
         u, v = draw.map_bounds(*bounds)
@@ -177,21 +198,44 @@ def views(vessel_ids: list[str], bounds: tuple[float, float, float, float] | Non
         return items[0] if len(items) == 1 else rrb.Tabs(*items)
 
     if vessel_ids:
-        out["polar"] = tabs([rrb.Spatial2DView(origin=f"polar/{vid}", name=f"Polar {vid} (bow up, body frame)",
-                                               **_polar_fit((ranges or {}).get(vid)))
-                             for vid in vessel_ids])
+        out["polar"] = tabs(
+            [
+                rrb.Spatial2DView(
+                    origin=f"polar/{vid}",
+                    name=f"Polar {vid} (bow up, body frame)",
+                    **_polar_fit((ranges or {}).get(vid)),
+                )
+                for vid in vessel_ids
+            ]
+        )
     events = rrb.TextLogView(origin="events", name="Events")
-    out["status"] = rrb.Vertical(tabs([rrb.TextDocumentView(origin=f"status/{vid}", name=f"Status {vid}")
-                                       for vid in vessel_ids]), events, row_shares=[2, 1]) if vessel_ids else events
-    out["series"] = rrb.Grid(*[rrb.TimeSeriesView(origin=f"ts/{topic}", name=name, time_ranges=[WHOLE_RUN],
-                                                  axis_x=rrb.TimeAxis(view_range=WHOLE_RANGE),
-                                                  plot_legend=rrb.PlotLegend(corner=corner, visible=True))
-                               for topic, name, corner in (
-                                   ("min_distance", "Minimum distance (m)", rrb.Corner2D.RightTop),
-                                   ("heading", "Heading psi and desired psi_d (deg)", rrb.Corner2D.RightBottom),
-                                   ("actuators", "Actuators (rudder deg, shafts rpm)", rrb.Corner2D.RightBottom),
-                                   ("speed", "Speed over ground (m/s)", rrb.Corner2D.RightBottom))],
-                             grid_columns=2)
+    out["status"] = (
+        rrb.Vertical(
+            tabs([rrb.TextDocumentView(origin=f"status/{vid}", name=f"Status {vid}") for vid in vessel_ids]),
+            events,
+            row_shares=[2, 1],
+        )
+        if vessel_ids
+        else events
+    )
+    out["series"] = rrb.Grid(
+        *[
+            rrb.TimeSeriesView(
+                origin=f"ts/{topic}",
+                name=name,
+                time_ranges=[WHOLE_RUN],
+                axis_x=rrb.TimeAxis(view_range=WHOLE_RANGE),
+                plot_legend=rrb.PlotLegend(corner=corner, visible=True),
+            )
+            for topic, name, corner in (
+                ("min_distance", "Minimum distance (m)", rrb.Corner2D.RightTop),
+                ("heading", "Heading psi and desired psi_d (deg)", rrb.Corner2D.RightBottom),
+                ("actuators", "Actuators (rudder deg, shafts rpm)", rrb.Corner2D.RightBottom),
+                ("speed", "Speed over ground (m/s)", rrb.Corner2D.RightBottom),
+            )
+        ],
+        grid_columns=2,
+    )
     return out
 
 
@@ -210,8 +254,11 @@ def time_panel() -> rrb.TimePanel:
     return rrb.TimePanel(timeline="sim", play_state="following", state="collapsed")
 
 
-def blueprint(vessel_ids: list[str], bounds: tuple[float, float, float, float] | None = None,
-              ranges: dict[str, float] | None = None) -> rrb.Blueprint:
+def blueprint(
+    vessel_ids: list[str],
+    bounds: tuple[float, float, float, float] | None = None,
+    ranges: dict[str, float] | None = None,
+) -> rrb.Blueprint:
     """The default layout of :func:`views`: top, the map, the bow camera over the chase
     camera and the polar view; bottom, the time series and the status panels with the
     events log."""
@@ -220,10 +267,13 @@ def blueprint(vessel_ids: list[str], bounds: tuple[float, float, float, float] |
     top = [v["map"], cameras] + ([v["polar"]] if "polar" in v else [])
     return rrb.Blueprint(
         rrb.Vertical(
-            rrb.Horizontal(*top, column_shares=[4, 3, 3][:len(top)]),
+            rrb.Horizontal(*top, column_shares=[4, 3, 3][: len(top)]),
             rrb.Horizontal(v["series"], v["status"], column_shares=[5, 2]),
-            row_shares=[11, 9]),
-        time_panel(), collapse_panels=True)
+            row_shares=[11, 9],
+        ),
+        time_panel(),
+        collapse_panels=True,
+    )
 
 
 class Scene:
@@ -255,9 +305,16 @@ class Scene:
         self._arrow = 0.0
         self._extent = 0.0
         self._services: dict[str, bool] = {}
-        self._handlers = {WorldGeometry: self._geometry, Fleet: self._fleet, Mission: self._mission,
-                          VesselState: self._state, LidarScan: self._scan, Guidance: self._guidance,
-                          Clearance: self._clearance, Contact: self._contact}
+        self._handlers = {
+            WorldGeometry: self._geometry,
+            Fleet: self._fleet,
+            Mission: self._mission,
+            VesselState: self._state,
+            LidarScan: self._scan,
+            Guidance: self._guidance,
+            Clearance: self._clearance,
+            Contact: self._contact,
+        }
 
     # -- entry point -------------------------------------------------------------------
     def handle(self, msg: Message) -> bool:
@@ -292,8 +349,9 @@ class Scene:
         for path, rows in self._rows.items():
             if rows.times:
                 columns = rows.archetype.columns(**rows.fields)
-                self.rec.send_columns(path, indexes=[rr.TimeColumn("sim", duration=rows.times)],
-                                      columns=columns.partition(rows.lengths))
+                self.rec.send_columns(
+                    path, indexes=[rr.TimeColumn("sim", duration=rows.times)], columns=columns.partition(rows.lengths)
+                )
         self._rows = {}
         self._batch_wall = time.monotonic()
 
@@ -328,23 +386,38 @@ class Scene:
                 base += len(v)
         box = (g.x_min, g.x_max, g.y_min, g.y_max)
         step = draw.nice_step(max(g.x_max - g.x_min, g.y_max - g.y_min))
-        lines, anchors, texts = draw.grid_lines(*box, step, label_gap=0.035 * max(g.x_max - g.x_min,
-                                                                                 g.y_max - g.y_min))
+        lines, anchors, texts = draw.grid_lines(*box, step, label_gap=0.035 * max(g.x_max - g.x_min, g.y_max - g.y_min))
         self.rec.log("map/grid/lines", rr.LineStrips2D(lines, colors=GRID_RGB, radii=-0.75), static=True)
-        self.rec.log("map/grid/labels", rr.Points2D(anchors, colors=(120, 120, 120), radii=-1.0, labels=texts,
-                                                    show_labels=True), static=True)
+        self.rec.log(
+            "map/grid/labels",
+            rr.Points2D(anchors, colors=(120, 120, 120), radii=-1.0, labels=texts, show_labels=True),
+            static=True,
+        )
         self.rec.log("map/obstacles", rr.LineStrips2D(strips, colors=(90, 90, 90), radii=-1.5), static=True)
         corners = np.array([[g.x_min, g.y_min], [g.x_max, g.y_min], [g.x_max, g.y_max], [g.x_min, g.y_max]])
-        self.rec.log("map/bounds", rr.LineStrips2D([draw.to_map(draw.closed(corners))], colors=(160, 160, 160),
-                                                   radii=-1.0), static=True)
+        self.rec.log(
+            "map/bounds",
+            rr.LineStrips2D([draw.to_map(draw.closed(corners))], colors=(160, 160, 160), radii=-1.0),
+            static=True,
+        )
         wv, wt = draw.water_plane(*box)
-        self.rec.log("world3d/water", rr.Mesh3D(vertex_positions=wv, triangle_indices=wt,
-                                                vertex_normals=[(0, 0, 1)] * 4, albedo_factor=(*WATER_RGB, 255)),
-                     static=True)
+        self.rec.log(
+            "world3d/water",
+            rr.Mesh3D(
+                vertex_positions=wv,
+                triangle_indices=wt,
+                vertex_normals=[(0, 0, 1)] * 4,
+                albedo_factor=(*WATER_RGB, 255),
+            ),
+            static=True,
+        )
         if verts:
             pos, nrm, rgb, idx = draw.flat_shaded(np.vstack(verts), np.vstack(tris), OBSTACLE_RGB)
-            self.rec.log("world3d/obstacles", rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb,
-                                                        triangle_indices=idx), static=True)
+            self.rec.log(
+                "world3d/obstacles",
+                rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb, triangle_indices=idx),
+                static=True,
+            )
         self._extent = max(g.x_max - g.x_min, g.y_max - g.y_min)
         self._arrow = ARROW_FRACTION * self._extent
         known = self._bounds is not None
@@ -358,8 +431,14 @@ class Scene:
         for i, info in enumerate(f.vessels):
             if info.vessel_id in self.vessels:
                 continue
-            v = _Vessel(index=i, color=draw.color_of(i), length=info.length, beam=info.beam,
-                        mount=(info.lidar.mount_x, info.lidar.mount_y), kind=info.kind)
+            v = _Vessel(
+                index=i,
+                color=draw.color_of(i),
+                length=info.length,
+                beam=info.beam,
+                mount=(info.lidar.mount_x, info.lidar.mount_y),
+                kind=info.kind,
+            )
             self.vessels[info.vessel_id] = v
             self._starts[info.vessel_id] = (info.x, info.y)
             self._ranges[info.vessel_id] = info.lidar.range_max
@@ -374,56 +453,112 @@ class Scene:
         """What a vessel draws once: its 3-D body and bow camera, the style of its lines."""
         verts, tris = draw.hull_body(info.length, info.beam)
         pos, nrm, rgb, idx = draw.flat_shaded(verts, tris, v.color)
-        self.rec.log(f"world3d/{vid}/hull", rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb,
-                                                     triangle_indices=idx), static=True)
+        self.rec.log(
+            f"world3d/{vid}/hull",
+            rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb, triangle_indices=idx),
+            static=True,
+        )
         deck = draw.FREEBOARD_FRACTION * info.beam
-        self.rec.log(f"world3d/{vid}/bow", rr.Transform3D(translation=(0.5 * info.length, 0.0,
-                                                                     deck + BOW_EYE_HEIGHT)),
-                     rr.TransformAxes3D(0.0), static=True)
+        self.rec.log(
+            f"world3d/{vid}/bow",
+            rr.Transform3D(translation=(0.5 * info.length, 0.0, deck + BOW_EYE_HEIGHT)),
+            rr.TransformAxes3D(0.0),
+            static=True,
+        )
         # the camera's frustum is not drawn (fully transparent): the bow view looks through it
-        self.rec.log(f"world3d/{vid}/bow", rr.Pinhole(fov_y=math.radians(BOW_FOV_DEG), aspect_ratio=16 / 9,
-                                                      camera_xyz=rr.ViewCoordinates.FLU, image_plane_distance=0.05,
-                                                      color=(*v.color, 0), line_width=0.0), static=True)
+        self.rec.log(
+            f"world3d/{vid}/bow",
+            rr.Pinhole(
+                fov_y=math.radians(BOW_FOV_DEG),
+                aspect_ratio=16 / 9,
+                camera_xyz=rr.ViewCoordinates.FLU,
+                image_plane_distance=0.05,
+                color=(*v.color, 0),
+                line_width=0.0,
+            ),
+            static=True,
+        )
         back, up = CHASE_BACK * info.length, CHASE_UP * info.length
-        self.rec.log(f"world3d/{vid}/chase", rr.Transform3D(translation=(-back, 0.0, up),
-                                                           rotation=rr.RotationAxisAngle(axis=(0.0, 1.0, 0.0),
-                                                                                         degrees=CHASE_PITCH_DEG)),
-                     rr.TransformAxes3D(0.0), static=True)  # (about the port axis: a positive angle looks down)
-        self.rec.log(f"world3d/{vid}/chase", rr.Pinhole(fov_y=math.radians(BOW_FOV_DEG), aspect_ratio=16 / 9,
-                                                        camera_xyz=rr.ViewCoordinates.FLU, image_plane_distance=0.05,
-                                                        color=(*v.color, 0), line_width=0.0), static=True)
+        self.rec.log(
+            f"world3d/{vid}/chase",
+            rr.Transform3D(
+                translation=(-back, 0.0, up),
+                rotation=rr.RotationAxisAngle(axis=(0.0, 1.0, 0.0), degrees=CHASE_PITCH_DEG),
+            ),
+            rr.TransformAxes3D(0.0),
+            static=True,
+        )  # (about the port axis: a positive angle looks down)
+        self.rec.log(
+            f"world3d/{vid}/chase",
+            rr.Pinhole(
+                fov_y=math.radians(BOW_FOV_DEG),
+                aspect_ratio=16 / 9,
+                camera_xyz=rr.ViewCoordinates.FLU,
+                image_plane_distance=0.05,
+                color=(*v.color, 0),
+                line_width=0.0,
+            ),
+            static=True,
+        )
         self.rec.log(f"world3d/{vid}", rr.TransformAxes3D(0.0), static=True)
-        self.rec.log(f"world3d/lidar/{vid}", rr.Points3D.from_fields(colors=[draw.shade(v.color, 0.35)],
-                                                                     radii=[-2.0]), static=True)
+        self.rec.log(
+            f"world3d/lidar/{vid}",
+            rr.Points3D.from_fields(colors=[draw.shade(v.color, 0.35)], radii=[-2.0]),
+            static=True,
+        )
         self.rec.log(f"map/{vid}/marker", rr.Points2D.from_fields(colors=[v.color], radii=[-MARKER_UI]), static=True)
         # what does not change from step to step is logged once (static): the rows carry geometry only
-        self.rec.log(f"polar/{vid}/arrow_labels", rr.Points2D.from_fields(
-            colors=[v.color, GOAL_RGB, PSI_D_RGB], radii=[-2.5], labels=["heading", "goal", "psi_d"],
-            show_labels=True), static=True)
-        self.rec.log(f"polar/{vid}/arrows", rr.Arrows2D.from_fields(colors=[v.color, GOAL_RGB, PSI_D_RGB],
-                                                                    radii=[-2.0]), static=True)
-        self.rec.log(f"polar/{vid}/rays", rr.LineStrips2D.from_fields(colors=draw.ZONE_COLORS, radii=[0.02]),
-                     static=True)
+        self.rec.log(
+            f"polar/{vid}/arrow_labels",
+            rr.Points2D.from_fields(
+                colors=[v.color, GOAL_RGB, PSI_D_RGB],
+                radii=[-2.5],
+                labels=["heading", "goal", "psi_d"],
+                show_labels=True,
+            ),
+            static=True,
+        )
+        self.rec.log(
+            f"polar/{vid}/arrows",
+            rr.Arrows2D.from_fields(colors=[v.color, GOAL_RGB, PSI_D_RGB], radii=[-2.0]),
+            static=True,
+        )
+        self.rec.log(
+            f"polar/{vid}/rays", rr.LineStrips2D.from_fields(colors=draw.ZONE_COLORS, radii=[0.02]), static=True
+        )
         self.rec.log(f"map/{vid}/hull", rr.LineStrips2D.from_fields(colors=[v.color], radii=[-1.5]), static=True)
-        self.rec.log(f"map/{vid}/heading", rr.Arrows2D.from_fields(colors=[v.color, (*PSI_D_RGB, 200)],
-                                                                   radii=[-ARROW_UI]), static=True)
-        self.rec.log(f"map/{vid}/scan", rr.LineStrips2D.from_fields(
-            colors=[(*draw.tint(v.color, 0.6), 110), (*draw.shade(v.color, 0.2), 150)], radii=[-0.5, -1.0]),
-            static=True)
+        self.rec.log(
+            f"map/{vid}/heading",
+            rr.Arrows2D.from_fields(colors=[v.color, (*PSI_D_RGB, 200)], radii=[-ARROW_UI]),
+            static=True,
+        )
+        self.rec.log(
+            f"map/{vid}/scan",
+            rr.LineStrips2D.from_fields(
+                colors=[(*draw.tint(v.color, 0.6), 110), (*draw.shade(v.color, 0.2), 150)], radii=[-0.5, -1.0]
+            ),
+            static=True,
+        )
         self.rec.log(f"status/{vid}", rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN), static=True)
         light = draw.tint(v.color, 0.55)
-        for path, name, color, width in ((f"ts/min_distance/{vid}/ground_truth", f"{vid} ground truth", v.color, 2.0),
-                                         (f"ts/min_distance/{vid}/lidar", f"{vid} LiDAR minimum", light, 1.5),
-                                         (f"ts/heading/{vid}/psi", f"{vid} psi", v.color, 2.0),
-                                         (f"ts/heading/{vid}/psi_d", f"{vid} psi_d", light, 1.5),
-                                         (f"ts/speed/{vid}", f"{vid} SOG", v.color, 2.0)):
+        for path, name, color, width in (
+            (f"ts/min_distance/{vid}/ground_truth", f"{vid} ground truth", v.color, 2.0),
+            (f"ts/min_distance/{vid}/lidar", f"{vid} LiDAR minimum", light, 1.5),
+            (f"ts/heading/{vid}/psi", f"{vid} psi", v.color, 2.0),
+            (f"ts/heading/{vid}/psi_d", f"{vid} psi_d", light, 1.5),
+            (f"ts/speed/{vid}", f"{vid} SOG", v.color, 2.0),
+        ):
             self.rec.log(path, rr.SeriesLines(colors=color, names=name, widths=width), static=True)
         if info.kind == "onrt":
-            lines = ((f"ts/actuators/{vid}/rudder_deg", f"{vid} rudder (deg)", v.color),
-                     (f"ts/actuators/{vid}/shaft_rpm", f"{vid} shaft (rpm)", light))
+            lines = (
+                (f"ts/actuators/{vid}/rudder_deg", f"{vid} rudder (deg)", v.color),
+                (f"ts/actuators/{vid}/shaft_rpm", f"{vid} shaft (rpm)", light),
+            )
         else:
-            lines = ((f"ts/actuators/{vid}/port_rpm", f"{vid} port shaft (rpm)", v.color),
-                     (f"ts/actuators/{vid}/starboard_rpm", f"{vid} starboard shaft (rpm)", light))
+            lines = (
+                (f"ts/actuators/{vid}/port_rpm", f"{vid} port shaft (rpm)", v.color),
+                (f"ts/actuators/{vid}/starboard_rpm", f"{vid} starboard shaft (rpm)", light),
+            )
         for path, name, color in lines:
             self.rec.log(path, rr.SeriesLines(colors=color, names=name, widths=1.5), static=True)
 
@@ -433,28 +568,42 @@ class Scene:
         v.waypoints = len(pts) + 1  # the goal counts
         route = np.vstack([pts, [[m.goal.x, m.goal.y]]])
         base = f"map/{m.vessel_id}"
-        self.rec.log(f"{base}/route", rr.LineStrips2D([draw.to_map(route)], colors=(*v.color, 110), radii=-1.0),
-                     static=True)
+        self.rec.log(
+            f"{base}/route", rr.LineStrips2D([draw.to_map(route)], colors=(*v.color, 110), radii=-1.0), static=True
+        )
         self.rec.log(f"{base}/waypoints", rr.Points2D(draw.to_map(pts), colors=v.color, radii=-4.0), static=True)
-        self.rec.log(f"{base}/goal", rr.Points2D(draw.to_map([[m.goal.x, m.goal.y]]), colors=v.color, radii=-7.0),
-                     static=True)
+        self.rec.log(
+            f"{base}/goal", rr.Points2D(draw.to_map([[m.goal.x, m.goal.y]]), colors=v.color, radii=-7.0), static=True
+        )
         start = self._starts.get(m.vessel_id)
         before = np.vstack([[start[:2]] if start else route[:1], route[:-1]])  # where each point is reached from
         # beside the point by more than the label is wide at the fitted zoom, so that a vessel
         # arriving (within the acceptance radius) is not under it
         at = draw.label_offset(route, before, max(1.5 * m.acceptance_radius, LABEL_FRACTION * self._extent))
         names = [f"WP{i + 1}" for i in range(len(pts))] + [f"goal {m.vessel_id}"]
-        self.rec.log(f"{base}/labels", rr.Points2D(draw.to_map(at), colors=draw.shade(v.color, 0.3), radii=-0.5,
-                                                   labels=names, show_labels=True), static=True)
+        self.rec.log(
+            f"{base}/labels",
+            rr.Points2D(draw.to_map(at), colors=draw.shade(v.color, 0.3), radii=-0.5, labels=names, show_labels=True),
+            static=True,
+        )
         post = draw.to_enu([[m.goal.x, m.goal.y]])[0]
-        self.rec.log(f"world3d/goals/{m.vessel_id}", rr.LineStrips3D([[post, post + (0.0, 0.0, 4.0)]],
-                                                                     colors=v.color, radii=-3.0), static=True)
-        self.rec.log(f"world3d/goals/{m.vessel_id}/top", rr.Points3D([post + (0.0, 0.0, 4.0)], colors=v.color,
-                                                                     radii=-8.0, labels=[f"goal {m.vessel_id}"]),
-                     static=True)
-        self.rec.log(f"{base}/acceptance", rr.LineStrips2D(
-            [draw.to_map(draw.circle(p, m.acceptance_radius, 36)) for p in route], colors=(*v.color, 90),
-            radii=0.02), static=True)
+        self.rec.log(
+            f"world3d/goals/{m.vessel_id}",
+            rr.LineStrips3D([[post, post + (0.0, 0.0, 4.0)]], colors=v.color, radii=-3.0),
+            static=True,
+        )
+        self.rec.log(
+            f"world3d/goals/{m.vessel_id}/top",
+            rr.Points3D([post + (0.0, 0.0, 4.0)], colors=v.color, radii=-8.0, labels=[f"goal {m.vessel_id}"]),
+            static=True,
+        )
+        self.rec.log(
+            f"{base}/acceptance",
+            rr.LineStrips2D(
+                [draw.to_map(draw.circle(p, m.acceptance_radius, 36)) for p in route], colors=(*v.color, 90), radii=0.02
+            ),
+            static=True,
+        )
 
     # -- per step ----------------------------------------------------------------------
     def _state(self, s: VesselState) -> None:
@@ -468,21 +617,35 @@ class Scene:
         self._restarted(vid, v, "state", "dynamics", s.seq)
         base = f"map/{vid}"
         here = draw.to_map([[s.x, s.y]])
-        self._row(f"{base}/hull", s.stamp, rr.LineStrips2D,
-                  strips=[draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))])
+        self._row(
+            f"{base}/hull",
+            s.stamp,
+            rr.LineStrips2D,
+            strips=[draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))],
+        )
         self._row(f"{base}/marker", s.stamp, rr.Points2D, positions=here)
         reach = self._arrow_length(v)
         # the heading, and the desired heading in force (the last Guidance's psi_d), when there is one
         angles = [s.psi] if v.guidance is None else [s.psi, v.guidance.psi_d]
-        self._row(f"{base}/heading", s.stamp, rr.Arrows2D, origins=np.repeat(here, len(angles), axis=0),
-                  vectors=[draw.heading_vector_map(a, reach) for a in angles])
+        self._row(
+            f"{base}/heading",
+            s.stamp,
+            rr.Arrows2D,
+            origins=np.repeat(here, len(angles), axis=0),
+            vectors=[draw.heading_vector_map(a, reach) for a in angles],
+        )
         if not v.track:
             v.track_t0 = s.stamp
         v.track.append((s.x, s.y))
         if s.stamp - v.track_t0 >= BATCH_SECONDS:
             self._flush_track(vid, v)
-        self._row(f"world3d/{vid}", s.stamp, rr.Transform3D, translation=[(s.y, s.x, 0.0)],
-                  quaternion=[draw.yaw_quaternion(s.psi)])
+        self._row(
+            f"world3d/{vid}",
+            s.stamp,
+            rr.Transform3D,
+            translation=[(s.y, s.x, 0.0)],
+            quaternion=[draw.yaw_quaternion(s.psi)],
+        )
         self._scalar(f"ts/speed/{vid}", math.hypot(s.u, s.v))
         a = s.actuators
         if isinstance(a, RudderShaft):
@@ -506,7 +669,7 @@ class Scene:
             self._scalar(f"ts/min_distance/{vid}/lidar", float(finite.min()))
         if v.state is None or v.state.stamp < sc.stamp:
             v.pending = (v.pending + [sc])[-50:]  # its state is still on the way (another key, another
-            return                                # thread): drawn when it comes
+            return  # thread): drawn when it comes
         self._draw_scan(vid, v, sc)
 
     def _draw_scan(self, vid: str, v: _Vessel, sc: LidarScan) -> None:
@@ -516,8 +679,12 @@ class Scene:
         origin, hits = scan_hits_world(s.x, s.y, s.psi, sc, v.mount)
         o_map = draw.to_map(origin[None, :])
         h_map = draw.to_map(hits)
-        self._row(f"map/{vid}/scan", sc.stamp, rr.LineStrips2D,
-                  strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)])
+        self._row(
+            f"map/{vid}/scan",
+            sc.stamp,
+            rr.LineStrips2D,
+            strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
+        )
         self._row(f"world3d/lidar/{vid}", sc.stamp, rr.Points3D, positions=draw.to_enu(hits, HITS_HEIGHT))
         if not v.cells_new and not v.cells:
             v.map_t0 = sc.stamp
@@ -570,8 +737,10 @@ class Scene:
         if c.event == "begin":
             v.contact_count += 1
             v.contacts.append((c.point.x, c.point.y))
-            self.rec.log(f"map/{c.vessel_id}/contacts", rr.Points2D(draw.to_map(np.array(v.contacts)),
-                                                                    colors=(255, 0, 0), radii=0.4))
+            self.rec.log(
+                f"map/{c.vessel_id}/contacts",
+                rr.Points2D(draw.to_map(np.array(v.contacts)), colors=(255, 0, 0), radii=0.4),
+            )
 
     def service_liveliness(self, service: str, alive: bool) -> None:
         """A service's liveliness token came or went (the live service passes them on): a
@@ -605,16 +774,24 @@ class Scene:
         last = v.guidance
         if last is not None and g.active_waypoint > last.active_waypoint:
             for k in range(last.active_waypoint, g.active_waypoint):
-                self._event(vid, f"waypoint {k + 1} of {v.waypoints or '?'} reached"
-                            if k + 1 < (v.waypoints or math.inf) else "goal reached")
+                self._event(
+                    vid,
+                    f"waypoint {k + 1} of {v.waypoints or '?'} reached"
+                    if k + 1 < (v.waypoints or math.inf)
+                    else "goal reached",
+                )
         reason = getattr(g, "limit_reason", None)  # Guidance/2 (the governor); None in version 1
         limiting = reason if reason not in (None, "clear") else None
         if limiting != v.limiting:
             if limiting is not None:
                 free = getattr(g, "free_range", None)
                 limit = getattr(g, "speed_limit", None)
-                self._event(vid, f"governor: speed limit {_num(limit, 'm/s')} ({limiting.replace('_', ' ')}"
-                            + (f", free range {free:.1f} m)" if free is not None else ")"), "WARN")
+                self._event(
+                    vid,
+                    f"governor: speed limit {_num(limit, 'm/s')} ({limiting.replace('_', ' ')}"
+                    + (f", free range {free:.1f} m)" if free is not None else ")"),
+                    "WARN",
+                )
             else:
                 self._event(vid, "governor: clear (cruise speed)")
             v.limiting = limiting
@@ -630,13 +807,15 @@ class Scene:
             else:
                 name = "goal" if total and k + 1 == total else f"WP{k + 1}"
                 wp = f"{name} ({k + 1} of {total or '?'}), {g.distance_to_waypoint:.1f} m"
-        rows = [("time", f"{self._now:.1f} s"),
-                ("planner", g.planner if g is not None else "-"),
-                ("mode", f"**{g.mode}**" if g is not None else "-"),
-                ("active waypoint", wp),
-                ("speed", f"{math.hypot(s.u, s.v):.2f} m/s" if s is not None else "-"),
-                ("min clearance so far", _num(v.clearance_min, "m") if math.isfinite(v.clearance_min) else "-"),
-                ("contacts", str(v.contact_count))]
+        rows = [
+            ("time", f"{self._now:.1f} s"),
+            ("planner", g.planner if g is not None else "-"),
+            ("mode", f"**{g.mode}**" if g is not None else "-"),
+            ("active waypoint", wp),
+            ("speed", f"{math.hypot(s.u, s.v):.2f} m/s" if s is not None else "-"),
+            ("min clearance so far", _num(v.clearance_min, "m") if math.isfinite(v.clearance_min) else "-"),
+            ("contacts", str(v.contact_count)),
+        ]
         if g is not None and getattr(g, "governor", None):
             reason = getattr(g, "limit_reason", None) or "-"
             rows.append(("governor", f"{_num(getattr(g, 'speed_limit', None), 'm/s')} ({reason.replace('_', ' ')})"))
@@ -646,31 +825,64 @@ class Scene:
     def _polar_static(self, base: str, v: _Vessel, range_max: float, r_avoid: float) -> None:
         """The polar view's fixed drawing: range, r_avoid and hull, numbered rings, bearing
         ticks every 30 deg and one legend (it changes only with the sensor or r_avoid)."""
-        self.rec.log(f"{base}/circles", rr.LineStrips2D(
-            [draw.circle(np.zeros(2), range_max), draw.circle(np.zeros(2), r_avoid),
-             draw.polar_points(*_polar_of_outline(v.length, v.beam))],
-            colors=[(120, 120, 120), R_AVOID_RGB, v.color], radii=[-1.5, -2.0, -1.5]))
+        self.rec.log(
+            f"{base}/circles",
+            rr.LineStrips2D(
+                [
+                    draw.circle(np.zeros(2), range_max),
+                    draw.circle(np.zeros(2), r_avoid),
+                    draw.polar_points(*_polar_of_outline(v.length, v.beam)),
+                ],
+                colors=[(120, 120, 120), R_AVOID_RGB, v.color],
+                radii=[-1.5, -2.0, -1.5],
+            ),
+        )
         rings, anchors, texts = draw.range_rings(range_max)
         self.rec.log(f"{base}/rings", rr.LineStrips2D(rings, colors=(205, 205, 205), radii=-0.75))
-        self.rec.log(f"{base}/ring_labels", rr.Points2D(anchors, colors=(110, 110, 110), radii=-1.0, labels=texts,
-                                                        show_labels=True))
+        self.rec.log(
+            f"{base}/ring_labels",
+            rr.Points2D(anchors, colors=(110, 110, 110), radii=-1.0, labels=texts, show_labels=True),
+        )
         ticks, anchors, texts = draw.bearing_ticks(range_max)
         self.rec.log(f"{base}/ticks", rr.LineStrips2D(ticks, colors=(90, 90, 90), radii=-1.0))
-        self.rec.log(f"{base}/tick_labels", rr.Points2D(anchors, colors=(60, 60, 60), radii=-0.5,
-                                                        labels=[f"{t} deg" if t == "0" else t for t in texts],
-                                                        show_labels=True))
+        self.rec.log(
+            f"{base}/tick_labels",
+            rr.Points2D(
+                anchors,
+                colors=(60, 60, 60),
+                radii=-0.5,
+                labels=[f"{t} deg" if t == "0" else t for t in texts],
+                show_labels=True,
+            ),
+        )
         r_avoid_at = draw.polar_points([math.radians(-135.0)], [r_avoid])
-        keys = [("safe", tuple(draw.ZONE_COLORS[0])), ("obstacle", tuple(draw.ZONE_COLORS[1])),
-                ("extra danger", tuple(draw.ZONE_COLORS[2])), ("r_avoid", R_AVOID_RGB),
-                ("heading", v.color), ("goal bearing", GOAL_RGB), ("psi_d", PSI_D_RGB)]
+        keys = [
+            ("safe", tuple(draw.ZONE_COLORS[0])),
+            ("obstacle", tuple(draw.ZONE_COLORS[1])),
+            ("extra danger", tuple(draw.ZONE_COLORS[2])),
+            ("r_avoid", R_AVOID_RGB),
+            ("heading", v.color),
+            ("goal bearing", GOAL_RGB),
+            ("psi_d", PSI_D_RGB),
+        ]
         step = 0.13 * range_max
         corner = np.array([-1.6 * range_max, -1.15 * range_max])  # left of the circle, from its top
-        self.rec.log(f"{base}/legend", rr.Points2D(corner + np.column_stack([np.zeros(len(keys)),
-                                                                              step * np.arange(len(keys))]),
-                                                    colors=[c for _, c in keys], radii=-5.0,
-                                                    labels=[k for k, _ in keys], show_labels=True))
-        self.rec.log(f"{base}/r_avoid_label", rr.Points2D(r_avoid_at, colors=R_AVOID_RGB, radii=-2.0,
-                                                          labels=[f"r_avoid {r_avoid:g} m"], show_labels=True))
+        self.rec.log(
+            f"{base}/legend",
+            rr.Points2D(
+                corner + np.column_stack([np.zeros(len(keys)), step * np.arange(len(keys))]),
+                colors=[c for _, c in keys],
+                radii=-5.0,
+                labels=[k for k, _ in keys],
+                show_labels=True,
+            ),
+        )
+        self.rec.log(
+            f"{base}/r_avoid_label",
+            rr.Points2D(
+                r_avoid_at, colors=R_AVOID_RGB, radii=-2.0, labels=[f"r_avoid {r_avoid:g} m"], show_labels=True
+            ),
+        )
 
     # -- batches -----------------------------------------------------------------------
     def _row(self, path: str, t: float, archetype: type, **fields) -> None:
@@ -694,8 +906,10 @@ class Scene:
     def _flush_track(self, vid: str, v: _Vessel) -> None:
         if len(v.track) < 2:
             return
-        self.rec.log(f"map/{vid}/track/{v.track_batch}", rr.LineStrips2D([draw.to_map(np.array(v.track))],
-                                                                         colors=v.color, radii=-2.0))
+        self.rec.log(
+            f"map/{vid}/track/{v.track_batch}",
+            rr.LineStrips2D([draw.to_map(np.array(v.track))], colors=v.color, radii=-2.0),
+        )
         v.track_batch += 1
         v.track = v.track[-1:]  # the next batch starts where this one ended
         v.track_t0 = v.state.stamp if v.state is not None else v.track_t0
@@ -703,9 +917,10 @@ class Scene:
     def _flush_map(self, vid: str, v: _Vessel) -> None:
         if not v.cells_new:
             return
-        self.rec.log(f"map/{vid}/lidar_map/{v.map_batch}", rr.Points2D(draw.to_map(np.vstack(v.cells_new)),
-                                                                       colors=draw.shade(v.color, 0.55),
-                                                                       radii=-1.5))
+        self.rec.log(
+            f"map/{vid}/lidar_map/{v.map_batch}",
+            rr.Points2D(draw.to_map(np.vstack(v.cells_new)), colors=draw.shade(v.color, 0.55), radii=-1.5),
+        )
         v.map_batch += 1
         v.cells_new = []
 

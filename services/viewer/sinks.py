@@ -64,8 +64,17 @@ class Sinks:
                     p.wait(timeout=5)
 
 
-def open_sinks(app_id: str, recording_id: str, *, rrd: Path | None = None, spawn: bool = False,
-               serve: bool = False, bind: str = "127.0.0.1", grpc_port: int = 0, web_port: int = 0) -> Sinks:
+def open_sinks(
+    app_id: str,
+    recording_id: str,
+    *,
+    rrd: Path | None = None,
+    spawn: bool = False,
+    serve: bool = False,
+    bind: str = "127.0.0.1",
+    grpc_port: int = 0,
+    web_port: int = 0,
+) -> Sinks:
     """A recording stream writing to every sink asked for.
 
     Parameters
@@ -90,16 +99,24 @@ def open_sinks(app_id: str, recording_id: str, *, rrd: Path | None = None, spawn
         rrd.parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.sinks.FileSink(str(rrd)))
     if spawn and not has_display():
-        raise SinkError("no display here (DISPLAY/WAYLAND_DISPLAY unset): cannot open a viewer window; "
-                        "use --serve for the web viewer, or open the .rrd later with `rerun FILE.rrd`")
-    for wanted, args in ((spawn, ["--port", "{grpc}"]),
-                         (serve, ["--serve-web", "--bind", bind, "--port", "{grpc}", "--web-viewer-port", "{web}"])):
+        raise SinkError(
+            "no display here (DISPLAY/WAYLAND_DISPLAY unset): cannot open a viewer window; "
+            "use --serve for the web viewer, or open the .rrd later with `rerun FILE.rrd`"
+        )
+    for wanted, args in (
+        (spawn, ["--port", "{grpc}"]),
+        (serve, ["--serve-web", "--bind", bind, "--port", "{grpc}", "--web-viewer-port", "{web}"]),
+    ):
         if not wanted:
             continue
         g = grpc_port or free_port(bind if serve else "127.0.0.1")
         w = web_port or free_port(bind)
-        proc = subprocess.Popen([sys.executable, "-m", "rerun", *[a.format(grpc=g, web=w) for a in args]],
-                                stdin=subprocess.DEVNULL, stdout=sys.stderr, start_new_session=not serve)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "rerun", *[a.format(grpc=g, web=w) for a in args]],
+            stdin=subprocess.DEVNULL,
+            stdout=sys.stderr,
+            start_new_session=not serve,
+        )
         if serve:
             out.procs.append(proc)  # a window is the user's to close
         host = bind if serve else "127.0.0.1"

@@ -72,11 +72,19 @@ def segment_distance(ax, ay, bx, by, cx, cy, dx, dy):
     o4 = _orient(cx, cy, dx, dy, bx, by)
     if o1 != o2 and o3 != o4:
         return 0.0
-    if (o1 == 0 and _on_segment(ax, ay, bx, by, cx, cy)) or (o2 == 0 and _on_segment(ax, ay, bx, by, dx, dy)) \
-            or (o3 == 0 and _on_segment(cx, cy, dx, dy, ax, ay)) or (o4 == 0 and _on_segment(cx, cy, dx, dy, bx, by)):
+    if (
+        (o1 == 0 and _on_segment(ax, ay, bx, by, cx, cy))
+        or (o2 == 0 and _on_segment(ax, ay, bx, by, dx, dy))
+        or (o3 == 0 and _on_segment(cx, cy, dx, dy, ax, ay))
+        or (o4 == 0 and _on_segment(cx, cy, dx, dy, bx, by))
+    ):
         return 0.0
-    return min(_point_segment(ax, ay, cx, cy, dx, dy), _point_segment(bx, by, cx, cy, dx, dy),
-               _point_segment(cx, cy, ax, ay, bx, by), _point_segment(dx, dy, ax, ay, bx, by))
+    return min(
+        _point_segment(ax, ay, cx, cy, dx, dy),
+        _point_segment(bx, by, cx, cy, dx, dy),
+        _point_segment(cx, cy, ax, ay, bx, by),
+        _point_segment(dx, dy, ax, ay, bx, by),
+    )
 
 
 @njit

@@ -43,8 +43,11 @@ class World(Component):
         self.judge = Judge(self.geometry, {v.vessel_id: (v.length, v.beam) for v in self.fleet.vessels})
         auto = {v.vessel_id for v in self.fleet.vessels if v.autonomous}
         st = scenario.spec.stuck
-        self.referee = Referee({vid: m for vid, m in self.missions.items() if vid in auto}, self.time_limit,
-                               StuckRule(improvement=st.improvement, window=st.window, enabled=st.enabled))
+        self.referee = Referee(
+            {vid: m for vid, m in self.missions.items() if vid in auto},
+            self.time_limit,
+            StuckRule(improvement=st.improvement, window=st.window, enabled=st.enabled),
+        )
         self.inbox = Stamped()
         self.min_clearance = {vid: math.inf for vid in self.vids}
         self.last_state: dict[str, VesselState] = {}
@@ -65,17 +68,26 @@ class World(Component):
             io.subscribe(keys.state(run, vid), VesselState, self._on_state, check=for_vessel(vid))
             io.serve_latest(keys.state(run, vid), lambda vid=vid: self.last_state.get(vid))
         if self.mode == "realtime":  # a restarted autonomy goes on from the last guidance (in
-            for vid in self.vids:     # lockstep a crash ends the run: no need to pay for it)
-                io.subscribe(keys.guidance(run, vid), Guidance,
-                             lambda k, m: self.last_guidance.__setitem__(m.vessel_id, m), check=for_vessel(vid))
+            for vid in self.vids:  # lockstep a crash ends the run: no need to pay for it)
+                io.subscribe(
+                    keys.guidance(run, vid),
+                    Guidance,
+                    lambda k, m: self.last_guidance.__setitem__(m.vessel_id, m),
+                    check=for_vessel(vid),
+                )
                 io.serve_latest(keys.guidance(run, vid), lambda vid=vid: self.last_guidance.get(vid))
         else:
             self.driver = LockstepDriver(io, lambda t, k: self.inbox.has(self.vids, t), self._step)
-        io.set_details(lambda: {f"{vid}.min_clearance": self.min_clearance[vid] for vid in self.vids}
-                       | {f"{vid}.contacts": self.judge.contact_counts.get(vid, 0) for vid in self.vids}
-                       | {"verdict": self.referee.call.outcome})
-        io.log.info("%s: %d obstacles, vessels %s", self.scenario.name, len(self.geometry.obstacles),
-                    ", ".join(self.vids))
+        io.set_details(
+            lambda: (
+                {f"{vid}.min_clearance": self.min_clearance[vid] for vid in self.vids}
+                | {f"{vid}.contacts": self.judge.contact_counts.get(vid, 0) for vid in self.vids}
+                | {"verdict": self.referee.call.outcome}
+            )
+        )
+        io.log.info(
+            "%s: %d obstacles, vessels %s", self.scenario.name, len(self.geometry.obstacles), ", ".join(self.vids)
+        )
 
     def _on_state(self, key: str, msg: VesselState) -> None:
         if self.driver is not None and not self.driver.admit(key, msg):
@@ -93,32 +105,57 @@ class World(Component):
     def _step(self, t: float, k: int) -> None:
         self._judge(self.inbox.get(self.vids, t), t, step=k)
 
-    def _judge(self, states: dict[str, VesselState], t: float, only: str | None = None,
-               step: int | None = None) -> None:
+    def _judge(
+        self, states: dict[str, VesselState], t: float, only: str | None = None, step: int | None = None
+    ) -> None:
         assessments, events = self.judge.assess({vid: (s.x, s.y, s.psi) for vid, s in states.items()})
         began = []
         for ev in events:
             pub = self._contact[ev.vessel_id]
-            pub.put(Contact(stamp=t, seq=pub.next_seq(), vessel_id=ev.vessel_id, other_id=ev.other_id,
-                            other_kind=ev.other_kind, event=ev.event, point=Point2(x=ev.x, y=ev.y),
-                            depth=ev.depth))
+            pub.put(
+                Contact(
+                    stamp=t,
+                    seq=pub.next_seq(),
+                    vessel_id=ev.vessel_id,
+                    other_id=ev.other_id,
+                    other_kind=ev.other_kind,
+                    event=ev.event,
+                    point=Point2(x=ev.x, y=ev.y),
+                    depth=ev.depth,
+                )
+            )
             if ev.event == "begin":
                 began.append((ev.vessel_id, f"{ev.other_kind} {ev.other_id}"))
-                self.io.log.warning("t = %.2f s: %s in contact with %s %s", t, ev.vessel_id, ev.other_kind,
-                                    ev.other_id)
+                self.io.log.warning("t = %.2f s: %s in contact with %s %s", t, ev.vessel_id, ev.other_kind, ev.other_id)
         for vid, a in assessments.items():
             if only is not None and vid != only:
                 continue
             self.min_clearance[vid] = min(self.min_clearance[vid], a.min_clearance)
             pub = self._clear[vid]
-            pub.put(Clearance(stamp=t, seq=pub.next_seq(), vessel_id=vid, min_clearance=a.min_clearance,
-                              nearest_id=a.nearest_id, in_contact=a.in_contact,
-                              contacts=self.judge.contact_counts.get(vid, 0)))
+            pub.put(
+                Clearance(
+                    stamp=t,
+                    seq=pub.next_seq(),
+                    vessel_id=vid,
+                    min_clearance=a.min_clearance,
+                    nearest_id=a.nearest_id,
+                    in_contact=a.in_contact,
+                    contacts=self.judge.contact_counts.get(vid, 0),
+                )
+            )
         was = self.referee.call
         positions = {vid: (s.x, s.y) for vid, s in states.items() if only is None or vid == only}
         call = self.referee.judge(t, positions, began)
-        self._verdict.put(Verdict(stamp=t, seq=self._verdict.next_seq(), step=step, outcome=call.outcome,
-                                  decided_by=call.vessel_id, reason=call.reason,
-                                  waypoints_reached=self.referee.reached))
+        self._verdict.put(
+            Verdict(
+                stamp=t,
+                seq=self._verdict.next_seq(),
+                step=step,
+                outcome=call.outcome,
+                decided_by=call.vessel_id,
+                reason=call.reason,
+                waypoints_reached=self.referee.reached,
+            )
+        )
         if call is not was:
             self.io.log.info("verdict: %s (%s)", call.outcome, call.reason)

@@ -82,13 +82,20 @@ def random_scenario(seed: int, density: float = 5.0, kind: str = "onrt") -> str:
         if k == "circle":
             spec = {"kind": k, "id": oid, "center": [cx, cy], "radius": float(rng.uniform(1.5, 6.0))}
         elif k == "rectangle":
-            spec = {"kind": k, "id": oid, "center": [cx, cy], "length": float(rng.uniform(5, 20)),
-                    "width": float(rng.uniform(2, 6)), "heading_deg": float(rng.uniform(0, 180))}
+            spec = {
+                "kind": k,
+                "id": oid,
+                "center": [cx, cy],
+                "length": float(rng.uniform(5, 20)),
+                "width": float(rng.uniform(2, 6)),
+                "heading_deg": float(rng.uniform(0, 180)),
+            }
         elif k == "polygon":
             r = float(rng.uniform(3, 10))
             a = np.sort(rng.uniform(0, 2 * np.pi, int(rng.integers(5, 9))))
-            pts = np.column_stack([cx + r * np.cos(a) * rng.uniform(0.6, 1, len(a)),
-                                   cy + r * np.sin(a) * rng.uniform(0.6, 1, len(a))])
+            pts = np.column_stack(
+                [cx + r * np.cos(a) * rng.uniform(0.6, 1, len(a)), cy + r * np.sin(a) * rng.uniform(0.6, 1, len(a))]
+            )
             hull = MultiPoint([tuple(p) for p in pts]).convex_hull
             if hull.geom_type != "Polygon":
                 continue
@@ -96,12 +103,27 @@ def random_scenario(seed: int, density: float = 5.0, kind: str = "onrt") -> str:
         else:
             h = float(rng.uniform(0, np.pi))
             half = float(rng.uniform(5, 15))
-            spec = {"kind": k, "id": oid, "points": [[cx - half * math.cos(h), cy - half * math.sin(h)],
-                                                    [cx + half * math.cos(h), cy + half * math.sin(h)]],
-                    "thickness": float(rng.uniform(1.0, 2.0))}
+            spec = {
+                "kind": k,
+                "id": oid,
+                "points": [
+                    [cx - half * math.cos(h), cy - half * math.sin(h)],
+                    [cx + half * math.cos(h), cy + half * math.sin(h)],
+                ],
+                "thickness": float(rng.uniform(1.0, 2.0)),
+            }
         try:
-            shape = sc.parse(to_toml({"name": "probe", "obstacles": [spec], "vessels": [
-                {"id": "v", "kind": kind, "start": [-1e4, -1e4], "mission": {"goal": [-1e4, -1e4]}}]})).shapes()[0]
+            shape = sc.parse(
+                to_toml(
+                    {
+                        "name": "probe",
+                        "obstacles": [spec],
+                        "vessels": [
+                            {"id": "v", "kind": kind, "start": [-1e4, -1e4], "mission": {"goal": [-1e4, -1e4]}}
+                        ],
+                    }
+                )
+            ).shapes()[0]
         except sc.ScenarioError:
             continue
         if any(shape.intersects(z) for z in keep_out) or any(shape.distance(p) < MIN_GAP for p in placed):
@@ -116,8 +138,16 @@ def random_scenario(seed: int, density: float = 5.0, kind: str = "onrt") -> str:
         "control_hz": 10.0,
         "area": {"x_min": x0 - 10, "x_max": x1 + 10, "y_min": y0 - 10, "y_max": y1 + 10},
         "obstacles": obstacles,
-        "vessels": [{"id": "own", "kind": kind, "start": list(start), "heading_deg": 0.0, "speed": 1.0,
-                     "mission": {"waypoints": [], "goal": list(goal), "acceptance_radius": 3.0}}],
+        "vessels": [
+            {
+                "id": "own",
+                "kind": kind,
+                "start": list(start),
+                "heading_deg": 0.0,
+                "speed": 1.0,
+                "mission": {"waypoints": [], "goal": list(goal), "acceptance_radius": 3.0},
+            }
+        ],
     }
     return to_toml(doc)
 
@@ -171,8 +201,9 @@ def levels(path: Path = LEVELS_FILE) -> LevelsFile:
     return LevelsFile.model_validate(tomllib.loads(path.read_text()))
 
 
-def _level_shape(rng: np.random.Generator, cx: float, cy: float, size: tuple[float, float], oid: str,
-                 across: bool = False) -> dict:
+def _level_shape(
+    rng: np.random.Generator, cx: float, cy: float, size: tuple[float, float], oid: str, across: bool = False
+) -> dict:
     """A random obstacle spec of characteristic size in ``size`` (m) at (cx, cy); ``across``:
     elongated shapes lie roughly across the north-south line."""
     k = ("circle", "rectangle", "polygon", "wall")[int(rng.integers(4))]
@@ -181,18 +212,31 @@ def _level_shape(rng: np.random.Generator, cx: float, cy: float, size: tuple[flo
     if k == "circle":
         return {"kind": k, "id": f"{k}-{oid}", "center": [cx, cy], "radius": s}
     if k == "rectangle":
-        return {"kind": k, "id": f"{k}-{oid}", "center": [cx, cy], "length": 2 * s,
-                "width": float(rng.uniform(2, 6)), "heading_deg": heading}
+        return {
+            "kind": k,
+            "id": f"{k}-{oid}",
+            "center": [cx, cy],
+            "length": 2 * s,
+            "width": float(rng.uniform(2, 6)),
+            "heading_deg": heading,
+        }
     if k == "polygon":
         a = np.sort(rng.uniform(0, 2 * np.pi, int(rng.integers(5, 9))))
         f = rng.uniform(0.6, 1, (2, len(a)))
         pts = np.column_stack([cx + s * np.cos(a) * f[0], cy + s * np.sin(a) * f[1]])
         hull = MultiPoint([tuple(p) for p in pts]).convex_hull
-        return {"kind": k, "id": f"{k}-{oid}", "vertices": [[float(x), float(y)] for x, y in
-                                                            list(hull.exterior.coords)[:-1]]}
+        return {
+            "kind": k,
+            "id": f"{k}-{oid}",
+            "vertices": [[float(x), float(y)] for x, y in list(hull.exterior.coords)[:-1]],
+        }
     h = math.radians(heading)
-    return {"kind": k, "id": f"{k}-{oid}", "thickness": float(rng.uniform(1.0, 2.0)),
-            "points": [[cx - s * math.cos(h), cy - s * math.sin(h)], [cx + s * math.cos(h), cy + s * math.sin(h)]]}
+    return {
+        "kind": k,
+        "id": f"{k}-{oid}",
+        "thickness": float(rng.uniform(1.0, 2.0)),
+        "points": [[cx - s * math.cos(h), cy - s * math.sin(h)], [cx + s * math.cos(h), cy + s * math.sin(h)]],
+    }
 
 
 def _shape_of(spec: dict, kind: str = ""):
@@ -241,13 +285,16 @@ def level_scenario(seed: int, level: str, kind: str = "onrt", params: LevelsFile
     start, goal = (0.0, 0.0), (w.length, 0.0)
     half_w, t = w.width / 2, w.bank_thickness
     x_lo, x_hi = -w.behind, w.length + w.behind
+
     def bank(oid: str, a, b) -> dict:
         return {"kind": "wall", "id": oid, "thickness": t, "points": [list(a), list(b)]}
 
-    banks = [bank("bank-west", (x_lo - t, -half_w - t / 2), (x_hi + t, -half_w - t / 2)),
-             bank("bank-east", (x_lo - t, half_w + t / 2), (x_hi + t, half_w + t / 2)),
-             bank("end-south", (x_lo - t / 2, -half_w - t), (x_lo - t / 2, half_w + t)),
-             bank("end-north", (x_hi + t / 2, -half_w - t), (x_hi + t / 2, half_w + t))]
+    banks = [
+        bank("bank-west", (x_lo - t, -half_w - t / 2), (x_hi + t, -half_w - t / 2)),
+        bank("bank-east", (x_lo - t, half_w + t / 2), (x_hi + t, half_w + t / 2)),
+        bank("end-south", (x_lo - t / 2, -half_w - t), (x_lo - t / 2, half_w + t)),
+        bank("end-north", (x_hi + t / 2, -half_w - t), (x_hi + t / 2, half_w + t)),
+    ]
     water = shapely.box(x_lo, -half_w, x_hi, half_w)
     keep_out = [Point(start).buffer(w.free_radius), Point(goal).buffer(w.free_radius)]
     line = LineString([start, goal])
@@ -259,15 +306,23 @@ def level_scenario(seed: int, level: str, kind: str = "onrt", params: LevelsFile
     ends = shapely.union_all(keep_out)
 
     def fits(shape) -> bool:
-        return (shape is not None and inside.contains(shape) and not shape.intersects(ends)
-                and bool(np.all(shapely.distance(shape, np.array(placed, dtype=object)) >= lv.min_gap + slack)))
+        return (
+            shape is not None
+            and inside.contains(shape)
+            and not shape.intersects(ends)
+            and bool(np.all(shapely.distance(shape, np.array(placed, dtype=object)) >= lv.min_gap + slack))
+        )
 
     if lv.bay_width is not None:  # the trap: a U across the line, open toward the start
         bw, depth = float(rng.uniform(*lv.bay_width)), float(rng.uniform(*lv.bay_depth))
         back, c = float(rng.uniform(*lv.bay_back)), float(rng.uniform(-bw / 6, bw / 6))
         mouth = back - depth
-        spec = {"kind": "wall", "id": "trap-bay", "thickness": lv.bay_thickness,
-                "points": [[mouth, c - bw / 2], [back, c - bw / 2], [back, c + bw / 2], [mouth, c + bw / 2]]}
+        spec = {
+            "kind": "wall",
+            "id": "trap-bay",
+            "thickness": lv.bay_thickness,
+            "points": [[mouth, c - bw / 2], [back, c - bw / 2], [back, c + bw / 2], [mouth, c + bw / 2]],
+        }
         obstacles.append(spec)
         bay = _shape_of(spec, kind)
         placed.append(shapely.convex_hull(bay))  # nothing else inside the bay
@@ -297,19 +352,27 @@ def level_scenario(seed: int, level: str, kind: str = "onrt", params: LevelsFile
     doc = {
         "name": f"{level}-{seed}",
         "description": f"Benchmark world, level {level}, seed {seed}: {len(obstacles)} obstacles in a "
-                       f"{w.length:g} m x {w.width:g} m basin, the direct line blocked.",
+        f"{w.length:g} m x {w.width:g} m basin, the direct line blocked.",
         "seed": int(seed),
         "time_limit": w.time_limit,
         "control_hz": w.control_hz,
         "area": {"x_min": x_lo - 2 * t, "x_max": x_hi + 2 * t, "y_min": -half_w - 2 * t, "y_max": half_w + 2 * t},
         "obstacles": banks + obstacles,
-        "vessels": [{"id": "own", "kind": kind, "start": list(start), "heading_deg": 0.0, "speed": w.start_speed,
-                     "mission": {"waypoints": [], "goal": list(goal), "acceptance_radius": w.acceptance_radius}}],
+        "vessels": [
+            {
+                "id": "own",
+                "kind": kind,
+                "start": list(start),
+                "heading_deg": 0.0,
+                "speed": w.start_speed,
+                "mission": {"waypoints": [], "goal": list(goal), "acceptance_radius": w.acceptance_radius},
+            }
+        ],
     }
     text = to_toml(doc)
     world = sc.parse(text, doc["name"])
     geoms = paths.geometries(world)
-    if not any(g.intersects(line) for g in world.shapes(quad_segs=16)[len(banks):]):
+    if not any(g.intersects(line) for g in world.shapes(quad_segs=16)[len(banks) :]):
         raise RuntimeError(f"{doc['name']}: the direct line is not blocked (levels.toml leaves no room?)")
     if not math.isfinite(paths.shortest_path(geoms, start, goal, HALF_BEAM + w.path_margin)[0]):
         raise RuntimeError(f"{doc['name']}: no collision-free path (min_gap in levels.toml too small?)")

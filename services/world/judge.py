@@ -82,9 +82,16 @@ class Judge:
         self._rings = np.ascontiguousarray(np.vstack(rings) if rings else np.zeros((0, 2)))
         self._starts = np.concatenate([[0], np.cumsum([len(r) for r in rings])]).astype(np.int64)
         c = self.circles
-        self._boxes = np.ascontiguousarray(np.vstack(
-            [np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()] for r in rings]).reshape(-1, 4),
-             np.column_stack([c[:, 0] - c[:, 2], c[:, 1] - c[:, 2], c[:, 0] + c[:, 2], c[:, 1] + c[:, 2]])]))
+        self._boxes = np.ascontiguousarray(
+            np.vstack(
+                [
+                    np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()] for r in rings]).reshape(
+                        -1, 4
+                    ),
+                    np.column_stack([c[:, 0] - c[:, 2], c[:, 1] - c[:, 2], c[:, 0] + c[:, 2], c[:, 1] + c[:, 2]]),
+                ]
+            )
+        )
         self._out = np.empty(len(self._boxes))
         self.contacts: dict[str, set[str]] = {vid: set() for vid in self.dimensions}
         self.contact_counts: dict[str, int] = {vid: 0 for vid in self.dimensions}

@@ -19,19 +19,35 @@ SERVICE = World.name
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m shipsim.services.world",
-                                description="World service: serves geometry, fleet and missions of a scenario, "
-                                            "and judges clearance and contacts of every vessel.")
+    p = argparse.ArgumentParser(
+        prog="python -m shipsim.services.world",
+        description="World service: serves geometry, fleet and missions of a scenario, "
+        "and judges clearance and contacts of every vessel.",
+    )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--scenario", required=True, metavar="NAME|FILE", help="built-in scenario or scenario file")
-    p.add_argument("--vessel-kind", choices=vessels.autonomous_names(), default=None,
-                   help="make every autonomous vessel of this kind")
+    p.add_argument(
+        "--vessel-kind",
+        choices=vessels.autonomous_names(),
+        default=None,
+        help="make every autonomous vessel of this kind",
+    )
     p.add_argument("--seed", type=int, default=None, help="run seed instead of the scenario's")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
-    p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep",
-                   help="clock mode (default %(default)s)")
-    p.add_argument("--max-time", type=float, default=None, metavar="S",
-                   help="end the run as a timeout at this simulated time if the scenario's limit is later, s")
+    p.add_argument(
+        "--mode",
+        dest="clock_mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="clock mode (default %(default)s)",
+    )
+    p.add_argument(
+        "--max-time",
+        type=float,
+        default=None,
+        metavar="S",
+        help="end the run as a timeout at this simulated time if the scenario's limit is later, s",
+    )
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)
     return p
@@ -52,9 +68,14 @@ def hosted(argv: list[str] | None = None) -> Hosted:
             raise sc.ScenarioError(["--max-time must be a positive number of seconds"])
     except sc.ScenarioError as exc:
         raise UsageError(exc.problems) from None
-    return Hosted(World(scenario, args.clock_mode, args.max_time), args.run, args, name=args.name,
-                  strict=args.clock_mode == "lockstep",
-                  realtime=args.clock_mode == "realtime")
+    return Hosted(
+        World(scenario, args.clock_mode, args.max_time),
+        args.run,
+        args,
+        name=args.name,
+        strict=args.clock_mode == "lockstep",
+        realtime=args.clock_mode == "realtime",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -107,10 +107,12 @@ def _convex_nodes(polys: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate(pts), np.concatenate(prev), np.concatenate(nxt)
 
 
-def _tangent_pairs(pts: np.ndarray, to_prev: np.ndarray, to_next: np.ndarray,
-                   block: int = 256) -> tuple[np.ndarray, np.ndarray]:
+def _tangent_pairs(
+    pts: np.ndarray, to_prev: np.ndarray, to_next: np.ndarray, block: int = 256
+) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs (i < j) of nodes mutually tangent: at each end both ring neighbours lie on
     one side of the line (or on it). Rows in blocks, so memory stays O(block * n)."""
+
     def side_ok(rows: slice, cols: slice) -> np.ndarray:  # [u, v]: at u, the line u->v is tangent
         dx = pts[cols, 0][None, :] - pts[rows, 0][:, None]
         dy = pts[cols, 1][None, :] - pts[rows, 1][:, None]
@@ -210,8 +212,9 @@ def route_ratio(obstacles: list, points: list, margin: float) -> tuple[float, fl
 BENCHMARK_MARGIN = 2.0
 
 
-def mission_length(obstacles: list, points: list, acceptance_radius: float, clearance: float,
-                   quad_segs: int = QUAD_SEGS) -> float:
+def mission_length(
+    obstacles: list, points: list, acceptance_radius: float, clearance: float, quad_segs: int = QUAD_SEGS
+) -> float:
     """Shortest collision-free length (m) of a mission: from the start through the waypoints
     (``points``: start, waypoints, goal) to the goal's acceptance circle, keeping
     ``clearance`` (m). The last leg ends ``acceptance_radius`` (m) short of the goal (exact

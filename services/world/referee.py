@@ -120,8 +120,12 @@ class Referee:
         elif stuck:
             vid, r = stuck[0], self.stuck_rule
             s = self.stuck[vid]
-            self.call = Call("stuck", vid, f"t = {t:.2f} s: {vid} came no {r.improvement:g} m closer to target "
-                                           f"{s.index + 1} in {r.window:g} s (best {s.ref:.1f} m)")
+            self.call = Call(
+                "stuck",
+                vid,
+                f"t = {t:.2f} s: {vid} came no {r.improvement:g} m closer to target "
+                f"{s.index + 1} in {r.window:g} s (best {s.ref:.1f} m)",
+            )
         elif t >= self.time_limit - TIME_EPS:
             self.call = Call("timeout", "", f"time limit {self.time_limit:g} s reached")
         return self.call

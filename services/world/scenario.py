@@ -33,8 +33,7 @@ from shipsim.common import geometry as geo
 from shipsim.common import vessels
 from shipsim.common.keys import ID_PATTERN
 from shipsim.common.paramfile import validation_problems
-from shipsim.common.messages import (CircleObstacle, Fleet, LidarConfig, Mission, Point2, VesselInfo,
-                                     WorldGeometry)
+from shipsim.common.messages import CircleObstacle, Fleet, LidarConfig, Mission, Point2, VesselInfo, WorldGeometry
 
 BUILTIN = Path(__file__).parent / "scenarios"
 Id = Annotated[str, Field(pattern=ID_PATTERN)]
@@ -116,8 +115,7 @@ class GeoJsonSpec(_Model):
     """Thickness of imported lines, m."""
 
 
-ObstacleSpec = Annotated[CircleSpec | PolygonSpec | RectangleSpec | WallSpec | GeoJsonSpec,
-                         Field(discriminator="kind")]
+ObstacleSpec = Annotated[CircleSpec | PolygonSpec | RectangleSpec | WallSpec | GeoJsonSpec, Field(discriminator="kind")]
 
 
 class MissionSpec(_Model):
@@ -155,17 +153,25 @@ class LidarSpec(_Model):
     def _whole_number_of_rays(self):
         ratio = self.fov_deg / self.resolution_deg
         if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
-            raise ValueError(f"fov_deg {self.fov_deg:g} must be a whole number of "
-                             f"resolution_deg {self.resolution_deg:g}")
+            raise ValueError(
+                f"fov_deg {self.fov_deg:g} must be a whole number of resolution_deg {self.resolution_deg:g}"
+            )
         if self.range_min >= self.range_max:
             raise ValueError("range_min must be below range_max")
         return self
 
     def config(self) -> LidarConfig:
-        return LidarConfig(fov=math.radians(self.fov_deg), resolution=math.radians(self.resolution_deg),
-                           range_min=self.range_min, range_max=self.range_max, rate=self.rate_hz,
-                           mount_x=self.mount[0], mount_y=self.mount[1], noise_std=self.noise_std,
-                           dropout=self.dropout)
+        return LidarConfig(
+            fov=math.radians(self.fov_deg),
+            resolution=math.radians(self.resolution_deg),
+            range_min=self.range_min,
+            range_max=self.range_max,
+            rate=self.rate_hz,
+            mount_x=self.mount[0],
+            mount_y=self.mount[1],
+            noise_std=self.noise_std,
+            dropout=self.dropout,
+        )
 
 
 class VesselSpec(_Model):
@@ -290,15 +296,21 @@ class Scenario:
                 b = g.bounds
                 pts += [[b[0], b[1]], [b[2], b[3]]]
         arr = np.array(pts)
-        return (float(arr[:, 0].min() - 20), float(arr[:, 0].max() + 20),
-                float(arr[:, 1].min() - 20), float(arr[:, 1].max() + 20))
+        return (
+            float(arr[:, 0].min() - 20),
+            float(arr[:, 0].max() + 20),
+            float(arr[:, 1].min() - 20),
+            float(arr[:, 1].max() + 20),
+        )
 
     def shapes(self, quad_segs: int = 64) -> list:
         """Every obstacle as a shapely geometry; circles as inscribed polygons with
         ``quad_segs`` vertices per quarter (coarse ones suit path planning: a path around
         the inscribed polygon is never longer than one around the circle)."""
-        return [Point(g[1], g[2]).buffer(g[3], quad_segs=quad_segs) if isinstance(g, tuple) else g
-                for _, g in self.obstacles]
+        return [
+            Point(g[1], g[2]).buffer(g[3], quad_segs=quad_segs) if isinstance(g, tuple) else g
+            for _, g in self.obstacles
+        ]
 
     def fleet(self) -> Fleet:
         """The Fleet message."""
@@ -306,19 +318,42 @@ class Scenario:
         for v in self.spec.vessels:
             kind = vessels.get(v.kind)
             length, beam = kind.length, kind.beam
-            fleet.append(VesselInfo(vessel_id=v.id, kind=v.kind, length=length, beam=beam, x=v.start[0],
-                                    y=v.start[1], psi=math.radians(v.heading_deg), u=v.speed,
-                                    autonomous=v.autonomous, lidar=v.lidar.config(), overrides=v.params))
-        return Fleet(stamp=0.0, scenario=self.spec.name, seed=self.spec.seed, vessels=fleet,
-                     control_dt=1.0 / self.spec.control_hz, time_limit=self.spec.time_limit)
+            fleet.append(
+                VesselInfo(
+                    vessel_id=v.id,
+                    kind=v.kind,
+                    length=length,
+                    beam=beam,
+                    x=v.start[0],
+                    y=v.start[1],
+                    psi=math.radians(v.heading_deg),
+                    u=v.speed,
+                    autonomous=v.autonomous,
+                    lidar=v.lidar.config(),
+                    overrides=v.params,
+                )
+            )
+        return Fleet(
+            stamp=0.0,
+            scenario=self.spec.name,
+            seed=self.spec.seed,
+            vessels=fleet,
+            control_dt=1.0 / self.spec.control_hz,
+            time_limit=self.spec.time_limit,
+        )
 
     def missions(self) -> list[Mission]:
         """One Mission message per vessel."""
-        return [Mission(stamp=0.0, vessel_id=v.id,
-                        waypoints=np.array(v.mission.waypoints, dtype="<f8").reshape(-1, 2),
-                        goal=Point2(x=v.mission.goal[0], y=v.mission.goal[1]),
-                        acceptance_radius=v.mission.acceptance_radius)
-                for v in self.spec.vessels]
+        return [
+            Mission(
+                stamp=0.0,
+                vessel_id=v.id,
+                waypoints=np.array(v.mission.waypoints, dtype="<f8").reshape(-1, 2),
+                goal=Point2(x=v.mission.goal[0], y=v.mission.goal[1]),
+                acceptance_radius=v.mission.acceptance_radius,
+            )
+            for v in self.spec.vessels
+        ]
 
     def with_seed(self, seed: int) -> Scenario:
         """The same scenario with another run seed (``shipsim run --seed``)."""
@@ -347,9 +382,10 @@ def _thicken(points, thickness: float) -> Polygon:
     return LineString(points).buffer(thickness / 2, cap_style="flat", join_style="mitre", mitre_limit=4.0)
 
 
-def _import_geojson(o: GeoJsonSpec, base: Path, where: str, problems: list[str],
-                    files: Mapping[str, str] | None = None) -> list[tuple[str, object]]:
-    path = (base / o.file)
+def _import_geojson(
+    o: GeoJsonSpec, base: Path, where: str, problems: list[str], files: Mapping[str, str] | None = None
+) -> list[tuple[str, object]]:
+    path = base / o.file
     try:
         doc = json.loads(files[o.file] if files is not None and o.file in files else path.read_text())
     except FileNotFoundError:
@@ -380,8 +416,9 @@ def _import_geojson(o: GeoJsonSpec, base: Path, where: str, problems: list[str],
     return out
 
 
-def _build(spec: ScenarioFile, base: Path,
-           files: Mapping[str, str] | None = None) -> tuple[list[tuple[str, object]], list[str]]:
+def _build(
+    spec: ScenarioFile, base: Path, files: Mapping[str, str] | None = None
+) -> tuple[list[tuple[str, object]], list[str]]:
     problems: list[str] = []
     obstacles: list[tuple[str, object]] = []
     for i, o in enumerate(spec.obstacles):
@@ -416,8 +453,10 @@ def _build(spec: ScenarioFile, base: Path,
     for i, v in enumerate(spec.vessels):
         kind = vessels.get(v.kind)
         if v.autonomous and not kind.autonomous:
-            problems.append(f"vessels[{i}] ({v.id}).kind: the autonomy has parameters for "
-                            f"{', '.join(vessels.autonomous_names())} only; set autonomous = false for a {v.kind}")
+            problems.append(
+                f"vessels[{i}] ({v.id}).kind: the autonomy has parameters for "
+                f"{', '.join(vessels.autonomous_names())} only; set autonomous = false for a {v.kind}"
+            )
         length, beam = kind.length, kind.beam
         hull = Polygon(geo.hull_footprint(v.start[0], v.start[1], math.radians(v.heading_deg), length, beam))
         if blocked is not None and hull.intersects(blocked):
@@ -430,12 +469,15 @@ def _build(spec: ScenarioFile, base: Path,
 
 
 def _format(err: ValidationError, path: str) -> list[str]:
-    return [line.replace("(check the spelling)", "(check the spelling; see shipsim schema for the format)")
-            for line in validation_problems(err, path)]
+    return [
+        line.replace("(check the spelling)", "(check the spelling; see shipsim schema for the format)")
+        for line in validation_problems(err, path)
+    ]
 
 
-def parse(text: str, path: str = "<scenario>", base: Path | None = None,
-          files: Mapping[str, str] | None = None) -> Scenario:
+def parse(
+    text: str, path: str = "<scenario>", base: Path | None = None, files: Mapping[str, str] | None = None
+) -> Scenario:
     """Validate scenario TOML text; ``base`` is where relative file names resolve, ``files``
     the text of files it names (``{name as written: text}``), used instead of reading them."""
     try:

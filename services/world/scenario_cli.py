@@ -21,36 +21,57 @@ EXIT_USAGE = ExitStatus.USAGE
 def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="scenario_command", metavar="ACTION", required=True)
     sub.add_parser("list", help="the built-in scenarios", description="List the built-in scenarios.")
-    s = sub.add_parser("show", help="print a scenario's TOML (copy it to start your own)",
-                       description="Print the TOML of a built-in scenario or a file.")
+    s = sub.add_parser(
+        "show",
+        help="print a scenario's TOML (copy it to start your own)",
+        description="Print the TOML of a built-in scenario or a file.",
+    )
     s.add_argument("name", metavar="NAME|FILE", help="a built-in scenario (see `shipsim scenario list`) or a file")
-    s = sub.add_parser("validate", help="check a scenario file", description="Validate a scenario file: "
-                       "prints a summary, or one line per problem (file, field, what was expected) and exits 2.")
+    s = sub.add_parser(
+        "validate",
+        help="check a scenario file",
+        description="Validate a scenario file: "
+        "prints a summary, or one line per problem (file, field, what was expected) and exits 2.",
+    )
     s.add_argument("file", metavar="FILE", help="the scenario file (TOML) to check")
-    s = sub.add_parser("random", help="write a random scenario or a benchmark world",
-                       description="Write a random scenario: seeded (the same seed gives the same file), mixed "
-                       "shapes, free start and goal. With --level, a benchmark world of that level instead: a "
-                       "160 m x 70 m basin, the goal 160 m ahead, the direct line blocked, a collision-free path "
-                       "at the hull's half-beam + 2 m; trap: a U-shaped bay across the line, open toward the start.")
+    s = sub.add_parser(
+        "random",
+        help="write a random scenario or a benchmark world",
+        description="Write a random scenario: seeded (the same seed gives the same file), mixed "
+        "shapes, free start and goal. With --level, a benchmark world of that level instead: a "
+        "160 m x 70 m basin, the goal 160 m ahead, the direct line blocked, a collision-free path "
+        "at the hull's half-beam + 2 m; trap: a U-shaped bay across the line, open toward the start.",
+    )
     s.add_argument("--seed", type=int, required=True, help="seed (>= 0)")
-    s.add_argument("--density", type=float, default=None,
-                   help="obstacles per hectare (default 5; not with --level)")
-    s.add_argument("--level", choices=generate.LEVELS, default=None,
-                   help="a benchmark world of this level (parameters: services/world/data/levels.toml)")
-    s.add_argument("--vessel", choices=vessels.autonomous_names(), default="onrt",
-                   help="kind of the autonomous vessel (default %(default)s)")
+    s.add_argument("--density", type=float, default=None, help="obstacles per hectare (default 5; not with --level)")
+    s.add_argument(
+        "--level",
+        choices=generate.LEVELS,
+        default=None,
+        help="a benchmark world of this level (parameters: services/world/data/levels.toml)",
+    )
+    s.add_argument(
+        "--vessel",
+        choices=vessels.autonomous_names(),
+        default="onrt",
+        help="kind of the autonomous vessel (default %(default)s)",
+    )
     s.add_argument("--out", type=Path, required=True, metavar="FILE", help="where to write it")
 
 
 def summary(sc: scenario.Scenario) -> str:
     kinds = Counter(type(o).__name__.replace("Spec", "").lower() for o in sc.spec.obstacles)
-    lines = [f"{sc.name}: {sc.spec.description}".rstrip(": "),
-             f"  obstacles: {len(sc.obstacles)} ({', '.join(f'{n} {k}' for k, n in sorted(kinds.items()))})",
-             f"  area: x {sc.bounds()[0]:g}..{sc.bounds()[1]:g} m, y {sc.bounds()[2]:g}..{sc.bounds()[3]:g} m; "
-             f"time limit {sc.spec.time_limit:g} s; control {sc.spec.control_hz:g} Hz; seed {sc.spec.seed}"]
+    lines = [
+        f"{sc.name}: {sc.spec.description}".rstrip(": "),
+        f"  obstacles: {len(sc.obstacles)} ({', '.join(f'{n} {k}' for k, n in sorted(kinds.items()))})",
+        f"  area: x {sc.bounds()[0]:g}..{sc.bounds()[1]:g} m, y {sc.bounds()[2]:g}..{sc.bounds()[3]:g} m; "
+        f"time limit {sc.spec.time_limit:g} s; control {sc.spec.control_hz:g} Hz; seed {sc.spec.seed}",
+    ]
     for v in sc.spec.vessels:
-        lines.append(f"  vessel {v.id} ({v.kind}) from {v.start} heading {v.heading_deg:g} deg: "
-                     f"{len(v.mission.waypoints)} waypoints, goal {v.mission.goal}")
+        lines.append(
+            f"  vessel {v.id} ({v.kind}) from {v.start} heading {v.heading_deg:g} deg: "
+            f"{len(v.mission.waypoints)} waypoints, goal {v.mission.goal}"
+        )
     return "\n".join(lines)
 
 
@@ -74,8 +95,9 @@ def run(args: argparse.Namespace) -> int:
                 text = generate.level_scenario(args.seed, args.level, args.vessel)
             else:
                 try:
-                    text = generate.random_scenario(args.seed, 5.0 if args.density is None else args.density,
-                                                    args.vessel)
+                    text = generate.random_scenario(
+                        args.seed, 5.0 if args.density is None else args.density, args.vessel
+                    )
                 except ValueError as exc:
                     raise scenario.ScenarioError([f"--density: {exc}"]) from None
             scenario.parse(text, str(args.out))  # what we write must be valid

@@ -58,15 +58,27 @@ def load_launch(path: Path):
 def add_autonomy_arguments(s) -> None:
     """``--planner``, ``--governor``, ``--controller`` of ``shipsim run`` and ``shipsim batch``
     (passed to the autonomy: README "Autonomy", "Planners")."""
-    s.add_argument("--planner", default=None, metavar="NAME|MODULE:CLASS",
-                   help="planner of the autonomy: a built-in name (paper, the default) or the import path "
-                        "package.module:Class of your own (README 'Planners')")
-    s.add_argument("--governor", choices=("on", "off"), default=None,
-                   help="the safety governor (default on); off, with --controller paper, is the paper's "
-                        "algorithm exactly as published")
-    s.add_argument("--controller", choices=("paper", "smooth"), default=None,
-                   help="heading controller: paper (the PID of eqs. 17-18, the default) or smooth (setpoint "
-                        "filter, derivative on measurement, output rate limit)")
+    s.add_argument(
+        "--planner",
+        default=None,
+        metavar="NAME|MODULE:CLASS",
+        help="planner of the autonomy: a built-in name (paper, the default) or the import path "
+        "package.module:Class of your own (README 'Planners')",
+    )
+    s.add_argument(
+        "--governor",
+        choices=("on", "off"),
+        default=None,
+        help="the safety governor (default on); off, with --controller paper, is the paper's "
+        "algorithm exactly as published",
+    )
+    s.add_argument(
+        "--controller",
+        choices=("paper", "smooth"),
+        default=None,
+        help="heading controller: paper (the PID of eqs. 17-18, the default) or smooth (setpoint "
+        "filter, derivative on measurement, output rate limit)",
+    )
 
 
 def autonomy_choices(command: str, args) -> dict | ExitStatus:

@@ -14,41 +14,62 @@ from shipsim.common.exit_status import ExitStatus
 from ._util import add_autonomy_arguments, autonomy_choices, error, new_run_id, problems
 
 HELP = "many lockstep runs in parallel, with a table of results"
-DESCRIPTION = ("Run many scenarios (random ones, or files) in lockstep, in parallel "
-               "worker processes (every service composed in the worker; --processes: a stack of "
-               "processes per run), each in its own run namespace; write batch.csv and batch.json "
-               "with every run and an aggregate (success rate, collisions, stuck runs, clearance "
-               "percentiles, time and path length, path ratio, BARN score). --level makes the random "
-               "worlds benchmark worlds of that level (see `shipsim scenario random --help`). Every "
-               "run is scored against its world's shortest collision-free path at the hull's "
-               "half-beam + 2 m (cached in shortest_paths.json beside the batch folder). --dask runs "
-               "every run as a task on a Dask cluster instead (the cluster extra); --resume carries on "
-               "an interrupted batch.")
+DESCRIPTION = (
+    "Run many scenarios (random ones, or files) in lockstep, in parallel "
+    "worker processes (every service composed in the worker; --processes: a stack of "
+    "processes per run), each in its own run namespace; write batch.csv and batch.json "
+    "with every run and an aggregate (success rate, collisions, stuck runs, clearance "
+    "percentiles, time and path length, path ratio, BARN score). --level makes the random "
+    "worlds benchmark worlds of that level (see `shipsim scenario random --help`). Every "
+    "run is scored against its world's shortest collision-free path at the hull's "
+    "half-beam + 2 m (cached in shortest_paths.json beside the batch folder). --dask runs "
+    "every run as a task on a Dask cluster instead (the cluster extra); --resume carries on "
+    "an interrupted batch."
+)
 
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("files", nargs="*", metavar="FILE", help="scenario files or built-in names")
     s.add_argument("--random", type=int, default=None, metavar="N", help="N random scenarios")
     s.add_argument("--seed", type=int, default=0, help="seed of the first random scenario (default 0)")
-    s.add_argument("--level", choices=("easy", "medium", "hard", "trap"), default=None,
-                   help="with --random: benchmark worlds of this level instead of today's random worlds")
+    s.add_argument(
+        "--level",
+        choices=("easy", "medium", "hard", "trap"),
+        default=None,
+        help="with --random: benchmark worlds of this level instead of today's random worlds",
+    )
     s.add_argument("--vessel", choices=vessels.autonomous_names(), default=None, help="kind of every autonomous vessel")
     s.add_argument("--workers", type=int, default=2, help="runs at a time (default %(default)s)")
     s.add_argument("--max-time", type=float, default=None, metavar="S", help="simulated time limit of each run")
-    s.add_argument("--views", action="store_true",
-                   help="also write each run's Rerun .rrd and report figures (slower; by default a run keeps its "
-                        "summary, recording and logs: `shipsim replay` and `shipsim report` draw any of them later)")
-    s.add_argument("--processes", action="store_true",
-                   help="run each scenario as a `shipsim run` of its own (a router and a process per service) "
-                        "instead of composed in long-lived worker processes (the default, many times faster; the "
-                        "same rows)")
-    s.add_argument("--dask", default=None, metavar="ADDRESS",
-                   help="run every run as a task on the Dask scheduler at tcp://HOST:PORT (`dask scheduler`, with "
-                        "`dask worker` on each host; needs the cluster extra), or on a local cluster of N "
-                        "single-threaded workers (local:N); the client writes each run's files and the tables")
-    s.add_argument("--resume", type=Path, default=None, metavar="BATCH_DIR",
-                   help="carry on the batch in BATCH_DIR (give its runs as before: the same --random/--seed or "
-                        "FILES, --vessel and --max-time): the runs already in its batch.csv are skipped")
+    s.add_argument(
+        "--views",
+        action="store_true",
+        help="also write each run's Rerun .rrd and report figures (slower; by default a run keeps its "
+        "summary, recording and logs: `shipsim replay` and `shipsim report` draw any of them later)",
+    )
+    s.add_argument(
+        "--processes",
+        action="store_true",
+        help="run each scenario as a `shipsim run` of its own (a router and a process per service) "
+        "instead of composed in long-lived worker processes (the default, many times faster; the "
+        "same rows)",
+    )
+    s.add_argument(
+        "--dask",
+        default=None,
+        metavar="ADDRESS",
+        help="run every run as a task on the Dask scheduler at tcp://HOST:PORT (`dask scheduler`, with "
+        "`dask worker` on each host; needs the cluster extra), or on a local cluster of N "
+        "single-threaded workers (local:N); the client writes each run's files and the tables",
+    )
+    s.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="BATCH_DIR",
+        help="carry on the batch in BATCH_DIR (give its runs as before: the same --random/--seed or "
+        "FILES, --vessel and --max-time): the runs already in its batch.csv are skipped",
+    )
     s.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR", help="runs folder (default ./runs)")
     add_autonomy_arguments(s)
 
@@ -67,8 +88,11 @@ def _jobs(args: argparse.Namespace, out: Path, write: bool = True) -> list[tuple
             name = f"{args.level or 'random'}-{args.seed + i}"
             path = out / "scenarios" / f"{name}.toml"
             if write:
-                path.write_text(generate.level_scenario(args.seed + i, args.level, args.vessel or "onrt")
-                                if args.level else generate.random_scenario(args.seed + i, kind=args.vessel or "onrt"))
+                path.write_text(
+                    generate.level_scenario(args.seed + i, args.level, args.vessel or "onrt")
+                    if args.level
+                    else generate.random_scenario(args.seed + i, kind=args.vessel or "onrt")
+                )
             jobs.append((str(path), name))
         return jobs
     for i, f in enumerate(args.files):
@@ -165,10 +189,20 @@ def run(args: argparse.Namespace) -> int:
             scores = _scores(jobs, args.vessel, out.parent / "shortest_paths.json")
             where = f"on the Dask cluster {args.dask}" if runner else f"{args.workers} workers"
             print(f"batch {out.name}: {len(jobs)} runs, {where}, in {out}", file=sys.stderr)
-            rows, agg = run_batch(jobs, out, args.workers, args.vessel, args.max_time, views=args.views,
-                                  progress=lambda line: print(line, file=sys.stderr, flush=True),
-                                  processes=args.processes, resume=args.resume is not None, runner=runner,
-                                  scores=scores, autonomy=autonomy)
+            rows, agg = run_batch(
+                jobs,
+                out,
+                args.workers,
+                args.vessel,
+                args.max_time,
+                views=args.views,
+                progress=lambda line: print(line, file=sys.stderr, flush=True),
+                processes=args.processes,
+                resume=args.resume is not None,
+                runner=runner,
+                scores=scores,
+                autonomy=autonomy,
+            )
     except ResumeError as exc:
         return error("batch", f"--resume: {exc}")
     except Exception as exc:

@@ -12,19 +12,30 @@ from shipsim.common.exit_status import ExitStatus
 from ._util import error
 
 HELP = "convert a run's recording for other tools (foxglove: an MCAP that Foxglove opens and draws)"
-DESCRIPTION = ("Write a run's recording in a form another tool reads. `foxglove`: an MCAP with Foxglove's "
-               "own schemas (scene with obstacles, hulls, missions and tracks; frame transforms; one "
-               "LaserScan per scan; frames east-north-up and forward-left-up) and every message again as "
-               "JSON with its JSON Schema, plus a layout file beside it. Needs the foxglove extra.")
+DESCRIPTION = (
+    "Write a run's recording in a form another tool reads. `foxglove`: an MCAP with Foxglove's "
+    "own schemas (scene with obstacles, hulls, missions and tracks; frame transforms; one "
+    "LaserScan per scan; frames east-north-up and forward-left-up) and every message again as "
+    "JSON with its JSON Schema, plus a layout file beside it. Needs the foxglove extra."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("format", choices=("foxglove",), help="what to write")
-    p.add_argument("run_dir", type=Path, metavar="RUN",
-                   help="a run folder (runs/<run-id>) holding recording.mcap, or a recording .mcap itself")
-    p.add_argument("--out", type=Path, default=None, metavar="FILE.mcap",
-                   help="file to write (default RUN/foxglove.mcap; replaced if it exists); the layout goes beside "
-                        "it as FILE.layout.json")
+    p.add_argument(
+        "run_dir",
+        type=Path,
+        metavar="RUN",
+        help="a run folder (runs/<run-id>) holding recording.mcap, or a recording .mcap itself",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="FILE.mcap",
+        help="file to write (default RUN/foxglove.mcap; replaced if it exists); the layout goes beside "
+        "it as FILE.layout.json",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,7 +55,10 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         return error("export", f"cannot write {out}: {exc.strerror or exc}", ExitStatus.INFRA)
     scans = sum(n for topic, n in done.counts.items() if topic.startswith("/vessel/") and topic.endswith("/scan"))
-    print(f"shipsim export: {done.path} ({done.messages} messages, {scans} scans"
-          + (f", {done.skipped} undecodable payloads left out" if done.skipped else "") + f"); layout {done.layout}",
-          file=sys.stderr)
+    print(
+        f"shipsim export: {done.path} ({done.messages} messages, {scans} scans"
+        + (f", {done.skipped} undecodable payloads left out" if done.skipped else "")
+        + f"); layout {done.layout}",
+        file=sys.stderr,
+    )
     return ExitStatus.OK

@@ -15,10 +15,12 @@ from shipsim.common.exit_status import ExitStatus
 from ._util import bad_id, error, new_run_id
 
 HELP = "run the lockstep clock with no-op participants as separate processes"
-DESCRIPTION = ("Start a Zenoh router, the lockstep clock and N participants that do no work, each "
-               "as its own process on loopback; run the given steps and print a JSON summary "
-               "(steps, wall time, ticks per second, real-time factor at --dt). Measures what the "
-               "clock protocol itself costs on this machine.")
+DESCRIPTION = (
+    "Start a Zenoh router, the lockstep clock and N participants that do no work, each "
+    "as its own process on loopback; run the given steps and print a JSON summary "
+    "(steps, wall time, ticks per second, real-time factor at --dt). Measures what the "
+    "clock protocol itself costs on this machine."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -41,8 +43,16 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    status, summary = check(run_id, (args.out or Path("runs")) / run_id, args.participants, args.steps, args.dt,
-                            args.step_timeout, stop, say=lambda text: print(text, file=sys.stderr))
+    status, summary = check(
+        run_id,
+        (args.out or Path("runs")) / run_id,
+        args.participants,
+        args.steps,
+        args.dt,
+        args.step_timeout,
+        stop,
+        say=lambda text: print(text, file=sys.stderr),
+    )
     if summary is not None:
         print(json.dumps(summary, indent=2))
         if status != ExitStatus.OK:

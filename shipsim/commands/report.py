@@ -6,8 +6,10 @@ from __future__ import annotations
 import argparse
 
 HELP = "rebuild a run's report figures from its recording"
-DESCRIPTION = ("Write runs/<id>/report/*.png (trajectory over the LiDAR map, minimum "
-               "distance, desired vs actual heading, actuators) from recording.mcap alone.")
+DESCRIPTION = (
+    "Write runs/<id>/report/*.png (trajectory over the LiDAR map, minimum "
+    "distance, desired vs actual heading, actuators) from recording.mcap alone."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -11,8 +11,9 @@ from shipsim.common.exit_status import ExitStatus
 from ._util import error
 
 HELP = "write the JSON Schema of every message and of scenario files"
-DESCRIPTION = ("Write one JSON Schema file per message (for users of other languages) "
-               "and one for the scenario file format.")
+DESCRIPTION = (
+    "Write one JSON Schema file per message (for users of other languages) and one for the scenario file format."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

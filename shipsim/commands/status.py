@@ -12,21 +12,32 @@ from shipsim.common.exit_status import ExitStatus
 from ._util import bad_id, error, load_launch
 
 HELP = "list the services alive on a shipsim network"
-DESCRIPTION = ("Query every service's health through a router and print a table (run, "
-               "service, state, pid, uptime, counters). Exit 0 if any answered, 1 if none, "
-               "3 if the network cannot be reached.")
+DESCRIPTION = (
+    "Query every service's health through a router and print a table (run, "
+    "service, state, pid, uptime, counters). Exit 0 if any answered, 1 if none, "
+    "3 if the network cannot be reached."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("launch", type=Path, nargs="?", metavar="LAUNCH",
-                   help="launch file: its router endpoint and run id are used")
-    p.add_argument("--connect", default=None, metavar="ENDPOINT",
-                   help="router to ask (default: the launch file's, else where the Zenoh config file connects, "
-                        "else tcp/127.0.0.1:7447)")
+    p.add_argument(
+        "launch", type=Path, nargs="?", metavar="LAUNCH", help="launch file: its router endpoint and run id are used"
+    )
+    p.add_argument(
+        "--connect",
+        default=None,
+        metavar="ENDPOINT",
+        help="router to ask (default: the launch file's, else where the Zenoh config file connects, "
+        "else tcp/127.0.0.1:7447)",
+    )
     p.add_argument("--run", default=None, help="only this run (default: every run)")
-    p.add_argument("--zenoh-config", default=None, metavar="FILE",
-                   help="join with this Zenoh json5 file, where it connects (a secure network: an identity that "
-                        "may listen; default: the launch file's observer_config)")
+    p.add_argument(
+        "--zenoh-config",
+        default=None,
+        metavar="FILE",
+        help="join with this Zenoh json5 file, where it connects (a secure network: an identity that "
+        "may listen; default: the launch file's observer_config)",
+    )
     p.add_argument("--timeout", type=float, default=2.0, metavar="S", help="how long to wait for answers")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 

@@ -13,10 +13,12 @@ from shipsim.common.exit_status import ExitStatus
 from ._util import load_launch
 
 HELP = "run a stack from a launch file until Ctrl-C (hardware in the loop)"
-DESCRIPTION = ("Start the router and every local service of a launch file (TOML; see "
-               "deploy/launch/), await the ones on other hosts, restart crashed services "
-               "with backoff, and run until Ctrl-C. Exit 0 when stopped, 2 bad launch file, "
-               "3 a service failed for good.")
+DESCRIPTION = (
+    "Start the router and every local service of a launch file (TOML; see "
+    "deploy/launch/), await the ones on other hosts, restart crashed services "
+    "with backoff, and run until Ctrl-C. Exit 0 when stopped, 2 bad launch file, "
+    "3 a service failed for good."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -18,8 +18,9 @@ OTTER_ASTERN = -101.7
 def _steady(kind: str, shaft: float, seconds: float = 90.0) -> Vessel:
     v = Vessel(kind, load_params(kind))
     v.command(_ahead(kind, shaft))
-    v.set_state(**({"shaft_speed_port": shaft, "shaft_speed_starboard": shaft} if kind == "otter"
-                   else {"shaft_speed": shaft}))
+    v.set_state(
+        **({"shaft_speed_port": shaft, "shaft_speed_starboard": shaft} if kind == "otter" else {"shaft_speed": shaft})
+    )
     v.step(seconds)
     return v
 

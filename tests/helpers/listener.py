@@ -21,7 +21,6 @@ with Bus("listener", run, BusConfig(mode="peer", connect=[endpoint])) as bus:
         if item is None:
             break
         key, msg = item
-        print(json.dumps({"key": key, "seq": msg.seq, "x": msg.x, "port": msg.actuators.shaft_speed_port}),
-              flush=True)
+        print(json.dumps({"key": key, "seq": msg.seq, "x": msg.x, "port": msg.actuators.shaft_speed_port}), flush=True)
         got += 1
     print(json.dumps({"rejected": bus.counters.rejected, "received": bus.counters.received}), flush=True)

@@ -74,7 +74,7 @@ def bad_array(t, rng):
     if choice == 0:
         d[k]["shape"] = [-1]
     elif choice == 1:
-        d[k]["shape"] = [10 ** 9]
+        d[k]["shape"] = [10**9]
     elif choice == 2:
         d[k]["dtype"] = "|O"
     else:
@@ -89,8 +89,17 @@ def huge_string(t, rng):
     return msgpack.packb(d)
 
 
-GENERATORS = (random_bytes, truncated, wrong_shape, missing_field, wrong_schema, wrong_vessel, non_finite,
-              bad_array, huge_string)
+GENERATORS = (
+    random_bytes,
+    truncated,
+    wrong_shape,
+    missing_field,
+    wrong_schema,
+    wrong_vessel,
+    non_finite,
+    bad_array,
+    huge_string,
+)
 
 
 def payloads(template: Message, n: int, seed: int) -> list[bytes]:

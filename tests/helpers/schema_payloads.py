@@ -49,8 +49,21 @@ from hypothesis import strategies as st
 
 _ARRAY = "__shipsim_ndarray_{}__"
 _DTYPE_SIZE = {"<f4": 4, "<f8": 8, "|u1": 1, "<u1": 1, "<i4": 4, "<u4": 4}
-_FLOAT_EXTREMES = [0.0, -0.0, 1.0, -1.0, sys.float_info.max, -sys.float_info.max, sys.float_info.min, 5e-324,
-                   math.inf, -math.inf, math.nan, 1e300, -1e300]
+_FLOAT_EXTREMES = [
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    sys.float_info.max,
+    -sys.float_info.max,
+    sys.float_info.min,
+    5e-324,
+    math.inf,
+    -math.inf,
+    math.nan,
+    1e300,
+    -1e300,
+]
 
 
 def load_schemas(folder: Path) -> dict[str, dict]:
@@ -109,10 +122,15 @@ def _array_strategy(node: dict) -> st.SearchStrategy:
     fixed_dims = [d.get("const") for d in dims]
     biggest = max(d.get("maximum", 0) for d in dims)
     # Sizes within the schema's bounds: mostly small (cheap to send), and the edges.
-    sizes = [None if d.get("const") is not None else st.one_of(
-        st.integers(d.get("minimum", 0), min(d.get("minimum", 0) + 8, d.get("maximum", 8))),
-        st.sampled_from(sorted({d.get("minimum", 0), d.get("minimum", 0) + 1, d.get("maximum", 8)})))
-        for d in dims]
+    sizes = [
+        None
+        if d.get("const") is not None
+        else st.one_of(
+            st.integers(d.get("minimum", 0), min(d.get("minimum", 0) + 8, d.get("maximum", 8))),
+            st.sampled_from(sorted({d.get("minimum", 0), d.get("minimum", 0) + 1, d.get("maximum", 8)})),
+        )
+        for d in dims
+    ]
     text = props["data"].get("description", "")
     bound = re.search(r"within \+/-([0-9.e+-]+)", text)
     limit = float(bound.group(1)) if bound else sys.float_info.max
@@ -131,8 +149,11 @@ def _array_strategy(node: dict) -> st.SearchStrategy:
         if dtype in ("<f4", "<f8"):
             fmt = "<f" if dtype == "<f4" else "<d"
             top = min(limit, 3.4028234663852886e38 if dtype == "<f4" else sys.float_info.max)
-            valid = st.floats(-top, top, width=32 if dtype == "<f4" else 64).filter(math.isfinite) if finite else \
-                st.floats(allow_nan=False, width=32 if dtype == "<f4" else 64)
+            valid = (
+                st.floats(-top, top, width=32 if dtype == "<f4" else 64).filter(math.isfinite)
+                if finite
+                else st.floats(allow_nan=False, width=32 if dtype == "<f4" else 64)
+            )
             edges = [0.0, top, -top, 5e-324 if dtype == "<f8" else 1.4e-45] + ([] if finite else [math.inf, -math.inf])
             pool = st.one_of(st.sampled_from(edges), valid) if as_described else st.sampled_from(_FLOAT_EXTREMES)
 
@@ -141,11 +162,12 @@ def _array_strategy(node: dict) -> st.SearchStrategy:
                     return struct.pack(fmt, v)
                 except OverflowError:  # beyond float32: its infinity
                     return struct.pack(fmt, math.copysign(math.inf, v))
+
             one = pack(draw(pool))
             data = bytearray(one * n)
             if n:  # a few other values scattered in
                 for i in draw(st.lists(st.integers(0, n - 1), max_size=8)):
-                    data[i * size:(i + 1) * size] = pack(draw(pool))
+                    data[i * size : (i + 1) * size] = pack(draw(pool))
             data = bytes(data)
         else:
             data = bytes([draw(st.sampled_from([0, 1, 2, 127, 255]))]) * (n * size)
@@ -200,23 +222,32 @@ def from_schema(node: dict, defs: dict | None = None) -> st.SearchStrategy:
     if kind == "number":
         lo = node.get("minimum", node.get("exclusiveMinimum"))
         hi = node.get("maximum", node.get("exclusiveMaximum"))
-        return st.floats(lo, hi, exclude_min="exclusiveMinimum" in node, exclude_max="exclusiveMaximum" in node,
-                         allow_nan=False, allow_infinity=False)
+        return st.floats(
+            lo,
+            hi,
+            exclude_min="exclusiveMinimum" in node,
+            exclude_max="exclusiveMaximum" in node,
+            allow_nan=False,
+            allow_infinity=False,
+        )
     if kind == "string":
         if "pattern" in node:
             return st.from_regex(node["pattern"], fullmatch=True).filter(
-                lambda t: len(t) <= node.get("maxLength", len(t)))
+                lambda t: len(t) <= node.get("maxLength", len(t))
+            )
         return st.text(min_size=node.get("minLength", 0), max_size=min(node.get("maxLength", 64), 64))
     if kind == "array":
         lo = node.get("minItems", 0)
-        return st.lists(from_schema(node.get("items", {}), defs), min_size=lo,
-                        max_size=max(lo, min(node.get("maxItems", 4), 4)))
+        return st.lists(
+            from_schema(node.get("items", {}), defs), min_size=lo, max_size=max(lo, min(node.get("maxItems", 4), 4))
+        )
     if kind == "object" or "properties" in node:
         props = node.get("properties", {})
         required = set(node.get("required", ()))
-        fixed = st.fixed_dictionaries({k: from_schema(v, defs) for k, v in props.items() if k in required},
-                                      optional={k: from_schema(v, defs) for k, v in props.items()
-                                                if k not in required})
+        fixed = st.fixed_dictionaries(
+            {k: from_schema(v, defs) for k, v in props.items() if k in required},
+            optional={k: from_schema(v, defs) for k, v in props.items() if k not in required},
+        )
         extra = node.get("additionalProperties", True)
         if not isinstance(extra, dict):
             return fixed
@@ -226,8 +257,9 @@ def from_schema(node: dict, defs: dict | None = None) -> st.SearchStrategy:
     return st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=8))  # {}: anything
 
 
-def payload_strategy(schema: dict, *, vessel_id: str | None = None, service: str | None = None
-                     ) -> st.SearchStrategy[bytes]:
+def payload_strategy(
+    schema: dict, *, vessel_id: str | None = None, service: str | None = None
+) -> st.SearchStrategy[bytes]:
     """msgpack payloads valid for the JSON Schema ``schema`` (see the module docstring);
     ``vessel_id`` / ``service``: the owner named by the key they will be sent on."""
     arrays: list[dict] = []
@@ -251,8 +283,9 @@ def payload_strategy(schema: dict, *, vessel_id: str | None = None, service: str
     return build()
 
 
-def draw_payloads(schema: dict, n: int, *, vessel_id: str | None = None, service: str | None = None,
-                  seed: int | None = None) -> list[bytes]:
+def draw_payloads(
+    schema: dict, n: int, *, vessel_id: str | None = None, service: str | None = None, seed: int | None = None
+) -> list[bytes]:
     """``n`` payloads of :func:`payload_strategy`: the same ones every time without ``seed``
     (hypothesis derandomized, as CI wants), others for each ``seed``."""
     from hypothesis import HealthCheck, Phase, given, settings
@@ -260,11 +293,18 @@ def draw_payloads(schema: dict, n: int, *, vessel_id: str | None = None, service
 
     out: list[bytes] = []
 
-    @settings(max_examples=n, database=None, derandomize=seed is None, phases=[Phase.generate], deadline=None,
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=n,
+        database=None,
+        derandomize=seed is None,
+        phases=[Phase.generate],
+        deadline=None,
+        suppress_health_check=list(HealthCheck),
+    )
     @given(payload_strategy(schema, vessel_id=vessel_id, service=service))
     def collect(payload):
         out.append(payload)
+
     (collect if seed is None else with_seed(seed)(collect))()
     return out[:n]
 
@@ -297,8 +337,9 @@ def sendable(payload: bytes, message_type, clock: float) -> bool:
 
     from shipsim.common.stamps import TIME_SERIES
 
-    return message_type not in TIME_SERIES or msgpack.unpackb(payload, raw=False)["stamp"] > clock + \
-        CLEAR_OF_THE_CLOCK_S
+    return (
+        message_type not in TIME_SERIES or msgpack.unpackb(payload, raw=False)["stamp"] > clock + CLEAR_OF_THE_CLOCK_S
+    )
 
 
 def expected_in_realtime(payload: bytes, key: str, message_type, check, service: str) -> bool:
@@ -307,8 +348,7 @@ def expected_in_realtime(payload: bytes, key: str, message_type, check, service:
     :func:`expected_rejection` says."""
     from shipsim.common.stamps import TIME_SERIES
 
-    return (message_type in TIME_SERIES and service in GUARDED) or expected_rejection(payload, key, message_type,
-                                                                                      check)
+    return (message_type in TIME_SERIES and service in GUARDED) or expected_rejection(payload, key, message_type, check)
 
 
 def realtime_subscriptions(run: str, vid: str, actuators: str = "twin_shaft") -> tuple[list, list]:
@@ -319,8 +359,17 @@ def realtime_subscriptions(run: str, vid: str, actuators: str = "twin_shaft") ->
     "complete").
     ``actuators``: the kind the vessel's dynamics takes (the Otter: twin_shaft)."""
     from shipsim.common import keys
-    from shipsim.common.messages import (ActuatorCommand, Clearance, Contact, Fleet, Guidance, LidarScan, Mission,
-                                         VesselState, WorldGeometry)
+    from shipsim.common.messages import (
+        ActuatorCommand,
+        Clearance,
+        Contact,
+        Fleet,
+        Guidance,
+        LidarScan,
+        Mission,
+        VesselState,
+        WorldGeometry,
+    )
 
     def dynamics_check(key, msg):
         return None if msg.actuators.kind == actuators else f"not a {actuators} command"
@@ -334,8 +383,12 @@ def realtime_subscriptions(run: str, vid: str, actuators: str = "twin_shaft") ->
         ("fleet", keys.fleet(run), Fleet, {"viewer": None}),
     ]
     phase2 = [
-        ("state", keys.state(run, vid), VesselState,
-         {"world": None, "lidar": None, "autonomy": None, "viewer": None, "supervisor": None}),
+        (
+            "state",
+            keys.state(run, vid),
+            VesselState,
+            {"world": None, "lidar": None, "autonomy": None, "viewer": None, "supervisor": None},
+        ),
         ("guidance", keys.guidance(run, vid), Guidance, {"world": None, "viewer": None, "supervisor": None}),
         ("contact", keys.contact(run, vid), Contact, {"viewer": None, "supervisor": None}),
     ]

@@ -24,8 +24,17 @@ with Bus("talker", run, BusConfig(mode="peer", connect=[endpoint])) as bus:
         time.sleep(0.01)
     pub = bus.publisher(keys.state(run, vid), VesselState)
     for i in range(count):
-        pub.put(VesselState(stamp=0.1 * i, seq=pub.next_seq(), vessel_id=vid, kind="otter", x=float(i),
-                            y=-float(i), psi=0.01 * i,
-                            actuators=TwinShaft(shaft_speed_port=1.0 * i, shaft_speed_starboard=2.0)))
+        pub.put(
+            VesselState(
+                stamp=0.1 * i,
+                seq=pub.next_seq(),
+                vessel_id=vid,
+                kind="otter",
+                x=float(i),
+                y=-float(i),
+                psi=0.01 * i,
+                actuators=TwinShaft(shaft_speed_port=1.0 * i, shaft_speed_starboard=2.0),
+            )
+        )
     print("sent", count, flush=True)
     stop.wait(30)

@@ -37,28 +37,35 @@ def resolve(name: str) -> type[Planner]:
         try:
             return PLANNERS[name]
         except KeyError:
-            raise ValueError(f"unknown planner {name!r}; one of {', '.join(sorted(PLANNERS))}, "
-                             "or an import path package.module:Class") from None
+            raise ValueError(
+                f"unknown planner {name!r}; one of {', '.join(sorted(PLANNERS))}, "
+                "or an import path package.module:Class"
+            ) from None
     module_name, _, attr = name.partition(":")
     if not module_name or not attr:
         raise ValueError(f"planner {name!r}: an import path is package.module:Class")
     try:
         module = importlib.import_module(module_name)
     except Exception as exc:  # any failure while importing a user's module is that module's
-        raise ValueError(f"planner {name!r}: cannot import {module_name!r} "
-                         f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        raise ValueError(
+            f"planner {name!r}: cannot import {module_name!r} "
+            f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})"
+        ) from None
     cls = module
     for part in attr.split("."):
         cls = getattr(cls, part, None)
         if cls is None:
             raise ValueError(f"planner {name!r}: {module_name!r} has no {attr!r}")
     if not isinstance(cls, type) or not callable(getattr(cls, "plan", None)):
-        raise ValueError(f"planner {name!r}: {attr!r} is not a class with a plan(ranges, bearings, psi, psi_goal) "
-                         "method")
+        raise ValueError(
+            f"planner {name!r}: {attr!r} is not a class with a plan(ranges, bearings, psi, psi_goal) method"
+        )
     pname = getattr(cls, "name", None)
     if not isinstance(pname, str) or not _NAME.match(pname):
-        raise ValueError(f"planner {name!r}: its 'name' attribute must be an id (letters, digits, _ and -, "
-                         f"at most 64), got {pname!r:.40}")
+        raise ValueError(
+            f"planner {name!r}: its 'name' attribute must be an id (letters, digits, _ and -, "
+            f"at most 64), got {pname!r:.40}"
+        )
     return cls
 
 

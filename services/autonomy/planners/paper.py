@@ -151,8 +151,9 @@ class PaperPlanner:
             _mark_danger(zones, obstacle, widths, step, full_turn)
         return zones
 
-    def costs(self, ranges: np.ndarray, bearings: np.ndarray, zones: np.ndarray, psi: float,
-              psi_goal: float) -> np.ndarray:
+    def costs(
+        self, ranges: np.ndarray, bearings: np.ndarray, zones: np.ndarray, psi: float, psi_goal: float
+    ) -> np.ndarray:
         """Eqs. (14)-(16): C_T per bearing, +inf where the bearing is not safe."""
         r = np.ascontiguousarray(ranges, dtype=float)
         b = np.ascontiguousarray(bearings, dtype=float)
@@ -167,8 +168,9 @@ class PaperPlanner:
         ranges = np.ascontiguousarray(ranges, dtype=float)
         bearings = np.ascontiguousarray(bearings, dtype=float)
         if not len(ranges) or ranges.shape != bearings.shape:
-            raise ValueError(f"a scan needs one bearing per range, at least one: got {ranges.shape} and "
-                             f"{bearings.shape}")
+            raise ValueError(
+                f"a scan needs one bearing per range, at least one: got {ranges.shape} and {bearings.shape}"
+            )
         zones = self.zones(ranges, bearings)
         costs = np.empty(len(zones))
         mode, k = _choose(ranges, bearings, zones, float(psi), float(psi_goal), self.r_avoid, costs)
