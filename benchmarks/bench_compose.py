@@ -82,7 +82,9 @@ def bare_cores(scenario: str, vessel: str) -> float:
     judge = Judge(geometry, {vid: (info.length, info.beam)})
     referee = Referee({vid: missions[vid]}, fleet.time_limit)
     m = missions[vid]
-    pilot = Pilot(ap.load(info.kind), m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 0.1)
+    p = ap.load(info.kind)
+    gov = ap.load_governor(info.kind) if p.governor else None  # the composed run's own layers
+    pilot = Pilot(p, m.waypoints, (m.goal.x, m.goal.y), m.acceptance_radius, 0.1, gov)
     bearings = lidar.bearings
     dt, k = fleet.control_dt, 0
     t0 = time.perf_counter()
@@ -96,7 +98,7 @@ def bare_cores(scenario: str, vessel: str) -> float:
         if call.outcome != "running":
             break
         ranges = lidar.scan(grid, st["x"], st["y"], st["psi"], None)
-        d = pilot.step(t, st["x"], st["y"], st["psi"], np.asarray(ranges, dtype=float), bearings, 0.0)
+        d = pilot.step(t, st["x"], st["y"], st["psi"], np.asarray(ranges, dtype=float), bearings, 0.0, surge=st["u"])
         boat.command(d.command)
         boat.step(dt)
         k += 1
