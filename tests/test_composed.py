@@ -3,9 +3,11 @@ byte; what a component receives; a component that raises; ``--compose`` on the c
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 import pydantic
@@ -52,6 +54,34 @@ heading_deg = 90
 goal = [30, 30]
 """
 
+#: An Otter bound 40 m north with two keep targets within AIS range (80 m), clear of its route.
+TRAFFIC = """
+name = "traffic"
+time_limit = 60.0
+[stuck]
+enabled = false
+[[vessels]]
+id = "own"
+kind = "otter"
+start = [0.0, 0.0]
+[vessels.mission]
+goal = [40.0, 0.0]
+[[traffic]]
+id = "target1"
+kind = "otter"
+start = [30.0, 30.0]
+heading_deg = 90.0
+speed = 1.2
+behaviour = "keep"
+[[traffic]]
+id = "target2"
+kind = "onrt"
+start = [60.0, -40.0]
+heading_deg = 180.0
+speed = 1.0
+behaviour = "keep"
+"""
+
 
 def per_key(path) -> dict[str, list[bytes]]:
     """Every payload of a recording by key, in order, clock and health keys left out (the
@@ -63,8 +93,12 @@ def per_key(path) -> dict[str, list[bytes]]:
     return dict(out)
 
 
+def _out(tmp_path, extra) -> Path:
+    return tmp_path / ("processes" + "".join(extra).replace("-", "_"))
+
+
 def _process_run(tmp_path, scenario, run_id, *extra) -> dict:
-    out = tmp_path / ("processes" + "".join(extra).replace("-", "_"))
+    out = _out(tmp_path, extra)
     subprocess.run(
         [
             sys.executable,
@@ -128,14 +162,22 @@ def test_the_simulator_composed_with_the_autonomy_apart_gives_the_same_bytes(tmp
 @pytest.mark.integration
 @pytest.mark.timeout(300)
 def test_traffic_and_ais_give_the_same_bytes_composed_with_the_simulator_and_as_processes(tmp_path):
-    """Imazu case 5 (two keep targets, AIS to the own ship): the traffic service is a lockstep
+    """Two keep targets with AIS to the own ship: the traffic service is a lockstep
     participant and an AIS report counts from the step after its stamp, so the hosting
-    changes nothing."""
-    sim.run("imazu05", vessel="otter", run_id="trf", record=tmp_path / "composed.mcap")
+    changes nothing. The process run's summary.json has the traffic, ``time_ratio`` and
+    ``time_alone_s`` of the library's run (the route alone is run composed)."""
+    f = tmp_path / "traffic.toml"
+    f.write_text(TRAFFIC)
+    want = sim.run(str(f), run_id="trf", record=tmp_path / "composed.mcap")
+    assert want["outcome"] == "completed"
     composed = per_key(tmp_path / "composed.mcap")
     assert keys.ais("trf", "own") in composed and keys.cmd("trf", "target1") in composed
-    assert composed == _process_run(tmp_path, "imazu05", "trf", "--vessel", "otter", "--compose", "sim")
-    assert composed == _process_run(tmp_path, "imazu05", "trf", "--vessel", "otter")
+    assert composed == _process_run(tmp_path, str(f), "trf", "--compose", "sim")
+    assert composed == _process_run(tmp_path, str(f), "trf")
+    got = json.loads((_out(tmp_path, ()) / "trf" / "summary.json").read_text())
+    assert got["traffic"] == want["traffic"] == {"target1": "otter keep", "target2": "onrt keep"}
+    assert got["sim_time_s"] == want["sim_time_s"] and got["time_alone_s"] == want["time_alone_s"]
+    assert got["time_ratio"] == want["time_ratio"] is not None
 
 
 def test_a_composed_run_twice_is_the_same_run(tmp_path):

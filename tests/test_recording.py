@@ -16,12 +16,13 @@ from shipsim.common import codec, keys
 from shipsim.common.bus import Bus
 from shipsim.common.messages import Health, TwinShaft, VesselState
 from shipsim.common.zenoh_config import BusConfig
+from shipsim.common.lockstep import DEFAULT_WINDOW
 from shipsim.common.mcapfile import read
 
 pytestmark = pytest.mark.integration
 
 
-def _run(tmp_path, run_id, *extra):
+def _run(tmp_path, run_id, *extra, max_time: float = 15.0):
     p = subprocess.run(
         [
             sys.executable,
@@ -32,7 +33,7 @@ def _run(tmp_path, run_id, *extra):
             "--vessel",
             "otter",
             "--max-time",
-            "15",
+            str(max_time),
             "--out",
             str(tmp_path),
             "--run-id",
@@ -50,9 +51,16 @@ def _run(tmp_path, run_id, *extra):
     return by_topic
 
 
-def test_same_scenario_and_seed_give_the_same_recording_message_by_message(tmp_path):
-    a = _run(tmp_path, "det-a")
-    b = _run(tmp_path, "det-b")
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    """One process-per-service run of 15 s with the defaults, shared by the tests that read it
+    (each process run costs 10-20 s of the suite)."""
+    return _run(tmp_path_factory.mktemp("default"), "det-a")
+
+
+def test_same_scenario_and_seed_give_the_same_recording_message_by_message(tmp_path, default_run):
+    a = default_run
+    b = _run(tmp_path, "det-a")
     assert set(a) == set(b) and {
         "vessel/own/state",
         "vessel/own/scan",
@@ -73,16 +81,18 @@ def test_same_scenario_and_seed_give_the_same_recording_message_by_message(tmp_p
         assert [m.publish_time for m in a[topic][:n]] == [m.publish_time for m in b[topic][:n]], topic
     states = [codec.decode(m.data) for m in a["vessel/own/state"]]
     assert states[-1].x > 10 and [s.stamp for s in states] == sorted(s.stamp for s in states)
-    c = _run(tmp_path, "det-c", "--seed", "99")  # no noise in scenario1: the seed changes the Fleet only
+    c = _run(tmp_path, "det-c", "--seed", "99", "--compose", "all", max_time=0.5)  # no noise in scenario1: the seed
+    # changes the Fleet only (and the seed reaches the world in any hosting)
     assert codec.decode(c["world/fleet"][0].data).seed == 99
 
 
-def test_the_lockstep_window_changes_no_output(tmp_path):
+def test_the_lockstep_window_changes_no_output(tmp_path, default_run):
     """A tick per step (--window 1, the design's base protocol) and the default window of
-    several steps per tick give the same messages, byte for byte, on every key but the
+    several steps per tick (10) give the same messages, byte for byte, on every key but the
     clock's own."""
-    one = _run(tmp_path, "win-1", "--window", "1")
-    many = _run(tmp_path, "win-10", "--window", "10")
+    assert DEFAULT_WINDOW == 10
+    one = _run(tmp_path, "det-a", "--window", "1")
+    many = default_run
     data = {t for t in one if not t.startswith("clock/")}
     assert data == {t for t in many if not t.startswith("clock/")} and "vessel/own/cmd" in data
     for topic in data:
@@ -96,8 +106,8 @@ def test_the_lockstep_window_changes_no_output(tmp_path):
     assert len(many["clock/tick"]) - 1 <= len(reported) <= len(many["clock/tick"])
 
 
-def test_every_message_is_kept_as_sent_with_its_schema(tmp_path):
-    rec = _run(tmp_path, "rec")
+def test_every_message_is_kept_as_sent_with_its_schema(default_run):
+    rec = default_run
     for msgs in rec.values():
         for m in msgs[:5]:
             msg = codec.decode(m.data)

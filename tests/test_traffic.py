@@ -406,50 +406,6 @@ goal = [0.0, 400.0]
     assert t[-1].y - t[0].y > 0.8 * 1.4 * out["sim_time_s"]  # piloted toward its goal at about cruise speed
 
 
-def test_a_run_of_one_process_per_service_reports_the_time_ratio_too(tmp_path):
-    """`shipsim run FILE` with traffic, processes in lockstep: summary.json has the traffic,
-    time_ratio and time_alone_s as sim.run's (the route alone run composed)."""
-    import json
-    import subprocess
-    import sys
-
-    text = """
-name = "traffic"
-time_limit = 60.0
-[stuck]
-enabled = false
-[[vessels]]
-id = "own"
-kind = "otter"
-start = [0.0, 0.0]
-speed = 1.4
-[vessels.mission]
-goal = [40.0, 0.0]
-[[traffic]]
-id = "target1"
-kind = "otter"
-start = [0.0, 80.0]
-heading_deg = 90.0
-speed = 1.2
-behaviour = "keep"
-"""
-    path = tmp_path / "traffic.toml"
-    path.write_text(text)
-    p = subprocess.run(
-        [sys.executable, "-m", "shipsim", "run", str(path), "--out", str(tmp_path), "--run-id", "tr"]
-        + ["--no-rrd", "--no-report"],
-        capture_output=True,
-        text=True,
-        timeout=240,
-    )
-    assert p.returncode == 0, p.stderr[-2000:]
-    got = json.loads((tmp_path / "tr" / "summary.json").read_text())
-    want = sim.run(sc.parse(text, "traffic"))
-    assert got["traffic"] == {"target1": "otter keep"}
-    assert got["sim_time_s"] == want["sim_time_s"]
-    assert got["time_alone_s"] == want["time_alone_s"] and got["time_ratio"] == want["time_ratio"] is not None
-
-
 def test_the_view_draws_the_targets_as_vessels(tmp_path):
     """The recording of a run with a keep target fed to the live view's Scene: the target is
     one of its vessels, drawn with its track like the own ship."""
