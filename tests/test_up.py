@@ -310,8 +310,10 @@ def test_a_killed_router_is_restarted_and_the_realtime_run_resumes(tmp_path):
             n = len(states)
             assert wait_until(lambda: json.loads(table.read_text())["router"]["pid"] != old, 5.0)
             assert wait_until(lambda: len(states) > n + 10, 20.0), "states flow again through the new router"
-        err = p.communicate(timeout=120)[1]
-    assert p.returncode == 1, err  # the time limit: the run went on
+        if p.poll() is None:  # no need to wait for its time limit
+            p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=60)[1]
+    assert p.returncode in (1, 130), err  # the run went on: to its time limit, or until we stopped it
     assert "router restarted" in err
 
 
@@ -368,8 +370,10 @@ def test_a_restarted_dynamics_resumes_from_the_last_state_and_the_failsafe_holds
             os.kill(json.loads(table.read_text())["autonomy"]["pid"], signal.SIGSTOP)  # the command stream stops
             assert wait_until(lambda: states[-1].actuators.shaft_speed == 0.0, 10.0), "failsafe: propellers stopped"
             os.kill(json.loads(table.read_text())["autonomy"]["pid"], signal.SIGCONT)
-        err = p.communicate(timeout=120)[1]
-    assert p.returncode in (0, 1), err  # the run went on to its end
+        if p.poll() is None:  # no need to wait for its time limit
+            p.send_signal(signal.SIGINT)
+        err = p.communicate(timeout=60)[1]
+    assert p.returncode in (1, 130), err  # the run went on: to its time limit, or until we stopped it
     assert "dynamics restarted" in err
 
 
