@@ -58,19 +58,22 @@ goal = [{own_goal[0]}, {own_goal[1]}]
     return sc.parse(text, "traffic")
 
 
+def target(vid: str, kind: str, start, heading_deg: float, speed: float, behaviour: str = "keep") -> str:
+    """One ``[[traffic]]`` entry (TOML)."""
+    return f"""
+[[traffic]]
+id = "{vid}"
+kind = "{kind}"
+start = [{float(start[0])}, {float(start[1])}]
+heading_deg = {heading_deg}
+speed = {speed}
+behaviour = "{behaviour}"
+"""
+
+
 @pytest.mark.parametrize("kind, speed", [("onrt", 1.0), ("otter", 1.2), ("kvlcc2", 1.179)])
 def test_a_keep_target_holds_its_course_and_speed(kind, speed):
-    s = world(
-        f"""
-[[traffic]]
-id = "target1"
-kind = "{kind}"
-start = [0.0, 150.0]
-heading_deg = 135.0
-speed = {speed}
-behaviour = "keep"
-"""
-    )
+    s = world(target("target1", kind, (0, 150), 135.0, speed))
     w = Watch(["target1"])
     out = sim.run(s, components=[w], max_time=40.0)
     assert out["outcome"] == "timeout" and out["contacts"] == 0
@@ -112,24 +115,7 @@ acceptance_radius = 3.0
 
 
 def test_a_contact_between_targets_is_an_event_not_the_end_of_the_run():
-    s = world(
-        """
-[[traffic]]
-id = "target1"
-kind = "otter"
-start = [50.0, 80.0]
-heading_deg = 90.0
-speed = 1.0
-behaviour = "keep"
-[[traffic]]
-id = "target2"
-kind = "otter"
-start = [50.0, 120.0]
-heading_deg = 270.0
-speed = 1.0
-behaviour = "keep"
-"""
-    )
+    s = world(target("target1", "otter", (50, 80), 90.0, 1.0) + target("target2", "otter", (50, 120), 270.0, 1.0))
     w = Watch(["own", "target1", "target2"])
     out = sim.run(s, components=[w], max_time=30.0)
     assert out["outcome"] == "timeout" and out["sim_time_s"] == 30.0  # the run went on
@@ -154,22 +140,7 @@ def test_ais_intervals_follow_class_a_by_speed_froude_scaled():
 
 def test_the_world_sends_ais_at_the_intervals_and_noise_within_range():
     s = world(
-        """
-[[traffic]]
-id = "target1"
-kind = "onrt"
-start = [40.0, 40.0]
-heading_deg = 180.0
-speed = 1.146
-behaviour = "keep"
-[[traffic]]
-id = "far"
-kind = "onrt"
-start = [0.0, 500.0]
-heading_deg = 0.0
-speed = 1.146
-behaviour = "keep"
-""",
+        target("target1", "onrt", (40, 40), 180.0, 1.146) + target("far", "onrt", (0, 500), 0.0, 1.146),
         ais_table="[ais]\nrange = 200.0\nposition_noise_std = 0.5",
     )
     w = Watch(["own"])
@@ -415,15 +386,7 @@ def test_the_view_draws_the_targets_as_vessels(tmp_path):
     from shipsim.services.viewer.scene import Scene
 
     s = world(
-        """
-[[traffic]]
-id = "target1"
-kind = "onrt"
-start = [0.0, 80.0]
-heading_deg = 90.0
-speed = 1.0
-behaviour = "keep"
-""",
+        target("target1", "onrt", (0, 80), 90.0, 1.0),
         own_goal=(30.0, 0.0),
     )
     sim.run(s, record=tmp_path / "r.mcap", time_ratio=False)
@@ -431,5 +394,5 @@ behaviour = "keep"
     for msg in recorded_messages(tmp_path / "r.mcap"):
         scene.handle(msg)
     assert set(scene.vessels) == {"own", "target1"}
-    target = scene.vessels["target1"]
-    assert target.state is not None and target.state.kind == "onrt" and target.state.y > 80.0
+    drawn = scene.vessels["target1"]
+    assert drawn.state is not None and drawn.state.kind == "onrt" and drawn.state.y > 80.0
