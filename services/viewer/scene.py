@@ -67,11 +67,16 @@ from shipsim.common.messages import (
 )
 
 from . import draw
+from .columns import Rows
 
-#: Seconds of simulation time per batch of track points, LiDAR map cells and per-step rows.
-BATCH_SECONDS = 1.0
+#: Seconds of simulation time per batch of per-step rows (one ``send_columns`` call per entity
+#: and batch: each costs ~0.15 ms however many rows it carries).
+BATCH_SECONDS = 3.0
 #: Longest wall time a per-step row waits before it is sent, s (the live view's lag).
-LIVE_LAG = 0.1
+LIVE_LAG = 0.2
+#: Least simulation time a batch of track points or of LiDAR map cells spans, s: each batch is
+#: an entity of its own, logged with the rows that close it.
+TRACK_SECONDS = 1.0
 #: Grid cell of the accumulated LiDAR map, m.
 MAP_CELL = 0.25
 RAD_S_TO_RPM = 60.0 / (2 * math.pi)
@@ -140,18 +145,6 @@ class _Vessel:
     status_t: float = -math.inf
     limiting: str | None = None
     seq: dict = field(default_factory=dict)
-
-
-@dataclass
-class _Rows:
-    """Rows of one entity waiting to be sent as columns: a time per row and, per component,
-    every instance of every row (``lengths``: instances per row). Styles (colours, radii,
-    labels) that never change are logged once as static components beside them."""
-
-    archetype: type
-    times: list = field(default_factory=list)
-    lengths: list = field(default_factory=list)
-    fields: dict = field(default_factory=dict)
 
 
 def views(
@@ -293,10 +286,11 @@ class Scene:
         self._layout = layout or blueprint
         self.vessels: dict[str, _Vessel] = {}
         self.logged = 0
-        self._rows: dict[str, _Rows] = {}
+        self._rows: dict[str, Rows] = {}
         self._batch_t0: float | None = None
         self._batch_wall = time.monotonic()
         self._now = 0.0
+        self._clock: float | None = None
         self._fleet_seen = False
         self._early: list[Message] = []
         self._bounds: tuple[float, float, float, float] | None = None
@@ -328,8 +322,7 @@ class Scene:
                 self._early.append(msg)  # before the Fleet (its one sample can come late): kept for it
             return False  # else not a vessel of the fleet: nothing to draw it with
         if not isinstance(msg, (WorldGeometry, Fleet, Mission)):
-            self.rec.set_time("sim", duration=msg.stamp)
-            self._now = msg.stamp
+            self._now = msg.stamp  # (the stream's clock is set only for what is logged at once: _log)
             if self._batch_t0 is None:
                 self._batch_t0 = msg.stamp
             elif msg.stamp - self._batch_t0 >= BATCH_SECONDS or time.monotonic() - self._batch_wall >= LIVE_LAG:
@@ -345,13 +338,15 @@ class Scene:
 
     def flush(self) -> None:
         """Send the rows batched so far, time series included (the service also calls it when
-        no message has come for a while, so that a paused run is drawn up to its last step)."""
+        no message has come for a while, so that a paused run is drawn up to its last step),
+        and the track and LiDAR map batches that span :data:`TRACK_SECONDS` by now."""
+        for vid, v in self.vessels.items():
+            if len(v.track) > 1 and self._now - v.track_t0 >= TRACK_SECONDS:
+                self._flush_track(vid, v)
+            if v.cells_new and self._now - v.map_t0 >= TRACK_SECONDS:
+                self._flush_map(vid, v)
         for path, rows in self._rows.items():
-            if rows.times:
-                columns = rows.archetype.columns(**rows.fields)
-                self.rec.send_columns(
-                    path, indexes=[rr.TimeColumn("sim", duration=rows.times)], columns=columns.partition(rows.lengths)
-                )
+            rows.send(self.rec, path)
         self._rows = {}
         self._batch_wall = time.monotonic()
 
@@ -387,21 +382,21 @@ class Scene:
         box = (g.x_min, g.x_max, g.y_min, g.y_max)
         step = draw.nice_step(max(g.x_max - g.x_min, g.y_max - g.y_min))
         lines, anchors, texts = draw.grid_lines(*box, step, label_gap=0.035 * max(g.x_max - g.x_min, g.y_max - g.y_min))
-        self.rec.log("map/grid/lines", rr.LineStrips2D(lines, colors=GRID_RGB, radii=-0.75), static=True)
-        self.rec.log(
+        self._log("map/grid/lines", rr.LineStrips2D(lines, colors=GRID_RGB, radii=-0.75), static=True)
+        self._log(
             "map/grid/labels",
             rr.Points2D(anchors, colors=(120, 120, 120), radii=-1.0, labels=texts, show_labels=True),
             static=True,
         )
-        self.rec.log("map/obstacles", rr.LineStrips2D(strips, colors=(90, 90, 90), radii=-1.5), static=True)
+        self._log("map/obstacles", rr.LineStrips2D(strips, colors=(90, 90, 90), radii=-1.5), static=True)
         corners = np.array([[g.x_min, g.y_min], [g.x_max, g.y_min], [g.x_max, g.y_max], [g.x_min, g.y_max]])
-        self.rec.log(
+        self._log(
             "map/bounds",
             rr.LineStrips2D([draw.to_map(draw.closed(corners))], colors=(160, 160, 160), radii=-1.0),
             static=True,
         )
         wv, wt = draw.water_plane(*box)
-        self.rec.log(
+        self._log(
             "world3d/water",
             rr.Mesh3D(
                 vertex_positions=wv,
@@ -413,7 +408,7 @@ class Scene:
         )
         if verts:
             pos, nrm, rgb, idx = draw.flat_shaded(np.vstack(verts), np.vstack(tris), OBSTACLE_RGB)
-            self.rec.log(
+            self._log(
                 "world3d/obstacles",
                 rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb, triangle_indices=idx),
                 static=True,
@@ -453,20 +448,20 @@ class Scene:
         """What a vessel draws once: its 3-D body and bow camera, the style of its lines."""
         verts, tris = draw.hull_body(info.length, info.beam)
         pos, nrm, rgb, idx = draw.flat_shaded(verts, tris, v.color)
-        self.rec.log(
+        self._log(
             f"world3d/{vid}/hull",
             rr.Mesh3D(vertex_positions=pos, vertex_normals=nrm, vertex_colors=rgb, triangle_indices=idx),
             static=True,
         )
         deck = draw.FREEBOARD_FRACTION * info.beam
-        self.rec.log(
+        self._log(
             f"world3d/{vid}/bow",
             rr.Transform3D(translation=(0.5 * info.length, 0.0, deck + BOW_EYE_HEIGHT)),
             rr.TransformAxes3D(0.0),
             static=True,
         )
         # the camera's frustum is not drawn (fully transparent): the bow view looks through it
-        self.rec.log(
+        self._log(
             f"world3d/{vid}/bow",
             rr.Pinhole(
                 fov_y=math.radians(BOW_FOV_DEG),
@@ -479,7 +474,7 @@ class Scene:
             static=True,
         )
         back, up = CHASE_BACK * info.length, CHASE_UP * info.length
-        self.rec.log(
+        self._log(
             f"world3d/{vid}/chase",
             rr.Transform3D(
                 translation=(-back, 0.0, up),
@@ -488,7 +483,7 @@ class Scene:
             rr.TransformAxes3D(0.0),
             static=True,
         )  # (about the port axis: a positive angle looks down)
-        self.rec.log(
+        self._log(
             f"world3d/{vid}/chase",
             rr.Pinhole(
                 fov_y=math.radians(BOW_FOV_DEG),
@@ -500,15 +495,15 @@ class Scene:
             ),
             static=True,
         )
-        self.rec.log(f"world3d/{vid}", rr.TransformAxes3D(0.0), static=True)
-        self.rec.log(
+        self._log(f"world3d/{vid}", rr.TransformAxes3D(0.0), static=True)
+        self._log(
             f"world3d/lidar/{vid}",
             rr.Points3D.from_fields(colors=[draw.shade(v.color, 0.35)], radii=[-2.0]),
             static=True,
         )
-        self.rec.log(f"map/{vid}/marker", rr.Points2D.from_fields(colors=[v.color], radii=[-MARKER_UI]), static=True)
+        self._log(f"map/{vid}/marker", rr.Points2D.from_fields(colors=[v.color], radii=[-MARKER_UI]), static=True)
         # what does not change from step to step is logged once (static): the rows carry geometry only
-        self.rec.log(
+        self._log(
             f"polar/{vid}/arrow_labels",
             rr.Points2D.from_fields(
                 colors=[v.color, GOAL_RGB, PSI_D_RGB],
@@ -518,28 +513,26 @@ class Scene:
             ),
             static=True,
         )
-        self.rec.log(
+        self._log(
             f"polar/{vid}/arrows",
             rr.Arrows2D.from_fields(colors=[v.color, GOAL_RGB, PSI_D_RGB], radii=[-2.0]),
             static=True,
         )
-        self.rec.log(
-            f"polar/{vid}/rays", rr.LineStrips2D.from_fields(colors=draw.ZONE_COLORS, radii=[0.02]), static=True
-        )
-        self.rec.log(f"map/{vid}/hull", rr.LineStrips2D.from_fields(colors=[v.color], radii=[-1.5]), static=True)
-        self.rec.log(
+        self._log(f"polar/{vid}/rays", rr.LineStrips2D.from_fields(colors=draw.ZONE_COLORS, radii=[0.02]), static=True)
+        self._log(f"map/{vid}/hull", rr.LineStrips2D.from_fields(colors=[v.color], radii=[-1.5]), static=True)
+        self._log(
             f"map/{vid}/heading",
             rr.Arrows2D.from_fields(colors=[v.color, (*PSI_D_RGB, 200)], radii=[-ARROW_UI]),
             static=True,
         )
-        self.rec.log(
+        self._log(
             f"map/{vid}/scan",
             rr.LineStrips2D.from_fields(
                 colors=[(*draw.tint(v.color, 0.6), 110), (*draw.shade(v.color, 0.2), 150)], radii=[-0.5, -1.0]
             ),
             static=True,
         )
-        self.rec.log(f"status/{vid}", rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN), static=True)
+        self._log(f"status/{vid}", rr.TextDocument.from_fields(media_type=rr.MediaType.MARKDOWN), static=True)
         light = draw.tint(v.color, 0.55)
         for path, name, color, width in (
             (f"ts/min_distance/{vid}/ground_truth", f"{vid} ground truth", v.color, 2.0),
@@ -548,7 +541,7 @@ class Scene:
             (f"ts/heading/{vid}/psi_d", f"{vid} psi_d", light, 1.5),
             (f"ts/speed/{vid}", f"{vid} SOG", v.color, 2.0),
         ):
-            self.rec.log(path, rr.SeriesLines(colors=color, names=name, widths=width), static=True)
+            self._log(path, rr.SeriesLines(colors=color, names=name, widths=width), static=True)
         if info.kind == "onrt":
             lines = (
                 (f"ts/actuators/{vid}/rudder_deg", f"{vid} rudder (deg)", v.color),
@@ -560,7 +553,7 @@ class Scene:
                 (f"ts/actuators/{vid}/starboard_rpm", f"{vid} starboard shaft (rpm)", light),
             )
         for path, name, color in lines:
-            self.rec.log(path, rr.SeriesLines(colors=color, names=name, widths=1.5), static=True)
+            self._log(path, rr.SeriesLines(colors=color, names=name, widths=1.5), static=True)
 
     def _mission(self, m: Mission) -> None:
         v = self.vessels[m.vessel_id]
@@ -568,11 +561,11 @@ class Scene:
         v.waypoints = len(pts) + 1  # the goal counts
         route = np.vstack([pts, [[m.goal.x, m.goal.y]]])
         base = f"map/{m.vessel_id}"
-        self.rec.log(
+        self._log(
             f"{base}/route", rr.LineStrips2D([draw.to_map(route)], colors=(*v.color, 110), radii=-1.0), static=True
         )
-        self.rec.log(f"{base}/waypoints", rr.Points2D(draw.to_map(pts), colors=v.color, radii=-4.0), static=True)
-        self.rec.log(
+        self._log(f"{base}/waypoints", rr.Points2D(draw.to_map(pts), colors=v.color, radii=-4.0), static=True)
+        self._log(
             f"{base}/goal", rr.Points2D(draw.to_map([[m.goal.x, m.goal.y]]), colors=v.color, radii=-7.0), static=True
         )
         start = self._starts.get(m.vessel_id)
@@ -581,23 +574,23 @@ class Scene:
         # arriving (within the acceptance radius) is not under it
         at = draw.label_offset(route, before, max(1.5 * m.acceptance_radius, LABEL_FRACTION * self._extent))
         names = [f"WP{i + 1}" for i in range(len(pts))] + [f"goal {m.vessel_id}"]
-        self.rec.log(
+        self._log(
             f"{base}/labels",
             rr.Points2D(draw.to_map(at), colors=draw.shade(v.color, 0.3), radii=-0.5, labels=names, show_labels=True),
             static=True,
         )
         post = draw.to_enu([[m.goal.x, m.goal.y]])[0]
-        self.rec.log(
+        self._log(
             f"world3d/goals/{m.vessel_id}",
             rr.LineStrips3D([[post, post + (0.0, 0.0, 4.0)]], colors=v.color, radii=-3.0),
             static=True,
         )
-        self.rec.log(
+        self._log(
             f"world3d/goals/{m.vessel_id}/top",
             rr.Points3D([post + (0.0, 0.0, 4.0)], colors=v.color, radii=-8.0, labels=[f"goal {m.vessel_id}"]),
             static=True,
         )
-        self.rec.log(
+        self._log(
             f"{base}/acceptance",
             rr.LineStrips2D(
                 [draw.to_map(draw.circle(p, m.acceptance_radius, 36)) for p in route], colors=(*v.color, 90), radii=0.02
@@ -637,8 +630,6 @@ class Scene:
         if not v.track:
             v.track_t0 = s.stamp
         v.track.append((s.x, s.y))
-        if s.stamp - v.track_t0 >= BATCH_SECONDS:
-            self._flush_track(vid, v)
         self._row(
             f"world3d/{vid}",
             s.stamp,
@@ -686,16 +677,11 @@ class Scene:
             strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
         )
         self._row(f"world3d/lidar/{vid}", sc.stamp, rr.Points3D, positions=draw.to_enu(hits, HITS_HEIGHT))
-        if not v.cells_new and not v.cells:
-            v.map_t0 = sc.stamp
         fresh = draw.new_cells(hits, v.cells, MAP_CELL)
         if len(fresh):
+            if not v.cells_new:
+                v.map_t0 = sc.stamp
             v.cells_new.append(fresh)
-        if sc.stamp - v.map_t0 >= BATCH_SECONDS:
-            self.rec.set_time("sim", duration=sc.stamp)  # the batch at the scan that closed it
-            self._flush_map(vid, v)
-            self.rec.set_time("sim", duration=self._now)
-            v.map_t0 = sc.stamp
 
     def _guidance(self, g: Guidance) -> None:
         vid, v = g.vessel_id, self.vessels[g.vessel_id]
@@ -733,11 +719,11 @@ class Scene:
     def _contact(self, c: Contact) -> None:
         v = self.vessels[c.vessel_id]
         text = f"{c.vessel_id}: contact {c.event} with {c.other_kind} {c.other_id}, depth {c.depth:.2f} m"
-        self.rec.log(f"events/{c.vessel_id}", rr.TextLog(text, level="WARN" if c.event == "begin" else "INFO"))
+        self._log(f"events/{c.vessel_id}", rr.TextLog(text, level="WARN" if c.event == "begin" else "INFO"))
         if c.event == "begin":
             v.contact_count += 1
             v.contacts.append((c.point.x, c.point.y))
-            self.rec.log(
+            self._log(
                 f"map/{c.vessel_id}/contacts",
                 rr.Points2D(draw.to_map(np.array(v.contacts)), colors=(255, 0, 0), radii=0.4),
             )
@@ -748,16 +734,16 @@ class Scene:
         before = self._services.get(service)
         self._services[service] = alive
         if alive and before is False:
-            self.rec.log("events/services", rr.TextLog(f"{service}: restarted (alive again)", level="WARN"))
+            self._log("events/services", rr.TextLog(f"{service}: restarted (alive again)", level="WARN"))
         elif not alive and before:
-            self.rec.log("events/services", rr.TextLog(f"{service}: gone", level="WARN"))
+            self._log("events/services", rr.TextLog(f"{service}: gone", level="WARN"))
 
     # -- status and events -------------------------------------------------------------
     def _arrow_length(self, v: _Vessel) -> float:
         return max(self._arrow, 3.0 * v.length)
 
     def _event(self, vid: str, text: str, level: str = "INFO") -> None:
-        self.rec.log(f"events/{vid}", rr.TextLog(f"{vid}: {text}", level=level))
+        self._log(f"events/{vid}", rr.TextLog(f"{vid}: {text}", level=level))
 
     def _restarted(self, vid: str, v: _Vessel, topic: str, service: str, seq: int) -> None:
         """A publisher's counter that starts again (lower than the last one) is a restart."""
@@ -825,7 +811,7 @@ class Scene:
     def _polar_static(self, base: str, v: _Vessel, range_max: float, r_avoid: float) -> None:
         """The polar view's fixed drawing: range, r_avoid and hull, numbered rings, bearing
         ticks every 30 deg and one legend (it changes only with the sensor or r_avoid)."""
-        self.rec.log(
+        self._log(
             f"{base}/circles",
             rr.LineStrips2D(
                 [
@@ -838,14 +824,14 @@ class Scene:
             ),
         )
         rings, anchors, texts = draw.range_rings(range_max)
-        self.rec.log(f"{base}/rings", rr.LineStrips2D(rings, colors=(205, 205, 205), radii=-0.75))
-        self.rec.log(
+        self._log(f"{base}/rings", rr.LineStrips2D(rings, colors=(205, 205, 205), radii=-0.75))
+        self._log(
             f"{base}/ring_labels",
             rr.Points2D(anchors, colors=(110, 110, 110), radii=-1.0, labels=texts, show_labels=True),
         )
         ticks, anchors, texts = draw.bearing_ticks(range_max)
-        self.rec.log(f"{base}/ticks", rr.LineStrips2D(ticks, colors=(90, 90, 90), radii=-1.0))
-        self.rec.log(
+        self._log(f"{base}/ticks", rr.LineStrips2D(ticks, colors=(90, 90, 90), radii=-1.0))
+        self._log(
             f"{base}/tick_labels",
             rr.Points2D(
                 anchors,
@@ -867,7 +853,7 @@ class Scene:
         ]
         step = 0.13 * range_max
         corner = np.array([-1.6 * range_max, -1.15 * range_max])  # left of the circle, from its top
-        self.rec.log(
+        self._log(
             f"{base}/legend",
             rr.Points2D(
                 corner + np.column_stack([np.zeros(len(keys)), step * np.arange(len(keys))]),
@@ -877,7 +863,7 @@ class Scene:
                 show_labels=True,
             ),
         )
-        self.rec.log(
+        self._log(
             f"{base}/r_avoid_label",
             rr.Points2D(
                 r_avoid_at, colors=R_AVOID_RGB, radii=-2.0, labels=[f"r_avoid {r_avoid:g} m"], show_labels=True
@@ -890,13 +876,16 @@ class Scene:
         instance, the same count in each."""
         rows = self._rows.get(path)
         if rows is None:
-            rows = self._rows[path] = _Rows(archetype)
-        rows.times.append(t)
-        n = 0
-        for name, values in fields.items():
-            rows.fields.setdefault(name, []).extend(values)
-            n = len(values)
-        rows.lengths.append(n)
+            rows = self._rows[path] = Rows(archetype)
+        rows.add(t, **fields)
+
+    def _log(self, path: str, *entity, static: bool = False) -> None:
+        """Log at once; what is not static at the time of the newest message (the stream's
+        clock is set here only, when it has moved: rows carry their own times)."""
+        if not static and self._batch_t0 is not None and self._clock != self._now:
+            self.rec.set_time("sim", duration=self._now)
+            self._clock = self._now
+        self.rec.log(path, *entity, static=static)
 
     def _scalar(self, path: str, value: float) -> None:
         """One time-series value at the current time (a log call per value would cost most
@@ -906,7 +895,7 @@ class Scene:
     def _flush_track(self, vid: str, v: _Vessel) -> None:
         if len(v.track) < 2:
             return
-        self.rec.log(
+        self._log(
             f"map/{vid}/track/{v.track_batch}",
             rr.LineStrips2D([draw.to_map(np.array(v.track))], colors=v.color, radii=-2.0),
         )
@@ -917,7 +906,7 @@ class Scene:
     def _flush_map(self, vid: str, v: _Vessel) -> None:
         if not v.cells_new:
             return
-        self.rec.log(
+        self._log(
             f"map/{vid}/lidar_map/{v.map_batch}",
             rr.Points2D(draw.to_map(np.vstack(v.cells_new)), colors=draw.shade(v.color, 0.55), radii=-1.5),
         )
