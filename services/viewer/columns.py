@@ -56,8 +56,9 @@ def schema(archetype: type, name: str) -> tuple[rr.ComponentDescriptor, pa.DataT
     return _SCHEMA[key]
 
 
-class _Batch:
-    """An Arrow array as Rerun's component batch protocol wants it."""
+class _Column:
+    """A component column as ``send_columns`` reads it (what ``rr.ComponentColumn`` gives:
+    its descriptor, and a list array of one entry per row), the Arrow array made already."""
 
     def __init__(self, descriptor: rr.ComponentDescriptor, array: pa.Array) -> None:
         self._descriptor, self._array = descriptor, array
@@ -69,17 +70,39 @@ class _Batch:
         return self._array
 
 
-def _offsets(lengths: list[int]) -> np.ndarray:
-    out = np.zeros(len(lengths) + 1, dtype=np.int32)
-    np.cumsum(lengths, out=out[1:])
-    return out
+class _Times:
+    """A time column as ``send_columns`` reads it (``rr.TimeColumnLike``)."""
+
+    def __init__(self, timeline: str, array: pa.Array) -> None:
+        self._timeline, self._array = timeline, array
+
+    def timeline_name(self) -> str:
+        return self._timeline
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._array
+
+
+_I32 = pa.int32()
+_NS = pa.duration("ns")
+
+
+def _primitive(arrow_type: pa.DataType, values: np.ndarray) -> pa.Array:
+    """A numpy array (contiguous, of ``arrow_type``'s width) as an Arrow array, no copy."""
+    values = np.ascontiguousarray(values)
+    return pa.Array.from_buffers(arrow_type, len(values), [None, pa.py_buffer(values)])
+
+
+def _offsets(ends: list[int]) -> pa.Array:
+    """Arrow offsets (int32) from the running ends of the entries, 0 first."""
+    return _primitive(_I32, np.array(ends, dtype=np.int32))
 
 
 def _floats(parts: list, width: int) -> np.ndarray:
     """The rows' values as one flat float32 array (``width`` values per instance)."""
     if not parts:
         return np.zeros(0, dtype=np.float32)
-    return np.concatenate([np.asarray(p, dtype=np.float32).reshape(-1) for p in parts])
+    return np.concatenate(parts, axis=0).astype(np.float32).reshape(-1)
 
 
 @dataclass
@@ -88,33 +111,34 @@ class _Field:
     width: int
     parts: list = field(default_factory=list)
     """Values, one entry per row (``strips``: one per polyline)."""
-    row_lengths: list = field(default_factory=list)
-    """Instances per row."""
-    strip_lengths: list = field(default_factory=list)
-    """Points per polyline (``strips`` only)."""
+    row_ends: list = field(default_factory=lambda: [0])
+    """Offsets of the rows: instances so far at the end of each row, 0 first."""
+    strip_ends: list = field(default_factory=lambda: [0])
+    """Offsets of the polylines: points so far at the end of each (``strips`` only)."""
 
     def add(self, values) -> None:
         if self.kind == "strips":
             self.parts.extend(values)
-            self.strip_lengths.extend(len(s) for s in values)
-            self.row_lengths.append(len(values))
+            ends, n = self.strip_ends, self.strip_ends[-1]
+            for s in values:
+                n += len(s)
+                ends.append(n)
         elif self.kind == "vec":
             values = np.asarray(values, dtype=float).reshape(-1, self.width)
             self.parts.append(values)
-            self.row_lengths.append(len(values))
         else:
             self.parts.extend(values)
-            self.row_lengths.append(len(values))
+        self.row_ends.append(self.row_ends[-1] + len(values))
 
     def array(self, arrow_type: pa.DataType) -> pa.Array:
         if self.kind == "f64":
-            return pa.array(np.asarray(self.parts, dtype=np.float64), type=arrow_type)
+            return _primitive(arrow_type, np.asarray(self.parts, dtype=np.float64))
         if self.kind == "str":
             return pa.array(self.parts, type=arrow_type)
         if self.kind == "vec":
             return pa.FixedSizeListArray.from_arrays(_floats(self.parts, self.width), type=arrow_type)
         points = pa.FixedSizeListArray.from_arrays(_floats(self.parts, self.width), type=arrow_type.value_type)
-        return pa.ListArray.from_arrays(pa.array(_offsets(self.strip_lengths)), points, type=arrow_type)
+        return pa.ListArray.from_arrays(_offsets(self.strip_ends), points, type=arrow_type)
 
 
 class Rows:
@@ -148,22 +172,22 @@ class Rows:
                 f = self.fields[name] = _Field(*FIELDS[(self.archetype, name)])
             f.add(v)
 
-    def columns(self) -> list[rr.ComponentColumn]:
-        """The rows as component columns (one row each, ``Archetype.columns(...).partition``)."""
+    def columns(self) -> list[_Column]:
+        """The rows as component columns: per field, a list array of one entry per row (what
+        ``Archetype.columns(...).partition(lengths)`` gives ``send_columns``)."""
         out = []
         for name, f in self.fields.items():
-            if len(f.row_lengths) != len(self.times):
+            if len(f.row_ends) != len(self.times) + 1:
                 raise ValueError(f"{self.archetype.__name__}.{name}: a field every row has, or none")
             descriptor, arrow_type = schema(self.archetype, name)
-            out.append(
-                rr.ComponentColumn(descriptor, _Batch(descriptor, f.array(arrow_type)), offsets=_offsets(f.row_lengths))
-            )
+            out.append(_Column(descriptor, pa.ListArray.from_arrays(_offsets(f.row_ends), f.array(arrow_type))))
         return out
 
-    def time_column(self, timeline: str) -> rr.TimeColumn:
-        """The rows' times (s) on ``timeline``, in nanoseconds rounded as ``set_time`` does."""
+    def time_column(self, timeline: str) -> _Times:
+        """The rows' times (s) on ``timeline``: durations in nanoseconds, rounded as
+        ``set_time`` rounds them."""
         ns = np.round(np.asarray(self.times, dtype=np.float64) * 1e9).astype(np.int64)
-        return rr.TimeColumn(timeline, duration=ns.astype("timedelta64[ns]"))
+        return _Times(timeline, _primitive(_NS, ns))
 
     def send(self, stream: rr.RecordingStream, path: str, timeline: str = "sim") -> None:
         """Send every row to ``path`` in one ``send_columns`` call, then forget them."""

@@ -35,16 +35,22 @@ OBSTACLE_HEIGHT = 1.5
 FREEBOARD_FRACTION = 0.5
 
 
+#: (north, east) -> (u, v) = (east, -north): the map's axes, as a column swap and a sign.
+_MAP_SIGN = np.array([1.0, -1.0])
+
+
 def to_map(points_ne: np.ndarray) -> np.ndarray:
     """World points (rows north, east) in map-view axes (rows u, v), m."""
-    p = np.asarray(points_ne, dtype=float).reshape(-1, 2)
-    return np.column_stack([p[:, 1], -p[:, 0]])
+    return np.asarray(points_ne, dtype=float).reshape(-1, 2)[:, ::-1] * _MAP_SIGN
 
 
 def to_enu(points_ne: np.ndarray, z: float = 0.0) -> np.ndarray:
     """World points (rows north, east) as 3-D points (rows east, north, up), m."""
     p = np.asarray(points_ne, dtype=float).reshape(-1, 2)
-    return np.column_stack([p[:, 1], p[:, 0], np.full(len(p), z)])
+    out = np.empty((len(p), 3))
+    out[:, :2] = p[:, ::-1]
+    out[:, 2] = z
+    return out
 
 
 def heading_vector_map(psi: float, length: float) -> np.ndarray:
@@ -52,12 +58,33 @@ def heading_vector_map(psi: float, length: float) -> np.ndarray:
     return np.array([length * math.sin(psi), -length * math.cos(psi)])
 
 
+def heading_vectors_map(angles, length: float) -> np.ndarray:
+    """Headings (rad) as map-view vectors of ``length`` m (rows u, v): :func:`heading_vector_map`
+    of each."""
+    a = np.asarray(angles, dtype=float)
+    out = np.empty((a.size, 2))
+    np.multiply(length, np.sin(a), out=out[:, 0])
+    np.multiply(-length, np.cos(a), out=out[:, 1])
+    return out
+
+
+def outline_map(outline: np.ndarray, x: float, y: float, psi: float) -> np.ndarray:
+    """A body-frame outline (rows forward, starboard, m) of a vessel at pose (x, y, psi) in
+    map-view axes (rows u = east, v = -north): ``to_map(body_to_world(x, y, psi, outline))``."""
+    c, s = math.cos(psi), math.sin(psi)
+    return outline @ np.array([[s, -c], [c, s]]) + (y, -x)
+
+
 def polar_points(bearings: np.ndarray, ranges: np.ndarray) -> np.ndarray:
     """Body-frame polar points (bearing rad from the bow, positive to starboard; range m)
     in polar-view axes (rows u, v)."""
     b = np.asarray(bearings, dtype=float)
     r = np.asarray(ranges, dtype=float)
-    return np.column_stack([r * np.sin(b), -r * np.cos(b)])
+    out = np.empty((max(b.size, r.size), 2))
+    np.multiply(r, np.sin(b), out=out[:, 0])
+    np.multiply(r, np.cos(b), out=out[:, 1])
+    np.negative(out[:, 1], out=out[:, 1])
+    return out
 
 
 def fan(origin: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -70,10 +97,16 @@ def fan(origin: np.ndarray, ends: np.ndarray) -> np.ndarray:
     return out
 
 
+_UNIT_CIRCLES: dict[int, np.ndarray] = {}
+
+
 def circle(center: np.ndarray, radius: float, n: int = 72) -> np.ndarray:
     """A closed polyline (n + 1 points) of a circle, in the axes of ``center``."""
-    t = np.linspace(0.0, 2 * math.pi, n + 1)
-    return np.column_stack([center[0] + radius * np.cos(t), center[1] + radius * np.sin(t)])
+    unit = _UNIT_CIRCLES.get(n)
+    if unit is None:
+        t = np.linspace(0.0, 2 * math.pi, n + 1)
+        unit = _UNIT_CIRCLES[n] = np.column_stack([np.cos(t), np.sin(t)])
+    return np.asarray(center, dtype=float).reshape(2) + radius * unit
 
 
 def closed(points: np.ndarray) -> np.ndarray:

@@ -50,7 +50,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from shipsim.common.geometry import hull_footprint, hull_outline, scan_hits_world
+from shipsim.common.geometry import hull_outline, scan_hits_world
 from shipsim.common.messages import (
     CircleObstacle,
     Clearance,
@@ -137,6 +137,8 @@ class _Vessel:
     map_t0: float = 0.0
     contacts: list = field(default_factory=list)
     polar_static: tuple = ()
+    outline: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    """The hull footprint, body frame (rows forward, starboard), closed, m."""
     kind: str = ""
     waypoints: int = 0
     guidance: Guidance | None = None
@@ -433,6 +435,7 @@ class Scene:
                 beam=info.beam,
                 mount=(info.lidar.mount_x, info.lidar.mount_y),
                 kind=info.kind,
+                outline=draw.closed(hull_outline(info.length, info.beam)),
             )
             self.vessels[info.vessel_id] = v
             self._starts[info.vessel_id] = (info.x, info.y)
@@ -609,13 +612,8 @@ class Scene:
             del v.recent[min(v.recent)]
         self._restarted(vid, v, "state", "dynamics", s.seq)
         base = f"map/{vid}"
-        here = draw.to_map([[s.x, s.y]])
-        self._row(
-            f"{base}/hull",
-            s.stamp,
-            rr.LineStrips2D,
-            strips=[draw.to_map(draw.closed(hull_footprint(s.x, s.y, s.psi, v.length, v.beam)))],
-        )
+        here = np.array([[s.y, -s.x]])  # (draw.to_map of the position)
+        self._row(f"{base}/hull", s.stamp, rr.LineStrips2D, strips=[draw.outline_map(v.outline, s.x, s.y, s.psi)])
         self._row(f"{base}/marker", s.stamp, rr.Points2D, positions=here)
         reach = self._arrow_length(v)
         # the heading, and the desired heading in force (the last Guidance's psi_d), when there is one
@@ -625,7 +623,7 @@ class Scene:
             s.stamp,
             rr.Arrows2D,
             origins=np.repeat(here, len(angles), axis=0),
-            vectors=[draw.heading_vector_map(a, reach) for a in angles],
+            vectors=draw.heading_vectors_map(angles, reach),
         )
         if not v.track:
             v.track_t0 = s.stamp
@@ -665,8 +663,10 @@ class Scene:
 
     def _draw_scan(self, vid: str, v: _Vessel, sc: LidarScan) -> None:
         """Draw a scan at the pose it was taken from: the newest state not after it."""
-        before = [t for t in v.recent if t <= sc.stamp]
-        s = v.recent[max(before)] if before else v.state
+        s = v.recent.get(sc.stamp)  # (as a rule the state of the same step)
+        if s is None:
+            before = [t for t in v.recent if t <= sc.stamp]
+            s = v.recent[max(before)] if before else v.state
         origin, hits = scan_hits_world(s.x, s.y, s.psi, sc, v.mount)
         o_map = draw.to_map(origin[None, :])
         h_map = draw.to_map(hits)
