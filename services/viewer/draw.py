@@ -181,12 +181,12 @@ def new_cells(points_ne: np.ndarray, seen: set, cell: float) -> np.ndarray:
         return np.zeros((0, 2))
     ij = np.floor(np.asarray(points_ne, dtype=float).reshape(-1, 2) / cell).astype(np.int64)
     # one integer per cell (row and column in 32 bits each: +-2^31 cells, 500 000 km at 0.25 m)
-    keys = np.unique((ij[:, 0] << 32) + (ij[:, 1] & 0xFFFFFFFF)).tolist()
-    fresh = [k for k in keys if k not in seen]
+    fresh = set(((ij[:, 0] << 32) + (ij[:, 1] & 0xFFFFFFFF)).tolist())
+    fresh.difference_update(seen)
     if not fresh:
         return np.zeros((0, 2))
     seen.update(fresh)
-    k = np.asarray(fresh, dtype=np.int64)
+    k = np.array(sorted(fresh), dtype=np.int64)
     cells = np.column_stack([k >> 32, (k & 0xFFFFFFFF).astype(np.int32)])  # column back to signed
     return (cells.astype(float) + 0.5) * cell
 

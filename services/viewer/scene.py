@@ -293,6 +293,7 @@ class Scene:
         self._batch_wall = time.monotonic()
         self._now = 0.0
         self._clock: float | None = None
+        self._timed = False  # a message with a time has come (before it, nothing sets the clock)
         self._fleet_seen = False
         self._early: list[Message] = []
         self._bounds: tuple[float, float, float, float] | None = None
@@ -325,6 +326,7 @@ class Scene:
             return False  # else not a vessel of the fleet: nothing to draw it with
         if not isinstance(msg, (WorldGeometry, Fleet, Mission)):
             self._now = msg.stamp  # (the stream's clock is set only for what is logged at once: _log)
+            self._timed = True
             if self._batch_t0 is None:
                 self._batch_t0 = msg.stamp
             elif msg.stamp - self._batch_t0 >= BATCH_SECONDS or time.monotonic() - self._batch_wall >= LIVE_LAG:
@@ -350,6 +352,7 @@ class Scene:
         for path, rows in self._rows.items():
             rows.send(self.rec, path)
         self._rows = {}
+        self._batch_t0 = None  # (the next message starts the next batch: a timer's flush too)
         self._batch_wall = time.monotonic()
 
     def finish(self) -> None:
@@ -882,7 +885,7 @@ class Scene:
     def _log(self, path: str, *entity, static: bool = False) -> None:
         """Log at once; what is not static at the time of the newest message (the stream's
         clock is set here only, when it has moved: rows carry their own times)."""
-        if not static and self._batch_t0 is not None and self._clock != self._now:
+        if not static and self._timed and self._clock != self._now:
             self.rec.set_time("sim", duration=self._now)
             self._clock = self._now
         self.rec.log(path, *entity, static=static)
