@@ -8,7 +8,9 @@ the scene's logging cost per message.
   summary's ``real_time_factor``; ratio = with / without (1.0: the view is free).
 - ``scene_us_per_step``: the same run's recording fed to :class:`Scene` in this process,
   microseconds of logging per control step (every message of the step), against the
-  recorder's decode of the same messages as baseline.
+  recorder's decode of the same messages as baseline; ``scene_cpu_us_per_step``: the CPU
+  time of this process meanwhile (Rerun's own threads included), which on a loaded machine
+  says more than the wall time.
 """
 
 from __future__ import annotations
@@ -88,12 +90,13 @@ def main(argv: list[str] | None = None) -> int:
         stream = rr.RecordingStream("shipsim", recording_id="bench")
         stream.save(str(out / "bench.rrd"))
         scene = Scene(stream)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for m in msgs:
             scene.handle(m)
         scene.finish()
         stream.flush()
         logging = (time.perf_counter() - t0) / steps * 1e6
+        cpu = (time.process_time() - c0) / steps * 1e6
         stream.disconnect()
         emit(
             "viewer",
@@ -103,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
             baseline=decode,
             params=params | {"steps": steps, "baseline_is": "decoding the step's messages"},
         )
+        emit("viewer", "scene_cpu_us_per_step", cpu, "us", params=params | {"steps": steps})
     return 0
 
 

@@ -7,8 +7,8 @@ the Rerun sinks it is handed (closed with it).
 It draws what it is given, in the order it comes: per vessel its state, scan, guidance,
 clearance and contacts (each only on its own vessel's key), and the world's geometry, fleet
 and missions. Those served messages are queried again whenever a service comes alive, so a
-viewer started late still draws the map. Batched entities (the track, the LiDAR map) are
-drawn every ``flush_period`` s and at the end.
+viewer started late still draws the map. Batched rows, the track and the LiDAR map are
+also sent every ``flush_period`` s (a paused run is drawn up to its last step) and at the end.
 
 The registry (``deploy/registry.py``) runs it in its own process only (``python -m
 shipsim.services.viewer``): an observer must never hold the simulation up, and a composed run

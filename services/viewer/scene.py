@@ -34,10 +34,14 @@ as the Foxglove export's), timeline ``sim`` (simulation time):
   publisher's ``seq`` starting again; a service's liveliness coming back).
 
 Cost: each log call costs ~0.1 ms of Python, so rays are drawn as one zig-zag strip per
-colour, things that rarely change are logged when they change, and everything drawn per
-step (poses, scans, polar rays and arrows, time series) is kept as rows and sent in columns,
-one call per entity, once per :data:`BATCH_SECONDS` of simulation time or :data:`LIVE_LAG`
-of wall time, whichever comes first (so a live view lags by at most that).
+colour, things that rarely change are logged when they change (styles once, static), and
+everything drawn per step (poses, scans, polar rays and arrows, time series) is kept as
+rows (:class:`~.columns.Rows`: flat numbers, turned into Arrow arrays at once, not value by
+value by the SDK) and sent in columns, one ``send_columns`` call per entity, once per
+:data:`BATCH_SECONDS` of simulation time or :data:`LIVE_LAG` of wall time, whichever comes
+first (so a live view lags by at most that); the track and LiDAR map batches (an entity
+each, at least :data:`TRACK_SECONDS` long) close with them. The stream's clock is set only
+for what is logged at once (events, contacts, batches): rows carry their own times.
 """
 
 from __future__ import annotations
