@@ -136,7 +136,8 @@ class _Vessel:
     track_batch: int = 0
     track_t0: float = 0.0
     cells: set = field(default_factory=set)
-    cells_new: list = field(default_factory=list)
+    hits: list = field(default_factory=list)
+    """LiDAR hits (world frame) since the last LiDAR map batch: their new cells go in the next."""
     map_batch: int = 0
     map_t0: float = 0.0
     contacts: list = field(default_factory=list)
@@ -351,7 +352,7 @@ class Scene:
         for vid, v in self.vessels.items():
             if len(v.track) > 1 and self._now - v.track_t0 >= TRACK_SECONDS:
                 self._flush_track(vid, v)
-            if v.cells_new and self._now - v.map_t0 >= TRACK_SECONDS:
+            if v.hits and self._now - v.map_t0 >= TRACK_SECONDS:
                 self._flush_map(vid, v)
         for path, rows in self._rows.items():
             rows.send(self.rec, path)
@@ -684,11 +685,10 @@ class Scene:
             strips=[draw.fan(o_map[0], h_map), draw.circle(o_map[0], sc.range_max)],
         )
         self._row(f"world3d/lidar/{vid}", sc.stamp, rr.Points3D, positions=draw.to_enu(hits, HITS_HEIGHT))
-        fresh = draw.new_cells(hits, v.cells, MAP_CELL)
-        if len(fresh):
-            if not v.cells_new:
+        if len(hits):  # (their new cells are found once per batch, for every scan of it at once)
+            if not v.hits:
                 v.map_t0 = sc.stamp
-            v.cells_new.append(fresh)
+            v.hits.append(hits)
 
     def _guidance(self, g: Guidance) -> None:
         vid, v = g.vessel_id, self.vessels[g.vessel_id]
@@ -911,14 +911,17 @@ class Scene:
         v.track_t0 = v.state.stamp if v.state is not None else v.track_t0
 
     def _flush_map(self, vid: str, v: _Vessel) -> None:
-        if not v.cells_new:
+        if not v.hits:
+            return
+        fresh = draw.new_cells(np.vstack(v.hits), v.cells, MAP_CELL)
+        v.hits = []
+        if not len(fresh):
             return
         self._log(
             f"map/{vid}/lidar_map/{v.map_batch}",
-            rr.Points2D(draw.to_map(np.vstack(v.cells_new)), colors=draw.shade(v.color, 0.55), radii=-1.5),
+            rr.Points2D(draw.to_map(fresh), colors=draw.shade(v.color, 0.55), radii=-1.5),
         )
         v.map_batch += 1
-        v.cells_new = []
 
 
 def _num(value: float | None, unit: str) -> str:
