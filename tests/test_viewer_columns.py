@@ -92,6 +92,7 @@ def test_every_step_is_in_the_rrd_once_however_the_batches_are_cut(tmp_path, mon
     """Batches close on simulation time, on wall time (a live view's lag) and on the host's
     timer: each step's row is in the file once, at its own time, and nothing is left behind."""
     steps = 75  # 7.4 s of simulation: two batches by simulation time and a part one at the end
+    monkeypatch.setattr(scene_module, "BATCH_SECONDS", 3.0)
     wall = iter(np.arange(0.0, 1e3, 0.013))  # a slow machine: wall-time flushes come between them
     monkeypatch.setattr(scene_module.time, "monotonic", lambda: next(wall))
     rrd = tmp_path / "s.rrd"

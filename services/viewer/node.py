@@ -91,7 +91,7 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         raise UsageError(["viewer: --nice must be 0 .. 19"])
     if args.drain < 0:
         raise UsageError(["viewer: --drain must be >= 0"])
-    from .scene import Scene  # Rerun is imported only here
+    from .scene import LIVE_LAG, LOCKSTEP_LAG, Scene  # Rerun is imported only here
     from .sinks import SinkError, open_sinks
 
     if args.nice:
@@ -113,14 +113,14 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         raise UsageError([f"viewer: {exc}"]) from None
     if sinks.url:
         print(f"viewer: serving the web viewer at {sinks.url}", file=sys.stderr, flush=True)
+    realtime = run_origin() is not None  # a realtime run's origin: stamps far from its clock are not drawn
     return Hosted(
-        Viewer(Scene(sinks.stream), sinks),
+        Viewer(Scene(sinks.stream, live_lag=LIVE_LAG if realtime else LOCKSTEP_LAG), sinks),
         args.run,
         args,
         name=args.name,
         strict=False,
-        # a realtime run's origin: stamps far from its clock are not drawn
-        realtime=run_origin() is not None,
+        realtime=realtime,
         drain=args.drain,
     )
 

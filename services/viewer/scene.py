@@ -38,8 +38,9 @@ colour, things that rarely change are logged when they change (styles once, stat
 everything drawn per step (poses, scans, polar rays and arrows, time series) is kept as
 rows (:class:`~.columns.Rows`: flat numbers, turned into Arrow arrays at once, not value by
 value by the SDK) and sent in columns, one ``send_columns`` call per entity, once per
-:data:`BATCH_SECONDS` of simulation time or :data:`LIVE_LAG` of wall time, whichever comes
-first (so a live view lags by at most that); the track and LiDAR map batches (an entity
+:data:`BATCH_SECONDS` of simulation time or :data:`LIVE_LAG` of wall time
+(:data:`LOCKSTEP_LAG` in a lockstep run), whichever comes first (so a live view lags by at
+most that); the track and LiDAR map batches (an entity
 each, at least :data:`TRACK_SECONDS` long) close with them. The stream's clock is set only
 for what is logged at once (events, contacts, batches): rows carry their own times.
 """
@@ -75,9 +76,12 @@ from .columns import Rows
 
 #: Seconds of simulation time per batch of per-step rows (one ``send_columns`` call per entity
 #: and batch: each costs ~0.15 ms however many rows it carries).
-BATCH_SECONDS = 3.0
-#: Longest wall time a per-step row waits before it is sent, s (the live view's lag).
+BATCH_SECONDS = 10.0
+#: Longest wall time a per-step row waits before it is sent, s (the live view's lag): in a
+#: realtime run, and in a lockstep one (which goes as fast as it can: 0.5 s of wall time is
+#: several simulated seconds there, and each batch costs the same however long).
 LIVE_LAG = 0.2
+LOCKSTEP_LAG = 0.5
 #: Least simulation time a batch of track points or of LiDAR map cells spans, s: each batch is
 #: an entity of its own, logged with the rows that close it.
 TRACK_SECONDS = 1.0
@@ -286,10 +290,14 @@ class Scene:
     layout : callable, optional
         ``layout(vessel_ids, bounds, ranges)`` -> the blueprint sent with the drawing
         (default :func:`blueprint`; ``scripts/screenshot-view`` passes one view alone).
+    live_lag : float
+        Longest wall time a row waits before it is sent, s (:data:`LIVE_LAG`, or
+        :data:`LOCKSTEP_LAG` for a lockstep run).
     """
 
-    def __init__(self, stream: rr.RecordingStream, layout=None):
+    def __init__(self, stream: rr.RecordingStream, layout=None, live_lag: float = LIVE_LAG):
         self.rec = stream
+        self.live_lag = live_lag
         self._layout = layout or blueprint
         self.vessels: dict[str, _Vessel] = {}
         self.logged = 0
@@ -334,7 +342,7 @@ class Scene:
             self._timed = True
             if self._batch_t0 is None:
                 self._batch_t0 = msg.stamp
-            elif msg.stamp - self._batch_t0 >= BATCH_SECONDS or time.monotonic() - self._batch_wall >= LIVE_LAG:
+            elif msg.stamp - self._batch_t0 >= BATCH_SECONDS or time.monotonic() - self._batch_wall >= self.live_lag:
                 self.flush()
                 self._batch_t0 = msg.stamp
         handler(msg)
