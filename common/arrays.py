@@ -184,17 +184,25 @@ class ArraySpec:
         }
 
 
+_WIRE_OF: dict[np.dtype, str] = {}
+
+
 def _wire_dtype(dtype: np.dtype) -> str:
     """The wire string of a numpy dtype, little-endian, e.g. ``<f4`` or ``|u1``."""
-    if dtype.byteorder == ">":
-        dtype = dtype.newbyteorder("<")
-    return dtype.str
+    wire = _WIRE_OF.get(dtype)
+    if wire is None:
+        little = dtype.newbyteorder("<") if dtype.byteorder == ">" else dtype
+        wire = little.str
+        if len(_WIRE_OF) < 256:  # (numpy has few dtypes; structured ones are refused anyway)
+            _WIRE_OF[dtype] = wire
+    return wire
 
 
 def to_wire(arr: np.ndarray) -> dict[str, Any]:
     """Encode an array as the wire map ``{dtype, shape, data}`` (little-endian bytes)."""
-    wire = _wire_dtype(arr.dtype)
-    if arr.dtype.byteorder == ">":
+    dtype = arr.dtype
+    wire = _wire_dtype(dtype)
+    if dtype.byteorder == ">":
         arr = arr.astype(WIRE_DTYPES[wire])
     return {"dtype": wire, "shape": list(arr.shape), "data": arr.tobytes(order="C")}
 

@@ -77,6 +77,15 @@ class Counters:
         with self._lock:
             setattr(self, name, getattr(self, name) + n)
 
+    def count_received(self) -> None:
+        """One more message received, by the one thread that counts them (a host's: no lock;
+        the other counters are changed under the lock, from any thread)."""
+        self.received += 1
+
+    def count_published(self) -> None:
+        """One more message published, by the one thread that publishes (a host's)."""
+        self.published += 1
+
     def error(self, message: str, counter: str | None = "rejected") -> None:
         with self._lock:
             if counter:

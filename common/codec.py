@@ -20,6 +20,7 @@ from typing import TypeVar
 import msgpack
 from pydantic import ValidationError
 
+from . import wiredump
 from .messages import COMPATIBLE, REGISTRY, Message
 
 M = TypeVar("M", bound=Message)
@@ -78,8 +79,26 @@ def encoding_of(message_type: type[Message] | Message) -> str:
     return f"{MIME};{message_type.SCHEMA}"
 
 
+_DUMPERS: dict[type, object] = {}
+
+
 def encode(message: Message) -> bytes:
-    """Encode a message as a msgpack map with ``schema`` first."""
+    """Encode a message as a msgpack map with ``schema`` first (its fields from
+    :mod:`.wiredump` where it can, else from pydantic's serializer: the same bytes)."""
+    dump = _DUMPERS.get(type(message), _DUMPERS)
+    if dump is _DUMPERS:
+        dump = _DUMPERS[type(message)] = wiredump.dumper(type(message))
+    body = {"schema": message.schema_name()}
+    if dump is None:
+        body.update(message.model_dump(mode="python"))
+    else:
+        dump(message, body)
+    return msgpack.packb(body, use_bin_type=True)
+
+
+def encode_slow(message: Message) -> bytes:
+    """:func:`encode` through pydantic's serializer alone (the reference the fast path is
+    tested against)."""
     body = {"schema": message.schema_name()}
     body.update(message.model_dump(mode="python"))
     return msgpack.packb(body, use_bin_type=True)

@@ -144,7 +144,7 @@ class Publisher:
         payload = codec.encode(message)
         if self._zenoh is not None:
             self._zenoh.put(payload)
-        self._io.counters.add("published")
+        self._io.counters.count_published()
         self._io.host._deliver(self.key, message, payload, self._encoding)
 
     def undeclare(self) -> None:
@@ -562,7 +562,7 @@ class Host:
                 sub.handler(key, *arg)
             else:
                 if sub.key:  # a message, not a liveliness change
-                    io.counters.add("received")
+                    io.counters.count_received()
                 sub.handler(key, arg)
         except Exception as exc:
             self._failed(io, exc, f"handler for {key or 'liveliness'}")

@@ -185,6 +185,7 @@ def vessel_of_key(key: str) -> str | None:
 
 
 @functools.lru_cache(maxsize=4096)  # a run has few keys, and every delivery asks
+@functools.lru_cache(maxsize=4096)  # asked for every message received: a run has few keys
 def owner_of_key(key: str) -> tuple[str, str] | None:
     """Whose key this is: ``("vessel", vid)`` for ``vessel/<vid>/<topic>`` and
     ``mission/<vid>``, ``("service", name)`` for ``svc/<name>/<x>`` and ``clock/done/<name>``,

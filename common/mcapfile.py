@@ -10,7 +10,7 @@ stamp (simulation time, ns) and ``sequence`` its seq (mod 2^32) where the payloa
 a payload with no stamp, or one MCAP's unsigned 64-bit nanoseconds cannot hold (NaN,
 negative, a string, 1e11 s), is recorded as sent with its receive time as publish time and
 counted (:attr:`Recording.unrepresentable_stamps`, :attr:`Recording.unstamped`). Records are
-written unchunked and the file is flushed every second, so a crash loses at most the last
+written unchunked (:mod:`.mcapwriter`) and the file is flushed every second, so a crash loses at most the last
 second; a file cut short still reads up to the cut (:func:`read`).
 """
 
@@ -26,10 +26,10 @@ from pathlib import Path
 import msgpack
 from mcap.stream_reader import StreamReader
 from mcap.records import Channel, Message as McapMessage, Schema
-from mcap.writer import CompressionType, Writer
 
 from shipsim.common import codec
 from shipsim.common.messages import REGISTRY
+from shipsim.common.mcapwriter import McapWriter
 from shipsim.common.schema import json_schema
 
 ENCODING_PREFIX = codec.MIME + ";"
@@ -123,8 +123,7 @@ class Recording:
     def __init__(self, path: Path, flush_interval: float = 1.0) -> None:
         self.path = Path(path)
         self._f = self.path.open("wb")
-        self._w = Writer(self._f, use_chunking=False, compression=CompressionType.NONE)
-        self._w.start(profile="", library="shipsim")
+        self._w = McapWriter(self._f, profile="", library="shipsim")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self.flush_interval = flush_interval
@@ -150,9 +149,10 @@ class Recording:
         decoded already (in process), whose stamp and seq then need no second reading."""
         receive_ns = min(max(0, int(receive_ns)), MAX_TIME_NS)
         payload = bytes(payload)
-        schema_name = encoding[len(ENCODING_PREFIX) :] if encoding.startswith(ENCODING_PREFIX) else None
-        if key not in self._channels:
-            self._channels[key] = self._w.register_channel(
+        channel = self._channels.get(key)
+        if channel is None:
+            schema_name = encoding[len(ENCODING_PREFIX) :] if encoding.startswith(ENCODING_PREFIX) else None
+            channel = self._channels[key] = self._w.register_channel(
                 key, "msgpack", self._schema_id(schema_name), {"encoding": encoding}
             )
         if message is not None and (ns := stamp_ns(message.stamp)) is not None:
@@ -163,9 +163,7 @@ class Recording:
             self.unrepresentable_stamps += 1
         elif status == UNSTAMPED:
             self.unstamped += 1
-        self._w.add_message(
-            self._channels[key], log_time=receive_ns, data=payload, publish_time=publish_ns, sequence=seq
-        )
+        self._w.add_message(channel, receive_ns, payload, publish_ns, seq)
         self.count += 1
         if time.monotonic() - self._last_flush >= self.flush_interval:
             self.flush()

@@ -132,10 +132,13 @@ class Tick(Message):
 
     @model_serializer(mode="wrap")
     def _no_window_no_field(self, handler):
+        return self.wire_trim(handler(self))
+
+    def wire_trim(self, out: dict) -> dict:
         """A single-step tick is encoded without ``through``: byte for byte the Tick/1 of
         before windows, so a participant that predates them decodes it (with
-        ``extra="forbid"`` it would reject the field)."""
-        out = handler(self)
+        ``extra="forbid"`` it would reject the field). (The serializer's, and the codec's
+        fast path's: :mod:`.wiredump`.)"""
         if out.get("through", 0) is None:
             del out["through"]
         return out
@@ -165,7 +168,15 @@ class StepDone(Message):
 # --------------------------------------------------------------------------- actuators
 
 
-class RudderShaft(_Strict):
+class _Actuators(_Strict):
+    """What the actuator messages share."""
+
+    def values(self) -> dict[str, float]:
+        """The actuator values by field name, without ``kind`` (as ``model_dump(exclude={"kind"})``)."""
+        return {name: value for name, value in self.__dict__.items() if name != "kind"}
+
+
+class RudderShaft(_Actuators):
     """Rudder-and-propeller actuators of an MMG ship (ONRT, KVLCC2), twin units lumped.
 
     Positive rudder angle turns the ship to starboard (psi increasing).
@@ -178,7 +189,7 @@ class RudderShaft(_Strict):
     """Propeller shaft speed, rad/s (n = shaft_speed / 2 pi rev/s; 538 rpm = 56.34 rad/s)."""
 
 
-class TwinShaft(_Strict):
+class TwinShaft(_Actuators):
     """Two independently driven propellers, no rudder (Otter USV)."""
 
     kind: Literal["twin_shaft"] = "twin_shaft"
@@ -441,7 +452,10 @@ class VesselInfo(_Strict):
 
     @model_serializer(mode="wrap")
     def _without_unset_traffic(self, handler):
-        out = handler(self)
+        return self.wire_trim(handler(self))
+
+    def wire_trim(self, out: dict) -> dict:
+        """No ``traffic`` in the payload when it is None (see the field)."""
         if self.traffic is None:
             del out["traffic"]
         return out
@@ -569,7 +583,10 @@ class Guidance(Message):
 
     @model_serializer(mode="wrap")
     def _version_one_without_layers(self, handler):
-        out = handler(self)
+        return self.wire_trim(handler(self))
+
+    def wire_trim(self, out: dict) -> dict:
+        """A message that uses no version-2 field goes out as version 1, without them."""
         if self.schema_name() != self.SCHEMA:
             for name in _GUIDANCE_V2:
                 del out[name]

@@ -86,7 +86,7 @@ class RunStats:
             if msg.limit_reason is not None:
                 track.limited.append((msg.stamp, msg.limit_reason))
         elif isinstance(msg, ActuatorCommand):
-            track.commands.append((msg.stamp, msg.actuators.model_dump(exclude={"kind"})))
+            track.commands.append((msg.stamp, msg.actuators.values()))
         elif isinstance(msg, Clearance):
             track.clearance.append((msg.stamp, msg.min_clearance))
         elif isinstance(msg, Contact) and msg.event == "begin":

@@ -59,6 +59,28 @@ def test_every_message_round_trips(msg):
     assert codec.encode(back) == payload  # byte-identical re-encoding (determinism)
 
 
+@settings(max_examples=300, suppress_health_check=[HealthCheck.too_slow])
+@given(ALL)
+def test_fast_encoding_gives_the_serializers_bytes(msg):
+    """The codec's fast path (common/wiredump.py) writes what pydantic's serializer writes."""
+    assert codec.encode(msg) == codec.encode_slow(msg)
+
+
+def test_the_hot_messages_take_the_fast_path():
+    from shipsim.common import wiredump
+    from shipsim.common.messages import Guidance, StepDone, Tick, Verdict
+
+    fast = [m for m in MESSAGES if wiredump.dumper(m) is not None]
+    assert {VesselState, LidarScan, Guidance, Verdict, StepDone, Tick} <= set(fast)
+    assert REGISTRY["shipsim.WorldGeometry/1"] not in fast  # a list of obstacles: pydantic's
+
+
+def test_an_int_given_for_a_float_is_encoded_as_a_float():
+    msg = state(x=3, stamp=1)
+    assert codec.encode(msg) == codec.encode_slow(msg)
+    assert isinstance(msgpack.unpackb(codec.encode(msg))["x"], float)
+
+
 def test_payload_is_a_map_with_schema_first_and_arrays_as_raw_bytes():
     s = scan(n=720, dtype="<f4")
     body = msgpack.unpackb(codec.encode(s), raw=False)

@@ -199,3 +199,50 @@ def test_the_report_figures_draw_a_recording_that_holds_what_a_stray_client_sent
     assert set(load(tmp_path)["states"]) == {"own"} and len(load(tmp_path)["states"]["own"]) == 6
     paths = figures(tmp_path)
     assert [p.name for p in paths] == ["trajectory.png", "min_distance.png", "heading.png", "actuators.png"]
+
+
+def _write(path, writer_class) -> None:
+    """Schemas, channels and messages (some out of time order, a sequence beyond 32 bits mod
+    2^32) through ``writer_class``, with fixed times."""
+    from mcap.writer import CompressionType, Writer
+
+    with open(path, "wb") as f:
+        if writer_class is Writer:
+            w = Writer(f, use_chunking=False, compression=CompressionType.NONE)
+            w.start(profile="", library="shipsim")
+        else:
+            w = writer_class(f, profile="", library="shipsim")
+        sid = w.register_schema("shipsim.VesselState/1", "jsonschema", b'{"type": "object"}')
+        state = w.register_channel("shipsim/r/vessel/own/state", "msgpack", sid, {"encoding": "x"})
+        other = w.register_channel("shipsim/r/other", "msgpack", 0, {})
+        for channel, log, data, seq in [
+            (state, RECEIVED + 30, codec.encode(_state(1.0)), 3),
+            (other, RECEIVED + 10, b"\x01\x02", (2**33 + 5) % 2**32),
+            (state, RECEIVED + 50, codec.encode(_state(1.1)), 4),
+            (other, RECEIVED + 40, b"", 0),
+        ]:
+            w.add_message(channel, log_time=log, data=data, publish_time=log - 7, sequence=seq)
+        late = w.register_channel("shipsim/r/late", "msgpack", sid, {})  # a channel after messages
+        w.add_message(late, log_time=RECEIVED + 45, data=b"\x90", publish_time=0, sequence=1)
+        w.finish()
+
+
+def test_the_recorders_mcap_writer_writes_the_file_the_mcap_package_writes(tmp_path):
+    """common/mcapwriter.py packs its Message records itself: the file is byte for byte what
+    the mcap package's Writer makes of the same calls, summary and footer CRC included."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    from shipsim.common.mcapwriter import McapWriter
+
+    _write(tmp_path / "ours.mcap", McapWriter)
+    _write(tmp_path / "theirs.mcap", Writer)
+    assert (tmp_path / "ours.mcap").read_bytes() == (tmp_path / "theirs.mcap").read_bytes()
+    with (tmp_path / "ours.mcap").open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        stats = reader.get_summary().statistics
+        assert stats.message_count == 5 and dict(stats.channel_message_counts) == {1: 2, 2: 2, 3: 1}
+        assert (stats.message_start_time, stats.message_end_time) == (RECEIVED + 10, RECEIVED + 50)
+        got = [(c.topic, m.sequence, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
+    assert got[1] == ("shipsim/r/other", 5, b"\x01\x02")
+    assert [m.data for m in read(tmp_path / "ours.mcap")][-1] == b"\x90"

@@ -31,10 +31,10 @@ from .steady import steady_shaft
 from .vessel import CommandError, Vessel, load_params
 
 
-def actuators_message(vessel: Vessel):
-    """The actual actuator states of ``vessel`` as its kind's actuator message (a rudder
-    angle wrapped to (-pi, pi])."""
-    s = vessel.state()
+def actuators_message(vessel: Vessel, s: dict | None = None):
+    """The actual actuator states of ``vessel`` (``s``: its :meth:`~.vessel.Vessel.state`
+    already taken) as its kind's actuator message (a rudder angle wrapped to (-pi, pi])."""
+    s = vessel.state() if s is None else s
     values = {f: s[f] for f in vessel.fields}
     if "rudder_angle" in values:
         values["rudder_angle"] = wrap_angle(values["rudder_angle"])
@@ -51,7 +51,7 @@ def state_message(vid: str, vessel: Vessel, t: float, seq: int) -> VesselState:
         kind=vessel.kind,
         **{k: s[k] for k in ("x", "y", "z", "phi", "theta", "u", "v", "w", "p", "q", "r")},
         psi=wrap_angle(s["psi"]),
-        actuators=actuators_message(vessel),
+        actuators=actuators_message(vessel, s),
     )
 
 
@@ -229,7 +229,7 @@ class Dynamics(Component):
     def apply(self, cmd: ActuatorCommand, now: float) -> None:
         vessel = self.vessels[cmd.vessel_id]
         try:
-            vessel.command(cmd.actuators.model_dump(exclude={"kind"}))
+            vessel.command(cmd.actuators.values())
         except CommandError as exc:  # decode has checked it already: count, never crash
             self.io.counters.error(str(exc))
             return

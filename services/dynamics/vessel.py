@@ -101,8 +101,9 @@ class Vessel:
 
     def state(self) -> dict[str, float]:
         """Named state: eta, nu, and the actual actuator states (command field names)."""
-        out = {n: float(v) for n, v in zip(STATE_NAMES, self.x[:ACT])}
-        out.update({f: float(v) for f, v in zip(self.fields, self.x[ACT:N_STATES])})
+        values = self.x.tolist()  # Python floats, the same values
+        out = dict(zip(STATE_NAMES, values[:ACT]))
+        out.update(zip(self.fields, values[ACT:N_STATES]))
         return out
 
     # -- commands ------------------------------------------------------------------------
