@@ -70,6 +70,10 @@ class StartFailure(RuntimeError):
         self.status = status
 
 
+#: :attr:`Component.delivery` values.
+FIRST, LAST = 0, 2
+
+
 class Component:
     """Base class of every service component.
 
@@ -78,6 +82,13 @@ class Component:
 
     #: Default service name: health, liveliness and lockstep done keys.
     name: str = ""
+    #: When a message published in its process reaches it, among the components subscribed
+    #: to the key: lower first, equal ones in the order they were added. What the order
+    #: changes is only when a component's outputs go out (lockstep results never depend on
+    #: it): a component whose outputs another process waits for goes first (the LiDAR:
+    #: :data:`FIRST`), an observer that publishes nothing others wait for last (the
+    #: recorder: :data:`LAST`).
+    delivery: int = 1
 
     def start(self, io: ComponentIO) -> None:
         """Declare publishers, subscriptions and queryables on ``io``; take what is needed
@@ -252,7 +263,12 @@ class Stamped:
 
     def has(self, vessel_ids, stamp: float) -> bool:
         """Whether a message stamped ``stamp`` is in for every vessel of ``vessel_ids``."""
-        return all(stamp in self._by_vessel.get(v, ()) for v in vessel_ids)
+        by_vessel = self._by_vessel
+        for v in vessel_ids:  # (a loop, not all() of a generator: asked several times a step)
+            slot = by_vessel.get(v)
+            if slot is None or stamp not in slot:
+                return False
+        return True
 
     def get(self, vessel_ids, stamp: float) -> dict[str, Message]:
         """The messages stamped ``stamp`` of every vessel (:meth:`has` must be True)."""

@@ -59,6 +59,9 @@ def _match(p: list[str], k: list[str]) -> bool:
     return bool(k) and (p[0] == "*" or p[0] == k[0]) and _match(p[1:], k[1:])
 
 
+_UNSET = object()
+
+
 def _holds_mutable(model: type[Message]) -> bool:
     """Whether a message type has a field that can be changed in place (a list or a dict):
     such a message is decoded once per subscriber, the others once per publication."""
@@ -335,21 +338,30 @@ class ComponentIO(HealthReporter, Querying):
 
         return on_sample
 
-    def _validate(self, sub: _Sub, key: str, payload: bytes, decoded: Message | None = None) -> Message | None:
-        """The message ``sub`` receives from ``payload`` (``decoded``: the payload decoded
-        already, for a type whose messages cannot be changed in place), or None, counted."""
+    def _validate(self, sub: _Sub, key: str, payload: bytes) -> Message | None:
+        """The message ``sub`` receives from ``payload``, or None, counted."""
         try:
-            msg = decoded if decoded is not None else codec.decode(payload, sub.message_type)
-            reason = key_mismatch(key, msg) or (sub.check(key, msg) if sub.check else None)
-            if reason is None and self.guard is not None and isinstance(msg, TIME_SERIES):
-                reason = self.guard.check(key, msg.stamp, time.time())
-            if reason:
-                raise codec.DecodeError(reason, msg.SCHEMA)
+            msg = codec.decode(payload, sub.message_type)
         except codec.DecodeError as err:
-            self.counters.error(f"{key}: {err.reason}")
-            self.reject_log(f"rejected payload on {key}: {err.reason}")
+            self._reject(key, err.reason)
+            return None
+        return self._accept(sub, key, msg, key_mismatch(key, msg))
+
+    def _accept(self, sub: _Sub, key: str, msg: Message, owner: str | None) -> Message | None:
+        """``msg`` (decoded, or a message of this process that cannot be changed in place:
+        what its own decode would give, tested for every type) if ``sub`` takes it on ``key``
+        (``owner``: :func:`~.bus.key_mismatch` of the two), else None, counted."""
+        reason = owner or (sub.check(key, msg) if sub.check else None)
+        if reason is None and self.guard is not None and isinstance(msg, TIME_SERIES):
+            reason = self.guard.check(key, msg.stamp, time.time())
+        if reason:
+            self._reject(key, reason)
             return None
         return msg
+
+    def _reject(self, key: str, reason: str) -> None:
+        self.counters.error(f"{key}: {reason}")
+        self.reject_log(f"rejected payload on {key}: {reason}")
 
     def serve(self, key: str, message: Message) -> None:
         """Answer queries on ``key`` with ``message`` and publish it once."""
@@ -534,19 +546,29 @@ class Host:
     def _deliver(self, key: str, message: Message, payload: bytes, encoding: str) -> None:
         subs = self._match.get(key)
         if subs is None:
-            subs = self._match[key] = [s for s in self._subs if key_matches(s.key, key)]
+            # the components whose outputs others wait for first (Component.delivery: the
+            # LiDAR's scan, say, which an autonomy in another process needs), observers last
+            subs = self._match[key] = sorted(
+                (s for s in self._subs if key_matches(s.key, key)), key=lambda s: s.io.component.delivery
+            )
         # A message that cannot be changed in place (frozen, read-only arrays that its model
         # copied at construction) is what its own decode would give (tested for every type):
         # every subscriber of its type gets it as it is; the others decode the bytes.
         immutable = not _PER_SUBSCRIBER.get(type(message), True)
+        local = self._local
+        owner = _UNSET  # why the message cannot be on this key (None: it can), asked once for all
         for sub in subs:
             if sub.raw:
-                self._local.append((sub, key, (payload, encoding, message)))
+                local.append((sub, key, (payload, encoding, message)))
                 continue
-            same = immutable and (sub.message_type is None or sub.message_type is type(message))
-            msg = sub.io._validate(sub, key, payload, message if same else None)
+            if immutable and (sub.message_type is None or sub.message_type is type(message)):
+                if owner is _UNSET:
+                    owner = key_mismatch(key, message)
+                msg = sub.io._accept(sub, key, message, owner)
+            else:
+                msg = sub.io._validate(sub, key, payload)
             if msg is not None:
-                self._local.append((sub, key, msg))
+                local.append((sub, key, msg))
 
     def _liveliness(self, key: str, alive: bool) -> None:
         (self._alive.add if alive else self._alive.discard)(key)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from shipsim.common import keys
-from shipsim.common.component import Component
+from shipsim.common.component import LAST, Component
 from shipsim.common.host import Host
 from shipsim.common.lockstep import DEFAULT_WINDOW
 from shipsim.common.messages import ActuatorCommand, Clearance, Contact, Guidance, Verdict, VesselState
@@ -119,6 +119,7 @@ class Statistics(Component):
     """Feeds a :class:`~.runstats.RunStats` from the run's messages (an observer only)."""
 
     name = "statistics"
+    delivery = LAST  # an observer: what it is sent goes to the others first
 
     def __init__(self, vessels: list[str], autonomous: list[str], fleet=None, targets=(), ais_range=None) -> None:
         self.stats = RunStats(vessels, autonomous, fleet, ais_range=ais_range, targets=targets)

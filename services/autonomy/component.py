@@ -297,8 +297,8 @@ class Autonomy(Component):
                 distance_to_waypoint=d.distance,
                 r_avoid=pilot.p.r_avoid,
                 bearings=bearings,
-                zones=d.zones.astype(np.uint8),
-                costs=d.costs.astype(float),
+                zones=np.asarray(d.zones, dtype=np.uint8),  # (the message copies them)
+                costs=np.asarray(d.costs, dtype=float),
                 **(layers(pilot, d) if planner is None else {}),
             )
         )  # set-point mode: no planner, no layers

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from shipsim.common import keys
-from shipsim.common.component import Component, LockstepDriver, Stamped, StartFailure, for_vessel
+from shipsim.common.component import FIRST, Component, LockstepDriver, Stamped, StartFailure, for_vessel
 from shipsim.common.geometry import primitives
 from shipsim.common.messages import Fleet, LidarScan, VesselState, WorldGeometry
 
@@ -29,6 +29,7 @@ class LidarService(Component):
     """Parameters: the clock mode and the longest wait for the world at start, s."""
 
     name = "lidar"
+    delivery = FIRST  # the autonomy waits for its scans: they go out first
 
     def __init__(self, mode: str = "lockstep", world_timeout: float = 60.0) -> None:
         self.mode = mode

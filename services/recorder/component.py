@@ -22,7 +22,7 @@ import hashlib
 import time
 
 from shipsim.common import keys
-from shipsim.common.component import Component
+from shipsim.common.component import LAST, Component
 from shipsim.common.mcapfile import Recording
 from shipsim.common.ratelimit import RateLimitedLog
 
@@ -52,6 +52,7 @@ class Recorder(Component):
     """Parameters: the recording to write into (closed with the component)."""
 
     name = "recorder"
+    delivery = LAST  # an observer: what it is sent goes to the others first
 
     def __init__(self, recording: Recording) -> None:
         self.rec = recording
