@@ -122,7 +122,8 @@ class Recording:
 
     def __init__(self, path: Path, flush_interval: float = 1.0) -> None:
         self.path = Path(path)
-        self._f = self.path.open("wb")
+        # a large buffer: one write to the file per ~1 MiB (flush() empties it every second)
+        self._f = self.path.open("wb", buffering=1 << 20)
         self._w = McapWriter(self._f, profile="", library="shipsim")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}

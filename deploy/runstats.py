@@ -63,15 +63,15 @@ class RunStats:
 
     def add(self, msg: Message) -> None:
         """Take one message (others than those below are ignored)."""
-        vid = getattr(msg, "vessel_id", None)
-        track = self.vessels.get(vid)
-        if isinstance(msg, Verdict):
+        if isinstance(msg, Verdict):  # (first: a message without vessel_id costs getattr an exception)
             self.verdict = msg
             if self.end is None and msg.outcome != "running":
                 self.end = msg
-        elif track is None:
             return
-        elif isinstance(msg, VesselState):
+        track = self.vessels.get(getattr(msg, "vessel_id", None))
+        if track is None:
+            return
+        if isinstance(msg, VesselState):
             track.states[msg.stamp] = (msg.x, msg.y)
             track.poses[msg.stamp] = (msg.x, msg.y, msg.psi, msg.u, msg.v)
         elif isinstance(msg, Guidance):

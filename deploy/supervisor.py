@@ -95,9 +95,31 @@ class RunOptions:
         return self.view or self.serve or self.rrd
 
 
+def summary_keys(run: str, vids) -> dict[str, type]:
+    """The keys a run's statistics are made of, with their message types."""
+    out: dict[str, type] = {keys.verdict(run): Verdict}
+    for vid in vids:
+        out.update(
+            {
+                keys.guidance(run, vid): Guidance,
+                keys.state(run, vid): VesselState,
+                keys.clearance(run, vid): Clearance,
+                keys.contact(run, vid): Contact,
+                keys.cmd(run, vid): ActuatorCommand,
+            }
+        )
+    return out
+
+
 class Observer:
     """Collects what the supervisor needs from the bus (in Zenoh callbacks: store only):
-    the run's statistics, and the latest guidance and clearance for the progress line."""
+    the run's statistics, and the latest guidance and clearance for the progress line.
+
+    ``live=False`` (a lockstep run with a recorder): only the verdicts are taken live (the
+    run's end and the progress line); the statistics are read from the recording when the
+    run is over (:meth:`from_recording`), which holds the same messages. Every message the
+    supervisor does not subscribe to is one delivery fewer per step for the publishing
+    processes and for this one (each costs the receiving process ~100-300 us of CPU here)."""
 
     def __init__(
         self,
@@ -108,6 +130,7 @@ class Observer:
         fleet=None,
         targets=(),
         ais_range: float | None = None,
+        live: bool = True,
     ) -> None:
         self.lock = threading.Lock()
         guard = StampGuard(origin=origin) if origin is not None else None  # realtime: one lie never ends a run
@@ -115,17 +138,34 @@ class Observer:
         self.first_state: float | None = None  # monotonic time of the first state seen
         self.guidance: dict[str, Guidance] = {}
         self.clearance: dict[str, Clearance] = {}
-        run = bus.run
-        bus.subscribe(keys.verdict(run), Verdict, self._store, guard=guard)
-        for vid in ([] if __import__("os").environ.get("XP_NOOBS") else vids):
-            for key, typ in (
-                (keys.guidance(run, vid), Guidance),
-                (keys.state(run, vid), VesselState),
-                (keys.clearance(run, vid), Clearance),
-                (keys.contact(run, vid), Contact),
-                (keys.cmd(run, vid), ActuatorCommand),
-            ):
+        self.live = live
+        self._stats_args = (vids, auto, fleet, ais_range, targets)
+        self._keys = summary_keys(bus.run, vids)
+        for key, typ in self._keys.items():
+            if live or typ is Verdict:
                 bus.subscribe(key, typ, self._store, guard=guard)
+
+    def from_recording(self, path: Path) -> None:
+        """Make the statistics of the messages recorded in ``path`` (as they were sent; one
+        that is no valid message for its key is left out, as a live subscription would)."""
+        from shipsim.common import codec
+        from shipsim.common.bus import key_mismatch
+        from shipsim.common.mcapfile import read
+
+        vids, auto, fleet, ais_range, targets = self._stats_args
+        stats = RunStats(vids, auto, fleet, ais_range=ais_range, targets=targets)
+        for m in read(path):
+            typ = self._keys.get(m.topic)
+            if typ is None:
+                continue
+            try:
+                msg = codec.decode(m.data, typ)
+            except codec.DecodeError:
+                continue
+            if key_mismatch(m.topic, msg) is None:
+                stats.add(msg)
+        with self.lock:
+            self.stats = stats
 
     def _store(self, key, msg) -> None:
         with self.lock:
@@ -388,6 +428,8 @@ class _Run:
             )
             return EXIT_USAGE if code == 2 else EXIT_INFRA
         self.auto = [v.vessel_id for v in self.fleet.vessels if v.autonomous and v.traffic is None]
+        # lockstep with a recorder: the statistics come from the recording at the end
+        self.live_summary = not (lockstep and "recorder" in self.services)
         self.obs = Observer(
             self.bus,
             [v.vessel_id for v in self.fleet.vessels],
@@ -396,6 +438,7 @@ class _Run:
             fleet=self.fleet,
             targets=[v.vessel_id for v in self.fleet.vessels if v.traffic is not None],
             ais_range=self.opts.ais_reach,
+            live=self.live_summary,
         )
         if not lockstep:  # after the observer: it sees the first state
             self.launch("dynamics")
@@ -465,6 +508,8 @@ class _Run:
             latest = {v: self.obs.guidance[v] for v in self.auto if v in self.obs.guidance}
             clear = {v: c.min_clearance for v, c in self.obs.clearance.items()}
         parts = [f"t = {sim:7.1f} s"]
+        if not self.obs.live and self.obs.stats.verdict is not None:  # (no guidance taken live)
+            parts.append(f"waypoints reached {self.obs.stats.verdict.waypoints_reached}")
         for v, g in latest.items():
             parts.append(f"{v}: {g.mode:8s} wp {g.active_waypoint} clearance {clear.get(v, math.inf):6.2f} m")
         return "  ".join(parts)
@@ -477,6 +522,9 @@ class _Run:
         clock_file = self.run_dir / "clock.json"
         if self.lockstep and clock_file.exists():  # wall time from the first to the last tick
             wall = json.loads(clock_file.read_text()).get("wall_time_s") or wall
+        recording = self.run_dir / "recording.mcap"
+        if not self.obs.live and recording.exists():
+            self.obs.from_recording(recording)
         summary = _summary(self.opts, self.fleet, self.obs, self.auto, outcome, wall)
         summary["waypoints_total"] = waypoints_total
         summary["run_id"] = self.opts.run_id

@@ -3,6 +3,7 @@ byte; what a component receives; a component that raises; ``--compose`` on the c
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from collections import defaultdict
@@ -100,6 +101,52 @@ def test_compose_all_gives_the_bytes_of_one_process_per_service(tmp_path, vessel
         assert composed[key] == processes[key], key
     states = composed[keys.state("same", "own")]
     assert codec.decode(states[-1]).stamp == pytest.approx(summary["sim_time_s"])
+    # the supervisor's statistics (from the recording, deploy/supervisor.py) are the composed run's
+    supervised = json.loads((tmp_path / f"processes__vessel{vessel}" / "same" / "summary.json").read_text())
+    assert {k: supervised[k] for k in STATISTICS} == {k: summary[k] for k in STATISTICS}
+
+
+#: Summary fields made of the run's messages (not of its wall time).
+STATISTICS = (
+    "outcome",
+    "waypoints_reached",
+    "contacts",
+    "min_clearance_m",
+    "sim_time_s",
+    "path_length_m",
+    "mean_abs_heading_error_deg",
+    "planner",
+    "governor",
+    "controller",
+    "governor_limited_fraction",
+    "command_rate_mean_abs",
+)
+
+
+class _VerdictsOnly:
+    """A stand-in for the supervisor's bus: notes what is subscribed."""
+
+    run = "sim"
+
+    def __init__(self):
+        self.keys = []
+
+    def subscribe(self, key, message_type, handler, guard=None):
+        self.keys.append(key)
+
+
+def test_the_supervisor_takes_only_verdicts_live_and_its_statistics_from_the_recording(tmp_path):
+    from shipsim.deploy.supervisor import Observer
+
+    summary = sim.run("scenario1", vessel="otter", max_time=12.0, record=tmp_path / "r.mcap")
+    fleet = sim.load_scenario("scenario1", "otter").fleet()
+    bus = _VerdictsOnly()
+    obs = Observer(bus, [v.vessel_id for v in fleet.vessels], ["own"], fleet=fleet, live=False)
+    assert bus.keys == [keys.verdict("sim")]
+    obs.from_recording(tmp_path / "r.mcap")
+    got = obs.stats.summary(summary["outcome"], 12.0)
+    assert {k: got[k] for k in STATISTICS} == {k: summary[k] for k in STATISTICS}
+    assert summary["waypoints_reached"] >= 0 and summary["path_length_m"] > 5.0
 
 
 @pytest.mark.integration
