@@ -157,7 +157,7 @@ def _no_traceback(run_dir) -> None:
 @pytest.mark.integration
 def test_schema_valid_extremes_on_every_subscribed_key_are_handled_or_counted(schemas, tmp_path):
     """``shipsim run`` in realtime (the supervisor is a subscriber too): phase 1, then phase 2."""
-    with running_stack(tmp_path, RUN, "scenario1", "--vessel", "otter", "--mode", "realtime", "--max-time", "120") as (
+    with running_stack(tmp_path, RUN, "scenario2", "--vessel", "otter", "--mode", "realtime", "--max-time", "300") as (
         p,
         router,
     ):

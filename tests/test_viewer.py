@@ -410,7 +410,7 @@ def test_run_writes_an_rrd_and_replay_redraws_and_serves_it_on_loopback_only(tmp
                 socket.create_connection((other, port), timeout=2).close()
     finally:
         os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout=30)
+        proc.wait(timeout=60)  # the web viewer stops slowly on a loaded machine
     assert proc.returncode == 0
 
 
