@@ -147,7 +147,9 @@ class Pilot:
             else:
                 plan = self.planner.plan(ranges, bearings, psi, psi_goal)
             psi_d, mode, zones, costs, shaft = plan.psi_d, plan.mode, plan.zones, plan.costs, self.p.cruise_shaft_speed
+            asked = plan.speed_factor * self.p.cruise_shaft_speed  # a planner that chooses its speed (colreg)
             self.last_psi_d = psi_d
+            shaft = min(shaft, asked)
             if self.gov is not None:
                 judged = ranges
                 if moving:  # stop only for what stopping avoids
@@ -155,7 +157,7 @@ class Pilot:
                         ranges, bearings, x, y, psi, length, self.p.cruise_speed, moving, surge
                     )
                 limit = governor.speed_limit(judged, bearings, float(wrap(psi_d - psi)), self.gov)
-                shaft = self.governed_shaft(limit, surge)
+                shaft = min(self.governed_shaft(limit, surge), asked)
                 if self.last_shaft is not None and dt > 0:  # speeding up is ramped; braking is at once
                     shaft = min(shaft, self.last_shaft + self.gov.shaft_rise_rate * dt)
                 self.last_shaft = shaft

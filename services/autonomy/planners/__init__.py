@@ -24,6 +24,7 @@ import importlib
 import re
 
 from .base import Plan, Planner
+from .colreg import ColregPlanner
 from .keep import KeepPlanner
 from .map import MapPlanner
 from .paper import PaperPlanner
@@ -32,6 +33,7 @@ PLANNERS: dict[str, type[Planner]] = {
     PaperPlanner.name: PaperPlanner,
     MapPlanner.name: MapPlanner,
     KeepPlanner.name: KeepPlanner,
+    ColregPlanner.name: ColregPlanner,
 }
 _NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 

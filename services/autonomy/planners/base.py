@@ -27,12 +27,16 @@ class Plan:
         Per bearing: SAFE, OBSTACLE or DANGER (extra danger zone ez+/ez-).
     costs : ndarray of float
         Total cost per bearing (+inf where not safe).
+    speed_factor : float
+        The shaft speed asked for, as a fraction of the cruise shaft speed (1: cruise; the
+        governor may lower it further). Only planners that choose a speed set it (``colreg``).
     """
 
     psi_d: float
     mode: str
     zones: np.ndarray
     costs: np.ndarray
+    speed_factor: float = 1.0
 
 
 class Planner(Protocol):

@@ -1,0 +1,105 @@
+"""Parameters of the ``colreg`` planner per vessel kind (:mod:`.planners.colreg`): TOML files
+``data/colreg_<kind>.toml``, format :mod:`shipsim.common.paramfile`.
+
+May touch: the parameter files (read).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field, model_validator
+
+from shipsim.common.paramfile import ParamsBase, ParamsError
+from shipsim.common.paramfile import load as _load
+
+DATA = Path(__file__).parent / "data"
+
+__all__ = ["ColregPlannerParams", "load_colreg"]
+
+
+class ColregPlannerParams(ParamsBase):
+    """Scenario-based MPC (Johansen, Perez and Cristofaro 2016) of one vessel kind. Distances in
+    own-ship lengths L, times in s unless said."""
+
+    course_offsets_deg: list[float] = Field(min_length=2)
+    """The candidate course offsets from the bearing to the active waypoint, deg (starboard
+    positive); 0 must be one of them."""
+    speed_factors: list[float] = Field(min_length=1)
+    """The candidate speed factors P: shaft speed as a fraction of the cruise shaft speed
+    (about the speed's fraction); 1 must be one of them."""
+    k_speed: float = Field(ge=0)
+    """Cost of a speed factor P: k_P (1 - P) (Johansen's f)."""
+    k_dspeed: float = Field(ge=0)
+    """Hysteresis: cost of a change of the speed factor, per unit (Johansen's g)."""
+    horizon_lengths: float = Field(gt=0)
+    """Prediction horizon T as the time to run this many own lengths at cruise speed, L."""
+    prediction_step: float = Field(gt=0)
+    """Time step of the prediction, s."""
+    turn_rate: float = Field(gt=0)
+    """Rate of turn assumed in the prediction of the own ship's candidate courses, rad/s."""
+    d_safe_lengths: float = Field(gt=0)
+    """Safety distance d_safe of the collision risk (Johansen eq. 6), L: a predicted distance
+    below it is a risk."""
+    p_time: float = Field(ge=0)
+    """Exponent p of the time discount (T / t)^p of the collision risk (Johansen eq. 6)."""
+    q_distance: float = Field(ge=1)
+    """Exponent q of the distance factor (d_safe / d)^q of the collision risk (Johansen eq. 6)."""
+    k_coll: float = Field(gt=0)
+    """Collision cost factor K_coll of C = K_coll |v_own - v_target|^2 (Johansen eq. 7), with
+    velocities in units of the own cruise speed."""
+    relative_speed_floor: float = Field(ge=0)
+    """Least relative speed in C, in units of the own cruise speed (an overtaking target, whose
+    relative speed is small, still costs)."""
+    kappa_port: float = Field(ge=0)
+    """COLREG cost kappa of a port turn toward a head-on target, a target to be given way to,
+    or a crossing target on the port side (rules 14, 15, 17(c))."""
+    kappa_ahead: float = Field(ge=0)
+    """COLREG cost of crossing ahead of a target to be given way to (rule 15)."""
+    kappa_stand_on: float = Field(ge=0)
+    """COLREG cost of any course change as the stand-on vessel before it may act (rule 17 a(i))."""
+    stand_on_act_lengths: float = Field(gt=0)
+    """The stand-on vessel may act (rule 17 a(ii)) once the give-way vessel is nearer than
+    this and its straight-line CPA is still below d_safe, L."""
+    k_chi_starboard: float = Field(ge=0)
+    """Cost of a starboard offset of 90 deg (quadratic in the offset; Johansen's f)."""
+    k_chi_port: float = Field(ge=0)
+    """Cost of a port offset of 90 deg (quadratic; higher than to starboard: the preference)."""
+    k_dchi_starboard: float = Field(ge=0)
+    """Hysteresis: cost of changing the offset by 90 deg to starboard of the last (linear; Johansen's g)."""
+    k_dchi_port: float = Field(ge=0)
+    """Hysteresis: cost of changing the offset by 90 deg to port of the last (linear)."""
+    clear_lengths: float = Field(gt=0)
+    """A target farther than this and opening is clear: its encounter ends, L."""
+    decision_period: float = Field(gt=0)
+    """The offset is chosen again at this interval, s (the local layer runs every step)."""
+
+    @model_validator(mode="after")
+    def _offsets(self) -> ColregPlannerParams:
+        if 0.0 not in self.course_offsets_deg:
+            raise ValueError("course_offsets_deg must include 0 (keep the course to the waypoint)")
+        if 1.0 not in self.speed_factors or any(not 0 <= f <= 1 for f in self.speed_factors):
+            raise ValueError("speed_factors must include 1 (cruise) and lie within [0, 1]")
+        if any(abs(o) > 180 for o in self.course_offsets_deg):
+            raise ValueError("course_offsets_deg must lie within +-180 deg")
+        return self
+
+
+def load_colreg(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> ColregPlannerParams:
+    """Parameters of the ``colreg`` planner for a vessel kind (``data/colreg_<kind>.toml`` unless ``path``).
+
+    Raises
+    ------
+    ParamsError
+        If the file or an override is unusable, or the kind has none.
+    """
+    if path is None:
+        if not kind:
+            raise ParamsError("the colreg planner needs the vessel kind (autonomy parameters loaded by params.load)")
+        path = DATA / f"colreg_{kind}.toml"
+        if not path.exists():
+            raise ParamsError(
+                f"vessel kind {kind!r} has no colreg planner parameters ({path.name} in {DATA}): write one "
+                "(see colreg_otter.toml), or use another planner"
+            )
+    return _load(kind, ColregPlannerParams, Path(path), overrides).values
