@@ -18,6 +18,7 @@ Process pool of ``--workers`` (at most 2 on the shared machine).
 from __future__ import annotations
 
 import argparse
+import math
 import json
 import statistics
 import time
@@ -69,6 +70,15 @@ def one(job: tuple) -> dict:
     row = {"planner": planner, "vessel": kind, "case": case, "seed": seed, "meet": meet}
     row.update({k: summary.get(k) for k in FIELDS})
     row["target_contacts"] = summary.get("target_contacts")
+    # Imazu's targets from abaft the beam start within r_min of the own ship: no planner can
+    # keep r_min from them; the bound of each encounter is min(r_min, the range at the start)
+    own = s.spec.vessels[0].start
+    start = {v.id: math.hypot(v.start[0] - own[0], v.start[1] - own[1]) for v in s.spec.traffic}
+    encs = [e for e in summary.get("encounters") or [] if e["own"] == "own"]
+    row["cpa_over_bound"] = (
+        round(min(e["cpa_m"] / min(e["r_min_m"], start[e["target"]]) for e in encs), 3) if encs else None
+    )
+    row["start_range_min_m"] = round(min(start.values()), 3)
     row["wall_s"] = round(time.perf_counter() - t0, 3)
     return row
 
@@ -97,6 +107,13 @@ def aggregate(rows: list[dict]) -> dict:
         cpa_below_r_min=sum(r["cpa_min_m"] is not None and r["cpa_min_m"] < r["r_min_m"] for r in rows),
         colreg_score_mean=round(statistics.fmean(scores), 4) if scores else None,
         cpa_over_r_min_min=round(min(cpa), 3) if cpa else None,
+        feasible_cases=sum(r["start_range_min_m"] >= r["r_min_m"] for r in rows),
+        feasible_cpa_below_r_min=sum(
+            r["start_range_min_m"] >= r["r_min_m"] and (r["cpa_min_m"] is None or r["cpa_min_m"] < r["r_min_m"])
+            for r in rows
+        ),
+        cpa_over_bound_min=min((r["cpa_over_bound"] for r in rows if r["cpa_over_bound"] is not None), default=None),
+        time_ratio_over_1_5=sum(r["time_ratio"] is None or r["time_ratio"] > 1.5 for r in rows),
         time_ratio_max=round(max(ratios), 4) if ratios else None,
         time_ratio_median=round(statistics.median(ratios), 4) if ratios else None,
         failing=[f"{r['case']}" + (f"s{r['seed']}" if r["seed"] is not None else "") for r in rows if not passed(r)],

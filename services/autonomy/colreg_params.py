@@ -41,6 +41,9 @@ class ColregPlannerParams(ParamsBase):
     d_safe_lengths: float = Field(gt=0)
     """Safety distance d_safe of the collision risk (Johansen eq. 6), L: a predicted distance
     below it is a risk."""
+    inside_factor: float = Field(gt=0, le=1)
+    """A target first seen nearer than d_safe gets this fraction of its range then as its
+    safety distance (it cannot be kept farther than it already is)."""
     p_time: float = Field(ge=0)
     """Exponent p of the time discount (T / t)^p of the collision risk (Johansen eq. 6)."""
     q_distance: float = Field(ge=1)

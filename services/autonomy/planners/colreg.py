@@ -62,9 +62,10 @@ class Encounter:
     """What the planner keeps about one target: its encounter type and whether, as the
     stand-on vessel, it may act."""
 
-    def __init__(self, kind: str) -> None:
+    def __init__(self, kind: str, d_safe: float) -> None:
         self.type = kind
         self.released = False
+        self.d_safe = d_safe
 
 
 class ColregPlanner:
@@ -163,10 +164,12 @@ class ColregPlanner:
             if e is not None and e.type != "none" and opening and rng > c.clear_lengths * L:
                 e = None  # clear: the encounter is over
             if e is None or e.type == "none":
-                e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t))
+                # a target first seen inside d_safe: not nearer than it is (ours, not Johansen's)
+                d_safe = min(c.d_safe_lengths * L, c.inside_factor * rng)
+                e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t), d_safe)
                 self.encounters[vid] = e
             if ROLES[e.type][2] and not e.released:
-                if rng < c.stand_on_act_lengths * L and dcpa < c.d_safe_lengths * L and not opening:
+                if rng < c.stand_on_act_lengths * L and dcpa < e.d_safe and not opening:
                     e.released = True  # the give-way vessel has not acted: rule 17 a(ii)
 
     def decide(self, t: float, x: float, y: float, psi: float, psi_goal: float, reach: float) -> tuple[float, float]:
@@ -176,7 +179,8 @@ class ColregPlanner:
         self._update_encounters(t, x, y, psi, ids, rows)
         roles = np.array([ROLES[self.encounters[v].type] for v in ids], dtype=bool).reshape(-1, 3)
         hold = roles[:, 2] & ~np.array([self.encounters[v].released for v in ids], dtype=bool)
-        tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold)
+        d_safe = np.array([self.encounters[v].d_safe for v in ids])
+        tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold, d_safe)
         cost, _ = evaluate(
             x,
             y,

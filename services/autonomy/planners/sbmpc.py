@@ -44,8 +44,8 @@ RIGHT_ANGLE = math.pi / 2
 
 @dataclass(frozen=True)
 class Targets:
-    """The targets as predicted: position (m) now, velocity (m/s, world frame) and the COLREG
-    terms that apply to each (bool arrays, one per target)."""
+    """The targets as predicted: position (m) now, velocity (m/s, world frame), the COLREG
+    terms that apply to each (bool arrays, one per target) and its safety distance."""
 
     x: np.ndarray
     y: np.ndarray
@@ -54,6 +54,8 @@ class Targets:
     port: np.ndarray
     ahead: np.ndarray
     hold: np.ndarray
+    d_safe: np.ndarray
+    """Safety distance of each target, m."""
 
 
 def own_paths(x, y, psi, course, speed, turn_rate, times):
@@ -179,7 +181,7 @@ def evaluate(
     dx = ox[:, None, :] - tx[None]  # (K, M, N)
     dy = oy[:, None, :] - ty[None]
     d = np.hypot(dx, dy)
-    d_safe = p.d_safe_lengths * length
+    d_safe = targets.d_safe[None, :, None]
     discount = (horizon / times) ** p.p_time  # (N,)
     risk = np.where(d <= d_safe, discount[None, None, :] * (d_safe / np.maximum(d, 1e-3)) ** p.q_distance, 0.0)
     rel = np.hypot(ovx[:, None, :] - targets.vx[None, :, None], ovy[:, None, :] - targets.vy[None, :, None]) / speed
