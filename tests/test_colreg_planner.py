@@ -1,0 +1,157 @@
+"""The ``colreg`` planner: the SB-MPC cost, its parameters, and closed loops on Imazu cases
+composed in one process (head-on, crossing give-way, stand-on against a give-way autonomy,
+two colreg autonomies meeting), its inputs, and determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from benchmarks.bench_colreg_planner import meeting
+from shipsim import sim
+from shipsim.common import keys
+from shipsim.common.component import Component
+from shipsim.services.autonomy import params as ap
+from shipsim.services.autonomy import planners
+from shipsim.services.autonomy.colreg_params import ParamsError, load_colreg
+from shipsim.services.autonomy.planners import colreg as colreg_module
+from shipsim.services.autonomy.planners.colreg import ColregPlanner
+from shipsim.services.autonomy.planners.sbmpc import Targets, evaluate
+from shipsim.services.world import imazu
+
+L_OTTER, V_OTTER = 2.0, 1.414
+
+
+def one_target(x, y, vx, vy, port=False, ahead=False, hold=False, d_safe=22.0) -> Targets:
+    a = np.array
+    return Targets(a([x]), a([y]), a([vx]), a([vy]), a([port]), a([ahead]), a([hold]), a([d_safe]))
+
+
+def choose(tg: Targets) -> tuple[float, float]:
+    """The least-cost (offset deg, speed factor) for an Otter at the origin heading north."""
+    p = load_colreg("otter")
+    off = np.radians(np.repeat(p.course_offsets_deg, len(p.speed_factors)))
+    fac = np.tile(p.speed_factors, len(p.course_offsets_deg))
+    cost, _ = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, tg, 0.0, 1.0, p)
+    k = int(np.argmin(cost))
+    return math.degrees(off[k]), float(fac[k])
+
+
+def test_the_sbmpc_turns_to_starboard_for_a_head_on_target_and_keeps_on_without_one():
+    assert choose(Targets(*(np.zeros(0),) * 4, *(np.zeros(0, dtype=bool),) * 3, np.zeros(0))) == (0.0, 1.0)
+    offset, _ = choose(one_target(80.0, 0.0, -V_OTTER, 0.0, port=True))
+    assert offset >= 30.0  # a readily apparent starboard turn
+    offset, _ = choose(one_target(80.0, 0.0, -V_OTTER, 0.0, port=False))
+    assert offset != 0.0  # without the COLREG term it still avoids (either side)
+
+
+def test_the_sbmpc_stands_on_while_holding_and_acts_once_released():
+    tgt = dict(x=30.0, y=-30.0, vx=0.5 * V_OTTER, vy=0.5 * V_OTTER, port=True)  # crossing from port
+    assert choose(one_target(**tgt, hold=True)) == (0.0, 1.0)
+    offset, factor = choose(one_target(**tgt, hold=False))
+    assert (offset, factor) != (0.0, 1.0) and offset >= 0.0  # acts, never to port (rule 17(c))
+
+
+def test_unknown_or_bad_colreg_parameters_are_rejected():
+    with pytest.raises(ParamsError, match="bogus"):
+        load_colreg("otter", overrides={"bogus": 1.0})
+    with pytest.raises(ParamsError, match="course_offsets_deg"):
+        load_colreg("otter", overrides={"course_offsets_deg": [10.0, 30.0]})
+    with pytest.raises(ParamsError, match="no colreg planner parameters"):
+        load_colreg("kvlcc2")
+    assert planners.resolve("colreg") is ColregPlanner
+
+
+def encounter(summary: dict, target: str = "target1", own: str = "own") -> dict:
+    (e,) = [e for e in summary["encounters"] if e["own"] == own and e["target"] == target]
+    return e
+
+
+def test_head_on_turns_to_starboard_and_passes_beyond_r_min():
+    out = sim.run("imazu01", vessel="otter", planner="colreg", time_ratio=False)
+    e = encounter(out)
+    assert out["outcome"] == "completed" and not out["contacts"]
+    assert e["type"] == "head_on" and e["starboard_deg"] >= 20.0 and e["port_deg"] < 5.0
+    assert out["cpa_min_m"] >= out["r_min_m"]
+    assert e["manoeuvre_onset_s"] < 2.0  # early: at AIS range
+
+
+def test_a_crossing_from_starboard_is_given_way_to_starboard_and_astern():
+    out = sim.run("imazu02", vessel="otter", planner="colreg", time_ratio=False)
+    e = encounter(out)
+    assert out["outcome"] == "completed" and out["cpa_min_m"] >= out["r_min_m"]
+    assert e["type"] == "crossing_give_way" and e["starboard_deg"] >= 30.0 and e["port_deg"] < 5.0
+    assert e["penalties"]["ahead"] == 0.0  # not across its bow
+
+
+def test_the_stand_on_vessel_keeps_course_while_a_colreg_give_way_vessel_acts():
+    out = sim.run(meeting(4, "otter"), planner="colreg", time_ratio=False)
+    own, give = encounter(out), encounter(out, own="target1", target="own")
+    assert out["outcome"] == "completed" and not out["contacts"] and not out.get("target_contacts")
+    assert own["type"] == "crossing_stand_on" and give["type"] == "crossing_give_way"
+    assert own["starboard_deg"] < 5.0 and own["port_deg"] < 5.0  # course kept (rule 17 a(i))
+    assert give["starboard_deg"] >= 30.0  # the give-way vessel acted, to starboard
+    assert own["cpa_m"] >= own["r_min_m"]
+
+
+def test_two_colreg_autonomies_meeting_head_on_both_turn_to_starboard(monkeypatch):
+    receivers: dict[int, set] = {}
+    sources: dict[int, set] = {}
+    observe = ColregPlanner.observe_ais
+
+    def spy(self, t, reports):
+        receivers.setdefault(id(self), set()).update(r.vessel_id for r in reports)
+        sources.setdefault(id(self), set()).update(r.source_id for r in reports)
+        return observe(self, t, reports)
+
+    monkeypatch.setattr(colreg_module.ColregPlanner, "observe_ais", spy)
+    out = sim.run(meeting(1, "otter"), planner="colreg", time_ratio=False)
+    a, b = encounter(out), encounter(out, own="target1", target="own")
+    assert out["outcome"] == "completed" and not out["contacts"]
+    assert a["starboard_deg"] >= 20.0 and b["starboard_deg"] >= 20.0
+    assert a["port_deg"] < 5.0 and b["port_deg"] < 5.0
+    # each planner hears only its own vessel's AIS, of the other vessel
+    assert sorted(map(sorted, receivers.values())) == [["own"], ["target1"]]
+    assert sorted(map(sorted, sources.values())) == [["own"], ["target1"]]
+
+
+def test_the_autonomy_of_a_colreg_vessel_subscribes_to_its_own_keys_only():
+    from shipsim.common.host import Host
+    from shipsim.common.messages import Mission, Point2
+    from shipsim.services.autonomy.component import Autonomy
+
+    class Missions(Component):
+        name = "world"
+
+        def start(self, io) -> None:
+            m = Mission(
+                stamp=0.0, vessel_id="own", waypoints=np.zeros((0, 2)), goal=Point2(x=9.0, y=0.0), acceptance_radius=1.0
+            )
+            io.serve(keys.mission(io.run, "own"), m)
+
+    host = Host("cr", None, strict=True)
+    try:
+        host.add(Missions())
+        host.add(Autonomy(["own"], planner="colreg"))
+        subscribed = {s.key for s in host._subs}
+        assert subscribed == {keys.state("cr", "own"), keys.scan("cr", "own"), keys.ais("cr", "own")}
+    finally:
+        host.close()
+
+
+def test_a_colreg_run_is_deterministic():
+    s = imazu.scenario(5, "otter", seed=5001)
+    a = sim.run(s, vessel="otter", planner="colreg", time_ratio=False, max_time=25.0)
+    b = sim.run(s, vessel="otter", planner="colreg", time_ratio=False, max_time=25.0)
+    drop = ("wall_time_s", "real_time_factor")
+    assert {k: v for k, v in a.items() if k not in drop} == {k: v for k, v in b.items() if k not in drop}
+    assert a["planner"] == "colreg"
+
+
+def test_the_planner_loads_per_vessel_parameters():
+    for kind in ("otter", "onrt"):
+        p = ColregPlanner(ap.load(kind))
+        assert p.length == pytest.approx({"otter": 2.0, "onrt": 3.147}[kind])
+        assert 0.0 in p.c.course_offsets_deg and 1.0 in p.c.speed_factors
