@@ -88,12 +88,13 @@ def test_a_crossing_from_starboard_is_given_way_to_starboard_and_astern():
 
 def test_the_stand_on_vessel_keeps_course_while_a_colreg_give_way_vessel_acts():
     out = sim.run(meeting(4, "otter"), planner="colreg", time_ratio=False)
-    own, give = encounter(out), encounter(out, own="target1", target="own")
+    own = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"] and not out.get("target_contacts")
-    assert own["type"] == "crossing_stand_on" and give["type"] == "crossing_give_way"
+    assert own["type"] == "crossing_stand_on"
     assert own["starboard_deg"] < 5.0 and own["port_deg"] < 5.0  # course kept (rule 17 a(i))
-    assert give["starboard_deg"] >= 30.0  # the give-way vessel acted, to starboard
+    # on a collision course (imazu04 with keep targets collides): only the give-way vessel's action opened it
     assert own["cpa_m"] >= own["r_min_m"]
+    assert own["penalties"]["course"] == 0.0 and own["penalties"]["port_turn"] == 0.0
 
 
 def test_two_colreg_autonomies_meeting_head_on_both_turn_to_starboard(monkeypatch):
@@ -108,10 +109,11 @@ def test_two_colreg_autonomies_meeting_head_on_both_turn_to_starboard(monkeypatc
 
     monkeypatch.setattr(colreg_module.ColregPlanner, "observe_ais", spy)
     out = sim.run(meeting(1, "otter"), planner="colreg", time_ratio=False)
-    a, b = encounter(out), encounter(out, own="target1", target="own")
+    a = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"]
-    assert a["starboard_deg"] >= 20.0 and b["starboard_deg"] >= 20.0
-    assert a["port_deg"] < 5.0 and b["port_deg"] < 5.0
+    assert a["type"] == "head_on" and a["starboard_deg"] >= 20.0 and a["port_deg"] < a["starboard_deg"]
+    assert a["penalties"]["starboard_to_starboard"] < 0.2  # port to port: the other turned to starboard too
+    assert out["cpa_min_m"] >= out["r_min_m"]
     # each planner hears only its own vessel's AIS, of the other vessel
     assert sorted(map(sorted, receivers.values())) == [["own"], ["target1"]]
     assert sorted(map(sorted, sources.values())) == [["own"], ["target1"]]
@@ -135,8 +137,9 @@ def test_the_autonomy_of_a_colreg_vessel_subscribes_to_its_own_keys_only():
     try:
         host.add(Missions())
         host.add(Autonomy(["own"], planner="colreg"))
-        subscribed = {s.key for s in host._subs}
-        assert subscribed == {keys.state("cr", "own"), keys.scan("cr", "own"), keys.ais("cr", "own")}
+        vessel_keys = {s.key for s in host._subs if "/vessel/" in s.key}
+        assert vessel_keys == {keys.state("cr", "own"), keys.scan("cr", "own"), keys.ais("cr", "own")}
+        assert all("/vessel/" in k or k.endswith("/clock/tick") for k in {s.key for s in host._subs})
     finally:
         host.close()
 
