@@ -147,7 +147,9 @@ class Pilot:
             else:
                 plan = self.planner.plan(ranges, bearings, psi, psi_goal)
             psi_d, mode, zones, costs, shaft = plan.psi_d, plan.mode, plan.zones, plan.costs, self.p.cruise_shaft_speed
-            asked = plan.speed_factor * self.p.cruise_shaft_speed  # a planner that chooses its speed (colreg)
+            asked = (
+                getattr(plan, "speed_factor", 1.0) * self.p.cruise_shaft_speed
+            )  # a planner that chooses its speed (colreg)
             self.last_psi_d = psi_d
             shaft = min(shaft, asked)
             if self.gov is not None:
