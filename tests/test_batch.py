@@ -92,6 +92,7 @@ def _batch(tmp_path, *args) -> list[dict]:
     return [{k: v for k, v in r.items() if k not in WALL} for r in csv.DictReader((batch / "batch.csv").open())]
 
 
+@pytest.mark.timeout(300)  # two batches, one of them of process stacks: 70-90 s on a loaded machine
 def test_a_composed_batch_writes_the_rows_of_a_batch_of_process_stacks(tmp_path):
     composed = _batch(tmp_path / "composed")
     processes = _batch(tmp_path / "processes", "--processes")
