@@ -14,8 +14,7 @@ session nothing leaves the process and there is no Zenoh at all (``--compose all
 
 Every handler, timer and step runs on the thread that calls :meth:`Host.serve`, one after
 another in a fixed order (the order of the queue), so a composed lockstep run is
-deterministic and needs no locks. Zenoh callbacks only decode, validate and enqueue (an
-*inline* subscription's only enqueue the payload, which the host's thread decodes).
+deterministic and needs no locks. Zenoh callbacks only decode, validate and enqueue.
 ``strict=True`` (lockstep): a component whose handler raises ends the run, named
 (:attr:`Host.failure`); otherwise (realtime) the error is counted and logged at a bounded
 rate, and the component keeps serving.

@@ -9,8 +9,6 @@ clearance and contacts (each only on its own vessel's key), and the world's geom
 and missions. Those served messages are queried again whenever a service comes alive, so a
 viewer started late still draws the map. Batched rows, the track and the LiDAR map are
 also sent every ``flush_period`` s (a paused run is drawn up to its last step) and at the end.
-Its subscriptions are inline (:meth:`~shipsim.common.host.ComponentIO.subscribe`): an observer
-spends less CPU decoding on the host's thread than on a Python thread per subscription.
 
 The registry (``deploy/registry.py``) runs it in its own process only (``python -m
 shipsim.services.viewer``): an observer must never hold the simulation up, and a composed run

@@ -3,9 +3,8 @@
 May touch: the command line, the Rerun sinks of :mod:`.sinks`, this process's CPU priority,
 the component host.
 
-Zenoh's receiving threads queue the payloads (the viewer's subscriptions are *inline*: no
-Python thread of their own) for the host's thread, which decodes, validates and draws them,
-so a slow viewer never holds a publisher up: the lockstep chain does not wait for it.
+Messages are decoded by the Zenoh callbacks and queued for the host's thread, which draws
+them, so a slow viewer never holds a publisher up: the lockstep chain does not wait for it.
 The process runs at a lower CPU priority (``--nice``, default 10), so that on a busy machine
 the simulation's own processes come first. On SIGINT/SIGTERM what is still queued is drawn
 (for at most ``--drain`` seconds), the batched track and map are logged and the ``.rrd`` is
