@@ -258,26 +258,16 @@ class ComponentIO(HealthReporter, Querying):
         handler: Callable[[str, Message], None],
         *,
         check: Callable[[str, Message], str | None] | None = None,
-        inline: bool = False,
     ) -> None:
         """Call ``handler(key, message)`` on the host's thread for every valid message on
         ``key``. ``check(key, message)`` may return a reason to reject an otherwise valid
-        message (the wrong vessel id, say): it is then counted as rejected.
-
-        ``inline``: what comes from the network is handed over on Zenoh's own receiving
-        thread, which only queues the payload, and decoded on the host's thread. The default
-        gives each subscription its own Python thread (Zenoh's), which decodes beside the
-        host's thread: one more thread switch per sample, but the decoding of the messages
-        a lockstep step waits for overlaps the host's work. For an observer (the viewer),
-        whose CPU is better spent on fewer threads. Messages from this process and what the
-        handler receives are the same either way."""
+        message (the wrong vessel id, say): it is then counted as rejected."""
         self.ports.append(Port("sub", key, message_type))
         sub = _Sub(self, key, message_type, handler, check, False)
         self.host._add_sub(sub)
         if self.host.session is not None:
-            on_sample = self._inline(sub) if inline else self._remote(sub)
             self._declared.append(
-                self.host.session.declare_subscriber(key, on_sample, allowed_origin=zenoh.Locality.REMOTE)
+                self.host.session.declare_subscriber(key, self._remote(sub), allowed_origin=zenoh.Locality.REMOTE)
             )
 
     def subscribe_raw(self, key: str, handler: Callable[[str, bytes, str], None]) -> None:
@@ -347,25 +337,6 @@ class ComponentIO(HealthReporter, Querying):
                 post((sub, key, msg))
 
         return on_sample
-
-    def _inline(self, sub: _Sub) -> zenoh.handlers.Callback:
-        """A Zenoh callback for ``sub`` run on Zenoh's receiving thread (no Python thread of
-        its own): it queues the undecoded payload, which the host's thread decodes and
-        validates exactly as :meth:`_remote` would, then hands to the handler."""
-        post = self.host._inbox.put
-
-        def deliver(key: str, payload: bytes) -> None:  # on the host's thread (a raw item)
-            msg = self._validate(sub, key, payload)
-            if msg is not None:
-                self.counters.count_received()
-                sub.handler(key, msg)
-
-        deferred = _Sub(self, sub.key, None, deliver, None, True)
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            post((deferred, str(sample.key_expr), (sample.payload.to_bytes(),)))
-
-        return zenoh.handlers.Callback(on_sample, indirect=False)
 
     def _validate(self, sub: _Sub, key: str, payload: bytes) -> Message | None:
         """The message ``sub`` receives from ``payload``, or None, counted."""

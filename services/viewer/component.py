@@ -40,9 +40,9 @@ class Viewer(Component):
     def start(self, io) -> None:
         self.io = io
         for topic, message_type in TOPICS.items():  # the right type on each key, of the key's vessel
-            io.subscribe(keys.any_vessel(io.run, topic), message_type, self._draw, check=vessel_of_the_key, inline=True)
+            io.subscribe(keys.any_vessel(io.run, topic), message_type, self._draw, check=vessel_of_the_key)
         for key, message_type in zip(keys.served_any(io.run), SERVED_MESSAGES):
-            io.subscribe(key, message_type, self._draw, inline=True)
+            io.subscribe(key, message_type, self._draw)
         io.watch_liveliness(keys.alive_any(io.run), self._on_alive)
         io.set_details(lambda: {"logged": self.scene.logged, "vessels": len(self.scene.vessels)})
         io.every(self.flush_period, self.scene.flush)
