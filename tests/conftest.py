@@ -18,6 +18,12 @@ sys.path.insert(0, str(Path(__file__).parent))  # tests/strategies.py
 from shipsim.common.zenoh_config import BusConfig  # noqa: E402
 from shipsim.deploy.launcher import free_port  # noqa: E402
 
+# A suite started in the background of a shell without job control (nohup ... &) inherits
+# SIGINT ignored, and so would every process it starts: the tests that stop a run with Ctrl-C
+# would then wait for runs that never see it. The processes started here get SIGINT's default.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 
 @pytest.fixture
 def port() -> int:
