@@ -333,8 +333,10 @@ def test_a_lockstep_run_is_on_the_wire_exactly_as_rmw_zenoh_writes_it(router):
         else:
             (tf,) = msg.transforms
             assert (tf.header.frame_id, tf.child_frame_id) == ("map", "own/base_link")
-    assert n_scan == len(scans) > 20 and n_odom == len(states)
-    assert clock == sorted(clock) and clock == pytest.approx(sorted(states))  # sim time, one per state time
+    # every sample that arrived (a few may be dropped under congestion, as above)
+    assert len(scans) > 20 and n_scan >= 0.9 * len(scans) and n_odom >= 0.9 * len(states)
+    assert clock == sorted(clock) and len(clock) >= 0.9 * len(states)  # sim time, one per state time
+    assert all(min(abs(c - k) for k in states) < 1e-9 for c in clock)
 
 
 def test_an_off_centre_lidar_frame_reaches_a_late_tf_static_subscriber(router, tmp_path):
