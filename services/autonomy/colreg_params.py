@@ -11,11 +11,11 @@ from pathlib import Path
 from pydantic import Field, model_validator
 
 from shipsim.common.paramfile import ParamsBase, ParamsError
-from shipsim.common.paramfile import load as _load
 
-DATA = Path(__file__).parent / "data"
+from .params import load_planner
 
-__all__ = ["ColregPlannerParams", "load_colreg"]
+
+__all__ = ["ColregPlannerParams", "ParamsError", "load_colreg"]
 
 
 class ColregPlannerParams(ParamsBase):
@@ -96,13 +96,4 @@ def load_colreg(kind: str, path: str | Path | None = None, overrides: dict | Non
     ParamsError
         If the file or an override is unusable, or the kind has none.
     """
-    if path is None:
-        if not kind:
-            raise ParamsError("the colreg planner needs the vessel kind (autonomy parameters loaded by params.load)")
-        path = DATA / f"colreg_{kind}.toml"
-        if not path.exists():
-            raise ParamsError(
-                f"vessel kind {kind!r} has no colreg planner parameters ({path.name} in {DATA}): write one "
-                "(see colreg_otter.toml), or use another planner"
-            )
-    return _load(kind, ColregPlannerParams, Path(path), overrides).values
+    return load_planner("colreg", ColregPlannerParams, kind, path, overrides)

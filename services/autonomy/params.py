@@ -281,8 +281,9 @@ class MapParams(ParamsBase):
         return self
 
 
-def load_map(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> MapParams:
-    """Parameters of the ``map`` planner for a vessel kind (``data/map_<kind>.toml`` unless ``path``).
+def load_planner(planner: str, model: type[ParamsBase], kind: str, path: str | Path | None = None, overrides=None):
+    """Parameters of planner ``planner`` for a vessel kind: ``data/<planner>_<kind>.toml``
+    unless ``path``, validated by ``model`` (the ``map`` and ``colreg`` planners').
 
     Raises
     ------
@@ -291,11 +292,24 @@ def load_map(kind: str, path: str | Path | None = None, overrides: dict | None =
     """
     if path is None:
         if not kind:
-            raise ParamsError("the map planner needs the vessel kind (autonomy parameters loaded by params.load)")
-        path = DATA / f"map_{kind}.toml"
+            raise ParamsError(
+                f"the {planner} planner needs the vessel kind (autonomy parameters loaded by params.load)"
+            )
+        path = DATA / f"{planner}_{kind}.toml"
         if not path.exists():
             raise ParamsError(
-                f"vessel kind {kind!r} has no map planner parameters ({path.name} in {DATA}): write one "
-                "(see map_otter.toml), or use another planner"
+                f"vessel kind {kind!r} has no {planner} planner parameters ({path.name} in {DATA}): write one "
+                f"(see {planner}_otter.toml), or use another planner"
             )
-    return _load(kind, MapParams, Path(path), overrides).values
+    return _load(kind, model, Path(path), overrides).values
+
+
+def load_map(kind: str, path: str | Path | None = None, overrides: dict | None = None) -> MapParams:
+    """Parameters of the ``map`` planner for a vessel kind (``data/map_<kind>.toml`` unless ``path``).
+
+    Raises
+    ------
+    ParamsError
+        If the file or an override is unusable, or the kind has none.
+    """
+    return load_planner("map", MapParams, kind, path, overrides)
