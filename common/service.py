@@ -55,6 +55,17 @@ def open_bus(service: str, run: str, args):
         raise SystemExit(EXIT_USAGE) from None
 
 
+#: The clock modes a service runs in (``--mode``): stepped by the lockstep clock, or paced by the wall clock.
+CLOCK_MODES = ("lockstep", "realtime")
+
+
+def add_clock_mode(p) -> None:
+    """The ``--mode`` option of a service that takes part in the run's clock (``args.clock_mode``)."""
+    p.add_argument(
+        "--mode", dest="clock_mode", choices=CLOCK_MODES, default="lockstep", help="clock mode (default %(default)s)"
+    )
+
+
 class UsageError(ValueError):
     """Bad usage of a service's command line: one line per problem (exit status 2)."""
 
@@ -78,6 +89,20 @@ class Hosted:
     """Paced by the wall clock: implausible stamps are rejected (:mod:`.stamps`)."""
     drain: float = 0.0
     """After a stop, deliver what is already queued for at most this long, s (the viewer)."""
+
+    @classmethod
+    def clocked(cls, component, args, **options) -> Hosted:
+        """``component`` hosted as its ``--mode`` (:func:`add_clock_mode`) says: in lockstep
+        every unusable message is rejected strictly, in realtime stamps are checked against
+        the wall clock."""
+        return cls(
+            component,
+            args.run,
+            args,
+            strict=args.clock_mode == "lockstep",
+            realtime=args.clock_mode == "realtime",
+            **options,
+        )
 
 
 def service_main(hosted, argv: list[str] | None = None) -> int:

@@ -9,7 +9,7 @@ import argparse
 
 from shipsim.common import keys, vessels
 from shipsim.common.paramfile import ParamsError, parse_overrides
-from shipsim.common.service import Hosted, UsageError, service_main
+from shipsim.common.service import Hosted, UsageError, add_clock_mode, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from . import params as ap
@@ -44,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lidar-rate", type=float, default=10.0, help="LiDAR rate for staleness, Hz (default %(default)s)")
     p.add_argument("--rate", type=float, default=10.0, help="realtime control rate, Hz (default %(default)s)")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
-    p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep")
+    add_clock_mode(p)
     p.add_argument(
         "--setpoint",
         action="store_true",
@@ -128,14 +128,7 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         mission_timeout=args.mission_timeout,
         setpoint=args.setpoint,
     )
-    return Hosted(
-        node,
-        args.run,
-        args,
-        name=args.name,
-        strict=args.clock_mode == "lockstep",
-        realtime=args.clock_mode == "realtime",
-    )
+    return Hosted.clocked(node, args, name=args.name)
 
 
 def main(argv: list[str] | None = None) -> int:

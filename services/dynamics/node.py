@@ -9,7 +9,7 @@ import argparse
 import math
 
 from shipsim.common import keys, vessels
-from shipsim.common.service import Hosted, UsageError, service_main
+from shipsim.common.service import Hosted, UsageError, add_clock_mode, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import Dynamics
@@ -88,13 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--integrator", choices=("rk4", "euler"), default="rk4")
     p.add_argument("--dt", type=float, default=None, help="integration step, s (default: each model's)")
-    p.add_argument(
-        "--mode",
-        dest="clock_mode",
-        choices=("lockstep", "realtime"),
-        default="lockstep",
-        help="clock mode (default %(default)s)",
-    )
+    add_clock_mode(p)
     p.add_argument("--rate", type=float, default=10.0, help="realtime state rate, Hz (default %(default)s)")
     p.add_argument(
         "--cmd-timeout",
@@ -170,14 +164,7 @@ def hosted(argv: list[str] | None = None) -> Hosted:
         dt=args.dt,
         world_timeout=args.world_timeout,
     )
-    return Hosted(
-        node,
-        args.run,
-        args,
-        name=args.name,
-        strict=args.clock_mode == "lockstep",
-        realtime=args.clock_mode == "realtime",
-    )
+    return Hosted.clocked(node, args, name=args.name)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from shipsim.common.service import Hosted, service_main
+from shipsim.common.service import Hosted, add_clock_mode, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import LidarService
@@ -22,13 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
-    p.add_argument(
-        "--mode",
-        dest="clock_mode",
-        choices=("lockstep", "realtime"),
-        default="lockstep",
-        help="clock mode (default %(default)s)",
-    )
+    add_clock_mode(p)
     p.add_argument(
         "--world-timeout",
         type=float,
@@ -43,14 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
 def hosted(argv: list[str] | None = None) -> Hosted:
     """The LiDAR component from its command line."""
     args = build_parser().parse_args(argv)
-    return Hosted(
-        LidarService(args.clock_mode, args.world_timeout),
-        args.run,
-        args,
-        name=args.name,
-        strict=args.clock_mode == "lockstep",
-        realtime=args.clock_mode == "realtime",
-    )
+    return Hosted.clocked(LidarService(args.clock_mode, args.world_timeout), args, name=args.name)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from shipsim.common.service import Hosted, UsageError, service_main
+from shipsim.common.service import Hosted, UsageError, add_clock_mode, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 SERVICE = "ros2"
@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="take geometry_msgs/Twist on /<vid>/cmd_vel as set-points for the autonomy in set-point mode (realtime)",
     )
-    p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep")
+    add_clock_mode(p)
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
     p.add_argument("--log-level", default="INFO")
     add_bus_arguments(p)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from shipsim.common.service import Hosted, service_main
+from shipsim.common.service import Hosted, add_clock_mode, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from .component import Traffic
@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--run", required=True, help="run id")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
-    p.add_argument("--mode", dest="clock_mode", choices=("lockstep", "realtime"), default="lockstep")
+    add_clock_mode(p)
     p.add_argument("--rate", type=float, default=10.0, help="realtime control rate, Hz (default %(default)s)")
     p.add_argument("--world-timeout", type=float, default=60.0, help="longest wait for the fleet, s")
     p.add_argument("--log-level", default="INFO")
@@ -34,13 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
 def hosted(argv: list[str] | None = None) -> Hosted:
     """The traffic component from its command line."""
     args = build_parser().parse_args(argv)
-    return Hosted(
-        Traffic(args.clock_mode, rate=args.rate, world_timeout=args.world_timeout),
-        args.run,
-        args,
-        name=args.name,
-        strict=args.clock_mode == "lockstep",
-        realtime=args.clock_mode == "realtime",
+    return Hosted.clocked(
+        Traffic(args.clock_mode, rate=args.rate, world_timeout=args.world_timeout), args, name=args.name
     )
 
 

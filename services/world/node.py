@@ -9,7 +9,7 @@ import argparse
 import math
 
 from shipsim.common import vessels
-from shipsim.common.service import Hosted, UsageError, service_main
+from shipsim.common.service import Hosted, UsageError, add_clock_mode, service_main
 from shipsim.common.zenoh_config import add_bus_arguments
 
 from . import scenario as sc
@@ -34,13 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=None, help="run seed instead of the scenario's")
     p.add_argument("--name", default=SERVICE, help="service name (default %(default)s)")
-    p.add_argument(
-        "--mode",
-        dest="clock_mode",
-        choices=("lockstep", "realtime"),
-        default="lockstep",
-        help="clock mode (default %(default)s)",
-    )
+    add_clock_mode(p)
     p.add_argument(
         "--max-time",
         type=float,
@@ -68,14 +62,7 @@ def hosted(argv: list[str] | None = None) -> Hosted:
             raise sc.ScenarioError(["--max-time must be a positive number of seconds"])
     except sc.ScenarioError as exc:
         raise UsageError(exc.problems) from None
-    return Hosted(
-        World(scenario, args.clock_mode, args.max_time),
-        args.run,
-        args,
-        name=args.name,
-        strict=args.clock_mode == "lockstep",
-        realtime=args.clock_mode == "realtime",
-    )
+    return Hosted.clocked(World(scenario, args.clock_mode, args.max_time), args, name=args.name)
 
 
 def main(argv: list[str] | None = None) -> int:
