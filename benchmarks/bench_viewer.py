@@ -16,39 +16,13 @@ the scene's logging cost per message.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.bench_stack import run_once
 from benchmarks.common import emit, machine
-
-
-def _run(out: Path, run_id: str, scenario: str, vessel: str, *extra: str) -> dict:
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "shipsim",
-            "run",
-            scenario,
-            "--vessel",
-            vessel,
-            "--out",
-            str(out),
-            "--run-id",
-            run_id,
-            *extra,
-        ],
-        capture_output=True,
-        text=True,
-        timeout=900,
-        check=False,
-    )
-    return json.loads((out / run_id / "summary.json").read_text())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,8 +36,8 @@ def main(argv: list[str] | None = None) -> int:
         out = Path(tmp)
         with_view, without = [], []
         for i in range(args.repeat):  # alternate, so that load drifts hit both alike
-            with_view.append(_run(out, f"view-{i}", args.scenario, args.vessel)["real_time_factor"])
-            without.append(_run(out, f"bare-{i}", args.scenario, args.vessel, "--no-rrd")["real_time_factor"])
+            with_view.append(run_once(out, f"view-{i}", args.scenario, args.vessel)["real_time_factor"])
+            without.append(run_once(out, f"bare-{i}", args.scenario, args.vessel, "--no-rrd")["real_time_factor"])
         base, value = statistics.median(without), statistics.median(with_view)
         emit(
             "viewer",
