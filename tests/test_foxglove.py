@@ -252,9 +252,16 @@ def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path)
                         channels |= {c["topic"]: c for c in body["channels"]}
             scan = channels["/vessel/own/scan"]
             assert scan["schemaName"] == "foxglove.LaserScan" and scan["encoding"] == "protobuf"
-            ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": scan["id"]}]}))
+            subscribe = json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": scan["id"]}]})
+            ws.send(subscribe)
             while True:
                 msg = ws.recv(timeout=60)
+                if isinstance(msg, str) and "Unknown channel" in json.loads(msg).get("message", ""):
+                    # foxglove-sdk 0.30 may advertise a new channel to a client a moment before
+                    # it takes subscriptions to it (seen at once after the advertisement): ask again
+                    time.sleep(0.2)
+                    ws.send(subscribe)
+                    continue
                 if isinstance(msg, bytes) and msg[0] == 1:
                     (sub_id,) = struct.unpack_from("<I", msg, 1)
                     assert sub_id == 7
@@ -269,12 +276,15 @@ def test_a_websocket_client_subscribes_to_the_live_scan_and_decodes_it(tmp_path)
 
 
 class _Slow(Component):
-    """Slows a lockstep run to about 5x real time (20 ms a state), so a client can join."""
+    """Slows a lockstep run to about real time (100 ms a state), so that a client joining on
+    a loaded machine finds the run still going (at 5x, scenario1 could end before it had
+    subscribed: the server then drops the scan's channel). The test stops the run as soon as
+    it has its scan, so the pace costs it no time."""
 
     name = "pacer"
 
     def start(self, io) -> None:
-        io.subscribe(keys.state(io.run, "own"), VesselState, lambda key, msg: time.sleep(0.02))
+        io.subscribe(keys.state(io.run, "own"), VesselState, lambda key, msg: time.sleep(0.1))
 
 
 @pytest.mark.timeout(300)
