@@ -88,6 +88,8 @@ def open_sinks(
     serve : bool
         Start a gRPC server and the web viewer on ``bind`` (ports 0: free ones).
 
+    Notes
+    -----
     The server is a child in this process's group (it ends with it); a viewer window is
     detached (it stays open after the run, until the user closes it). Their output goes to
     this process's standard error.
