@@ -2,9 +2,9 @@
 
 May touch: nothing but strings. This is the only place a key is spelled out; services call
 these functions and never format keys themselves. :data:`KEYS` lists every key with its
-message type, producers and consumers: ``shipsim keys`` prints it and the README's "Key
-expressions" table is generated from it (:func:`markdown_table`; ``scripts/readme-keys``
-rewrites the README's copy, and a test fails when the two differ).
+message type, producers and consumers: ``shipsim keys`` prints it and the documentation
+site's key tables are generated from it (:func:`markdown_table`, called by docs/gen/ when the
+site is built).
 
 All keys live under ``shipsim/<run>/`` so several runs share one Zenoh network. Ids match
 ``[A-Za-z0-9_-]+`` (at most 64 characters): an id can never carry a Zenoh wildcard (``*``,
@@ -377,7 +377,7 @@ def table(run: str | None = None, vid: str | None = None, svc: str | None = None
 
 
 def markdown_table() -> str:
-    """The README's "Key expressions" table (Markdown), generated from :data:`KEYS`."""
+    """The "Key expressions" table of the documentation site (Markdown), generated from :data:`KEYS`."""
     rows = ["| key | message | from | to | notes |", "|---|---|---|---|---|"]
     for spec in KEYS:
         message = spec.message or "(liveliness token)"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 from hypothesis import given
@@ -11,8 +10,6 @@ from hypothesis import strategies as st
 
 from shipsim.cli import key_table
 from shipsim.common import keys
-
-README = Path(__file__).parents[1] / "README.md"
 
 
 def test_keys_of_the_design_contract():
@@ -60,17 +57,18 @@ def test_unknown_vessel_topic_is_refused():
         keys.any_vessel("r1", "nope")
 
 
-def test_readme_key_table_matches_the_key_module():
-    text = README.read_text()
-    for key, _ in key_table():
-        assert f"`{key}`" in text, f"README key table lacks {key}"
+def test_the_sites_key_tables_are_generated_from_the_registry_and_list_every_key():
+    """The site's key tables (the reference page and the one the concepts page has inserted) are
+    generated from KEYS at build time, so they cannot drift; this checks the generator covers every key."""
+    from helpers.docs_pages import pages
 
-
-def test_readme_key_table_is_the_one_generated_from_the_registry():
-    text = README.read_text()
-    begin = text.index("<!-- key table:")
-    block = text[text.index("\n", begin) + 1 : text.index("<!-- end of key table -->")]
-    assert block == keys.markdown_table(), "README key table differs from common/keys.py KEYS: run scripts/readme-keys"
+    gen = pages()
+    concepts = gen.fill_generated((gen.ROOT / "docs" / "concepts" / "keys.md").read_text())
+    for text in (gen.keys_page(), concepts):
+        assert keys.markdown_table() in text
+        for key, _ in key_table():
+            assert f"`{key}`" in text, f"the site's key table lacks {key}"
+    assert "<!-- generated:" not in concepts
 
 
 def test_every_registry_entry_is_what_its_builder_builds():

@@ -1,4 +1,4 @@
-"""A vessel kind is one registry entry + its model module + its parameter file (README "Adding a
+"""A vessel kind is one registry entry + its model module + its parameter file (docs "Adding a
 vessel kind"): a toy first-order kind (tests/toykind) runs through the dynamics, a scenario, the
 world, the LiDAR and the autonomy composed, without any other file knowing it."""
 
@@ -124,9 +124,8 @@ def test_a_kind_that_is_not_registered_is_one_clear_error(tmp_path):
         sc.load(str(f))
 
 
-def test_the_readme_table_of_kinds_is_the_registry():
-    text = (Path(__file__).parents[1] / "README.md").read_text()
-    section = text.split("## Adding a vessel kind", 1)[1].split("\n## ", 1)[0]
+def test_the_sites_table_of_kinds_is_the_registry():
+    section = (Path(__file__).parents[1] / "docs" / "howto" / "vessel-model.md").read_text()
     rows = {
         line.split("|")[1].strip(" `"): [c.strip(" `") for c in line.split("|")[3:-1]]
         for line in section.splitlines()

@@ -36,3 +36,9 @@ for name, text in pages.api_pages().items():
     write(f"reference/api/{name}", text)
 if pages.BENCHMARKS_JSON.exists():
     write("benchmarks.md", pages.benchmarks_page())
+
+# Hand-written pages that hold a generated part: `<!-- generated: NAME ... -->` is replaced by it.
+for path in sorted((pages.ROOT / "docs").rglob("*.md")):
+    text = path.read_text()
+    if "<!-- generated:" in text:
+        write(path.relative_to(pages.ROOT / "docs").as_posix(), pages.fill_generated(text))

@@ -15,6 +15,7 @@ import importlib
 import io
 import json
 import os
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,6 +36,29 @@ def keys_page() -> str:
         "`shipsim keys --markdown` prints this table. See [Key expressions](../concepts/keys.md).\n\n"
         f"{keys.markdown_table()}"
     )
+
+
+def key_table() -> str:
+    from shipsim.common import keys
+
+    return keys.markdown_table()
+
+
+#: What a hand-written page may ask to have inserted: ``<!-- generated: NAME ... -->``.
+GENERATED = {"key table": key_table}
+_MARKER = re.compile(r"<!-- generated: ([^()>]+?)(?: \(.*?\))? -->")
+
+
+def fill_generated(text: str) -> str:
+    """``text`` with every ``<!-- generated: NAME -->`` marker replaced by its generator's output."""
+
+    def one(match: re.Match) -> str:
+        name = match.group(1).strip()
+        if name not in GENERATED:
+            raise KeyError(f"unknown generated part {name!r}; one of {sorted(GENERATED)}")
+        return GENERATED[name]().rstrip("\n")
+
+    return _MARKER.sub(one, text)
 
 
 # --- command-line help -------------------------------------------------------------------
