@@ -237,7 +237,7 @@ def test_a_composed_run_twice_is_the_same_run(tmp_path):
 
 def test_the_paper_scenarios_end_as_before_composed():
     """The outcomes and end times of the paper's algorithm as published (no governor, the
-    paper's PID; README "Autonomy")."""
+    paper's PID; docs/autonomy/index.md)."""
     got = {
         (v, s): sim.run(s, vessel=v, governor=False, controller="paper")["sim_time_s"]
         for v in ("onrt", "otter")

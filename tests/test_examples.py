@@ -1,4 +1,4 @@
-"""Every example in examples/ runs as the README writes it and shows what it claims.
+"""Every example in examples/ runs as the docs write it and shows what it claims.
 
 The examples import nothing from shipsim (zenoh, msgpack and numpy only); the tests may.
 """
@@ -30,7 +30,7 @@ sys.path.insert(0, str(EXAMPLES))
 
 
 def _example(name: str, *args: str, **kw) -> subprocess.Popen:
-    """``python examples/NAME.py ARGS`` from the repository's root, as the README runs it."""
+    """``python examples/NAME.py ARGS`` from the repository's root, as the docs run it."""
     return subprocess.Popen(
         [sys.executable, f"examples/{name}.py", *args],
         cwd=ROOT,
@@ -99,7 +99,7 @@ def test_the_outside_lidar_sees_what_the_builtin_lidar_sees(scenario_name):
 @pytest.mark.integration
 @pytest.mark.timeout(420)
 def test_the_outside_lidar_replaces_the_builtin_one_and_scenario1_completes_without_contact(tmp_path):
-    """The README's "Replacing a service" commands (output in tmp_path, no view or figures:
+    """The commands of docs/howto/hardware.md ("Replacing a service") (output in tmp_path, no view or figures:
     nothing the run needs). A realtime run: about two minutes of wall time."""
     port = free_port()
     lidar = _example("scan_publisher", "--run", "demo", "--vessel", "own", "--connect", f"tcp/127.0.0.1:{port}")
@@ -200,7 +200,7 @@ def test_outside_planner_heads_for_the_goal_clear_of_obstacles(stack):
 
 @pytest.mark.parametrize("kind", ["otter", "onrt"])
 def test_the_example_planner_sails_scenario1_by_its_import_path(kind):
-    """``--planner gap_planner:GapPlanner`` (README "Planners"), composed: the governor and
+    """``--planner gap_planner:GapPlanner`` (docs/howto/planner.md), composed: the governor and
     the heading controller work with it as with the paper planner."""
     from shipsim import sim
 

@@ -26,7 +26,7 @@ def test_a_frozen_lockstep_participant_ends_the_run_with_exit_3_naming_it(tmp_pa
     named = line.split("frozen or hung): ")[-1] if "frozen or hung" in line else line.split("no StepDone from ")[1]
     assert named.split(" within")[0].strip() == victim, line  # the message names the frozen service
     assert took < 5.0 + 15.0  # the step timeout (5 s) and the stack's stop, never a hang
-    # what the README says: the clock names it within the step timeout and its one health
+    # what docs/concepts/lockstep.md says: the clock names it within the step timeout and its one health
     # query (5 s + 1 s), measured from the freeze to the clock's own error line
     clock_log = (tmp_path / "stall" / "logs" / "clock.log").read_text().splitlines()
     stamp = next(line for line in clock_log if " ERROR " in line and "lockstep timeout" in line)[:23]

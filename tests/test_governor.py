@@ -235,7 +235,7 @@ def test_governor_off_and_the_paper_pid_give_todays_outputs_on_scenario1_byte_fo
 def test_the_paper_scenarios_complete_without_contact_with_the_governor(name, kind):
     s = sim.run(name, vessel=kind)
     assert s["governor"] is True and s["planner"] == "paper"
-    assert s["controller"] == {"onrt": "paper", "otter": "smooth"}[kind]  # the defaults (README "Autonomy")
+    assert s["controller"] == {"onrt": "paper", "otter": "smooth"}[kind]  # the defaults (docs/autonomy/index.md)
     assert s["outcome"] == "completed" and s["contacts"] == 0 and s["min_clearance_m"] > 0.5, s
 
 

@@ -1,4 +1,4 @@
-"""The dependency rules of README "Architecture", checked on the source (what may import what)."""
+"""The dependency rules of docs/concepts/architecture.md, checked on the source (what may import what)."""
 
 from __future__ import annotations
 

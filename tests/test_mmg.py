@@ -51,7 +51,7 @@ def test_kvlcc2_zigzag_agrees_with_shipmmg_in_the_same_formulation():
 
 def test_kvlcc2_standard_method_differs_from_shipmmg_only_by_its_two_departures():
     """With the standard wake model and x_G = 0.25 m the metrics move by a few per cent
-    (README, "KVLCC2 against shipmmg"); switching just those two back closes the gap."""
+    (docs/models.md, "KVLCC2 against shipmmg"); switching just those two back closes the gap."""
     v, u0 = _kvlcc2()
     ours, executes = maneuvers.zigzag(v, 20.0, 20.0, 150.0, 0.1)
     peer = run_peer(v.parameters.values, u0, ours)

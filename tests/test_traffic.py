@@ -271,7 +271,7 @@ behaviour = "route"
 def test_the_keep_planner_runs_into_the_head_on_target():
     """The control case: no avoidance, so in Imazu case 1 the own ship meets the target bow
     to bow; the paper planner (which sees the target as an obstacle in its scan) is reported
-    beside it in the README."""
+    beside it in docs/traffic.md."""
     out = sim.run("imazu01", vessel="otter", planner="keep")
     assert out["planner"] == "keep" and out["governor"] is False
     assert out["outcome"] == "collision" and out["contacts"] == 1

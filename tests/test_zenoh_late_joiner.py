@@ -1,5 +1,5 @@
 """zenoh's own late-joiner cache (``zenoh.ext`` AdvancedPublisher / AdvancedSubscriber) against
-our plain queryables (``serve`` / ``serve_latest`` / ``query_until``): the facts behind README
+our plain queryables (``serve`` / ``serve_latest`` / ``query_until``): the facts behind docs/howto/other-language.md
 "Late joiners: zenoh.ext evaluated", checked on the installed zenoh so that a release that
 changes them shows here."""
 
