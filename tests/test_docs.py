@@ -174,3 +174,21 @@ def test_the_api_reference_has_a_page_per_module():
 def test_an_unknown_generated_part_is_an_error():
     with pytest.raises(KeyError, match="unknown generated part"):
         pages().fill_generated("<!-- generated: no such table -->")
+
+
+def test_the_benchmark_tables_render_every_row_of_the_committed_json():
+    gen = pages()
+    data = gen.load_benchmarks()
+    text = gen.fill_generated((DOCS / "benchmarks.md").read_text())
+    figures = data["tables"][0]
+    assert figures["rows"] and text.count("\n| ") >= len(figures["rows"])
+    modules = {p.stem for p in (ROOT / "benchmarks").glob("*.py")}
+    for row in figures["rows"]:
+        assert " ".join(row["what"].split()) in text
+        assert row["module"] is None or row["module"] in modules, f"{row['module']} is no benchmark module"
+    for run in data["runs"]:
+        assert {"started", "machine", "versions", "results"} <= set(run)
+        for r in run["results"]:
+            assert r["module"] in modules and f"| `{r['module']}` | {r['name']} |" in text
+    with pytest.raises(KeyError, match="no benchmark table"):
+        gen.benchmark_table(data, "nothing")

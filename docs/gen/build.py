@@ -34,9 +34,6 @@ for name, schema in pages.message_schemas().items():
 write("reference/schemas/shipsim.ScenarioFile.schema.json", json.dumps(pages.scenario_schema(), indent=2) + "\n")
 for name, text in pages.api_pages().items():
     write(f"reference/api/{name}", text)
-if pages.BENCHMARKS_JSON.exists():
-    write("benchmarks.md", pages.benchmarks_page())
-
 # Hand-written pages that hold a generated part: `<!-- generated: NAME ... -->` is replaced by it.
 for path in sorted((pages.ROOT / "docs").rglob("*.md")):
     text = path.read_text()

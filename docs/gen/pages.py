@@ -320,28 +320,54 @@ def api_source_tree(dest: Path) -> Path:
 
 
 def load_benchmarks(path: Path = BENCHMARKS_JSON) -> dict:
+    """The committed benchmark JSON: ``tables`` (curated rows) and ``runs`` (bench-results.json documents)."""
     return json.loads(path.read_text())
 
 
-def benchmark_tables(data: dict) -> str:
-    """The benchmark tables, one per ``tables`` entry of the committed benchmark JSON."""
+def benchmark_table(data: dict, table_id: str) -> str:
+    """One curated table of the benchmark JSON, its columns in the order the file gives."""
+    table = next((t for t in data["tables"] if t["id"] == table_id), None)
+    if table is None:
+        raise KeyError(f"no benchmark table {table_id!r}; {[t['id'] for t in data['tables']]}")
+    columns = table["columns"]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in table["rows"]:
+        missing = set(columns.values()) - set(row)
+        if missing:
+            raise ValueError(f"benchmark row {row} lacks {sorted(missing)}")
+        lines.append("| " + " | ".join(_cell(row[key]) for key in columns.values()) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _number(value) -> str:
+    if value is None:
+        return ""
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def benchmark_runs(data: dict) -> str:
+    """Every ``python -m benchmarks`` run in the JSON: when, where, what it measured, line by line."""
     parts = []
-    for table in data["tables"]:
-        parts.append(f"{table['intro'].strip()}\n" if table.get("intro") else "")
-        columns = table["columns"]
-        parts.append("| " + " | ".join(columns) + " |")
-        parts.append("|" + "---|" * len(columns))
-        for row in table["rows"]:
-            missing = set(columns) - set(row)
-            if missing:
-                raise ValueError(f"benchmark row {row} lacks {sorted(missing)}")
-            parts.append("| " + " | ".join(_cell(row[c]) for c in columns) + " |")
+    for run in data["runs"]:
+        m = run.get("machine", {})
+        where = ", ".join(f"{k} {v}" for k, v in m.items() if not isinstance(v, dict | list))
+        versions = ", ".join(f"{k} {v}" for k, v in run.get("versions", {}).items() if v)
+        parts.append(
+            f"**Run of {run['started']}** ({'--quick' if run.get('quick') else 'full'}, {run.get('wall_time_s')} s;"
+            f" {where}; {versions}){': problems: ' + '; '.join(run['problems']) if run.get('problems') else ''}\n"
+        )
+        parts.append("| module | name | metric | value | unit | baseline | ratio | params |")
+        parts.append("|---|---|---|---|---|---|---|---|")
+        for r in run["results"]:
+            params = ", ".join(f"{k}={v}" for k, v in r.get("params", {}).items())
+            parts.append(
+                f"| `{r.get('module', '')}` | {_cell(r['name'])} | {_cell(r['metric'])} | {_number(r['value'])} "
+                f"| {_cell(r.get('unit', ''))} | {_number(r.get('baseline'))} | {_number(r.get('ratio'))} "
+                f"| {_cell(params)} |"
+            )
         parts.append("")
-    return "\n".join(parts)
+    return "\n".join(parts) if parts else "(no run in docs/data/benchmarks.json)\n"
 
 
-def benchmarks_page(path: Path = BENCHMARKS_JSON) -> str:
-    data = load_benchmarks(path)
-    head = (ROOT / "docs" / "gen" / "benchmarks_head.md").read_text()
-    tail = (ROOT / "docs" / "gen" / "benchmarks_tail.md").read_text()
-    return f"{head.rstrip()}\n\n{benchmark_tables(data)}\n{tail}"
+GENERATED["benchmark figures"] = lambda: benchmark_table(load_benchmarks(), "figures")
+GENERATED["benchmark runs"] = lambda: benchmark_runs(load_benchmarks())
