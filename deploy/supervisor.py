@@ -404,7 +404,7 @@ class _Run:
             router = self.bus_args[-1]
             self.say(
                 f"shipsim run: ROS 2 (rmw_zenoh) on domain {opts.ros2_domain} at {router} "
-                f'(ROS 2: RMW_IMPLEMENTATION=rmw_zenoh_cpp, connect to this router; README "ROS 2")'
+                f"(ROS 2: RMW_IMPLEMENTATION=rmw_zenoh_cpp, connect to this router; docs/howto/ros2.md)"
             )
         if not lockstep and not self._await_alive("recorder", 30.0):
             return EXIT_INFRA

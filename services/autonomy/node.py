@@ -66,7 +66,7 @@ def add_layer_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="NAME|MODULE:CLASS",
         help=f"planner: a name ({', '.join(sorted(planners.PLANNERS))}; default: the parameter file's, "
-        "paper) or the import path package.module:Class of your own (README 'Planners')",
+        "paper) or the import path package.module:Class of your own (docs/howto/planner.md)",
     )
     p.add_argument(
         "--governor",

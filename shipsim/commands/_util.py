@@ -64,7 +64,7 @@ def add_autonomy_arguments(s) -> None:
         metavar="NAME|MODULE:CLASS",
         help="planner of the autonomy: a built-in name (paper, the default; keep: hold course and speed, no "
         "avoidance) or the import path "
-        "package.module:Class of your own (README 'Planners')",
+        "package.module:Class of your own (docs/howto/planner.md)",
     )
     s.add_argument(
         "--governor",

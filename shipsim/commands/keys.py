@@ -16,9 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run", default=None, help="run id to fill in")
     p.add_argument("--vessel", default=None, help="vessel id to fill in")
     p.add_argument("--service", default=None, help="service name to fill in")
-    p.add_argument(
-        "--markdown", action="store_true", help="print the table as the README's Markdown (ids not filled in)"
-    )
+    p.add_argument("--markdown", action="store_true", help="print the table as the docs' Markdown (ids not filled in)")
 
 
 def run(args: argparse.Namespace) -> int:

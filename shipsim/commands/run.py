@@ -106,7 +106,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
         metavar="DOMAIN",
         help="every vessel a ROS 2 node over rmw_zenoh on ROS domain DOMAIN (default 0): /<vid>/scan, "
         "/<vid>/odom, /tf, /tf_static, /clock on the run's router, which ROS 2 nodes with "
-        'RMW_IMPLEMENTATION=rmw_zenoh_cpp join (see README "ROS 2"; needs the ros2 extra; '
+        "RMW_IMPLEMENTATION=rmw_zenoh_cpp join (see docs/howto/ros2.md; needs the ros2 extra; "
         "implies a Zenoh network; vessel ids must be ROS names)",
     )
     s.add_argument(

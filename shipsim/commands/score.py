@@ -14,7 +14,7 @@ HELP = "score encounters of a track CSV: CPA, encounter type, COLREG rules 8 and
 DESCRIPTION = (
     "Read vessels' tracks from a CSV (columns t [s], vessel_id, x [m north], y [m east], "
     "psi_deg [heading, clockwise from north], sog [m/s], and optionally cog_deg, length [m], "
-    "own [1 on the own ship's rows]; README 'Encounters and COLREG scores') and print, as JSON, "
+    "own [1 on the own ship's rows]; docs/autonomy/scores.md) and print, as JSON, "
     "cpa_min_m, r_min_m, colreg_score, encounter_types and every encounter of each own ship "
     "with every other vessel, scored as summary.json scores a run (Woerner 2018, Minne 2017). "
     "Exit 0, or 2 with one line per problem of the file."
