@@ -159,6 +159,11 @@ def _type_of(node: dict) -> str:
         if key in node:
             return " \\| ".join(_type_of(n) for n in node[key])
     t = node.get("type")
+    props = node.get("properties", {})
+    if t == "object" and {"dtype", "shape", "data"} <= set(props):
+        dtypes = " or ".join(props["dtype"].get("enum", [props["dtype"].get("const", "?")]))
+        shape = ", ".join(_dim(d) for d in props["shape"].get("prefixItems", []))
+        return f"array of dtype {dtypes}, shape [{shape}] (msgpack bin)".replace("|", "\\|").replace("<", "&lt;")
     if t == "array":
         if "prefixItems" in node:
             return "[" + ", ".join(_type_of(n) for n in node["prefixItems"]) + "]"
@@ -168,6 +173,12 @@ def _type_of(node: dict) -> str:
     if t == "object" and "additionalProperties" in node and isinstance(node["additionalProperties"], dict):
         return "{string: " + _type_of(node["additionalProperties"]) + "}"
     return t or "any"
+
+
+def _dim(node: dict) -> str:
+    if "const" in node:
+        return str(node["const"])
+    return f"{node.get('minimum', 0)}..{node.get('maximum', '')}"
 
 
 def _bounds(node: dict) -> str:
