@@ -4,8 +4,11 @@ and every command block in docs/ is either run here or says what it needs."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -27,6 +30,7 @@ RUN = {
     "howto/scenario.md": [
         "shipsim scenario list\nshipsim scenario show scenario1 > mine.toml\nshipsim scenario validate mine.toml"
     ],
+    "howto/other-language.md": ["shipsim schema --out schemas\nshipsim keys --run demo --vessel own"],
 }
 
 
@@ -111,20 +115,40 @@ def test_every_command_block_runs_in_a_test_or_says_what_it_needs():
     assert run <= seen, f"RUN lists blocks no page has: {run - seen}"
 
 
+def _run_line(line: str, cwd: Path) -> tuple[int, str]:
+    """One line of a command block: ``shipsim ARGS [> FILE]`` runs ``shipsim.cli.main`` (what the
+    ``shipsim`` script calls) in this process, with the shell's redirection; any other line, bash."""
+    m = re.fullmatch(r"shipsim ([^<>|&;$`]*?)(?: > (\S+))?", line.strip())
+    if m is None:
+        r = subprocess.run(["bash", "-e", "-c", line], cwd=cwd, capture_output=True, text=True, timeout=100)
+        return r.returncode, r.stdout + r.stderr
+    from shipsim.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old = Path.cwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(shlex.split(m.group(1)))
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else 2
+        if m.group(2):
+            (cwd / m.group(2)).write_text(out.getvalue())
+    finally:
+        os.chdir(old)
+    return code, out.getvalue()[-2000:] + err.getvalue()[-2000:]
+
+
 @pytest.mark.timeout(120)
 def test_the_cheap_command_blocks_run(tmp_path):
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     for page, bodies in RUN.items():
         for body in bodies:
-            r = subprocess.run(
-                ["bash", "-e", "-o", "pipefail", "-c", body],
-                cwd=tmp_path,
-                env=env,
-                capture_output=True,
-                text=True,
-                timeout=100,
-            )
-            assert r.returncode == 0, f"docs/{page}:\n{body}\n{r.stdout[-2000:]}{r.stderr[-2000:]}"
+            for line in body.splitlines():
+                code, output = _run_line(line, tmp_path)
+                assert code == 0, f"docs/{page}: {line}\n{output}"
+    assert "name = " in (tmp_path / "mine.toml").read_text()  # the redirection wrote the scenario
+    assert (tmp_path / "schemas" / "shipsim.ScenarioFile.schema.json").exists()
 
 
 def test_the_cli_reference_has_every_command_and_every_service():
