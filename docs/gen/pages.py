@@ -367,6 +367,8 @@ def benchmark_runs(data: dict) -> str:
             f"**Run of {run['started']}** ({'--quick' if run.get('quick') else 'full'}, {run.get('wall_time_s')} s;"
             f" {where}; {versions}){': problems: ' + '; '.join(run['problems']) if run.get('problems') else ''}\n"
         )
+        if run.get("note"):
+            parts.append(f"{run['note']}\n")
         parts.append("| module | name | metric | value | unit | baseline | ratio | params |")
         parts.append("|---|---|---|---|---|---|---|---|")
         for r in run["results"]:
