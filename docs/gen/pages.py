@@ -49,11 +49,25 @@ GENERATED = {"key table": key_table}
 _MARKER = re.compile(r"<!-- generated: ([^()>]+?)(?: \(.*?\))? -->")
 
 
+def usage_of(command: str) -> str:
+    """The usage lines of ``shipsim SUBCOMMAND ...`` (what its ``--help`` starts with), as a text block."""
+    from shipsim.cli import build_parser
+
+    for prog, parser in _walk(build_parser(), "shipsim"):
+        if prog == command:
+            with _columns(100):
+                return f"```text\n{parser.format_usage().rstrip()}\n```\n"
+    raise KeyError(f"unknown generated part 'usage {command}': no such command")
+
+
 def fill_generated(text: str) -> str:
-    """``text`` with every ``<!-- generated: NAME -->`` marker replaced by its generator's output."""
+    """``text`` with every ``<!-- generated: NAME -->`` marker replaced by its generator's output
+    (``usage shipsim CMD``: that command's usage lines)."""
 
     def one(match: re.Match) -> str:
         name = match.group(1).strip()
+        if name.startswith("usage shipsim"):
+            return usage_of(name.removeprefix("usage ")).rstrip("\n")
         if name not in GENERATED:
             raise KeyError(f"unknown generated part {name!r}; one of {sorted(GENERATED)}")
         return GENERATED[name]().rstrip("\n")
