@@ -285,26 +285,30 @@ def scenario_page() -> str:
 # --- the Python API (mkdocstrings) -------------------------------------------------------
 
 
+def _package_folders() -> dict[str, Path]:
+    """Every package pyproject.toml installs, and the folder it comes from (``package-dir``)."""
+    import tomllib
+
+    setup = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    mapping = setup["package-dir"]
+    out = {}
+    for package in setup["packages"]:
+        base = max((k for k in mapping if package == k or package.startswith(k + ".")), key=len)
+        out[package] = (
+            ROOT / mapping[base] / Path(*package[len(base) :].lstrip(".").split(".") if package != base else ())
+        )
+    return out
+
+
 def api_modules() -> list[str]:
-    """Every module of the installed package, by its dotted name (``shipsim.common.keys``...)."""
-    mapping = {"shipsim": "shipsim", "shipsim.common": "common", "shipsim.services": "services"}
-    mapping["shipsim.deploy"] = "deploy"
+    """Every module the package installs, by its dotted name (``shipsim.common.keys``...): the
+    packages of pyproject.toml and their ``.py`` files, ``__main__`` left out."""
     out = []
-    for package, folder in mapping.items():
-        for path in sorted((ROOT / folder).glob("*.py")):
+    for package, folder in _package_folders().items():
+        for path in sorted(folder.glob("*.py")):
             if path.name != "__main__.py":
                 out.append(package if path.name == "__init__.py" else f"{package}.{path.stem}")
-        if package == "shipsim.services":
-            for sub in sorted(p for p in (ROOT / folder).rglob("*.py") if p.parent != ROOT / folder):
-                rel = sub.relative_to(ROOT / folder).with_suffix("")
-                if sub.name == "__main__.py":
-                    continue
-                parts = rel.parts[:-1] if sub.name == "__init__.py" else rel.parts
-                out.append(".".join((package, *parts)))
-        if package == "shipsim":
-            for path in sorted((ROOT / "shipsim" / "commands").glob("*.py")):
-                out.append("shipsim.commands" if path.name == "__init__.py" else f"shipsim.commands.{path.stem}")
-    return sorted(set(out))
+    return sorted(out)
 
 
 def api_pages() -> dict[str, str]:
