@@ -4,7 +4,7 @@ Run: ``python -m benchmarks.bench_colreg``. Straight tracks sampled at 10 Hz (th
 rate) for 600 s (the default time limit): 6 001 states per vessel, one own ship against 1, 3
 and 10 targets (:func:`shipsim.common.colreg_score.evaluate` and ``summary_fields``). The
 baseline is the wall time of the simulated run itself at the composed runs' measured 120x
-real time (README Benchmarks): the ratio says how many times cheaper the scoring is than
+real time (docs/benchmarks.md): the ratio says how many times cheaper the scoring is than
 the run it scores.
 """
 

@@ -3,7 +3,7 @@
 May touch: numpy, pydantic. No Zenoh, no files.
 
 On the wire an array is a msgpack map ``{"dtype": "<f4", "shape": [720], "data": <bin>}``
-with ``data`` the raw little-endian bytes (README "Messages"). In Python the field
+with ``data`` the raw little-endian bytes (docs/concepts/messages.md). In Python the field
 holds a read-only :class:`numpy.ndarray`. Decoding checks everything before it trusts the
 bytes: the dtype string against a per-field whitelist (never ``np.dtype(user_string)``),
 the number of dimensions and fixed trailing sizes, an element budget, the byte count, and

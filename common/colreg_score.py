@@ -42,7 +42,7 @@ first detection (range r_det, heading psi_0, speed u_0) to CPA (range r_cpa):
 An encounter's score is the one of its type (clipped to [0, 1]); a run's ``colreg_score``
 is their mean over the targets that were detected (a target never within the detection
 range is no encounter: its CPA still counts in ``cpa_min_m``). What differs from the
-sources is said in README, "Encounters and COLREG scores".
+sources is said in docs/autonomy/scores.md.
 """
 
 from __future__ import annotations

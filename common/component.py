@@ -2,7 +2,7 @@
 
 May touch: the message types and the key module. No transport: a
 :class:`~shipsim.common.host.Host` delivers, alone in its process on a Zenoh session or
-composed with other components in one process (see README "Components and composition").
+composed with other components in one process (docs/components.md).
 
 A component implements :meth:`Component.start`, where it declares through its
 :class:`~shipsim.common.host.ComponentIO` what it publishes, subscribes to and serves, and
@@ -11,7 +11,7 @@ handler per subscription, timers in realtime, and in lockstep a :class:`Lockstep
 that runs its step function for each step whose inputs are in. Every call into a component
 comes from one thread, so a component needs no locks.
 
-Lockstep, event by event (the README's "Clock modes" describes the protocol itself): a
+Lockstep, event by event (docs/concepts/lockstep.md describes the protocol itself): a
 tick grants steps k .. ``through``; a component's step k runs as soon as its inputs stamped
 t_k are in (``ready``), and once it has done the tick's last step it publishes StepDone for
 it. A *gated* component (the dynamics: the only one that makes new time) runs step k only

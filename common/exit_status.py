@@ -2,7 +2,7 @@
 
 May touch: nothing.
 
-The values are the process exit codes users and scripts see (README "Exit status"):
+The values are the process exit codes users and scripts see (docs/reference/exit-status.md):
 
 - ``OK`` (0): done; a run that completed its mission without contact;
 - ``GOAL_NOT_MET`` (1): a run that ended in a collision, stuck or at its time limit, or a query

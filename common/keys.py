@@ -343,7 +343,7 @@ KEYS: tuple[KeySpec, ...] = (
         "declared once the service is ready",
     ),
 )
-"""Every key of shipsim, in the order the README shows them."""
+"""Every key of shipsim, in the order the documentation shows them."""
 
 VESSEL_TOPICS: tuple[str, ...] = tuple(s.pattern.split("/")[2] for s in KEYS if s.pattern.startswith("vessel/"))
 """The topics under ``vessel/<vid>/``: state, cmd, scan, guidance, setpoint, clearance, contact."""

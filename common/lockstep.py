@@ -1,4 +1,4 @@
-"""The lockstep clock protocol (README "Clock modes"): the barrier, and the blocking participant for outside code.
+"""The lockstep clock protocol (docs/concepts/lockstep.md): the barrier, and the blocking participant for outside code.
 
 May touch: the bus (for :class:`Participant`); :class:`StepBarrier` is pure.
 

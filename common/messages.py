@@ -6,7 +6,7 @@ Every payload is a msgpack map with ``schema`` (``shipsim.<Name>/<version>``, wr
 checked by :mod:`.codec`), ``stamp`` (simulation time, s), ``seq`` (per-publisher message
 counter) and the message's own fields. SI units throughout, angles in radians; the world
 frame is NED (x north, y east, z down; heading psi from north, clockwise) and the body frame
-x forward, y starboard, z down (README "Frames and units").
+x forward, y starboard, z down (docs/concepts/frames.md).
 
 Models are strict: no string-to-number coercion, no extra fields, no NaN, no Inf unless a
 field says so. Every number a service uses is range-checked here, so a payload that decodes
@@ -444,7 +444,7 @@ class VesselInfo(_Strict):
     )
     """Model parameter overrides by name (as ``shipsim maneuver --set``)."""
     traffic: Literal["keep", "route", "autonomy"] | None = None
-    """A target ship's behaviour (README "Traffic, AIS and the Imazu cases"): ``keep`` (holds
+    """A target ship's behaviour (docs/traffic.md): ``keep`` (holds
     course and speed) and ``route`` (its waypoints, no avoidance) are piloted by the traffic
     service, ``autonomy`` by the autonomy like an own ship; None: not a target (added within
     version 1 and left out of the payload when None, so a fleet without targets is encoded
@@ -504,7 +504,7 @@ class Verdict(Message):
 class AisReport(Message):
     """One AIS-like position report of a vessel as another vessel receives it (world ->
     autonomy): on ``vessel/<receiver>/ais``, at class-A reporting intervals by speed scaled
-    with the vessel (README "Traffic, AIS and the Imazu cases"), within the AIS range, with
+    with the vessel (docs/traffic.md), within the AIS range, with
     the scenario's noise and dropout. ``vessel_id`` is the receiver, ``source_id`` the vessel
     reporting."""
 

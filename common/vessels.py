@@ -9,7 +9,7 @@ parameter file, its actuators (one of the wire's actuator messages, :data:`ACTUA
 autonomy parameter file (or None: not autonomous), a one-line description. The hull's length
 and beam are read from the parameter file (``length`` and ``beam``), so they cannot drift
 apart from the model. Adding a kind is one :func:`register` call (or one entry below) plus
-its model module and its parameter file; README "Adding a vessel kind" shows the module's
+its model module and its parameter file; docs/howto/vessel-model.md shows the module's
 interface.
 
 The built-in kinds (paper Tables 1 and 2; Yasukawa & Yoshimura 2015 for KVLCC2):
@@ -66,7 +66,7 @@ class VesselKind:
     name : str
         The kind's name on the wire (``VesselState.kind``) and in scenario files.
     model : str
-        Import path of the model module (interface: README "Adding a vessel kind").
+        Import path of the model module (interface: docs/howto/vessel-model.md).
     params : Path
         Its built-in dynamics parameter file (format: :mod:`shipsim.common.paramfile`).
     actuator : {"rudder_shaft", "twin_shaft"}
@@ -74,7 +74,7 @@ class VesselKind:
     autonomy : Path or None
         Its autonomy parameter file; None: the autonomy service cannot pilot it.
     description : str
-        One line for ``--help`` and the README.
+        One line for ``--help`` and the documentation.
     governor : Path or None
         Its safety-governor parameter file (stopping and turning measured on its model);
         None: the governor cannot run for it (its autonomy must say ``governor = false``).

@@ -21,9 +21,9 @@ nominal speed): each row gets ``path_ratio`` = path_length_m / shortest_path_m a
 the BARN benchmark's metric (Perille, Truong, Xiao, Stone, "Benchmarking Metric Ground
 Navigation", IEEE SSRR 2020; its bounds of the actual time, 2 OT and 8 OT, as here); the
 aggregate carries their mean. Runs with more than one vessel also fill ``cpa_min_m``,
-``r_min_m``, ``colreg_score`` and ``encounter_types`` (from the summary, README "Encounters
-and COLREG scores"); the aggregate carries the mean ``colreg_score`` and the number of runs
-whose ``cpa_min_m`` fell below ``r_min_m``.
+``r_min_m``, ``colreg_score`` and ``encounter_types`` (from the summary, docs/autonomy/scores.md);
+the aggregate carries the mean ``colreg_score`` and the number of runs whose ``cpa_min_m``
+fell below ``r_min_m``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Not a program: a module the autonomy imports by its path. From the repository ro
 
     PYTHONPATH=examples shipsim run scenario1 --planner gap_planner:GapPlanner --compose all
 
-The interface (README "Planners"): a class with a ``name`` (an id), ``__init__(params)`` (the
+The interface (docs/howto/planner.md): a class with a ``name`` (an id), ``__init__(params)`` (the
 vessel's autonomy parameters: ``r_avoid`` in m, ``half_beam``, ``margin``, ...) and
 ``plan(ranges, bearings, psi, psi_goal)`` returning an object with ``psi_d`` (desired heading,
 rad, world frame), ``mode`` (``"goal"`` or ``"avoid"``), ``zones`` (uint8 per bearing: 0 safe,

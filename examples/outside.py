@@ -1,6 +1,6 @@
 """What the examples share: a Zenoh session and shipsim's wire format, from outside.
 
-Nothing here comes from shipsim: the key names are those of the README's "Key expressions"
+Nothing here comes from shipsim: the key names are those of docs/concepts/keys.md
 table and the message layouts those of the JSON Schemas (``shipsim schema --out DIR``). A
 payload is a msgpack map whose ``schema`` names its message; arrays travel as
 ``{dtype, shape, data}`` with ``data`` the raw little-endian bytes.

@@ -4,8 +4,8 @@ May touch: the model module it is given (its compiled kernels, and its source fi
 the name of its cache entry), :mod:`shipsim.common.jit`. No Zenoh, no clock.
 
 Both step the whole state ``[eta, nu, actuators]`` (layout: :mod:`.state`) with the input
-held over the step. A model is three compiled functions of its module (README "Adding a
-vessel kind"): ``kinetics(x, u, c, out)`` writes nu_dot and the actuator derivatives into
+held over the step. A model is three compiled functions of its module (docs/howto/vessel-model.md):
+``kinetics(x, u, c, out)`` writes nu_dot and the actuator derivatives into
 ``out[NU:N_STATES]``, ``pose_rate(x, out)`` writes eta_dot into ``out[ETA:NU]``, and
 ``actuator_step(x, u, c, dt)`` applies the discrete actuator dynamics that are not smooth
 (the MMG rudder servo's rate limit) between steps.

@@ -20,7 +20,7 @@ Rudder: the MMG standard inflow u_R, v_R, normal force F_N and X_R, Y_R, N_R (Ya
 Yoshimura 2015, eqs. 33-46), with cos(phi) on Y_R and N_R in 4-DOF.
 
 Sign convention: positive rudder angle gives F_N > 0 at a stern rudder, Y_R < 0 and N_R > 0:
-the ship turns to starboard (psi increasing), as README "Frames and units" says.
+the ship turns to starboard (psi increasing), as docs/concepts/frames.md says.
 
 State (layout: :mod:`.state`): ``x = [eta(6), nu(6), rudder_angle (rad), shaft_speed (rad/s)]``;
 input ``u = [rudder_angle_cmd, shaft_speed_cmd]``. The rudder servo moves the rudder towards the

@@ -3,8 +3,8 @@
 May touch: the vessel's model kernels (called, not changed), scipy's root finder. Pure: no
 Zenoh, no clock.
 
-A target ship starts at its stated speed with the shaft that keeps it (README "Traffic, AIS
-and the Imazu cases"): the shaft speed n (rad/s; both shafts alike for a twin-shaft vessel)
+A target ship starts at its stated speed with the shaft that keeps it (docs/traffic.md):
+the shaft speed n (rad/s; both shafts alike for a twin-shaft vessel)
 solving u_dot(u, n) = 0 with v = r = 0 and the rudder amidships, on the model's own
 kinetics, so the relation is each model's (the MMG propeller and hull resistance of the ONRT
 and the KVLCC2, Fossen's Otter), not a table.

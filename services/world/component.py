@@ -7,7 +7,7 @@ last one served so that a restarted dynamics resumes from it; in realtime
 at its waypoint; ``vessel/<vid>/clearance``, ``vessel/<vid>/contact``, ``world/verdict`` and, with traffic,
 ``vessel/<vid>/ais`` out), the judge, the referee and the AIS schedule. No transport, no files.
 
-Targets (README "Traffic, AIS and the Imazu cases"): judged like every vessel, but a contact
+Targets (docs/traffic.md): judged like every vessel, but a contact
 among targets (or of a target with an obstacle) is an event only: it never ends the run, and
 the referee follows the own ships' missions alone.
 

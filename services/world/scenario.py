@@ -3,7 +3,7 @@
 May touch: the scenario file and the GeoJSON files it names (relative to it), shapely,
 pydantic, tomllib, the vessel registry (kinds, hull sizes). Nothing else: no Zenoh.
 
-A scenario is a TOML file (see ``scenarios/scenario1.toml`` and README "Scenarios"):
+A scenario is a TOML file (see ``scenarios/scenario1.toml`` and docs/howto/scenario.md):
 obstacles (circle, polygon, rotated rectangle, wall/coastline polyline with a thickness,
 GeoJSON import in local metres), vessels (kind, id, start pose and speed, parameter
 overrides) each with a mission (waypoints, goal, acceptance radius) and a LiDAR, the
@@ -204,7 +204,7 @@ class VesselSpec(_Model):
 
 
 class TrafficSpec(_Model):
-    """A target ship (README "Traffic, AIS and the Imazu cases")."""
+    """A target ship (docs/traffic.md)."""
 
     id: Id
     """Vessel id, unique among every vessel of the scenario."""

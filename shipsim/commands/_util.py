@@ -57,7 +57,7 @@ def load_launch(path: Path):
 
 def add_autonomy_arguments(s) -> None:
     """``--planner``, ``--governor``, ``--controller`` of ``shipsim run`` and ``shipsim batch``
-    (passed to the autonomy: README "Autonomy", "Planners")."""
+    (passed to the autonomy: docs/autonomy/index.md, docs/howto/planner.md)."""
     s.add_argument(
         "--planner",
         default=None,

@@ -6,7 +6,7 @@ May touch: numpy, the occupancy grid, cost field, hybrid A* and paper planner mo
 the map parameters (:func:`~shipsim.services.autonomy.params.load_map`). Pure: it is given
 the vessel's own pose, its scan and its active target, nothing of the world.
 
-Per control step (:meth:`MapPlanner.plan_pose`, the pilot's richer hook, README "Planners"):
+Per control step (:meth:`MapPlanner.plan_pose`, the pilot's richer hook, docs/howto/planner.md):
 
 1. **Map** (:mod:`.occupancy`): the scan's returns go into a grid that grows as the vessel
    goes; unknown space is free (optimistic), so the path runs straight at what is not seen yet

@@ -6,7 +6,7 @@ May touch: numpy, numba (through :mod:`shipsim.common.jit`). Pure: scans in, a g
 Cells are ``cell`` m squares in the world frame (x north, y east); cell (i, j) covers
 [x0 + i cell, x0 + (i + 1) cell) x [y0 + j cell, y0 + (j + 1) cell). A LiDAR return (a finite
 range) marks the cell it falls in occupied; nothing is ever cleared (the benchmark worlds are
-static; see README "Planners"). Beside the occupancy the grid keeps, per cell, the distance
+static; see docs/autonomy/map.md). Beside the occupancy the grid keeps, per cell, the distance
 from its centre to the nearest occupied cell's centre, capped at ``reach`` m (``clear``): the
 inflation of the planner is a threshold on it (half the beam plus a margin), its soft cost a
 function of it. When a cell becomes occupied, the disc of radius ``reach`` around it is
