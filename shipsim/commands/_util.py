@@ -57,14 +57,14 @@ def load_launch(path: Path):
 
 def add_autonomy_arguments(s) -> None:
     """``--planner``, ``--governor``, ``--controller`` of ``shipsim run`` and ``shipsim batch``
-    (passed to the autonomy: README "Autonomy", "Planners")."""
+    (passed to the autonomy: docs/autonomy/index.md, docs/howto/planner.md)."""
     s.add_argument(
         "--planner",
         default=None,
         metavar="NAME|MODULE:CLASS",
         help="planner of the autonomy: a built-in name (paper, the default; keep: hold course and speed, no "
         "avoidance) or the import path "
-        "package.module:Class of your own (README 'Planners')",
+        "package.module:Class of your own (docs/howto/planner.md)",
     )
     s.add_argument(
         "--governor",
