@@ -94,3 +94,7 @@ nav:
       - Exit status: reference/exit-status.md
       - Dependencies: dependencies.md
       - Python API: reference/api/index.md
+# A link to a heading that does not exist (page.md#no-such-heading) is a warning, so --strict fails
+# on it (mkdocs >= 1.6 reports it only as info otherwise).
+validation:
+  anchors: warn
