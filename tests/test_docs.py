@@ -61,6 +61,9 @@ def _command_blocks():
 def test_the_site_builds_strict_and_offline(tmp_path):
     """``mkdocs build --strict`` (a warning fails it: a broken link, an unresolved API page, a bad
     docstring), with every proxy pointed at a closed port so that a plugin that fetched would fail."""
+    config = (ROOT / "mkdocs.yml").read_text()
+    # a link to a heading that does not exist is only "info" in mkdocs unless validation says warn
+    assert re.search(r"^validation:\n  anchors: warn$", config, re.M), "mkdocs.yml: keep validation.anchors: warn"
     env = dict(os.environ, NO_MKDOCS_2_WARNING="1", DISABLE_MKDOCS_2_WARNING="true")
     for var in ("http_proxy", "https_proxy", "HTTP_PROXY", "HTTPS_PROXY", "all_proxy", "ALL_PROXY"):
         env[var] = "http://127.0.0.1:9"
