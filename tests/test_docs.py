@@ -81,8 +81,11 @@ def test_the_site_builds_strict_and_offline(tmp_path):
     html = (site / "index.html").read_text()
     assert "fonts.googleapis" not in html and "fonts.gstatic" not in html
     remote = re.compile(r"<(?:script|link)[^>]+(?:src|href)=\"(?:https?:)?//", re.I)
+    role = re.compile(r":(?:mod|data|func|class|meth|attr):<code>")  # a docstring's Sphinx role, shown raw
     for page in site.rglob("*.html"):
-        assert not remote.search(page.read_text()), f"{page} loads an asset from another host"
+        text = page.read_text()
+        assert not remote.search(text), f"{page} loads an asset from another host"
+        assert not role.search(text), f"{page} shows a Sphinx role's name"
     api = (site / "reference" / "api" / "shipsim.common.keys" / "index.html").read_text()
     assert "markdown_table" in api  # the API page resolved shipsim.common (package-dir common/)
     assert (site / "reference" / "schemas" / "shipsim.Tick.v1.schema.json").exists()

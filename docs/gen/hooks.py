@@ -1,4 +1,5 @@
-"""mkdocs hook: lay out the package tree for griffe before mkdocstrings looks for it.
+"""mkdocs hooks: lay out the package tree for griffe before mkdocstrings looks for it, and drop the
+Sphinx roles of the docstrings from the rendered pages.
 
 May touch: ``build/docs-src/`` (symbolic links only).
 
@@ -9,6 +10,7 @@ mkdocstrings keeps only the ``paths`` that exist when its handler starts, so the
 from __future__ import annotations
 
 import importlib.util
+import re
 import sys
 from pathlib import Path
 
@@ -30,3 +32,13 @@ def on_config(config):
     pages = _pages()
     pages.api_source_tree(pages.ROOT / "build" / "docs-src")
     return config
+
+
+#: A Sphinx role before inline code (``:class:`Foo``` renders as ``:class:<code>Foo</code>``):
+#: mkdocstrings does not read roles, so the page would show the role's name.
+_ROLE = re.compile(r":(?:py:)?(?:mod|data|func|class|meth|attr|obj|exc|const):(?=<code>)")
+
+
+def on_page_content(html, page, config, files):
+    """The page's HTML without the role names before inline code (the code itself stays)."""
+    return _ROLE.sub("", html)
