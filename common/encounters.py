@@ -43,6 +43,7 @@ class ColregParams(BaseModel):
     """The values of ``data/colreg.toml`` (see the file for units, meaning and sources)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    reference_length_m: float = Field(gt=0)
     r_min_lengths: float = Field(gt=0)
     r_nm_lengths: float = Field(gt=0)
     r_col_lengths: float = Field(ge=0)

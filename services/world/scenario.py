@@ -325,7 +325,7 @@ class Scenario:
     """
 
     def __init__(self, spec: ScenarioFile, obstacles: list[tuple[str, object]], path: str) -> None:
-        self.imazu: tuple[int, int | None] | None = None  # (case, seed) of a built-in Imazu case
+        self.imazu: tuple[int, int | None, float | None] | None = None  # (case, seed, start) of a built-in Imazu case
         self.spec = spec
         self.obstacles = obstacles
         self.path = path
@@ -481,8 +481,8 @@ class Scenario:
         if self.imazu is not None:
             from . import imazu
 
-            case, seed = self.imazu
-            return imazu.scenario(case, kind, seed)
+            case, seed, start = self.imazu
+            return imazu.scenario(case, kind, seed, start)
         spec = self.spec.model_copy(deep=True)
         for v in spec.vessels:
             if v.autonomous and v.kind != kind:
