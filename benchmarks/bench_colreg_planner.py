@@ -13,6 +13,12 @@ counts, the mean ``colreg_score``, the least CPA over r_min, the largest time ra
 failing runs); ``--out`` also writes every run's row. ``--meet``: the 22 cases with the first
 target an ``autonomy`` vessel with the same planner (two autonomies meet), one line per vessel.
 Process pool of ``--workers`` (at most 2 on the shared machine).
+
+``time_ratio`` needs the own ship's route alone (``shipsim.sim.without_traffic``): it is run
+once per distinct target-free scenario (its spec but its name and description; the seed
+included), planner and vessel, before the runs with traffic, and shared by every run that
+has it (the variants of all cases share the own route: 22 alone runs per planner and vessel
+instead of one per completed run; the same settings give the same run, deterministic).
 """
 
 from __future__ import annotations
@@ -38,13 +44,14 @@ def cases_arg(text: str) -> list[int]:
     return out
 
 
-def meeting(case: int, kind: str):
+def meeting(case: int, kind: str, start: float | None = None):
     """Case ``case`` for ``kind`` with its first target an ``autonomy`` vessel whose mission is
-    its own course on to as far beyond the CPA point as it started before it."""
+    its own course on to as far beyond the CPA point as it started before it; ``start`` as in
+    :func:`shipsim.services.world.imazu.document` (a compressed case for short tests)."""
     from shipsim.services.world import imazu
     from shipsim.services.world import scenario as sc
 
-    doc = imazu.document(case, kind)
+    doc = imazu.document(case, kind, start=start)
     t = doc["traffic"][0]
     own = doc["vessels"][0]["mission"]
     cpa = (own["goal"][0] / 2.0, 0.0)  # the CPA point: halfway to the own goal (imazu.py)
@@ -58,15 +65,39 @@ def meeting(case: int, kind: str):
     return s
 
 
-def one(job: tuple) -> dict:
-    """One run's row: (planner, vessel, case, seed or None, meet)."""
+def scenario_of(kind: str, case: int, seed: int | None, meet: bool):
+    """The scenario of a job."""
     from shipsim.services.world import imazu
-    from shipsim.sim import run
+
+    return meeting(case, kind) if meet else imazu.scenario(case, kind, seed)
+
+
+def alone_key(s) -> str:
+    """The identity of the own route alone of ``s``: its target-free spec but the name and
+    description, as JSON."""
+    from shipsim.sim import without_traffic
+
+    return json.dumps(without_traffic(s).spec.model_dump(mode="json", exclude={"name", "description"}), sort_keys=True)
+
+
+def alone(job: tuple) -> dict:
+    """The summary of the own route alone: (planner, vessel, case, seed or None, meet)."""
+    from shipsim.sim import run, without_traffic
 
     planner, kind, case, seed, meet = job
-    s = meeting(case, kind) if meet else imazu.scenario(case, kind, seed)
+    return run(without_traffic(scenario_of(kind, case, seed, meet)), vessel=kind, planner=planner, run_id="alone")
+
+
+def one(job: tuple, alone_summary: dict | None = None) -> dict:
+    """One run's row: (planner, vessel, case, seed or None, meet); ``alone_summary``: the run of
+    its own route alone (:func:`alone`) for ``time_ratio`` (None: run here when needed)."""
+    from shipsim.sim import add_time_ratio, run
+
+    planner, kind, case, seed, meet = job
+    s = scenario_of(kind, case, seed, meet)
     t0 = time.perf_counter()
-    summary = run(s, vessel=kind, planner=planner, run_id="bench")
+    summary = run(s, vessel=kind, planner=planner, run_id="bench", time_ratio=False)
+    add_time_ratio(summary, s, lambda _base: alone_summary if alone_summary is not None else alone(job))
     row = {"planner": planner, "vessel": kind, "case": case, "seed": seed, "meet": meet}
     row.update({k: summary.get(k) for k in FIELDS})
     row["target_contacts"] = summary.get("target_contacts")
@@ -145,8 +176,13 @@ def main(argv=None) -> int:
         for c, s in (runs if not args.meet else [(c, None) for c in cases])
     ]
     t0 = time.perf_counter()
+    keys = [(j[0], j[1], alone_key(scenario_of(*j[1:]))) for j in jobs]
+    first = {}
+    for key, j in zip(keys, jobs):
+        first.setdefault(key, j)
     with ProcessPoolExecutor(max_workers=max(1, min(args.workers, 2))) as pool:
-        rows = list(pool.map(one, jobs))
+        alone_of = dict(zip(first, pool.map(alone, first.values())))
+        rows = list(pool.map(one, jobs, [alone_of[k] for k in keys]))
     wall = time.perf_counter() - t0
     for p in planners:
         for k in kinds:

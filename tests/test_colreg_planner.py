@@ -22,6 +22,10 @@ from shipsim.services.autonomy.planners.sbmpc import Targets, evaluate
 from shipsim.services.world import imazu
 
 L_OTTER, V_OTTER = 2.0, 1.414
+#: The closed-loop tests run the cases compressed to this start distance, own lengths (the
+#: built-in 111.1 L would take 5.6 times the simulated time; tests/test_imazu_geometry.py
+#: checks the full-scale geometry, benchmarks/bench_colreg_planner.py measures it)
+SHORT = 20.0
 
 
 def one_target(x, y, vx, vy, port=False, ahead=False, hold=False, d_safe=22.0) -> Targets:
@@ -70,7 +74,7 @@ def encounter(summary: dict, target: str = "target1", own: str = "own") -> dict:
 
 
 def test_head_on_turns_to_starboard_and_passes_beyond_r_min():
-    out = sim.run("imazu01", vessel="otter", planner="colreg", time_ratio=False)
+    out = sim.run(imazu.scenario(1, "otter", start=SHORT), vessel="otter", planner="colreg", time_ratio=False)
     e = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"]
     assert e["type"] == "head_on" and e["starboard_deg"] >= 20.0 and e["port_deg"] < 5.0
@@ -79,7 +83,7 @@ def test_head_on_turns_to_starboard_and_passes_beyond_r_min():
 
 
 def test_a_crossing_from_starboard_is_given_way_to_starboard_and_astern():
-    out = sim.run("imazu02", vessel="otter", planner="colreg", time_ratio=False)
+    out = sim.run(imazu.scenario(2, "otter", start=SHORT), vessel="otter", planner="colreg", time_ratio=False)
     e = encounter(out)
     assert out["outcome"] == "completed" and out["cpa_min_m"] >= out["r_min_m"]
     assert e["type"] == "crossing_give_way" and e["starboard_deg"] >= 30.0 and e["port_deg"] < 5.0
@@ -87,7 +91,7 @@ def test_a_crossing_from_starboard_is_given_way_to_starboard_and_astern():
 
 
 def test_the_stand_on_vessel_keeps_course_while_a_colreg_give_way_vessel_acts():
-    out = sim.run(meeting(4, "otter"), planner="colreg", time_ratio=False)
+    out = sim.run(meeting(4, "otter", SHORT), planner="colreg", time_ratio=False)
     own = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"] and not out.get("target_contacts")
     assert own["type"] == "crossing_stand_on"
@@ -108,7 +112,7 @@ def test_two_colreg_autonomies_meeting_head_on_both_turn_to_starboard(monkeypatc
         return observe(self, t, reports)
 
     monkeypatch.setattr(colreg_module.ColregPlanner, "observe_ais", spy)
-    out = sim.run(meeting(1, "otter"), planner="colreg", time_ratio=False)
+    out = sim.run(meeting(1, "otter", SHORT), planner="colreg", time_ratio=False)
     a = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"]
     assert a["type"] == "head_on" and a["starboard_deg"] >= 20.0 and a["port_deg"] < a["starboard_deg"]

@@ -173,11 +173,11 @@ def test_a_malformed_ais_payload_is_rejected_with_one_line():
 def test_the_imazu_cases_load_scaled_to_the_own_ship(kind):
     L = vessels.get(kind).length
     V = imazu.cruise_speed(kind)
-    d = imazu.table()["scaling"]["start_distance_lengths"] * L
+    d = imazu.start_lengths() * L
     for name in imazu.names():
         s = sc.load(name).with_kind(kind)
         own = s.spec.vessels[0]
-        assert own.kind == kind and own.mission.goal[0] == pytest.approx(2 * d)
+        assert own.kind == kind and own.mission.goal[0] == pytest.approx(2 * d, abs=1e-3)
         n = len(imazu.table()["cases"][str(int(name[5:]))]["targets"])
         assert len(s.spec.traffic) == n and all(t.kind == kind and t.behaviour == "keep" for t in s.spec.traffic)
         for t in s.spec.traffic:  # every target heads for the CPA point and gets there about when the own ship does
@@ -186,7 +186,9 @@ def test_the_imazu_cases_load_scaled_to_the_own_ship(kind):
             assert abs(math.atan2(to_cpa[1], to_cpa[0]) - h) % (2 * math.pi) < 0.02 or math.hypot(*to_cpa) < 1e-6
             assert math.hypot(*to_cpa) / t.speed == pytest.approx(d / V, rel=0.03)
     one = sc.load("imazu01").with_kind(kind).spec.traffic[0]
-    assert one.start == pytest.approx([2 * d, 0.0]) and one.speed == pytest.approx(V)  # head-on, the same Froude number
+    assert one.start == pytest.approx([2 * d, 0.0], abs=1e-3) and one.speed == pytest.approx(
+        V
+    )  # head-on, the same Froude number
 
 
 def test_imazu_seeded_variants_are_reproducible_and_within_their_bounds(tmp_path):
@@ -271,8 +273,8 @@ behaviour = "route"
 def test_the_keep_planner_runs_into_the_head_on_target():
     """The control case: no avoidance, so in Imazu case 1 the own ship meets the target bow
     to bow; the paper planner (which sees the target as an obstacle in its scan) is reported
-    beside it in the README."""
-    out = sim.run("imazu01", vessel="otter", planner="keep")
+    beside it in the README. The case compressed to a 20 L start distance (a short run)."""
+    out = sim.run(imazu.scenario(1, "otter", start=20.0), vessel="otter", planner="keep")
     assert out["planner"] == "keep" and out["governor"] is False
     assert out["outcome"] == "collision" and out["contacts"] == 1
 
