@@ -162,3 +162,50 @@ def test_the_planner_loads_per_vessel_parameters():
         p = ColregPlanner(ap.load(kind))
         assert p.length == pytest.approx({"otter": 2.0, "onrt": 3.147}[kind])
         assert 0.0 in p.c.course_offsets_deg and 1.0 in p.c.speed_factors
+
+
+def test_two_segment_candidates_hold_then_return_to_the_route():
+    from shipsim.services.autonomy.planners import branching
+
+    off, fac, t_r = branching.candidates(np.radians([0.0, 30.0]), np.array([1.0, 1.0]), np.array([10.0, 20.0]))
+    assert list(np.degrees(off)) == pytest.approx([0.0, 30.0, 30.0, 30.0])  # (0, 1) is not branched
+    assert list(t_r) == [math.inf, math.inf, 10.0, 20.0]
+    times = np.arange(1, 61) * 1.0
+    h = branching.headings(0.0, off, 0.25, t_r, np.zeros(4), 0.25, times)
+    assert h[1, -1] == pytest.approx(math.radians(30.0)) and h[0, -1] == 0.0
+    assert h[2, 9] == pytest.approx(math.radians(30.0)) and h[2, -1] == pytest.approx(0.0)  # turned back after 10 s
+    assert np.all(np.diff(h[3, 20:]) <= 1e-12)  # after 20 s only back toward the route
+    tg = one_target(60.0, 60.0, 0.0, -V_OTTER, port=True, ahead=True)  # crossing from starboard
+    p = load_colreg("otter")
+    a = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, tg, 0.0, 1.0, p)
+    b = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, tg, 0.0, 1.0, p, t_return=np.full(4, math.inf))
+    assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])  # held over the horizon: as without returns
+    none = Targets(*(np.zeros(0),) * 4, *(np.zeros(0, dtype=bool),) * 3, np.zeros(0))
+    held = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, none, 0.0, 1.0, p)[0]
+    back = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, none, 0.0, 1.0, p, t_return=t_r)[0]
+    assert back[:2] == pytest.approx(held[:2]) and back[2] < back[3] < held[2]  # the offset costs while held
+
+
+def test_the_planner_gives_way_with_a_turn_that_returns_when_it_is_clear_by_then():
+    """Crossing from starboard: of the candidates clear of d_safe, one that turns to
+    starboard for a while and then returns beats holding the turn over the horizon."""
+    planner = ColregPlanner(ap.load("otter"))
+    tg = one_target(60.0, 60.0, 0.0, -V_OTTER, port=True, ahead=True, d_safe=22.0)
+    cost, dmin = evaluate(
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        planner.offsets,
+        planner.factors,
+        V_OTTER,
+        L_OTTER,
+        tg,
+        0.0,
+        1.0,
+        planner.c,
+        t_return=planner.t_return,
+    )
+    k = int(np.argmin(cost))
+    assert math.isfinite(planner.t_return[k]) and planner.offsets[k] > 0.0  # to starboard, then back
+    assert dmin[k, 0] >= 22.0  # and clear of d_safe all the way

@@ -28,6 +28,9 @@ class ColregPlannerParams(ParamsBase):
     speed_factors: list[float] = Field(min_length=1)
     """The candidate speed factors P: shaft speed as a fraction of the cruise shaft speed
     (about the speed's fraction); 1 must be one of them."""
+    return_after_lengths: list[float] = Field(default_factory=list)
+    """Return times of the two-segment candidates (:mod:`.planners.branching`) as the time to
+    run this many own lengths at cruise speed, L (each > 0; empty: held candidates only)."""
     k_speed: float = Field(ge=0)
     """Cost of a speed factor P: k_P (1 - P) (Johansen's f)."""
     k_dspeed: float = Field(ge=0)
@@ -83,6 +86,8 @@ class ColregPlannerParams(ParamsBase):
             raise ValueError("course_offsets_deg must include 0 (keep the course to the waypoint)")
         if 1.0 not in self.speed_factors or any(not 0 <= f <= 1 for f in self.speed_factors):
             raise ValueError("speed_factors must include 1 (cruise) and lie within [0, 1]")
+        if any(not r > 0 for r in self.return_after_lengths):
+            raise ValueError("return_after_lengths must all be > 0")
         if any(abs(o) > 180 for o in self.course_offsets_deg):
             raise ValueError("course_offsets_deg must lie within +-180 deg")
         return self

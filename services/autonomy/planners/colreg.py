@@ -2,7 +2,8 @@
 scenario-based MPC (Johansen, Perez and Cristofaro 2016, IEEE T-ITS 17(12); not the paper's
 planner), with the paper's LiDAR cost function under it for what AIS does not show.
 
-May touch: numpy, the SB-MPC cost (:mod:`.sbmpc`), the paper planner (:mod:`.paper`), the
+May touch: numpy, the SB-MPC cost (:mod:`.sbmpc`) and its two-segment candidates
+(:mod:`.branching`), the paper planner (:mod:`.paper`), the
 encounter classification (:mod:`shipsim.common.encounters`, ``common/data/colreg.toml``), the
 planner's parameters (:func:`~shipsim.services.autonomy.colreg_params.load_colreg`), the
 vessel registry (hull length). Pure: it is given the AIS reports its vessel received
@@ -26,8 +27,11 @@ Per control step (:meth:`ColregPlanner.plan_pose`):
    cost (:func:`.sbmpc.evaluate`: predicted collision risk within d_safe, the COLREG costs,
    the cost of deviating, with a starboard preference, and hysteresis), added to the bearing
    to the active waypoint. Candidates of 0 or at least 30 deg (the data files) make an action
-   readily apparent (rule 8(b)); the horizon of 60 L sees every risk at AIS range (early
-   action, rule 8(a)); offset 0 once clear is the return to the route.
+   readily apparent (rule 8(b)); the horizon of 120 L sees every risk of the Imazu cases at
+   AIS range (early action, rule 8(a)); offset 0 once clear is the return to the route. Each
+   candidate is also tried as the first of two segments (:mod:`.branching`): held for
+   ``return_after_lengths`` L, then back to the route at cruise ("slow down, let it draw
+   ahead, cross astern" can be predicted).
 4. **Local layer**: the paper's cost function (eqs. 12-16, the vessel's ``r_avoid``) steers
    that course among the bearings safe in this scan: static obstacles and whatever AIS does
    not report; the pilot's governor (with its moving-ship rule) is under it.
@@ -43,6 +47,7 @@ from shipsim.common import encounters as en
 from shipsim.common import vessels
 
 from .. import moving as mv
+from . import branching
 from .base import Plan
 from .paper import PaperPlanner
 from .sbmpc import Targets, evaluate
@@ -86,8 +91,11 @@ class ColregPlanner:
         self.local = PaperPlanner(params)
         off = np.radians(np.asarray(self.c.course_offsets_deg, dtype=float))
         fac = np.asarray(self.c.speed_factors, dtype=float)
-        self.offsets = np.repeat(off, len(fac))  # every (offset, speed factor) pair
-        self.factors = np.tile(fac, len(off))
+        returns = np.asarray(self.c.return_after_lengths, dtype=float) * self.length / self.speed
+        # every (offset, speed factor) pair, held and with each return time
+        self.offsets, self.factors, self.t_return = branching.candidates(
+            np.repeat(off, len(fac)), np.tile(fac, len(off)), returns
+        )
         self.factor = 1.0
         self.reports: dict[str, object] = {}
         self.encounters: dict[str, Encounter] = {}
@@ -195,6 +203,7 @@ class ColregPlanner:
             self.factor,
             self.c,
             reach,
+            self.t_return,
         )
         self.decisions += 1
         k = int(np.argmin(cost))

@@ -3,8 +3,8 @@ prediction horizon (Johansen, Perez and Cristofaro 2016, "Ship collision avoidan
 COLREGS compliance using simulation-based control behavior selection with predictive hazard
 assessment", IEEE T-ITS 17(12), section III; not the paper's planner).
 
-May touch: numpy. Pure: the own pose, the candidates and the targets' straight-line
-predictions in, one cost per candidate out.
+May touch: numpy, the two-segment candidates (:mod:`.branching`). Pure: the own pose, the
+candidates and the targets' straight-line predictions in, one cost per candidate out.
 
 Frames: x north, y east (m), headings from north, clockwise (rad); offsets to starboard
 positive. For each candidate (course offset chi_k, speed factor P_k) the own ship is predicted turning at ``turn_rate``
@@ -30,6 +30,9 @@ reported velocity (Johansen section III-B). The cost of candidate k (Johansen eq
   the cruise one, conservative for a rudder ship);
 - hysteresis g (eq. 9): k_dP |P - P_last| + k_dchi |chi - chi_last| / 90 deg, to port or
   starboard of the last.
+
+A candidate may have a return time t_r (:mod:`.branching`, ours): (chi_k, P_k) until t_r, then
+offset 0 at P = 1; its f is weighted by the share of the prediction it holds (chi_k, P_k).
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from . import branching
 
 RIGHT_ANGLE = math.pi / 2
 
@@ -58,8 +63,10 @@ class Targets:
     """Safety distance of each target, m."""
 
 
-def own_paths(x, y, psi, course, speed, turn_rate, times):
-    """The own ship's predicted positions and velocities for each candidate course.
+def own_paths(x, y, psi, course, speed, turn_rate, times, t_return=None, course2=None, speed2=None, rate2=None):
+    """The own ship's predicted positions and velocities for each candidate course (with
+    ``t_return``, s (K): that course until then, then ``course2`` (rad) at ``speed2`` (m/s),
+    turning at ``rate2`` (rad/s); :mod:`.branching`).
 
     Parameters
     ----------
@@ -79,16 +86,25 @@ def own_paths(x, y, psi, course, speed, turn_rate, times):
     px, py, vx, vy : ndarray
         Positions (m) and velocities (m/s), (K, N).
     """
-    err = np.pi - np.mod(np.pi - (np.asarray(course, dtype=float) - psi), 2 * np.pi)  # wrapped to (-pi, pi]
-    speed = np.broadcast_to(np.asarray(speed, dtype=float), err.shape)[:, None]
-    rate = np.broadcast_to(np.asarray(turn_rate, dtype=float), err.shape)[:, None]
-    turned = np.clip(err[:, None], -rate * times[None, :], rate * times[None, :])
-    heading = psi + turned
-    vx, vy = speed * np.cos(heading), speed * np.sin(heading)
+    course = np.asarray(course, dtype=float)
+    k = course.shape
+    speed = np.broadcast_to(np.asarray(speed, dtype=float), k)
+    t_r = np.full(k, math.inf) if t_return is None else np.broadcast_to(np.asarray(t_return, dtype=float), k)
+    heading = branching.headings(
+        psi,
+        course,
+        turn_rate,
+        t_r,
+        course2 if course2 is not None else course,
+        rate2 if rate2 is not None else turn_rate,
+        times,
+    )
+    sp = branching.speeds(speed, t_r, speed2 if speed2 is not None else speed, times)
+    vx, vy = sp * np.cos(heading), sp * np.sin(heading)
     dt = np.diff(np.concatenate(([0.0], times)))
     # the trapezoid on the velocity between samples
-    vx0 = np.concatenate((speed * math.cos(psi), vx[:, :-1]), axis=1)
-    vy0 = np.concatenate((speed * math.sin(psi), vy[:, :-1]), axis=1)
+    vx0 = np.concatenate((speed[:, None] * math.cos(psi), vx[:, :-1]), axis=1)
+    vy0 = np.concatenate((speed[:, None] * math.sin(psi), vy[:, :-1]), axis=1)
     px = x + np.cumsum(0.5 * (vx + vx0) * dt, axis=1)
     py = y + np.cumsum(0.5 * (vy + vy0) * dt, axis=1)
     return px, py, vx, vy
@@ -126,6 +142,7 @@ def evaluate(
     factor_last: float,
     p,
     reach: float = math.inf,
+    t_return: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Johansen's cost H_k of every candidate offset (eq. 5) and the least predicted distance
     to each target per candidate.
@@ -153,6 +170,9 @@ def evaluate(
     reach : float
         Time to the end of the mission, s: the prediction stops there if it is before the
         horizon (the run ends at the goal; ours, not Johansen's).
+    t_return : ndarray, optional
+        Return time of each candidate, s (K; inf or None: held over the horizon): after it
+        the candidate runs offset 0 at cruise speed (:mod:`.branching`).
 
     Returns
     -------
@@ -166,10 +186,13 @@ def evaluate(
     horizon = p.horizon_lengths * length / speed
     n = max(1, int(math.ceil(min(horizon, reach) / p.prediction_step)))
     times = np.arange(1, n + 1) * p.prediction_step
-    ox, oy, ovx, ovy = own_paths(x, y, psi, psi_goal + offsets, speed * factors, p.turn_rate * factors, times)
     k = len(offsets)
+    t_r = np.full(k, math.inf) if t_return is None else np.asarray(t_return, dtype=float)
+    ox, oy, ovx, ovy = own_paths(
+        x, y, psi, psi_goal + offsets, speed * factors, p.turn_rate * factors, times, t_r, psi_goal, speed, p.turn_rate
+    )
     f = np.where(offsets >= 0, p.k_chi_starboard, p.k_chi_port) * (offsets / RIGHT_ANGLE) ** 2
-    f = f + p.k_speed * (1.0 - factors)
+    f = (f + p.k_speed * (1.0 - factors)) * branching.held_share(t_r, times[-1])
     change = offsets - chi_last
     g = np.where(change >= 0, p.k_dchi_starboard, p.k_dchi_port) * np.abs(change) / RIGHT_ANGLE
     g = g + p.k_dspeed * np.abs(factors - factor_last)

@@ -1,0 +1,90 @@
+"""Two-segment (branching) candidates of the SB-MPC: a course offset and speed held for a time
+t_r, then the return to the route at cruise speed (not in the paper; a planner beside it).
+
+May touch: numpy. Pure: candidate sets and predicted headings and speeds, no transport.
+
+Johansen, Perez and Cristofaro 2016 (IEEE T-ITS 17(12), section III) hold each candidate
+behaviour (course offset chi, speed factor P) over the whole horizon. A manoeuvre such as "slow
+down until the target has drawn ahead, then cross astern of it" is two behaviours in sequence,
+which no held candidate represents; branching-course variants of the SB-MPC (a behaviour
+changed at a branch time within the horizon) add such sequences. Here each held candidate
+other than the route itself (chi = 0, P = 1) is added once more for every return time t_r of
+``return_after_lengths`` (own lengths at cruise speed): (chi, P) until t_r, then course offset
+0 (the bearing to the active waypoint as it is now) at P = 1. A held candidate has t_r = inf.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def candidates(offsets: np.ndarray, factors: np.ndarray, returns: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Every candidate (offset, speed factor, return time).
+
+    Parameters
+    ----------
+    offsets : ndarray
+        Course offsets, rad (one per held candidate, K0).
+    factors : ndarray
+        Speed factors (K0).
+    returns : ndarray
+        Return times t_r, s (R; empty: held candidates only).
+
+    Returns
+    -------
+    offset, factor, t_return : ndarray
+        The K0 held candidates (t_return = inf) first, in their order, then for each held
+        candidate other than (0, 1) one per return time (K0 + (K0 - 1) R at most).
+    """
+    offsets = np.asarray(offsets, dtype=float)
+    factors = np.asarray(factors, dtype=float)
+    returns = np.asarray(returns, dtype=float)
+    moved = (np.abs(offsets) > 1e-9) | (factors < 1.0 - 1e-9)
+    o, f = offsets[moved], factors[moved]
+    off = np.concatenate((offsets, np.repeat(o, len(returns))))
+    fac = np.concatenate((factors, np.repeat(f, len(returns))))
+    t_r = np.concatenate((np.full(len(offsets), math.inf), np.tile(returns, len(o))))
+    return off, fac, t_r
+
+
+def _wrap(a):
+    return np.pi - np.mod(np.pi - a, 2 * np.pi)  # to (-pi, pi]
+
+
+def headings(psi: float, course, rate, t_return, course2, rate2, times: np.ndarray) -> np.ndarray:
+    """Predicted headings, rad (K, N): from ``psi`` (rad) turning at ``rate`` (rad/s, K)
+    toward ``course`` (rad, K) until ``t_return`` (s, K; inf: always), then from the heading
+    reached there at ``rate2`` toward ``course2`` (rad, K), at the prediction ``times`` (s, N)."""
+    course = np.asarray(course, dtype=float)
+    k = course.shape
+    rate = np.broadcast_to(np.asarray(rate, dtype=float), k)[:, None]
+    t_r = np.broadcast_to(np.asarray(t_return, dtype=float), k)[:, None]
+    err = _wrap(course - psi)[:, None]
+    first = psi + np.clip(err, -rate * times[None, :], rate * times[None, :])
+    if not np.isfinite(t_r).any():
+        return first
+    t_r = np.where(np.isfinite(t_r), t_r, 0.0)
+    at_return = psi + np.clip(err, -rate * t_r, rate * t_r)  # (K, 1)
+    rate2 = np.broadcast_to(np.asarray(rate2, dtype=float), k)[:, None]
+    err2 = _wrap(np.broadcast_to(np.asarray(course2, dtype=float), k)[:, None] - at_return)
+    since = np.maximum(times[None, :] - t_r, 0.0)
+    second = at_return + np.clip(err2, -rate2 * since, rate2 * since)
+    finite = np.isfinite(np.broadcast_to(np.asarray(t_return, dtype=float), k))[:, None]
+    return np.where(finite & (times[None, :] > t_r), second, first)
+
+
+def speeds(speed, t_return, speed2, times: np.ndarray) -> np.ndarray:
+    """Predicted speeds, m/s (K, N): ``speed`` (K) until ``t_return`` (s, K), then ``speed2`` (K)."""
+    speed = np.asarray(speed, dtype=float)
+    t_r = np.broadcast_to(np.asarray(t_return, dtype=float), speed.shape)[:, None]
+    s2 = np.broadcast_to(np.asarray(speed2, dtype=float), speed.shape)[:, None]
+    return np.where(times[None, :] > t_r, s2, speed[:, None])
+
+
+def held_share(t_return: np.ndarray, span: float) -> np.ndarray:
+    """The share of the prediction span (s) each candidate holds its first behaviour: t_r /
+    span, at most 1 (a held candidate: 1). Johansen's deviation cost f of a behaviour is
+    weighted by it (ours): a candidate that returns costs its offset only while it holds it."""
+    return np.clip(np.asarray(t_return, dtype=float) / max(span, 1e-9), 0.0, 1.0)
