@@ -2,7 +2,8 @@
 time ratio and COLREG score per planner and vessel (README "Traffic, AIS and the Imazu cases").
 
 ``python -m benchmarks.bench_colreg_planner [--planners paper,keep,colreg] [--vessels otter,onrt]
-[--cases 1-22] [--variants 100] [--seed 1] [--workers 2] [--out FILE.json] [--meet]``
+[--cases 1-22] [--variants 100] [--seed 1] [--variant-start 0] [--no-base] [--workers 2] [--out FILE.json]
+[--meet]``
 
 Each run is ``shipsim.sim.run`` (composed, lockstep, the autonomy's defaults otherwise) of
 ``imazu<NN>`` and of the variants ``shipsim scenario random --imazu N --seed S``: ``--variants``
@@ -159,6 +160,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", default="1-22")
     ap.add_argument("--variants", type=int, default=100, help="seeded variants in total (0: none)")
     ap.add_argument("--seed", type=int, default=1, help="first variant seed")
+    ap.add_argument(
+        "--variant-start", type=int, default=0, help="index of the first variant in the spread (to run it in parts)"
+    )
     ap.add_argument("--no-base", action="store_true", help="only the variants, not the 22 cases")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--meet", action="store_true", help="two autonomies meet: the first target with the planner too")
@@ -168,7 +172,11 @@ def main(argv=None) -> int:
     planners = args.planners.split(",")
     kinds = args.vessels.split(",")
     runs: list[tuple] = [] if args.no_base else [(c, None) for c in cases]
-    runs += [(cases[i % len(cases)], args.seed + i // len(cases)) for i in range(args.variants)]
+    first_variant = args.variant_start
+    runs += [
+        (cases[i % len(cases)], args.seed + i // len(cases))
+        for i in range(first_variant, first_variant + args.variants)
+    ]
     jobs = [
         (p, k, c, s, args.meet)
         for p in planners
