@@ -11,7 +11,8 @@ of them in total, spread over the cases in turn (case 1 seed S, case 2 seed S, .
 seed S, case 1 seed S+1, ...). One JSON line per planner and vessel (value: the share of runs
 completed with no contact, ``cpa_min_m >= r_min_m`` and ``time_ratio <= 1.5``; params: the
 counts, the mean ``colreg_score``, the least CPA over r_min, the largest time ratio, the
-failing runs); ``--out`` also writes every run's row. ``--meet``: the 22 cases with the first
+failing runs); ``--out`` also writes every run's row (and ``FILE.json.part``, a JSON line per
+row as it comes). ``--meet``: the 22 cases with the first
 target an ``autonomy`` vessel with the same planner (two autonomies meet), one line per vessel.
 Process pool of ``--workers`` (at most 2 on the shared machine).
 
@@ -190,7 +191,12 @@ def main(argv=None) -> int:
         first.setdefault(key, j)
     with ProcessPoolExecutor(max_workers=max(1, min(args.workers, 2))) as pool:
         alone_of = dict(zip(first, pool.map(alone, first.values())))
-        rows = list(pool.map(one, jobs, [alone_of[k] for k in keys]))
+        rows = []
+        for row in pool.map(one, jobs, [alone_of[k] for k in keys]):
+            rows.append(row)
+            if args.out:  # the rows so far, one JSON line each (a run stopped early keeps them)
+                with open(args.out + ".part", "a") as f:
+                    f.write(json.dumps(row) + "\n")
     wall = time.perf_counter() - t0
     for p in planners:
         for k in kinds:
