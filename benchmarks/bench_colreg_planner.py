@@ -178,11 +178,11 @@ def main(argv=None) -> int:
         (cases[i % len(cases)], args.seed + i // len(cases))
         for i in range(first_variant, first_variant + args.variants)
     ]
-    jobs = [
+    jobs = [  # the vessels in turn, so that a part run has both
         (p, k, c, s, args.meet)
         for p in planners
-        for k in kinds
         for c, s in (runs if not args.meet else [(c, None) for c in cases])
+        for k in kinds
     ]
     t0 = time.perf_counter()
     keys = [(j[0], j[1], alone_key(scenario_of(*j[1:]))) for j in jobs]
