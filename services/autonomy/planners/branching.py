@@ -11,6 +11,9 @@ changed at a branch time within the horizon) add such sequences. Here each held 
 other than the route itself (chi = 0, P = 1) is added once more for every return time t_r of
 ``return_after_lengths`` (own lengths at cruise speed): (chi, P) until t_r, then course offset
 0 (the bearing to the active waypoint as it is now) at P = 1. A held candidate has t_r = inf.
+Its deviation cost is weighted by the share it holds (:func:`held_share`) and the return's
+change is paid up front (:func:`return_change`), so that, the risk aside, returning to the
+route now is always the cheapest candidate.
 """
 
 from __future__ import annotations
@@ -88,3 +91,14 @@ def held_share(t_return: np.ndarray, span: float) -> np.ndarray:
     span, at most 1 (a held candidate: 1). Johansen's deviation cost f of a behaviour is
     weighted by it (ours): a candidate that returns costs its offset only while it holds it."""
     return np.clip(np.asarray(t_return, dtype=float) / max(span, 1e-9), 0.0, 1.0)
+
+
+def return_change(offsets: np.ndarray, factors: np.ndarray, t_return: np.ndarray, p) -> np.ndarray:
+    """Johansen's hysteresis g of the return itself (ours), 0 for a held candidate: the change
+    from (chi, P) back to (0, 1), k_dchi |chi| / 90 deg (to port when chi > 0) + k_dP (1 - P).
+    Without it a returning candidate would be chosen again at every decision (its return
+    always ahead) and hold its offset for good at a fraction of its deviation cost."""
+    offsets = np.asarray(offsets, dtype=float)
+    k_chi = np.where(offsets > 0, p.k_dchi_port, p.k_dchi_starboard)  # back from starboard is to port
+    g = k_chi * np.abs(offsets) / (math.pi / 2) + p.k_dspeed * (1.0 - np.asarray(factors, dtype=float))
+    return np.where(np.isfinite(np.asarray(t_return, dtype=float)), g, 0.0)

@@ -32,7 +32,8 @@ reported velocity (Johansen section III-B). The cost of candidate k (Johansen eq
   starboard of the last.
 
 A candidate may have a return time t_r (:mod:`.branching`, ours): (chi_k, P_k) until t_r, then
-offset 0 at P = 1; its f is weighted by the share of the prediction it holds (chi_k, P_k).
+offset 0 at P = 1; its f is weighted by the share of the prediction it holds (chi_k, P_k), and
+its g counts the return's change too (else re-choosing it every decision would hold the offset).
 """
 
 from __future__ import annotations
@@ -196,6 +197,7 @@ def evaluate(
     change = offsets - chi_last
     g = np.where(change >= 0, p.k_dchi_starboard, p.k_dchi_port) * np.abs(change) / RIGHT_ANGLE
     g = g + p.k_dspeed * np.abs(factors - factor_last)
+    g = g + branching.return_change(offsets, factors, t_r, p)
     m = len(targets.x)
     if m == 0:
         return f + g, np.zeros((k, 0))
