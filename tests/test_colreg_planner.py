@@ -209,3 +209,17 @@ def test_the_planner_gives_way_with_a_turn_that_returns_when_it_is_clear_by_then
     k = int(np.argmin(cost))
     assert math.isfinite(planner.t_return[k]) and planner.offsets[k] > 0.0  # to starboard, then back
     assert dmin[k, 0] >= 22.0  # and clear of d_safe all the way
+
+
+def test_with_stand_on_risk_when_moved_a_manoeuvre_owns_its_risk_to_the_held_target():
+    tg = one_target(30.0, -30.0, 0.5 * V_OTTER, 0.5 * V_OTTER, port=True, hold=True)  # crossing from port, held
+    off = np.radians([0.0, 30.0, -30.0, -60.0, 0.0])
+    fac = np.array([1.0, 1.0, 1.0, 1.0, 0.5])
+    cost = {}
+    for flag in (False, True):
+        p = load_colreg("otter", overrides={"stand_on_risk_when_moved": flag})
+        cost[flag], dmin = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, tg, 0.0, 1.0, p)
+    assert cost[True][0] == cost[False][0] == pytest.approx(0.0)  # course and speed kept: its risk waits either way
+    assert np.all(cost[True] >= cost[False] - 1e-12)
+    risky = dmin[:, 0] < 22.0  # the moved candidates that come within d_safe of it
+    assert risky[1:].any() and np.all(cost[True][1:][risky[1:]] > cost[False][1:][risky[1:]] + 1.0)

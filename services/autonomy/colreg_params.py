@@ -64,6 +64,10 @@ class ColregPlannerParams(ParamsBase):
     """COLREG cost of crossing ahead of a target to be given way to (rule 15)."""
     kappa_stand_on: float = Field(ge=0)
     """COLREG cost of any course change as the stand-on vessel before it may act (rule 17 a(i))."""
+    stand_on_risk_when_moved: bool = False
+    """The risk of a target the own ship stands on for is waived only for the candidate that
+    keeps course and speed (true), or for every candidate (false, the measured default): with
+    true a manoeuvre made for another target counts its risk to the stand-on target (ours)."""
     stand_on_act_lengths: float = Field(gt=0)
     """The stand-on vessel may act (rule 17 a(ii)) once the give-way vessel is nearer than
     this and its straight-line CPA is still below d_safe, L."""

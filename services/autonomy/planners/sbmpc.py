@@ -24,7 +24,9 @@ reported velocity (Johansen section III-B). The cost of candidate k (Johansen eq
   set ahead of it (rule 15) ``kappa_ahead``; any offset against a target with ``hold`` set
   (a course or speed change of the stand-on vessel before it may act, rule 17 a(i))
   ``kappa_stand_on``, and its risk
-  is not counted until then (ours: Johansen's stand-on term is a cost only);
+  is not counted until then (ours: Johansen's stand-on term is a cost only; with
+  ``stand_on_risk_when_moved`` it is waived only for the candidate that keeps course and
+  speed: a manoeuvre made for another target owns its risk to the held one);
 - deviation f (eq. 9): k_P (1 - P) + k_chi (chi / 90 deg)^2, with k_chi to port above
   k_chi to starboard; P is the candidate's speed factor (its speed P V, its turn rate P times
   the cruise one, conservative for a rudder ship);
@@ -211,9 +213,10 @@ def evaluate(
     risk = np.where(d <= d_safe, discount[None, None, :] * (d_safe / np.maximum(d, 1e-3)) ** p.q_distance, 0.0)
     rel = np.hypot(ovx[:, None, :] - targets.vx[None, :, None], ovy[:, None, :] - targets.vy[None, :, None]) / speed
     coll = p.k_coll * np.maximum(rel, p.relative_speed_floor) ** 2
-    hazard = np.where(targets.hold[None, :], 0.0, (coll * risk).max(axis=2))  # (K, M): a held target's risk waits
     port = offsets < -1e-9
     moved = (np.abs(offsets) > 1e-9) | (factors < 1.0 - 1e-9)
+    waived = targets.hold[None, :] & (~moved[:, None] if p.stand_on_risk_when_moved else True)
+    hazard = np.where(waived, 0.0, (coll * risk).max(axis=2))  # (K, M): a held target's risk waits
     ahead = crosses_ahead(ox, oy, tx, ty, targets.vx[:, None], targets.vy[:, None])
     colreg = (
         p.kappa_port * (port[:, None] & targets.port[None, :])
