@@ -20,7 +20,8 @@ Process pool of ``--workers`` (at most 2 on the shared machine).
 once per distinct target-free scenario (its spec but its name and description; the seed
 included), planner and vessel, before the runs with traffic, and shared by every run that
 has it (the variants of all cases share the own route: 22 alone runs per planner and vessel
-instead of one per completed run; the same settings give the same run, deterministic).
+instead of one per completed run; the same settings give the same run, deterministic);
+``--alone each`` runs it after each completed run instead (planners that mostly collide).
 """
 
 from __future__ import annotations
@@ -166,6 +167,12 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--no-base", action="store_true", help="only the variants, not the 22 cases")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--alone",
+        choices=("first", "each"),
+        default="first",
+        help="the route alone for time_ratio: once per distinct route, first (default), or per completed run",
+    )
     ap.add_argument("--meet", action="store_true", help="two autonomies meet: the first target with the planner too")
     ap.add_argument("--out", default=None, help="write every row into this JSON file")
     args = ap.parse_args(argv)
@@ -190,7 +197,10 @@ def main(argv=None) -> int:
     for key, j in zip(keys, jobs):
         first.setdefault(key, j)
     with ProcessPoolExecutor(max_workers=max(1, min(args.workers, 2))) as pool:
-        alone_of = dict(zip(first, pool.map(alone, first.values())))
+        if args.alone == "first":
+            alone_of = dict(zip(first, pool.map(alone, first.values())))
+        else:  # each run's own, only when it completed (planners that mostly collide)
+            alone_of = dict.fromkeys(first)
         rows = []
         for row in pool.map(one, jobs, [alone_of[k] for k in keys]):
             rows.append(row)
