@@ -1,8 +1,9 @@
 """Planners on Imazu's 22 cases and their seeded variants: outcome, CPA against r_min,
-time ratio and COLREG score per planner and vessel (README "Traffic, AIS and the Imazu cases").
+time ratio and COLREG score per planner and vessel (docs/traffic.md, docs/autonomy/colreg.md).
 
 ``python -m benchmarks.bench_colreg_planner [--planners paper,keep,colreg] [--vessels otter,onrt]
-[--cases 1-22] [--variants 100] [--seed 1] [--workers 2] [--out FILE.json] [--meet]``
+[--cases 1-22] [--variants 100] [--seed 1] [--variant-start 0] [--no-base] [--workers 2] [--out FILE.json]
+[--meet]``
 
 Each run is ``shipsim.sim.run`` (composed, lockstep, the autonomy's defaults otherwise) of
 ``imazu<NN>`` and of the variants ``shipsim scenario random --imazu N --seed S``: ``--variants``
@@ -10,9 +11,17 @@ of them in total, spread over the cases in turn (case 1 seed S, case 2 seed S, .
 seed S, case 1 seed S+1, ...). One JSON line per planner and vessel (value: the share of runs
 completed with no contact, ``cpa_min_m >= r_min_m`` and ``time_ratio <= 1.5``; params: the
 counts, the mean ``colreg_score``, the least CPA over r_min, the largest time ratio, the
-failing runs); ``--out`` also writes every run's row. ``--meet``: the 22 cases with the first
+failing runs); ``--out`` also writes every run's row (and ``FILE.json.part``, a JSON line per
+row as it comes). ``--meet``: the 22 cases with the first
 target an ``autonomy`` vessel with the same planner (two autonomies meet), one line per vessel.
 Process pool of ``--workers`` (at most 2 on the shared machine).
+
+``time_ratio`` needs the own ship's route alone (``shipsim.sim.without_traffic``): it is run
+once per distinct target-free scenario (its spec but its name and description; the seed
+included), planner and vessel, before the runs with traffic, and shared by every run that
+has it (the variants of all cases share the own route: 22 alone runs per planner and vessel
+instead of one per completed run; the same settings give the same run, deterministic);
+``--alone each`` runs it after each completed run instead (planners that mostly collide).
 """
 
 from __future__ import annotations
@@ -38,13 +47,14 @@ def cases_arg(text: str) -> list[int]:
     return out
 
 
-def meeting(case: int, kind: str):
+def meeting(case: int, kind: str, start: float | None = None):
     """Case ``case`` for ``kind`` with its first target an ``autonomy`` vessel whose mission is
-    its own course on to as far beyond the CPA point as it started before it."""
+    its own course on to as far beyond the CPA point as it started before it; ``start`` as in
+    :func:`shipsim.services.world.imazu.document` (a compressed case for short tests)."""
     from shipsim.services.world import imazu
     from shipsim.services.world import scenario as sc
 
-    doc = imazu.document(case, kind)
+    doc = imazu.document(case, kind, start=start)
     t = doc["traffic"][0]
     own = doc["vessels"][0]["mission"]
     cpa = (own["goal"][0] / 2.0, 0.0)  # the CPA point: halfway to the own goal (imazu.py)
@@ -58,15 +68,39 @@ def meeting(case: int, kind: str):
     return s
 
 
-def one(job: tuple) -> dict:
-    """One run's row: (planner, vessel, case, seed or None, meet)."""
+def scenario_of(kind: str, case: int, seed: int | None, meet: bool):
+    """The scenario of a job."""
     from shipsim.services.world import imazu
-    from shipsim.sim import run
+
+    return meeting(case, kind) if meet else imazu.scenario(case, kind, seed)
+
+
+def alone_key(s) -> str:
+    """The identity of the own route alone of ``s``: its target-free spec but the name and
+    description, as JSON."""
+    from shipsim.sim import without_traffic
+
+    return json.dumps(without_traffic(s).spec.model_dump(mode="json", exclude={"name", "description"}), sort_keys=True)
+
+
+def alone(job: tuple) -> dict:
+    """The summary of the own route alone: (planner, vessel, case, seed or None, meet)."""
+    from shipsim.sim import run, without_traffic
 
     planner, kind, case, seed, meet = job
-    s = meeting(case, kind) if meet else imazu.scenario(case, kind, seed)
+    return run(without_traffic(scenario_of(kind, case, seed, meet)), vessel=kind, planner=planner, run_id="alone")
+
+
+def one(job: tuple, alone_summary: dict | None = None) -> dict:
+    """One run's row: (planner, vessel, case, seed or None, meet); ``alone_summary``: the run of
+    its own route alone (:func:`alone`) for ``time_ratio`` (None: run here when needed)."""
+    from shipsim.sim import add_time_ratio, run
+
+    planner, kind, case, seed, meet = job
+    s = scenario_of(kind, case, seed, meet)
     t0 = time.perf_counter()
-    summary = run(s, vessel=kind, planner=planner, run_id="bench")
+    summary = run(s, vessel=kind, planner=planner, run_id="bench", time_ratio=False)
+    add_time_ratio(summary, s, lambda _base: alone_summary if alone_summary is not None else alone(job))
     row = {"planner": planner, "vessel": kind, "case": case, "seed": seed, "meet": meet}
     row.update({k: summary.get(k) for k in FIELDS})
     row["target_contacts"] = summary.get("target_contacts")
@@ -128,8 +162,17 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", default="1-22")
     ap.add_argument("--variants", type=int, default=100, help="seeded variants in total (0: none)")
     ap.add_argument("--seed", type=int, default=1, help="first variant seed")
+    ap.add_argument(
+        "--variant-start", type=int, default=0, help="index of the first variant in the spread (to run it in parts)"
+    )
     ap.add_argument("--no-base", action="store_true", help="only the variants, not the 22 cases")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--alone",
+        choices=("first", "each"),
+        default="first",
+        help="the route alone for time_ratio: once per distinct route, first (default), or per completed run",
+    )
     ap.add_argument("--meet", action="store_true", help="two autonomies meet: the first target with the planner too")
     ap.add_argument("--out", default=None, help="write every row into this JSON file")
     args = ap.parse_args(argv)
@@ -137,16 +180,33 @@ def main(argv=None) -> int:
     planners = args.planners.split(",")
     kinds = args.vessels.split(",")
     runs: list[tuple] = [] if args.no_base else [(c, None) for c in cases]
-    runs += [(cases[i % len(cases)], args.seed + i // len(cases)) for i in range(args.variants)]
-    jobs = [
+    first_variant = args.variant_start
+    runs += [
+        (cases[i % len(cases)], args.seed + i // len(cases))
+        for i in range(first_variant, first_variant + args.variants)
+    ]
+    jobs = [  # the vessels in turn, so that a part run has both
         (p, k, c, s, args.meet)
         for p in planners
-        for k in kinds
         for c, s in (runs if not args.meet else [(c, None) for c in cases])
+        for k in kinds
     ]
     t0 = time.perf_counter()
+    keys = [(j[0], j[1], alone_key(scenario_of(*j[1:]))) for j in jobs]
+    first = {}
+    for key, j in zip(keys, jobs):
+        first.setdefault(key, j)
     with ProcessPoolExecutor(max_workers=max(1, min(args.workers, 2))) as pool:
-        rows = list(pool.map(one, jobs))
+        if args.alone == "first":
+            alone_of = dict(zip(first, pool.map(alone, first.values())))
+        else:  # each run's own, only when it completed (planners that mostly collide)
+            alone_of = dict.fromkeys(first)
+        rows = []
+        for row in pool.map(one, jobs, [alone_of[k] for k in keys]):
+            rows.append(row)
+            if args.out:  # the rows so far, one JSON line each (a run stopped early keeps them)
+                with open(args.out + ".part", "a") as f:
+                    f.write(json.dumps(row) + "\n")
     wall = time.perf_counter() - t0
     for p in planners:
         for k in kinds:

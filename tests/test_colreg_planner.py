@@ -22,6 +22,10 @@ from shipsim.services.autonomy.planners.sbmpc import Targets, evaluate
 from shipsim.services.world import imazu
 
 L_OTTER, V_OTTER = 2.0, 1.414
+#: The closed-loop tests run the cases compressed to this start distance, own lengths (the
+#: built-in 111.1 L would take 5.6 times the simulated time; tests/test_imazu_geometry.py
+#: checks the full-scale geometry, benchmarks/bench_colreg_planner.py measures it)
+SHORT = 20.0
 
 
 def one_target(x, y, vx, vy, port=False, ahead=False, hold=False, d_safe=22.0) -> Targets:
@@ -70,7 +74,7 @@ def encounter(summary: dict, target: str = "target1", own: str = "own") -> dict:
 
 
 def test_head_on_turns_to_starboard_and_passes_beyond_r_min():
-    out = sim.run("imazu01", vessel="otter", planner="colreg", time_ratio=False)
+    out = sim.run(imazu.scenario(1, "otter", start=SHORT), vessel="otter", planner="colreg", time_ratio=False)
     e = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"]
     assert e["type"] == "head_on" and e["starboard_deg"] >= 20.0 and e["port_deg"] < 5.0
@@ -79,7 +83,7 @@ def test_head_on_turns_to_starboard_and_passes_beyond_r_min():
 
 
 def test_a_crossing_from_starboard_is_given_way_to_starboard_and_astern():
-    out = sim.run("imazu02", vessel="otter", planner="colreg", time_ratio=False)
+    out = sim.run(imazu.scenario(2, "otter", start=SHORT), vessel="otter", planner="colreg", time_ratio=False)
     e = encounter(out)
     assert out["outcome"] == "completed" and out["cpa_min_m"] >= out["r_min_m"]
     assert e["type"] == "crossing_give_way" and e["starboard_deg"] >= 30.0 and e["port_deg"] < 5.0
@@ -87,7 +91,7 @@ def test_a_crossing_from_starboard_is_given_way_to_starboard_and_astern():
 
 
 def test_the_stand_on_vessel_keeps_course_while_a_colreg_give_way_vessel_acts():
-    out = sim.run(meeting(4, "otter"), planner="colreg", time_ratio=False)
+    out = sim.run(meeting(4, "otter", SHORT), planner="colreg", time_ratio=False)
     own = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"] and not out.get("target_contacts")
     assert own["type"] == "crossing_stand_on"
@@ -108,7 +112,7 @@ def test_two_colreg_autonomies_meeting_head_on_both_turn_to_starboard(monkeypatc
         return observe(self, t, reports)
 
     monkeypatch.setattr(colreg_module.ColregPlanner, "observe_ais", spy)
-    out = sim.run(meeting(1, "otter"), planner="colreg", time_ratio=False)
+    out = sim.run(meeting(1, "otter", SHORT), planner="colreg", time_ratio=False)
     a = encounter(out)
     assert out["outcome"] == "completed" and not out["contacts"]
     assert a["type"] == "head_on" and a["starboard_deg"] >= 20.0 and a["port_deg"] < a["starboard_deg"]
@@ -158,3 +162,64 @@ def test_the_planner_loads_per_vessel_parameters():
         p = ColregPlanner(ap.load(kind))
         assert p.length == pytest.approx({"otter": 2.0, "onrt": 3.147}[kind])
         assert 0.0 in p.c.course_offsets_deg and 1.0 in p.c.speed_factors
+
+
+def test_two_segment_candidates_hold_then_return_to_the_route():
+    from shipsim.services.autonomy.planners import branching
+
+    off, fac, t_r = branching.candidates(np.radians([0.0, 30.0]), np.array([1.0, 1.0]), np.array([10.0, 20.0]))
+    assert list(np.degrees(off)) == pytest.approx([0.0, 30.0, 30.0, 30.0])  # (0, 1) is not branched
+    assert list(t_r) == [math.inf, math.inf, 10.0, 20.0]
+    times = np.arange(1, 61) * 1.0
+    h = branching.headings(0.0, off, 0.25, t_r, np.zeros(4), 0.25, times)
+    assert h[1, -1] == pytest.approx(math.radians(30.0)) and h[0, -1] == 0.0
+    assert h[2, 9] == pytest.approx(math.radians(30.0)) and h[2, -1] == pytest.approx(0.0)  # turned back after 10 s
+    assert np.all(np.diff(h[3, 20:]) <= 1e-12)  # after 20 s only back toward the route
+    tg = one_target(60.0, 60.0, 0.0, -V_OTTER, port=True, ahead=True)  # crossing from starboard
+    p = load_colreg("otter")
+    a = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, tg, 0.0, 1.0, p)
+    b = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, tg, 0.0, 1.0, p, t_return=np.full(4, math.inf))
+    assert np.allclose(a[0], b[0]) and np.allclose(a[1], b[1])  # held over the horizon: as without returns
+    none = Targets(*(np.zeros(0),) * 4, *(np.zeros(0, dtype=bool),) * 3, np.zeros(0))
+    held = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, none, 0.0, 1.0, p)[0]
+    back = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, none, 0.0, 1.0, p, t_return=t_r)[0]
+    assert back[:2] == pytest.approx(held[:2]) and back[2] < back[3] < held[2]  # the offset costs while held
+
+
+def test_the_planner_gives_way_with_a_turn_that_returns_when_it_is_clear_by_then():
+    """Crossing from starboard: of the candidates clear of d_safe, one that turns to
+    starboard for a while and then returns beats holding the turn over the horizon."""
+    planner = ColregPlanner(ap.load("otter"))
+    tg = one_target(60.0, 60.0, 0.0, -V_OTTER, port=True, ahead=True, d_safe=22.0)
+    cost, dmin = evaluate(
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        planner.offsets,
+        planner.factors,
+        V_OTTER,
+        L_OTTER,
+        tg,
+        0.0,
+        1.0,
+        planner.c,
+        t_return=planner.t_return,
+    )
+    k = int(np.argmin(cost))
+    assert math.isfinite(planner.t_return[k]) and planner.offsets[k] > 0.0  # to starboard, then back
+    assert dmin[k, 0] >= 22.0  # and clear of d_safe all the way
+
+
+def test_with_stand_on_risk_when_moved_a_manoeuvre_owns_its_risk_to_the_held_target():
+    tg = one_target(30.0, -30.0, 0.5 * V_OTTER, 0.5 * V_OTTER, port=True, hold=True)  # crossing from port, held
+    off = np.radians([0.0, 30.0, -30.0, -60.0, 0.0])
+    fac = np.array([1.0, 1.0, 1.0, 1.0, 0.5])
+    cost = {}
+    for flag in (False, True):
+        p = load_colreg("otter", overrides={"stand_on_risk_when_moved": flag})
+        cost[flag], dmin = evaluate(0.0, 0.0, 0.0, 0.0, off, fac, V_OTTER, L_OTTER, tg, 0.0, 1.0, p)
+    assert cost[True][0] == cost[False][0] == pytest.approx(0.0)  # course and speed kept: its risk waits either way
+    assert np.all(cost[True] >= cost[False] - 1e-12)
+    risky = dmin[:, 0] < 22.0  # the moved candidates that come within d_safe of it
+    assert risky[1:].any() and np.all(cost[True][1:][risky[1:]] > cost[False][1:][risky[1:]] + 1.0)

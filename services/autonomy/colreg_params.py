@@ -28,6 +28,9 @@ class ColregPlannerParams(ParamsBase):
     speed_factors: list[float] = Field(min_length=1)
     """The candidate speed factors P: shaft speed as a fraction of the cruise shaft speed
     (about the speed's fraction); 1 must be one of them."""
+    return_after_lengths: list[float] = Field(default_factory=list)
+    """Return times of the two-segment candidates (:mod:`.planners.branching`) as the time to
+    run this many own lengths at cruise speed, L (each > 0; empty: held candidates only)."""
     k_speed: float = Field(ge=0)
     """Cost of a speed factor P: k_P (1 - P) (Johansen's f)."""
     k_dspeed: float = Field(ge=0)
@@ -61,6 +64,10 @@ class ColregPlannerParams(ParamsBase):
     """COLREG cost of crossing ahead of a target to be given way to (rule 15)."""
     kappa_stand_on: float = Field(ge=0)
     """COLREG cost of any course change as the stand-on vessel before it may act (rule 17 a(i))."""
+    stand_on_risk_when_moved: bool = False
+    """The risk of a target the own ship stands on for is waived only for the candidate that
+    keeps course and speed (true), or for every candidate (false, the measured default): with
+    true a manoeuvre made for another target counts its risk to the stand-on target (ours)."""
     stand_on_act_lengths: float = Field(gt=0)
     """The stand-on vessel may act (rule 17 a(ii)) once the give-way vessel is nearer than
     this and its straight-line CPA is still below d_safe, L."""
@@ -83,6 +90,8 @@ class ColregPlannerParams(ParamsBase):
             raise ValueError("course_offsets_deg must include 0 (keep the course to the waypoint)")
         if 1.0 not in self.speed_factors or any(not 0 <= f <= 1 for f in self.speed_factors):
             raise ValueError("speed_factors must include 1 (cruise) and lie within [0, 1]")
+        if any(not r > 0 for r in self.return_after_lengths):
+            raise ValueError("return_after_lengths must all be > 0")
         if any(abs(o) > 180 for o in self.course_offsets_deg):
             raise ValueError("course_offsets_deg must lie within +-180 deg")
         return self

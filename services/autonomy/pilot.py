@@ -3,11 +3,12 @@
 May touch: the planner, PID, waypoint and control modules. Pure: the service feeds it the
 vessel's state and scan and publishes what it returns.
 
-Layers beside the paper's (README "Autonomy"): the safety governor (:mod:`.governor`, on
+Layers beside the paper's (docs/autonomy/index.md): the safety governor (:mod:`.governor`, on
 unless ``governor = false``) limits the shaft speed to what the free range allows, and the
 heading controller is the paper's PID (:mod:`.pid`) or the smoothed one (:mod:`.smooth`).
 
-Safety (README "Autonomy", item 4): a scan older than ``stale_scan_periods`` LiDAR periods holds the last
+Safety (docs/autonomy/index.md, "The chain, step by step"): a scan older than
+``stale_scan_periods`` LiDAR periods holds the last
 desired heading at minimum steerage speed (a rudder ship with stopped propellers cannot
 steer); older than ``stale_stop_periods`` the vessel is stopped. Mission complete: stopped.
 """
@@ -142,7 +143,7 @@ class Pilot:
         limit = None
         stale = ranges is None or scan_age > self.p.stale_scan_periods * self.lidar_period
         if not stale:
-            if self._plan_pose is not None:  # a planner with the richer hook (README "Planners")
+            if self._plan_pose is not None:  # a planner with the richer hook (docs/howto/planner.md)
                 plan = self._plan_pose(t, x, y, psi, target, ranges, bearings, psi_goal)
             else:
                 plan = self.planner.plan(ranges, bearings, psi, psi_goal)
