@@ -156,17 +156,17 @@ def aggregate(rows: list[dict]) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--planners", default="paper,keep,colreg")
-    ap.add_argument("--vessels", default="otter,onrt")
-    ap.add_argument("--cases", default="1-22")
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--planners", default="paper,keep,colreg", help="planners, comma-separated (default %(default)s)")
+    ap.add_argument("--vessels", default="otter,onrt", help="own-ship kinds, comma-separated (default %(default)s)")
+    ap.add_argument("--cases", default="1-22", help="Imazu cases, e.g. 1-22 or 4,11,13 (default %(default)s)")
     ap.add_argument("--variants", type=int, default=100, help="seeded variants in total (0: none)")
     ap.add_argument("--seed", type=int, default=1, help="first variant seed")
     ap.add_argument(
         "--variant-start", type=int, default=0, help="index of the first variant in the spread (to run it in parts)"
     )
     ap.add_argument("--no-base", action="store_true", help="only the variants, not the 22 cases")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=2, help="runs at a time, one process each (default %(default)s)")
     ap.add_argument(
         "--alone",
         choices=("first", "each"),
