@@ -1,7 +1,7 @@
 """Two-segment (branching) candidates of the SB-MPC: a course offset and speed held for a time
 t_r, then the return to the route at cruise speed (not in the paper; a planner beside it).
 
-May touch: numpy. Pure: candidate sets and predicted headings and speeds, no transport.
+May touch: numpy, the paper planner's angle wrap. Pure: candidate sets and predicted headings and speeds, no transport.
 
 Johansen, Perez and Cristofaro 2016 (IEEE T-ITS 17(12), section III) hold each candidate
 behaviour (course offset chi, speed factor P) over the whole horizon. A manoeuvre such as "slow
@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from .paper import wrap
 
 
 def candidates(offsets: np.ndarray, factors: np.ndarray, returns: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -52,10 +54,6 @@ def candidates(offsets: np.ndarray, factors: np.ndarray, returns: np.ndarray) ->
     return off, fac, t_r
 
 
-def _wrap(a):
-    return np.pi - np.mod(np.pi - a, 2 * np.pi)  # to (-pi, pi]
-
-
 def headings(psi: float, course, rate, t_return, course2, rate2, times: np.ndarray) -> np.ndarray:
     """Predicted headings, rad (K, N): from ``psi`` (rad) turning at ``rate`` (rad/s, K)
     toward ``course`` (rad, K) until ``t_return`` (s, K; inf: always), then from the heading
@@ -64,14 +62,14 @@ def headings(psi: float, course, rate, t_return, course2, rate2, times: np.ndarr
     k = course.shape
     rate = np.broadcast_to(np.asarray(rate, dtype=float), k)[:, None]
     t_r = np.broadcast_to(np.asarray(t_return, dtype=float), k)[:, None]
-    err = _wrap(course - psi)[:, None]
+    err = wrap(course - psi)[:, None]
     first = psi + np.clip(err, -rate * times[None, :], rate * times[None, :])
     if not np.isfinite(t_r).any():
         return first
     t_r = np.where(np.isfinite(t_r), t_r, 0.0)
     at_return = psi + np.clip(err, -rate * t_r, rate * t_r)  # (K, 1)
     rate2 = np.broadcast_to(np.asarray(rate2, dtype=float), k)[:, None]
-    err2 = _wrap(np.broadcast_to(np.asarray(course2, dtype=float), k)[:, None] - at_return)
+    err2 = wrap(np.broadcast_to(np.asarray(course2, dtype=float), k)[:, None] - at_return)
     since = np.maximum(times[None, :] - t_r, 0.0)
     second = at_return + np.clip(err2, -rate2 * since, rate2 * since)
     finite = np.isfinite(np.broadcast_to(np.asarray(t_return, dtype=float), k))[:, None]
