@@ -449,15 +449,21 @@ class VesselInfo(_Strict):
     service, ``autonomy`` by the autonomy like an own ship; None: not a target (added within
     version 1 and left out of the payload when None, so a fleet without targets is encoded
     byte for byte as before)."""
+    under_way: bool = False
+    """Starts under way: with the shaft speed that holds ``u`` in straight running, as every
+    target does (False: the shaft at rest, the paper's start; added within version 1 and left
+    out of the payload when False)."""
 
     @model_serializer(mode="wrap")
     def _without_unset_traffic(self, handler):
         return self.wire_trim(handler(self))
 
     def wire_trim(self, out: dict) -> dict:
-        """No ``traffic`` in the payload when it is None (see the field)."""
+        """No ``traffic`` in the payload when it is None, no ``under_way`` when False (see the fields)."""
         if self.traffic is None:
             del out["traffic"]
+        if not self.under_way:
+            del out["under_way"]
         return out
 
 

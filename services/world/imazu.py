@@ -8,11 +8,12 @@ variants), tomli_w. No Zenoh, no clock.
 The table (Sawada et al. 2021, Table 4; sources and differences in the data file) puts the
 own ship 6 NM south of the CPA point heading north and every target where it reaches that
 point when the own ship does. A case becomes a scenario for an own ship of kind ``k`` with
-length L and cruise speed V: the own ship starts at (0, 0) heading north at V, the CPA point
-is the table's 6 NM ahead on the COLREG scores' length scale (:func:`start_lengths`:
-1 NM = 1852 m / ``reference_length_m`` L, 111.1 L; so r_min = 10 L means the same in both), the
-goal ``goal_beyond_factor`` start distances beyond it; a
-target's position scales by the same factor and its speed is its table ratio times V
+length L and cruise speed V: the own ship starts at (0, 0) heading north at V, under way
+(its shaft at the speed that holds V, like a target), the CPA point is the table's 6 NM
+ahead on the COLREG scores' length scale (:func:`start_lengths`: 1 NM = 1852 m /
+``reference_length_m`` L, 111.1 L; so r_min = 10 L means the same in both), the goal
+``goal_beyond_factor`` start distances beyond it; a target's position scales by the same
+factor and its speed is its table ratio times V
 (Froude similarity, V / sqrt(g L) kept; for a target of another kind the same Froude number
 on its own length). The ratio is the target's distance to the CPA point over the own ship's
 (Imazu's convention: all arrive together). Targets are of the own ship's kind and ``keep`` course and speed.
@@ -142,6 +143,7 @@ def document(case: int, kind: str = "onrt", seed: int | None = None, start: floa
                 "start": [0.0, 0.0],
                 "heading_deg": 0.0,
                 "speed": round(V, 5),
+                "under_way": True,
                 "mission": {"goal": [goal, 0.0], "acceptance_radius": sc["acceptance_lengths"] * L},
                 "lidar": {"range_max": round(sc["lidar_range_lengths"] * L, 3)},
             }

@@ -187,6 +187,9 @@ class VesselSpec(_Model):
     """Start heading, degrees from north, clockwise."""
     speed: float = Field(default=0.0, ge=0, le=20)
     """Start surge speed, m/s."""
+    under_way: bool = False
+    """Start under way: with the shaft speed that holds ``speed`` in straight running (as a
+    target starts); false: the shaft at rest, to be spun up by the pilot (the paper's start)."""
     autonomous: bool = True
     """Driven by the autonomy service (False: by whoever publishes its commands)."""
     params: dict[str, bool | int | float | str] = Field(default_factory=dict)
@@ -391,6 +394,7 @@ class Scenario:
                     y=v.start[1],
                     psi=math.radians(v.heading_deg),
                     u=v.speed,
+                    under_way=v.under_way,
                     autonomous=v.autonomous,
                     lidar=v.lidar.config(),
                     overrides=v.params,

@@ -175,6 +175,8 @@ class ColregPlanner:
                 # a target first seen inside d_safe: not nearer than it is (ours, not Johansen's)
                 d_safe = min(c.d_safe_lengths * L, c.inside_factor * rng)
                 e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t), d_safe)
+                # met while manoeuvring: not the stand-on vessel's kept course and speed (ours)
+                e.released = self.chi != 0.0 or self.factor != 1.0
                 self.encounters[vid] = e
             if ROLES[e.type][2] and not e.released:
                 if rng < c.stand_on_act_lengths * L and dcpa < e.d_safe and not opening:
@@ -187,7 +189,10 @@ class ColregPlanner:
         self._update_encounters(t, x, y, psi, ids, rows)
         roles = np.array([ROLES[self.encounters[v].type] for v in ids], dtype=bool).reshape(-1, 3)
         hold = roles[:, 2] & ~np.array([self.encounters[v].released for v in ids], dtype=bool)
-        d_safe = np.array([self.encounters[v].d_safe for v in ids])
+        # inside its d_safe already (it came nearer than foreseen): the bound follows the range
+        # down, so the candidates that open it are told from those that close it (ours)
+        rng = np.hypot(rows[:, 0] - x, rows[:, 1] - y)
+        d_safe = np.minimum([self.encounters[v].d_safe for v in ids], self.c.inside_factor * rng)
         tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold, d_safe)
         cost, _ = evaluate(
             x,
@@ -207,6 +212,12 @@ class ColregPlanner:
         )
         self.decisions += 1
         k = int(np.argmin(cost))
+        if abs(self.offsets[k]) > 1e-9 or self.factors[k] < 1.0 - 1e-9:
+            # a manoeuvre (for another target): the course and speed a stand-on vessel keeps are
+            # given up, so it keeps clear of every target from here (rules 2 and 8; ours)
+            for v in ids:
+                if ROLES[self.encounters[v].type][2]:
+                    self.encounters[v].released = True
         return float(self.offsets[k]), float(self.factors[k])
 
     def plan_pose(
