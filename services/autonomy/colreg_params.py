@@ -37,6 +37,10 @@ class ColregPlannerParams(ParamsBase):
     """Hysteresis: cost of a change of the speed factor, per unit (Johansen's g)."""
     horizon_lengths: float = Field(gt=0)
     """Prediction horizon T as the time to run this many own lengths at cruise speed, L."""
+    reach_floor_lengths: float = Field(gt=0)
+    """The prediction runs at least the time to cover this many own lengths at cruise speed, L,
+    though the active waypoint be nearer (it ends there otherwise: the run ends at the goal),
+    so that near the goal a target still closing is seen."""
     prediction_step: float = Field(gt=0)
     """Time step of the prediction, s."""
     turn_rate: float = Field(gt=0)

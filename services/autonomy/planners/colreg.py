@@ -236,6 +236,7 @@ class ColregPlanner:
         if t - self.t_decided >= self.c.decision_period - 1e-9:
             # the prediction ends where the ship could reach its waypoint: there the route turns, or ends
             reach = math.hypot(float(target[0]) - x, float(target[1]) - y) / self.speed
+            reach = max(reach, self.c.reach_floor_lengths * self.length / self.speed)
             self.chi, self.factor = self.decide(t, x, y, psi, psi_goal, reach)
             self.t_decided = t
         course = psi_goal + self.chi
