@@ -223,3 +223,48 @@ def test_with_stand_on_risk_when_moved_a_manoeuvre_owns_its_risk_to_the_held_tar
     assert np.all(cost[True] >= cost[False] - 1e-12)
     risky = dmin[:, 0] < 22.0  # the moved candidates that come within d_safe of it
     assert risky[1:].any() and np.all(cost[True][1:][risky[1:]] > cost[False][1:][risky[1:]] + 1.0)
+
+
+def ais(source: str, x: float, y: float, course_deg: float, sog: float = V_OTTER):
+    from shipsim.common.messages import AisReport
+
+    c = math.radians(course_deg)
+    return AisReport(
+        stamp=0.0, vessel_id="own", source_id=source, x=x, y=y, sog=sog, cog=c, heading=c, length=2.0, beam=1.08
+    )
+
+
+def test_a_manoeuvre_for_one_target_gives_up_standing_on_for_the_others():
+    """Rule 17 holds the stand-on vessel's course and speed; once it turns for a ship it must
+    give way to, that course is gone: every held target's risk counts from then on, and a
+    stand-on encounter first met while it manoeuvres is not held at all (rules 2 and 8)."""
+    planner = ColregPlanner(ap.load("otter"))
+    far_port = ais("port", 60.0, -60.0, 90.0)  # crossing from port on a collision course: own ship stands on
+    planner.observe_ais(0.0, [far_port])
+    assert planner.decide(0.0, 0.0, 0.0, 0.0, 0.0, 1e3) == (0.0, 1.0)
+    assert planner.encounters["port"].type == "crossing_stand_on" and not planner.encounters["port"].released
+    planner.chi, planner.factor = planner.decide(0.0, 0.0, 0.0, 0.0, 0.0, 1e3)
+    planner.observe_ais(0.0, [ais("starboard", 50.0, 50.0, -90.0)])  # crossing from starboard: give way
+    planner.chi, planner.factor = planner.decide(0.0, 0.0, 0.0, 0.0, 0.0, 1e3)
+    assert (planner.chi, planner.factor) != (0.0, 1.0) and planner.chi >= 0.0
+    assert planner.encounters["starboard"].type == "crossing_give_way"
+    assert planner.encounters["port"].released  # its risk counts for every candidate now
+    planner.observe_ais(0.5, [ais("late", 40.0, -40.0, 90.0)])  # met while turning
+    planner.decide(0.5, 0.0, 0.0, 0.0, 0.0, 1e3)
+    assert planner.encounters["late"].type == "crossing_stand_on" and planner.encounters["late"].released
+
+
+def test_near_the_goal_the_prediction_still_sees_a_target_closing():
+    """The prediction ends where the ship could reach its waypoint, but covers at least
+    ``reach_floor_lengths``: 2 L short of the goal a head-on ship 20 L away is still avoided
+    (with the floor cut to 0.1 L it is not seen)."""
+    seen = {}
+    for floor in (0.1, None):
+        over = {} if floor is None else {"reach_floor_lengths": floor}
+        planner = ColregPlanner(ap.load("otter"), colreg_params=load_colreg("otter", overrides=over), length=L_OTTER)
+        planner.observe_ais(0.0, [ais("ahead", 40.0, 0.0, 180.0)])
+        plan = planner.plan_pose(0.0, 0.0, 0.0, 0.0, (4.0, 0.0), np.full(8, np.inf), np.linspace(-3, 3, 8), 0.0)
+        seen[floor] = (planner.chi, planner.factor)
+        assert plan.speed_factor == planner.factor
+    assert seen[0.1] == (0.0, 1.0)
+    assert seen[None] != (0.0, 1.0) and seen[None][0] >= 0.0  # to starboard, or slower

@@ -398,3 +398,25 @@ def test_the_view_draws_the_targets_as_vessels(tmp_path):
     assert set(scene.vessels) == {"own", "target1"}
     drawn = scene.vessels["target1"]
     assert drawn.state is not None and drawn.state.kind == "onrt" and drawn.state.y > 80.0
+
+
+def test_an_own_ship_under_way_starts_with_the_shaft_that_holds_its_speed():
+    """``under_way``: the shaft at the speed that holds the start speed (as a target's), so the
+    Otter does not lose speed while its pilot spins the shaft up; the default is the paper's
+    start (shaft at rest) and leaves the fleet's payload as it was."""
+    from shipsim.common.codec import encode
+    from shipsim.services.dynamics.component import vessels_from_fleet
+
+    lows = {}
+    for flag in (False, True):
+        s = world("", time_limit=5.0)
+        s.spec.vessels[0].under_way = flag
+        fleet = s.fleet()
+        assert ("under_way" in fleet.vessels[0].model_dump()) is flag
+        assert (b"under_way" in encode(fleet)) is flag
+        own = vessels_from_fleet(fleet)["own"]
+        assert (min(own.state()[f] for f in own.fields) > 0.0) is flag
+        w = Watch(["own"])
+        sim.run(s, components=[w], planner="keep", max_time=5.0)
+        lows[flag] = min(m.u for m in w.states["own"]) / 1.4
+    assert lows[True] > 0.98 and lows[False] < 0.95
