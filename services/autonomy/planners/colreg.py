@@ -62,15 +62,22 @@ ROLES = {
     "none": (False, False, False),
 }
 
+#: The encounter types in which a course to port of the own heading at the encounter's start
+#: costs ``kappa_port`` (the scores' rule 14 non-starboard and rule 17(c) port-turn penalties).
+PORT_OF_START = frozenset({"head_on", "crossing_stand_on"})
+
 
 class Encounter:
     """What the planner keeps about one target: its encounter type and whether, as the
     stand-on vessel, it may act."""
 
-    def __init__(self, kind: str, d_safe: float) -> None:
+    def __init__(self, kind: str, d_safe: float, psi0: float = math.nan) -> None:
         self.type = kind
         self.released = False
         self.d_safe = d_safe
+        self.psi0 = psi0
+        """The own heading when it began, rad: in a head-on or stand-on crossing a course to
+        port of it costs ``kappa_port`` (the scores judge a turn from it)."""
 
 
 class ColregPlanner:
@@ -174,7 +181,7 @@ class ColregPlanner:
             if e is None or e.type == "none":
                 # a target first seen inside d_safe: not nearer than it is (ours, not Johansen's)
                 d_safe = min(c.d_safe_lengths * L, c.inside_factor * rng)
-                e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t), d_safe)
+                e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t), d_safe, psi)
                 # met while manoeuvring: not the stand-on vessel's kept course and speed (ours)
                 e.released = self.chi != 0.0 or self.factor != 1.0
                 self.encounters[vid] = e
@@ -193,7 +200,10 @@ class ColregPlanner:
         # down, so the candidates that open it are told from those that close it (ours)
         rng = np.hypot(rows[:, 0] - x, rows[:, 1] - y)
         d_safe = np.minimum([self.encounters[v].d_safe for v in ids], self.c.inside_factor * rng)
-        tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold, d_safe)
+        port_of = np.array(
+            [self.encounters[v].psi0 if self.encounters[v].type in PORT_OF_START else math.nan for v in ids]
+        )
+        tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold, d_safe, port_of)
         cost, _ = evaluate(
             x,
             y,
