@@ -49,7 +49,7 @@ from shipsim.common import vessels
 from .. import moving as mv
 from . import branching
 from .base import Plan
-from .paper import PaperPlanner
+from .paper import PaperPlanner, wrap
 from .sbmpc import Targets, evaluate
 
 #: The COLREG terms of each encounter type: (port turn costs, crossing ahead costs, stands on).
@@ -71,13 +71,30 @@ class Encounter:
     """What the planner keeps about one target: its encounter type and whether, as the
     stand-on vessel, it may act."""
 
-    def __init__(self, kind: str, d_safe: float, psi0: float = math.nan) -> None:
+    def __init__(self, kind: str, d_safe: float) -> None:
         self.type = kind
         self.released = False
         self.d_safe = d_safe
+
+
+class Sighting:
+    """The own heading when a target was first reported (the scores' heading at detection,
+    from which they judge every turn), and the largest turn to starboard of it since."""
+
+    def __init__(self, psi0: float) -> None:
         self.psi0 = psi0
-        """The own heading when it began, rad: in a head-on or stand-on crossing a course to
-        port of it costs ``kappa_port`` (the scores judge a turn from it)."""
+        self.starboard = 0.0
+
+    def update(self, psi: float) -> None:
+        """The own heading now, rad."""
+        self.starboard = max(self.starboard, float(wrap(psi - self.psi0)))
+
+    def port_limit(self, kind: str) -> float:
+        """The heading (rad) to port of which a course costs ``kappa_port`` in an encounter of
+        type ``kind`` (NaN: none): in a head-on or stand-on crossing the scores count a turn to
+        port only when it goes farther to port of ``psi0`` than the turn to starboard went
+        (rules 14 and 17(c))."""
+        return self.psi0 - self.starboard if kind in PORT_OF_START else math.nan
 
 
 class ColregPlanner:
@@ -106,6 +123,7 @@ class ColregPlanner:
         self.factor = 1.0
         self.reports: dict[str, object] = {}
         self.encounters: dict[str, Encounter] = {}
+        self.sightings: dict[str, Sighting] = {}
         self.chi = 0.0
         self.t_decided = -math.inf
         self.decisions = 0
@@ -181,10 +199,11 @@ class ColregPlanner:
             if e is None or e.type == "none":
                 # a target first seen inside d_safe: not nearer than it is (ours, not Johansen's)
                 d_safe = min(c.d_safe_lengths * L, c.inside_factor * rng)
-                e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t), d_safe, psi)
+                e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t), d_safe)
                 # met while manoeuvring: not the stand-on vessel's kept course and speed (ours)
                 e.released = self.chi != 0.0 or self.factor != 1.0
                 self.encounters[vid] = e
+            self.sightings.setdefault(vid, Sighting(psi)).update(psi)
             if ROLES[e.type][2] and not e.released:
                 if rng < c.stand_on_act_lengths * L and dcpa < e.d_safe and not opening:
                     e.released = True  # the give-way vessel has not acted: rule 17 a(ii)
@@ -200,9 +219,7 @@ class ColregPlanner:
         # down, so the candidates that open it are told from those that close it (ours)
         rng = np.hypot(rows[:, 0] - x, rows[:, 1] - y)
         d_safe = np.minimum([self.encounters[v].d_safe for v in ids], self.c.inside_factor * rng)
-        port_of = np.array(
-            [self.encounters[v].psi0 if self.encounters[v].type in PORT_OF_START else math.nan for v in ids]
-        )
+        port_of = np.array([self.sightings[v].port_limit(self.encounters[v].type) for v in ids])
         tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold, d_safe, port_of)
         cost, _ = evaluate(
             x,
