@@ -268,39 +268,3 @@ def test_near_the_goal_the_prediction_still_sees_a_target_closing():
         assert plan.speed_factor == planner.factor
     assert seen[0.1] == (0.0, 1.0)
     assert seen[None] != (0.0, 1.0) and seen[None][0] >= 0.0  # to starboard, or slower
-
-
-def test_the_return_to_a_route_now_to_port_waits_while_a_head_on_or_stand_on_encounter_lasts():
-    """The scores judge a turn from the heading at detection: with the route now 20 deg to port
-    of it (the own ship turned to starboard and is off to the side), a course back to the
-    route costs kappa_port while the encounter has ``port_of`` set, and nothing without it."""
-    p = load_colreg("otter")
-    off = np.radians([0.0, 30.0])
-    fac = np.ones(2)
-    far = one_target(5000.0, 5000.0, 0.0, 0.0)  # no risk from it: only the COLREG terms differ
-    with_port = Targets(*(getattr(far, f) for f in Targets.__dataclass_fields__ if f != "port_of"), np.array([0.0]))
-    psi_goal = math.radians(-20.0)
-    plain, _ = evaluate(0.0, 0.0, 0.0, psi_goal, off, fac, V_OTTER, L_OTTER, far, 0.0, 1.0, p)
-    held, _ = evaluate(0.0, 0.0, 0.0, psi_goal, off, fac, V_OTTER, L_OTTER, with_port, 0.0, 1.0, p)
-    assert held[0] == pytest.approx(plain[0] + p.kappa_port)  # back toward the route: 20 deg to port of 0
-    assert held[1] == pytest.approx(plain[1])  # 10 deg to starboard of it: free
-    assert np.argmin(plain) == 0 and np.argmin(held) == 1
-
-
-def test_a_target_nearer_than_its_d_safe_gets_a_bound_that_follows_its_range(monkeypatch):
-    seen = []
-
-    def spy(*args, **kwargs):
-        seen.append(args[8].d_safe.copy())
-        return evaluate(*args, **kwargs)
-
-    monkeypatch.setattr(colreg_module, "evaluate", spy)
-    planner = ColregPlanner(ap.load("otter"))
-    planner.observe_ais(0.0, [ais("far", 200.0, 0.0, 180.0), ais("near", 4.0, -12.0, 80.0)])
-    planner.decide(0.0, 0.0, 0.0, 0.0, 0.0, 1e3)
-    far, near = seen[-1]
-    assert far == pytest.approx(11.0 * L_OTTER)  # d_safe_lengths
-    assert near == pytest.approx(0.95 * math.hypot(4.0, 12.0))  # inside_factor times its range now
-    planner.reports["near"] = ais("near", 3.0, -9.0, 80.0)  # nearer still: the bound follows it down
-    planner.decide(0.0, 0.0, 0.0, 0.0, 0.0, 1e3)
-    assert seen[-1][1] == pytest.approx(0.95 * math.hypot(3.0, 9.0))

@@ -49,7 +49,7 @@ from shipsim.common import vessels
 from .. import moving as mv
 from . import branching
 from .base import Plan
-from .paper import PaperPlanner, wrap
+from .paper import PaperPlanner
 from .sbmpc import Targets, evaluate
 
 #: The COLREG terms of each encounter type: (port turn costs, crossing ahead costs, stands on).
@@ -62,10 +62,6 @@ ROLES = {
     "none": (False, False, False),
 }
 
-#: The encounter types in which a course to port of the own heading at the encounter's start
-#: costs ``kappa_port`` (the scores' rule 14 non-starboard and rule 17(c) port-turn penalties).
-PORT_OF_START = frozenset({"head_on", "crossing_stand_on"})
-
 
 class Encounter:
     """What the planner keeps about one target: its encounter type and whether, as the
@@ -75,26 +71,6 @@ class Encounter:
         self.type = kind
         self.released = False
         self.d_safe = d_safe
-
-
-class Sighting:
-    """The own heading when a target was first reported (the scores' heading at detection,
-    from which they judge every turn), and the largest turn to starboard of it since."""
-
-    def __init__(self, psi0: float) -> None:
-        self.psi0 = psi0
-        self.starboard = 0.0
-
-    def update(self, psi: float) -> None:
-        """The own heading now, rad."""
-        self.starboard = max(self.starboard, float(wrap(psi - self.psi0)))
-
-    def port_limit(self, kind: str) -> float:
-        """The heading (rad) to port of which a course costs ``kappa_port`` in an encounter of
-        type ``kind`` (NaN: none): in a head-on or stand-on crossing the scores count a turn to
-        port only when it goes farther to port of ``psi0`` than the turn to starboard went
-        (rules 14 and 17(c))."""
-        return self.psi0 - self.starboard if kind in PORT_OF_START else math.nan
 
 
 class ColregPlanner:
@@ -123,7 +99,6 @@ class ColregPlanner:
         self.factor = 1.0
         self.reports: dict[str, object] = {}
         self.encounters: dict[str, Encounter] = {}
-        self.sightings: dict[str, Sighting] = {}
         self.chi = 0.0
         self.t_decided = -math.inf
         self.decisions = 0
@@ -203,7 +178,6 @@ class ColregPlanner:
                 # met while manoeuvring: not the stand-on vessel's kept course and speed (ours)
                 e.released = self.chi != 0.0 or self.factor != 1.0
                 self.encounters[vid] = e
-            self.sightings.setdefault(vid, Sighting(psi)).update(psi)
             if ROLES[e.type][2] and not e.released:
                 if rng < c.stand_on_act_lengths * L and dcpa < e.d_safe and not opening:
                     e.released = True  # the give-way vessel has not acted: rule 17 a(ii)
@@ -215,12 +189,8 @@ class ColregPlanner:
         self._update_encounters(t, x, y, psi, ids, rows)
         roles = np.array([ROLES[self.encounters[v].type] for v in ids], dtype=bool).reshape(-1, 3)
         hold = roles[:, 2] & ~np.array([self.encounters[v].released for v in ids], dtype=bool)
-        # inside its d_safe already (it came nearer than foreseen): the bound follows the range
-        # down, so the candidates that open it are told from those that close it (ours)
-        rng = np.hypot(rows[:, 0] - x, rows[:, 1] - y)
-        d_safe = np.minimum([self.encounters[v].d_safe for v in ids], self.c.inside_factor * rng)
-        port_of = np.array([self.sightings[v].port_limit(self.encounters[v].type) for v in ids])
-        tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold, d_safe, port_of)
+        d_safe = np.array([self.encounters[v].d_safe for v in ids])
+        tg = Targets(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], roles[:, 0], roles[:, 1], hold, d_safe)
         cost, _ = evaluate(
             x,
             y,

@@ -3,8 +3,8 @@ prediction horizon (Johansen, Perez and Cristofaro 2016, "Ship collision avoidan
 COLREGS compliance using simulation-based control behavior selection with predictive hazard
 assessment", IEEE T-ITS 17(12), section III; not the paper's planner).
 
-May touch: numpy, the two-segment candidates (:mod:`.branching`), the paper planner's angle wrap. Pure: the own
-pose, the candidates and the targets' straight-line predictions in, one cost per candidate out.
+May touch: numpy, the two-segment candidates (:mod:`.branching`). Pure: the own pose, the
+candidates and the targets' straight-line predictions in, one cost per candidate out.
 
 Frames: x north, y east (m), headings from north, clockwise (rad); offsets to starboard
 positive. For each candidate (course offset chi_k, speed factor P_k) the own ship is predicted turning at ``turn_rate``
@@ -20,10 +20,7 @@ reported velocity (Johansen section III-B). The cost of candidate k (Johansen eq
   V; the floor, ours, keeps a slow overtaking target costly);
 - COLREG cost kappa mu (eq. 8, with the violations shipsim scores, ``common/colreg_score.py``):
   a port offset against a target with ``port`` set (head-on, give-way, stand-on crossing:
-  rules 14, 15, 17(c)) costs ``kappa_port``, and so does, against a target with a finite
-  ``port_of``, a course more than ``PORT_TOLERANCE`` to port of that heading (the own heading
-  when the encounter began: the scores judge a turn from it, so the return to a route now to
-  port waits until the head-on or stand-on encounter is over; ours); crossing the track of a target with ``ahead``
+  rules 14, 15, 17(c)) costs ``kappa_port``; crossing the track of a target with ``ahead``
   set ahead of it (rule 15) ``kappa_ahead``; any offset against a target with ``hold`` set
   (a course or speed change of the stand-on vessel before it may act, rule 17 a(i))
   ``kappa_stand_on``, and its risk
@@ -49,12 +46,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import branching
-from .paper import wrap
 
 RIGHT_ANGLE = math.pi / 2
-#: A course within this of ``Targets.port_of`` is not to port of it, rad (the scores' manoeuvre
-#: threshold, ``manoeuvre_course_deg`` = 5 deg in common/data/colreg.toml)
-PORT_TOLERANCE = math.radians(5.0)
 
 
 @dataclass(frozen=True)
@@ -71,9 +64,6 @@ class Targets:
     hold: np.ndarray
     d_safe: np.ndarray
     """Safety distance of each target, m."""
-    port_of: np.ndarray | None = None
-    """Per target, a heading (rad) to port of which a course costs ``kappa_port`` (NaN or None:
-    none)."""
 
 
 def own_paths(x, y, psi, course, speed, turn_rate, times, t_return=None, course2=None, speed2=None, rate2=None):
@@ -228,12 +218,8 @@ def evaluate(
     waived = targets.hold[None, :] & (~moved[:, None] if p.stand_on_risk_when_moved else True)
     hazard = np.where(waived, 0.0, (coll * risk).max(axis=2))  # (K, M): a held target's risk waits
     ahead = crosses_ahead(ox, oy, tx, ty, targets.vx[:, None], targets.vy[:, None])
-    port = port[:, None] & targets.port[None, :]
-    if targets.port_of is not None:
-        to_port = wrap(psi_goal + offsets[:, None] - targets.port_of[None, :]) < -PORT_TOLERANCE
-        port = port | (to_port & np.isfinite(targets.port_of)[None, :])
     colreg = (
-        p.kappa_port * port
+        p.kappa_port * (port[:, None] & targets.port[None, :])
         + p.kappa_ahead * (ahead & targets.ahead[None, :])
         + p.kappa_stand_on * (moved[:, None] & targets.hold[None, :])
     )
