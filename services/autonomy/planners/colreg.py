@@ -21,7 +21,9 @@ Per control step (:meth:`ColregPlanner.plan_pose`):
    (the target's risk is not counted and any offset costs ``kappa_stand_on``) until the
    give-way vessel is within ``stand_on_act_lengths`` and its straight-line CPA is still
    below d_safe (it failed to act: rule 17 a(ii)); then act, not to port for a crossing
-   target (rule 17(c)); overtaking (rule 13): keep clear (the risk alone).
+   target (rule 17(c)); overtaking (rule 13): keep clear (the risk alone). A manoeuvre
+   chosen for another target gives up standing on: every held target is released then, and
+   one first met while manoeuvring is not held (ours, rules 2 and 8).
 3. **Behaviour** (every ``decision_period`` s): the candidate course offset and speed
    factor (the shaft speed asked of the pilot, as a fraction of cruise) of least SB-MPC
    cost (:func:`.sbmpc.evaluate`: predicted collision risk within d_safe, the COLREG costs,
@@ -231,7 +233,8 @@ class ColregPlanner:
         """One decision at time ``t`` (s) from the pose (x, y m; psi rad), the active waypoint
         ``target`` (x, y m), the scan and the waypoint's bearing ``psi_goal`` (rad)."""
         if t - self.t_decided >= self.c.decision_period - 1e-9:
-            # the prediction ends where the ship could reach its waypoint: there the route turns, or ends
+            # the prediction ends where the ship could reach its waypoint (there the route turns, or
+            # ends), but covers reach_floor_lengths at least: near the goal a closing target is seen
             reach = math.hypot(float(target[0]) - x, float(target[1]) - y) / self.speed
             reach = max(reach, self.c.reach_floor_lengths * self.length / self.speed)
             self.chi, self.factor = self.decide(t, x, y, psi, psi_goal, reach)
