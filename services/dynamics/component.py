@@ -62,7 +62,7 @@ def vessels_from_fleet(fleet: Fleet, integrator: str = "rk4", dt: float | None =
         ps = load_params(info.kind, None, dict(info.overrides))
         v = Vessel(info.kind, ps, method=integrator, dt=dt)
         v.set_state(x=info.x, y=info.y, psi=info.psi, u=info.u)
-        if info.traffic is not None or info.under_way:  # a target starts at its speed with the shaft that keeps it
+        if info.traffic is not None or info.under_way:  # a target, or under way: the shaft that keeps its speed
             cmd = steady_shaft(v, info.u)
             v.set_state(**cmd)
             v.command(cmd)

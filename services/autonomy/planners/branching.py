@@ -25,6 +25,12 @@ import numpy as np
 from .paper import wrap
 
 
+def moved(offsets, factors):
+    """Whether each candidate (course offset, rad; speed factor) is a manoeuvre: anything but
+    the route itself at cruise (offset 0, factor 1). Arrays or scalars alike."""
+    return (np.abs(offsets) > 1e-9) | (np.asarray(factors) < 1.0 - 1e-9)
+
+
 def candidates(offsets: np.ndarray, factors: np.ndarray, returns: np.ndarray) -> tuple[np.ndarray, ...]:
     """Every candidate (offset, speed factor, return time).
 
@@ -46,8 +52,8 @@ def candidates(offsets: np.ndarray, factors: np.ndarray, returns: np.ndarray) ->
     offsets = np.asarray(offsets, dtype=float)
     factors = np.asarray(factors, dtype=float)
     returns = np.asarray(returns, dtype=float)
-    moved = (np.abs(offsets) > 1e-9) | (factors < 1.0 - 1e-9)
-    o, f = offsets[moved], factors[moved]
+    manoeuvre = moved(offsets, factors)
+    o, f = offsets[manoeuvre], factors[manoeuvre]
     off = np.concatenate((offsets, np.repeat(o, len(returns))))
     fac = np.concatenate((factors, np.repeat(f, len(returns))))
     t_r = np.concatenate((np.full(len(offsets), math.inf), np.tile(returns, len(o))))

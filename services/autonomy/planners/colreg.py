@@ -178,7 +178,7 @@ class ColregPlanner:
                 d_safe = min(c.d_safe_lengths * L, c.inside_factor * rng)
                 e = Encounter(self.classify(x, y, psi, row, self.reports[vid].heading, t), d_safe)
                 # met while manoeuvring: not the stand-on vessel's kept course and speed (ours)
-                e.released = self.chi != 0.0 or self.factor != 1.0
+                e.released = bool(branching.moved(self.chi, self.factor))
                 self.encounters[vid] = e
             if ROLES[e.type][2] and not e.released:
                 if rng < c.stand_on_act_lengths * L and dcpa < e.d_safe and not opening:
@@ -211,7 +211,7 @@ class ColregPlanner:
         )
         self.decisions += 1
         k = int(np.argmin(cost))
-        if abs(self.offsets[k]) > 1e-9 or self.factors[k] < 1.0 - 1e-9:
+        if branching.moved(self.offsets[k], self.factors[k]):
             # a manoeuvre (for another target): the course and speed a stand-on vessel keeps are
             # given up, so it keeps clear of every target from here (rules 2 and 8; ours)
             for v in ids:
@@ -241,7 +241,7 @@ class ColregPlanner:
             self.t_decided = t
         course = psi_goal + self.chi
         plan = self.local.plan(self.local_scan(t, x, y, psi, ranges, bearings), bearings, psi, course)
-        if (self.chi != 0.0 or self.factor != 1.0) and plan.mode == "goal":
+        if branching.moved(self.chi, self.factor) and plan.mode == "goal":
             plan.mode = "avoid"
         plan.speed_factor = self.factor
         return plan

@@ -214,7 +214,7 @@ def evaluate(
     rel = np.hypot(ovx[:, None, :] - targets.vx[None, :, None], ovy[:, None, :] - targets.vy[None, :, None]) / speed
     coll = p.k_coll * np.maximum(rel, p.relative_speed_floor) ** 2
     port = offsets < -1e-9
-    moved = (np.abs(offsets) > 1e-9) | (factors < 1.0 - 1e-9)
+    moved = branching.moved(offsets, factors)
     waived = targets.hold[None, :] & (~moved[:, None] if p.stand_on_risk_when_moved else True)
     hazard = np.where(waived, 0.0, (coll * risk).max(axis=2))  # (K, M): a held target's risk waits
     ahead = crosses_ahead(ox, oy, tx, ty, targets.vx[:, None], targets.vy[:, None])
