@@ -188,19 +188,56 @@ class Querying:
 
 
 class Publisher(Generic[M]):
-    """Publishes messages of one type on one key, with the message's encoding declared."""
+    """Publishes messages of one type on one key, with the message's encoding declared: on the
+    Zenoh session, if there is one, and, for a component host, to the components of its own
+    process (``local``), which the session then does not send it to again.
 
-    def __init__(self, bus: Bus, key: str, message_type: type[M], *, block: bool, express: bool) -> None:
+    Parameters
+    ----------
+    session : zenoh.Session or None
+        Where it goes beyond the process; None: a composed run without the network.
+    counters : Counters
+        Counts every message published.
+    key : str
+        The key it publishes on.
+    message_type : type of Message
+        The one type it publishes (another is a TypeError).
+    block, express : bool
+        Congestion control BLOCK (never drop) rather than DROP; no batching.
+    local : callable, optional
+        ``local(key, message, payload, encoding)`` hands each message to the process's own
+        subscribers (:meth:`~.host.Host._deliver`), on the one thread that publishes.
+    """
+
+    def __init__(
+        self,
+        session,
+        counters: Counters,
+        key: str,
+        message_type: type[M],
+        *,
+        block: bool,
+        express: bool,
+        local: Callable[[str, M, bytes, str], None] | None = None,
+    ) -> None:
         self.key = key
         self.message_type = message_type
-        self._bus = bus
+        self._counters = counters
+        self._local = local
         self._seq = 0
-        self._pub = bus.session.declare_publisher(
-            key,
-            encoding=zenoh.Encoding(codec.encoding_of(message_type)),
-            congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
-            express=express,
-        )
+        self._encoding = codec.encoding_of(message_type)
+        self._zenoh = None
+        if session is not None:
+            options = {}
+            if local is not None:  # the process's own subscribers have it already
+                options["allowed_destination"] = zenoh.Locality.REMOTE
+            self._zenoh = session.declare_publisher(
+                key,
+                encoding=zenoh.Encoding(self._encoding),
+                congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+                express=express,
+                **options,
+            )
 
     def next_seq(self) -> int:
         """The sequence number for the next message (0, 1, 2, ...)."""
@@ -211,11 +248,18 @@ class Publisher(Generic[M]):
         """Encode and publish ``message`` (it must be of this publisher's type)."""
         if type(message) is not self.message_type:
             raise TypeError(f"{self.key} publishes {self.message_type.__name__}, got {type(message).__name__}")
-        self._pub.put(codec.encode(message))
-        self._bus.counters.add("published")
+        payload = codec.encode(message)
+        if self._zenoh is not None:
+            self._zenoh.put(payload)
+        if self._local is None:
+            self._counters.add("published")  # a Bus's publishers may be used from any thread
+        else:
+            self._counters.count_published()  # a host's publish on its one thread
+            self._local(self.key, message, payload, self._encoding)
 
     def undeclare(self) -> None:
-        self._pub.undeclare()
+        if self._zenoh is not None:
+            self._zenoh.undeclare()
 
 
 class MessageQueue(Generic[M]):
@@ -285,7 +329,7 @@ class Bus(HealthReporter, Querying):
     # -- publish / subscribe -------------------------------------------------------------
     def publisher(self, key: str, message_type: type[M], *, block: bool = True, express: bool = True) -> Publisher[M]:
         """A typed publisher. ``block=True`` (congestion control BLOCK) never drops."""
-        pub = Publisher(self, key, message_type, block=block, express=express)
+        pub = Publisher(self.session, self.counters, key, message_type, block=block, express=express)
         self._declared.append(pub)
         return pub
 

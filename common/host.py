@@ -37,7 +37,7 @@ import zenoh.ext
 from pydantic import BaseModel
 
 from . import codec, keys
-from .bus import Counters, HealthReporter, Querying, _init_zenoh_log, _open_buses, key_mismatch
+from .bus import Counters, HealthReporter, Publisher, Querying, _init_zenoh_log, _open_buses, key_mismatch
 from .component import Component, Port, StartFailure  # noqa: F401  (StartFailure: also imported from here)
 from .messages import REGISTRY, Message
 from .ratelimit import RateLimitedLog
@@ -114,51 +114,10 @@ class Timer:
         self.cancelled = True
 
 
-class Publisher:
-    """Publishes messages of one type on one key, to the process and (with a session) beyond."""
-
-    def __init__(self, io: ComponentIO, key: str, message_type: type[Message], *, block: bool, express: bool) -> None:
-        self.key = key
-        self.message_type = message_type
-        self._io = io
-        self._seq = 0
-        self._encoding = codec.encoding_of(message_type)
-        host = io.host
-        self._zenoh = None
-        if host.session is not None:
-            self._zenoh = host.session.declare_publisher(
-                key,
-                encoding=zenoh.Encoding(self._encoding),
-                congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
-                express=express,
-                allowed_destination=zenoh.Locality.REMOTE,
-            )
-            io._declared.append(self._zenoh)
-
-    def next_seq(self) -> int:
-        """The sequence number for the next message (0, 1, 2, ...)."""
-        seq, self._seq = self._seq, self._seq + 1
-        return seq
-
-    def put(self, message: Message) -> None:
-        """Encode ``message`` (of this publisher's type) and publish it."""
-        if type(message) is not self.message_type:
-            raise TypeError(f"{self.key} publishes {self.message_type.__name__}, got {type(message).__name__}")
-        payload = codec.encode(message)
-        if self._zenoh is not None:
-            self._zenoh.put(payload)
-        self._io.counters.count_published()
-        self._io.host._deliver(self.key, message, payload, self._encoding)
-
-    def undeclare(self) -> None:
-        if self._zenoh is not None:
-            self._zenoh.undeclare()
-
-
 class RawPublisher:
     """Publishes bytes on one key of any shape (outside ``shipsim/<run>/``: another
     middleware's keys, such as ROS 2's over rmw_zenoh), each with an optional attachment, to
-    the network only: no component of this process takes it (use :class:`Publisher` for
+    the network only: no component of this process takes it (use :class:`~.bus.Publisher` for
     shipsim's messages). Without a Zenoh session it is counted and goes nowhere."""
 
     def __init__(
@@ -249,7 +208,11 @@ class ComponentIO(HealthReporter, Querying):
     ) -> Publisher:
         """A typed publisher. ``block=True`` (congestion control BLOCK) never drops."""
         self.ports.append(Port("pub", key, message_type))
-        return Publisher(self, key, message_type, block=block, express=express)
+        pub = Publisher(
+            self.host.session, self.counters, key, message_type, block=block, express=express, local=self.host._deliver
+        )
+        self._declared.append(pub)
+        return pub
 
     def subscribe(
         self,
