@@ -13,6 +13,11 @@ Entries (recording included in every wall time):
   autonomy in its own).
 - ``bare_cores``: the same steps with the pure cores called one after another (judge,
   raycaster, vessel model, pilot; no messages), the floor the composed run approaches.
+- ``message_floor``: what the contract alone costs per step, with no component and no
+  delivery: every message of the composed run's own recording built again from its fields
+  (the model's validation), encoded and added to a new recording. ``params`` give it per
+  message type and the composed run's step budgets that the targets leave (10x the processes,
+  300x real time): the targets can only be met where ``bare + floor`` fits the budget.
 Full: scenario1 and scenario2 with both vessels, three runs each (median); ``--quick``:
 scenario1, one run each.
 """
@@ -30,6 +35,8 @@ from benchmarks.bench_stack import run_once
 from benchmarks.common import emit, machine
 
 PAPER_WALL_PER_SIM = 1.0
+#: The control step of the paper's scenarios, s (10 Hz).
+STEP_S = 0.1
 
 
 def composed_once(scenario: str, vessel: str, out: Path) -> tuple[dict, dict]:
@@ -52,7 +59,7 @@ def composed_once(scenario: str, vessel: str, out: Path) -> tuple[dict, dict]:
         summary = sim.run(scenario, vessel=vessel, record=out / f"{scenario}-{vessel}.mcap")
     finally:
         host_module.Host._call = original
-    steps = max(1, round(summary["sim_time_s"] / 0.1))
+    steps = max(1, round(summary["sim_time_s"] / STEP_S))
     return summary, {name: round(1e6 * s / steps, 1) for name, s in sorted(cpu.items())}
 
 
@@ -105,6 +112,38 @@ def bare_cores(scenario: str, vessel: str) -> float:
     return (time.perf_counter() - t0) / max(t, dt)
 
 
+def message_floor(recording: Path, steps: int, out: Path) -> tuple[float, dict[str, float]]:
+    """CPU s per step to rebuild (validate), encode and record every message of
+    ``recording`` (the fleet, geometry and mission once, all the rest per step); and µs per
+    step of each message type."""
+    from shipsim.common import codec, mcapfile
+
+    decoded = []
+    for r in mcapfile.read(recording):
+        msg = codec.decode(r.data)
+        decoded.append((r.topic, type(msg), {f: getattr(msg, f) for f in type(msg).model_fields}))
+    clock = time.thread_time
+
+    def replay(path: Path, per_type: dict | None) -> float:
+        rec = mcapfile.Recording(path)
+        t_start = clock()
+        try:
+            for topic, cls, fields in decoded:
+                t0 = clock() if per_type is not None else 0.0
+                msg = cls(**fields)
+                rec.add(topic, codec.encode(msg), codec.encoding_of(cls), time.time_ns(), msg)
+                if per_type is not None:
+                    per_type[cls.__name__] += clock() - t0
+        finally:
+            rec.close()
+        return clock() - t_start
+
+    total = replay(out / "floor.mcap", None)  # the value: no clock read per message
+    per_type: dict[str, float] = defaultdict(float)
+    replay(out / "floor-by-type.mcap", per_type)
+    return total / steps, {name: round(1e6 * s / steps, 1) for name, s in sorted(per_type.items())}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -121,11 +160,14 @@ def main(argv: list[str] | None = None) -> int:
         out = Path(tmp)
         for scenario, vessel in cases:
             params = {"scenario": scenario, "vessel": vessel, "runs": repeat}
-            composed, processes, groups, bare = [], [], [], []
-            cpu = {}
+            composed, processes, groups, bare, floor = [], [], [], [], []
+            cpu, floor_types = {}, {}
             for i in range(repeat):
                 summary, cpu = composed_once(scenario, vessel, out)
                 composed.append(summary["wall_time_s"] / summary["sim_time_s"])
+                steps = max(1, round(summary["sim_time_s"] / STEP_S))
+                f, floor_types = message_floor(out / f"{scenario}-{vessel}.mcap", steps, out)
+                floor.append(f / STEP_S)  # as wall s per simulated s
                 s = run_once(out, f"p{i}-{scenario}-{vessel}", scenario, vessel, "--no-rrd", "--no-report")
                 processes.append(s["wall_time_s"] / s["sim_time_s"])
                 s = run_once(
@@ -133,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 groups.append(s["wall_time_s"] / s["sim_time_s"])
                 bare.append(bare_cores(scenario, vessel))
-            c, p, g, b = (statistics.median(x) for x in (composed, processes, groups, bare))
+            c, p, g, b, f = (statistics.median(x) for x in (composed, processes, groups, bare, floor))
             emit(
                 "compose_all",
                 "wall_per_sim_s",
@@ -158,6 +200,25 @@ def main(argv: list[str] | None = None) -> int:
                 "s/s",
                 baseline=PAPER_WALL_PER_SIM,
                 params=params | {"composed_over_bare": round(c / b, 2)},
+            )
+            emit(
+                "message_floor",
+                "wall_per_sim_s",
+                f,
+                "s/s",
+                baseline=b,  # ratio: the contract's own cost against the bare cores'
+                params=params
+                | {
+                    "us_per_step": round(1e6 * f * STEP_S, 1),
+                    "us_per_step_by_type": floor_types,
+                    "bare_us_per_step": round(1e6 * b * STEP_S, 1),
+                    # what a step may cost in all to meet each target, and what is left of
+                    # it for delivery and the components' own logic after bare + floor
+                    "budget_us_10x_processes": round(1e6 * p / 10 * STEP_S, 1),
+                    "budget_us_300x": round(1e6 / 300 * STEP_S, 1),
+                    "left_us_10x_processes": round(1e6 * (p / 10 - b - f) * STEP_S, 1),
+                    "left_us_300x": round(1e6 * (1 / 300 - b - f) * STEP_S, 1),
+                },
             )
     return 0
 
