@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 
+from helpers.missions import MissionServer
 from shipsim import sim
 from shipsim.common import codec, keys, vessels
 from shipsim.common.component import Component
@@ -324,21 +325,11 @@ def test_the_stuck_window_pauses_while_a_target_is_near():
 
 def test_a_malformed_ais_payload_on_the_autonomy_s_key_is_rejected_and_counted():
     from shipsim.common.host import Host
-    from shipsim.common.messages import Mission, Point2
     from shipsim.services.autonomy.component import Autonomy
-
-    class Missions(Component):
-        name = "world"
-
-        def start(self, io) -> None:
-            m = Mission(
-                stamp=0.0, vessel_id="own", waypoints=np.zeros((0, 2)), goal=Point2(x=9.0, y=0.0), acceptance_radius=1.0
-            )
-            io.serve(keys.mission(io.run, "own"), m)
 
     host = Host("fz", None, strict=True)
     try:
-        host.add(Missions())
+        host.add(MissionServer())
         io = host.add(Autonomy(["own"]))
         (sub,) = [s for s in host._subs if s.key == keys.ais("fz", "own")]
         good = AisReport(
