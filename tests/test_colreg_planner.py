@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from benchmarks.bench_colreg_planner import meeting
+from helpers.missions import MissionServer
 from shipsim import sim
 from shipsim.common import keys
-from shipsim.common.component import Component
 from shipsim.services.autonomy import params as ap
 from shipsim.services.autonomy import planners
 from shipsim.services.autonomy.colreg_params import ParamsError, load_colreg
@@ -125,21 +125,11 @@ def test_two_colreg_autonomies_meeting_head_on_both_turn_to_starboard(monkeypatc
 
 def test_the_autonomy_of_a_colreg_vessel_subscribes_to_its_own_keys_only():
     from shipsim.common.host import Host
-    from shipsim.common.messages import Mission, Point2
     from shipsim.services.autonomy.component import Autonomy
-
-    class Missions(Component):
-        name = "world"
-
-        def start(self, io) -> None:
-            m = Mission(
-                stamp=0.0, vessel_id="own", waypoints=np.zeros((0, 2)), goal=Point2(x=9.0, y=0.0), acceptance_radius=1.0
-            )
-            io.serve(keys.mission(io.run, "own"), m)
 
     host = Host("cr", None, strict=True)
     try:
-        host.add(Missions())
+        host.add(MissionServer())
         host.add(Autonomy(["own"], planner="colreg"))
         vessel_keys = {s.key for s in host._subs if "/vessel/" in s.key}
         assert vessel_keys == {keys.state("cr", "own"), keys.scan("cr", "own"), keys.ais("cr", "own")}
