@@ -15,9 +15,11 @@ Entries (recording included in every wall time):
   raycaster, vessel model, pilot; no messages), the floor the composed run approaches.
 - ``message_floor``: what the contract alone costs per step, with no component and no
   delivery: every message of the composed run's own recording built again from its fields
-  (the model's validation), encoded and added to a new recording. ``params`` give it per
-  message type and the composed run's step budgets that the targets leave (10x the processes,
-  300x real time): the targets can only be met where ``bare + floor`` fits the budget.
+  (the model's validation), encoded and added to a new recording; CPU s (this thread) per
+  simulated s, so a lower bound of its wall time; ``ratio`` is the bare cores' over it.
+  ``params`` give it per message type (of the last run) and the wall-time step budgets the
+  two ``--compose all`` targets leave (10x the processes, 300x real time): a target can only
+  be met where ``bare + floor`` fits its budget.
 Full: scenario1 and scenario2 with both vessels, three runs each (median); ``--quick``:
 scenario1, one run each.
 """
@@ -167,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
                 composed.append(summary["wall_time_s"] / summary["sim_time_s"])
                 steps = max(1, round(summary["sim_time_s"] / STEP_S))
                 f, floor_types = message_floor(out / f"{scenario}-{vessel}.mcap", steps, out)
-                floor.append(f / STEP_S)  # as wall s per simulated s
+                floor.append(f / STEP_S)  # CPU s per simulated s
                 s = run_once(out, f"p{i}-{scenario}-{vessel}", scenario, vessel, "--no-rrd", "--no-report")
                 processes.append(s["wall_time_s"] / s["sim_time_s"])
                 s = run_once(
@@ -203,10 +205,10 @@ def main(argv: list[str] | None = None) -> int:
             )
             emit(
                 "message_floor",
-                "wall_per_sim_s",
+                "cpu_per_sim_s",
                 f,
                 "s/s",
-                baseline=b,  # ratio: the contract's own cost against the bare cores'
+                baseline=b,  # ratio: bare cores / floor (> 1: the contract costs less than the cores)
                 params=params
                 | {
                     "us_per_step": round(1e6 * f * STEP_S, 1),
